@@ -1,0 +1,37 @@
+# Set-up and entry points. `make run` and `make test` each create the virtual
+# environment on first use, install the pinned dependencies, then do their job.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+# Every version installed here is pinned in requirements/constraints.txt.
+PIP    := $(BIN)/pip install --disable-pip-version-check -q -c requirements/constraints.txt
+
+.PHONY: run test lint format bench install clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml requirements/constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	# torch first, pinned to the CPU build: an unpinned torch pulls a CUDA build of several GB.
+	$(PIP) torch==2.13.0
+	$(PIP) -e ".[dev,render]"
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/furuta rollout
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/pytest -n 2 --dist loadfile -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+bench: $(STAMP)
+	$(BIN)/furuta bench
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

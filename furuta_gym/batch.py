@@ -1,0 +1,527 @@
+"""N Furuta plants, their sensors and their command sources, stepped in one compiled call.
+
+:class:`FurutaBatch` is the engine under every environment: the single
+:class:`furuta_gym.envs.FurutaEnv` is a batch of one, and
+:class:`furuta_gym.vector.FurutaVectorEnv` a batch of N. One control step of
+one plant, all inside :func:`_step_kernel`:
+
+1. the action is clipped to [-1, 1] and scaled to the torque limit; optional
+   torque noise is added and the torque clipped again (the amplifier
+   saturates);
+2. the coil switches follow the command of the observation just returned;
+3. ``substeps`` RK4 steps of :func:`furuta_gym.dynamics.rk4_step` integrate
+   the plant, with the magnets' torque (:func:`furuta_gym.commands.magnet_torque`)
+   re-evaluated on every substep;
+4. a non-finite state is rolled back and flagged ``diverged`` (it terminates
+   the episode; no NaN leaves the kernel);
+5. the command source advances to the new time (schedule, or the operator's
+   decision on what it saw ``reaction_delay`` ago);
+6. the encoders read the new angles (noise, quantization, delay) and the
+   velocity filter updates;
+7. reward and termination are computed and the observation is written.
+
+Randomness is never drawn inside the kernel: parameters, initial state,
+command schedules and noise are drawn in Python from each environment's own
+``np_random`` (at reset, and when a noise tape of ``NOISE_TAPE`` steps runs
+out), so the same seed gives the same episode bit for bit whatever the
+batch size.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from furuta_gym.commands import (
+    M_DECAY_FULL,
+    M_DECAY_HALF,
+    M_MGL,
+    advance_schedule,
+    draw_schedule,
+    magnet_coefficients,
+    magnet_torque,
+    operator_press,
+)
+from furuta_gym.config import FurutaConfig
+from furuta_gym.dynamics import coefficients, rk4_step
+from furuta_gym.sensors import quantize
+
+__all__ = ["NOISE_TAPE", "OBS_RATE_BOUND", "OBS_SIZE", "OBS_THETA1_BOUND", "FurutaBatch"]
+
+OBS_SIZE = 5  # [θ1, θ2, θ̇1, θ̇2, command]
+OBS_THETA1_BOUND = 1.0e4  # rad (1600 turns)
+OBS_RATE_BOUND = 1.0e3  # rad/s (the disk's friction-limited top speed is ~140 rad/s)
+NOISE_TAPE = 256  # steps of noise drawn at a time
+_COIL_FLOOR = 1e-12  # coil currents below this are set to 0 (no denormals)
+
+# Global configuration vector `cfg`.
+G_DT = 0
+G_SUBSTEPS = 1
+G_H = 2
+G_TLIM = 3
+G_TNOISE = 4
+G_TH2LIM = 5
+G_QUANTUM = 6
+G_FILTER = 7
+G_SIG1 = 8
+G_SIG2 = 9
+G_NOISE_ON = 10
+G_DELAY = 11
+G_MODE = 12
+G_DEADBAND = 13
+G_OP_DELAY = 14
+G_MIN_PRESS = 15
+G_PRIVILEGED = 16
+G_W_TH2 = 17
+G_W_RATE = 18
+G_W_EFFORT = 19
+G_W_TRACK = 20
+G_RATE_SCALE = 21
+G_TRACK_SCALE = 22
+N_CFG = 23
+
+MODE_FIXED = 0  # "none" and "manual": the command only changes from outside
+MODE_SCHEDULE = 1  # "pulses", "telegraph"
+MODE_OPERATOR = 2
+
+# Per-env float state `fs`.
+F_TIME = 0  # s since reset
+F_CMD = 1  # switch state c ∈ {-1, 0, 1}
+F_TARGET = 2  # operator's target θ1, rad (NaN: no target)
+F_HELD = 3  # s since the operator last changed the switches
+F_IL = 4  # left coil current (normalized)
+F_IR = 5  # right coil current
+F_Y1 = 6  # delayed θ1 reading, rad
+F_Y2 = 7  # delayed θ2 reading, rad
+F_V1 = 8  # θ̇1 estimate, rad/s
+F_V2 = 9  # θ̇2 estimate, rad/s
+F_T1 = 10  # motor torque applied in the last step, N·m
+F_TMAG = 11  # magnets' torque on the pendulum at the end of the step, N·m
+F_TEXT = 12  # extra pendulum torque for the next step only (a nudge), N·m
+F_W = 13  # the magnets' equivalent tilt w = F_TMAG / (m g l_cg), rad
+F_REWARD = 14  # reward of the last step
+F_TERMINATED = 15  # 1.0 if the last step terminated the episode
+F_DIVERGED = 16  # 1.0 if the last step produced a non-finite state (rolled back)
+N_FS = 17
+
+# Per-env integer state `ist`.
+I_STEP = 0  # control steps since reset
+I_PTR = 1  # next schedule event
+I_NEV = 2  # number of schedule events
+I_RING = 3  # ring buffer write position
+I_NOISE = 4  # next row of the noise tape
+I_SKIP = 5  # 1: the next step leaves this env alone (it is being reset)
+N_IS = 6
+
+_MODES = {"none": MODE_FIXED, "manual": MODE_FIXED, "pulses": MODE_SCHEDULE}
+_MODES |= {"telegraph": MODE_SCHEDULE, "operator": MODE_OPERATOR}
+
+
+@nb.njit(cache=True, inline="always")
+def _sense_and_command(i, first, cfg, x, fs, ist, sched, ring, noise):
+    """Steps 5-6 for env ``i`` at time fs[i, F_TIME]; ``first`` is the reset call."""
+    t = fs[i, F_TIME]
+    mode = int(cfg[G_MODE])
+    if mode == MODE_SCHEDULE:
+        ptr, value = advance_schedule(sched[i], ist[i, I_NEV], ist[i, I_PTR], t, fs[i, F_CMD])
+        ist[i, I_PTR] = ptr
+        fs[i, F_CMD] = value
+    elif mode == MODE_OPERATOR:
+        ptr, value = advance_schedule(sched[i], ist[i, I_NEV], ist[i, I_PTR], t, fs[i, F_TARGET])
+        ist[i, I_PTR] = ptr
+        fs[i, F_TARGET] = value
+
+    th1 = x[i, 0]
+    n1 = 0.0
+    n2 = 0.0
+    if cfg[G_NOISE_ON] > 0.0:
+        k = ist[i, I_NOISE]
+        n1 = cfg[G_SIG1] * noise[i, k, 0]
+        n2 = cfg[G_SIG2] * noise[i, k, 1]
+    q = cfg[G_QUANTUM]
+    y1 = quantize(th1 + n1, q)
+    y2 = quantize(x[i, 2] + n2, q)
+    err = fs[i, F_TARGET] - th1
+
+    size = ring.shape[1]
+    if first:
+        pos = 0
+        for r in range(size):
+            ring[i, r, 0] = y1
+            ring[i, r, 1] = y2
+            ring[i, r, 2] = err
+    else:
+        pos = (ist[i, I_RING] + 1) % size
+        ring[i, pos, 0] = y1
+        ring[i, pos, 1] = y2
+        ring[i, pos, 2] = err
+    ist[i, I_RING] = pos
+
+    j = (pos - int(cfg[G_DELAY])) % size
+    m1 = ring[i, j, 0]
+    m2 = ring[i, j, 1]
+    if first:
+        fs[i, F_V1] = 0.0
+        fs[i, F_V2] = 0.0
+    else:
+        a = cfg[G_FILTER]
+        gain = (1.0 - a) / cfg[G_DT]
+        fs[i, F_V1] = a * fs[i, F_V1] + gain * (m1 - fs[i, F_Y1])
+        fs[i, F_V2] = a * fs[i, F_V2] + gain * (m2 - fs[i, F_Y2])
+    fs[i, F_Y1] = m1
+    fs[i, F_Y2] = m2
+
+    if mode == MODE_OPERATOR:
+        seen = ring[i, (pos - int(cfg[G_OP_DELAY])) % size, 2]
+        pressed = fs[i, F_CMD]
+        new = operator_press(seen, pressed, fs[i, F_HELD], cfg[G_DEADBAND], cfg[G_MIN_PRESS])
+        if new != pressed:
+            fs[i, F_CMD] = new
+            fs[i, F_HELD] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _clip(v, bound):
+    return min(max(v, -bound), bound)
+
+
+@nb.njit(cache=True, inline="always")
+def _write_obs(i, cfg, x, fs, obs):
+    """Observation of env ``i``, clipped to the bounds of the observation space."""
+    if cfg[G_PRIVILEGED] > 0.0:
+        th1, th2, v1, v2 = x[i, 0], x[i, 2], x[i, 1], x[i, 3]
+    else:
+        th1, th2, v1, v2 = fs[i, F_Y1], fs[i, F_Y2], fs[i, F_V1], fs[i, F_V2]
+    obs[i, 0] = _clip(th1, OBS_THETA1_BOUND)
+    obs[i, 1] = _clip(th2, math.pi)
+    obs[i, 2] = _clip(v1, OBS_RATE_BOUND)
+    obs[i, 3] = _clip(v2, OBS_RATE_BOUND)
+    obs[i, 4] = fs[i, F_CMD]
+
+
+@nb.njit(cache=True)
+def _reset_kernel(i, cfg, coef, mag, x, fs, ist, sched, ring, noise, obs):
+    """Finish the reset of env ``i`` (its arrays already hold the drawn values)."""
+    fs[i, F_TMAG] = magnet_torque(mag[i], x[i, 2], fs[i, F_IL], fs[i, F_IR])
+    fs[i, F_W] = fs[i, F_TMAG] / mag[i, M_MGL]
+    _sense_and_command(i, True, cfg, x, fs, ist, sched, ring, noise)
+    if cfg[G_NOISE_ON] > 0.0:
+        ist[i, I_NOISE] += 1
+    _write_obs(i, cfg, x, fs, obs)
+
+
+@nb.njit(cache=True)
+def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
+    """One control step of every env (but those flagged I_SKIP).
+
+    Returns how many noise tapes ran out."""
+    n_sub = int(cfg[G_SUBSTEPS])
+    h = cfg[G_H]
+    dt = cfg[G_DT]
+    tlim = cfg[G_TLIM]
+    th2_lim = cfg[G_TH2LIM]
+    noise_on = cfg[G_NOISE_ON] > 0.0
+    tape = noise.shape[1]
+    exhausted = 0
+    for i in range(x.shape[0]):
+        if ist[i, I_SKIP]:
+            continue
+        u = action[i]
+        if u > 1.0:
+            u = 1.0
+        elif u < -1.0:
+            u = -1.0
+        T1 = u * tlim
+        if noise_on:
+            T1 += cfg[G_TNOISE] * noise[i, ist[i, I_NOISE], 2]
+            T1 = min(max(T1, -tlim), tlim)
+
+        cmd = fs[i, F_CMD]
+        s_left = 1.0 if cmd < 0.0 else 0.0
+        s_right = 1.0 if cmd > 0.0 else 0.0
+        i_left = fs[i, F_IL]
+        i_right = fs[i, F_IR]
+        mag_i = mag[i]
+        coef_i = coef[i]
+        half = mag_i[M_DECAY_HALF]
+        full = mag_i[M_DECAY_FULL]
+        extra = fs[i, F_TEXT]
+        th1, dth1, th2, dth2 = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
+        for _ in range(n_sub):
+            T2 = extra + magnet_torque(
+                mag_i, th2, s_left + (i_left - s_left) * half, s_right + (i_right - s_right) * half
+            )
+            th1, dth1, th2, dth2 = rk4_step(coef_i, th1, dth1, th2, dth2, T1, T2, h)
+            i_left = s_left + (i_left - s_left) * full
+            i_right = s_right + (i_right - s_right) * full
+        if i_left < _COIL_FLOOR:
+            i_left = 0.0
+        if i_right < _COIL_FLOOR:
+            i_right = 0.0
+
+        diverged = not (
+            math.isfinite(th1)
+            and math.isfinite(dth1)
+            and math.isfinite(th2)
+            and math.isfinite(dth2)
+        )
+        if diverged:
+            th1, dth1, th2, dth2 = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
+        else:
+            x[i, 0] = th1
+            x[i, 1] = dth1
+            x[i, 2] = th2
+            x[i, 3] = dth2
+        fs[i, F_DIVERGED] = 1.0 if diverged else 0.0
+        fs[i, F_IL] = i_left
+        fs[i, F_IR] = i_right
+        fs[i, F_TEXT] = 0.0
+        fs[i, F_T1] = T1
+        fs[i, F_TMAG] = magnet_torque(mag_i, th2, i_left, i_right)
+        fs[i, F_W] = fs[i, F_TMAG] / mag_i[M_MGL]
+        step = ist[i, I_STEP] + 1
+        ist[i, I_STEP] = step
+        fs[i, F_TIME] = step * dt
+        fs[i, F_HELD] += dt
+
+        if noise_on:
+            ist[i, I_NOISE] += 1
+        _sense_and_command(i, False, cfg, x, fs, ist, sched, ring, noise)
+        if noise_on and ist[i, I_NOISE] >= tape - 1:
+            exhausted += 1
+
+        e2 = th2 / th2_lim
+        r = 1.0 - cfg[G_W_TH2] * min(1.0, e2 * e2)
+        rate = dth1 / cfg[G_RATE_SCALE]
+        r -= cfg[G_W_RATE] * min(1.0, rate * rate)
+        effort = T1 / tlim
+        r -= cfg[G_W_EFFORT] * effort * effort
+        target = fs[i, F_TARGET]
+        if target == target:  # not NaN: the source has a target
+            track = (th1 - target) / cfg[G_TRACK_SCALE]
+            r -= cfg[G_W_TRACK] * min(1.0, track * track)
+        fs[i, F_REWARD] = r
+        fs[i, F_TERMINATED] = 1.0 if diverged or abs(th2) > th2_lim else 0.0
+        _write_obs(i, cfg, x, fs, obs)
+    return exhausted
+
+
+class FurutaBatch:
+    """State of ``num_envs`` plants under one :class:`FurutaConfig`, and its kernels.
+
+    Attributes are the kernel's arrays, one row per environment: ``x`` (true
+    state), ``obs`` (float32 observations), ``reward``, ``terminated``.
+    """
+
+    def __init__(self, config: FurutaConfig, num_envs: int) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.config = config
+        self.num_envs = n = int(num_envs)
+        sensors = config.sensors
+        op = config.command_options if config.commands == "operator" else None
+        op_delay = round(op.reaction_delay * config.control_hz) if op is not None else 0
+        ring_size = max(sensors.delay, op_delay) + 1
+
+        cfg = np.zeros(N_CFG)
+        cfg[G_DT] = config.dt
+        cfg[G_SUBSTEPS] = config.substeps
+        cfg[G_H] = config.dt / config.substeps
+        cfg[G_TLIM] = config.torque_limit
+        cfg[G_TNOISE] = config.torque_noise_std
+        cfg[G_TH2LIM] = config.theta2_limit
+        cfg[G_QUANTUM] = sensors.quantum
+        cfg[G_FILTER] = sensors.filter_pole(config.dt)
+        cfg[G_SIG1], cfg[G_SIG2] = sensors.noise_std
+        cfg[G_NOISE_ON] = 1.0 if config.has_noise else 0.0
+        cfg[G_DELAY] = sensors.delay
+        cfg[G_MODE] = _MODES[config.commands]
+        if op is not None:
+            cfg[G_DEADBAND] = op.deadband
+            cfg[G_OP_DELAY] = op_delay
+            cfg[G_MIN_PRESS] = op.min_press
+        cfg[G_PRIVILEGED] = 1.0 if sensors.privileged else 0.0
+        w = config.reward_weights
+        cfg[G_W_TH2], cfg[G_W_RATE], cfg[G_W_EFFORT] = w.theta2, w.rate, w.effort
+        cfg[G_W_TRACK], cfg[G_RATE_SCALE], cfg[G_TRACK_SCALE] = w.track, w.rate_scale, w.track_scale
+        self.cfg = cfg
+
+        self._nominal_coef = coefficients(config.params)
+        self._nominal_mag = magnet_coefficients(config.mdc, config.params, cfg[G_H])
+        self.coef = np.tile(self._nominal_coef, (n, 1))
+        self.mag = np.tile(self._nominal_mag, (n, 1))
+        self.x = np.zeros((n, 4))
+        self.fs = np.zeros((n, N_FS))
+        self.ist = np.zeros((n, N_IS), dtype=np.int64)
+        self.sched = np.zeros((n, 1, 2))
+        self.ring = np.zeros((n, ring_size, 3))
+        tape = NOISE_TAPE if config.has_noise else 1
+        self.noise = np.zeros((n, tape, 3))
+        self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
+
+    # ----------------------------------------------------------------- reset
+    def reset_env(self, i: int, rng: np.random.Generator, state: np.ndarray | None = None) -> None:
+        """Reset env ``i``, drawing everything random from ``rng``, in a fixed order:
+        parameters (if ranged), initial tilt, command schedule, noise tape."""
+        config = self.config
+        if config.param_ranges:
+            params, mdc = config.draw_params(rng.uniform)
+            self.coef[i] = coefficients(params)
+            self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
+        if state is None:
+            tilt = rng.uniform(-config.init_tilt, config.init_tilt)
+            self.x[i] = (0.0, 0.0, tilt, 0.0)
+        else:
+            self.x[i] = state
+        events = draw_schedule(config.commands, config.command_options, rng)
+        if config.commands == "operator":
+            events[:, 1] += self.x[i, 0]  # targets are relative to the starting disk angle
+        if len(events) > self.sched.shape[1]:
+            grown = np.zeros((self.num_envs, len(events), 2))
+            grown[:, : self.sched.shape[1]] = self.sched
+            self.sched = grown
+        self.sched[i, : len(events)] = events
+        if config.has_noise:
+            self.noise[i] = rng.standard_normal((self.noise.shape[1], 3))
+        fs = self.fs[i]
+        fs[:] = 0.0
+        fs[F_TARGET] = math.nan
+        fs[F_HELD] = math.inf
+        self.ist[i] = 0
+        self.ist[i, I_NEV] = len(events)
+        _reset_kernel(
+            i,
+            self.cfg,
+            self.coef,
+            self.mag,
+            self.x,
+            self.fs,
+            self.ist,
+            self.sched,
+            self.ring,
+            self.noise,
+            self.obs,
+        )
+
+    def refill_noise(self, i: int, rng: np.random.Generator) -> None:
+        """Draw the next noise tape of env ``i`` (keeps the row in use as row 0)."""
+        k = self.ist[i, I_NOISE]
+        self.noise[i, 0] = self.noise[i, k]
+        self.noise[i, 1:] = rng.standard_normal((self.noise.shape[1] - 1, 3))
+        self.ist[i, I_NOISE] = 0
+
+    # ------------------------------------------------------------------ step
+    def step(self, action: np.ndarray) -> int:
+        """Advance every env (but those marked by :meth:`set_skip`) one control step.
+
+        ``action`` is a float64 array (num_envs,) of normalized torques. The
+        results are in ``obs``, ``reward``, ``terminated`` and ``diverged``.
+        Returns how many envs need :meth:`refill_noise` before the next step.
+        """
+        return _step_kernel(
+            self.cfg,
+            self.coef,
+            self.mag,
+            self.x,
+            self.fs,
+            self.ist,
+            self.sched,
+            self.ring,
+            self.noise,
+            action,
+            self.obs,
+        )
+
+    def set_skip(self, mask: np.ndarray | None) -> None:
+        """Envs the next steps leave alone (``None``: none)."""
+        self.ist[:, I_SKIP] = 0 if mask is None else mask
+
+    def envs_needing_noise(self) -> np.ndarray:
+        """Indices of the envs whose noise tape ran out."""
+        return np.flatnonzero(self.ist[:, I_NOISE] >= self.noise.shape[1] - 1)
+
+    # ------------------------------------------------------------------ info
+    @property
+    def time(self) -> np.ndarray:
+        """Seconds since each env's reset."""
+        return self.fs[:, F_TIME]
+
+    @property
+    def command(self) -> np.ndarray:
+        """Switch state c ∈ {-1, 0, 1} now in force."""
+        return self.fs[:, F_CMD]
+
+    @property
+    def target(self) -> np.ndarray:
+        """The operator's target disk angle, rad (NaN when the source has none)."""
+        return self.fs[:, F_TARGET]
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Motor torque applied during the last step, N·m."""
+        return self.fs[:, F_T1]
+
+    @property
+    def pendulum_torque(self) -> np.ndarray:
+        """The magnets' torque on the pendulum joint now, N·m."""
+        return self.fs[:, F_TMAG]
+
+    @property
+    def w(self) -> np.ndarray:
+        """The magnets' equivalent tilt w = T2 / (m g l_cg), rad (section 4.1)."""
+        return self.fs[:, F_W]
+
+    @property
+    def reward(self) -> np.ndarray:
+        """Reward of the last step (a copy)."""
+        return self.fs[:, F_REWARD].copy()
+
+    @property
+    def terminated(self) -> np.ndarray:
+        """Whether the last step ended the episode (a copy)."""
+        return self.fs[:, F_TERMINATED] > 0.0
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """Whether the last step produced a non-finite state, rolled back (a copy)."""
+        return self.fs[:, F_DIVERGED] > 0.0
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Control steps since each env's reset."""
+        return self.ist[:, I_STEP]
+
+    @property
+    def coil_currents(self) -> np.ndarray:
+        """Normalized (left, right) coil currents, shape (num_envs, 2)."""
+        return self.fs[:, F_IL : F_IR + 1]
+
+    def info(self, i: int, f: list[float] | None = None) -> dict:
+        """The info dict of env ``i`` (see FurutaEnv's Info section); target None = no target.
+
+        ``f`` is ``fs[i].tolist()`` if the caller already has it.
+        """
+        if f is None:
+            f = self.fs[i].tolist()
+        return {
+            "state": self.x[i].copy(),
+            "w": f[F_W],
+            "pendulum_torque": f[F_TMAG],
+            "command": f[F_CMD],
+            "target": f[F_TARGET] if f[F_TARGET] == f[F_TARGET] else None,
+            "torque": f[F_T1],
+            "time": f[F_TIME],
+            "diverged": f[F_DIVERGED] > 0.0,
+        }
+
+    def set_command(self, i: int | slice, command: float | np.ndarray) -> None:
+        """Set the switches of env(s) ``i`` from outside (for commands="manual")."""
+        self.fs[i, F_CMD] = command
+
+    def add_pendulum_torque(self, i: int, torque: float) -> None:
+        """Add a torque (N·m) on env ``i``'s pendulum during the next step only (a nudge)."""
+        self.fs[i, F_TEXT] += torque

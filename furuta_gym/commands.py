@@ -1,0 +1,347 @@
+"""Magnetic Driving Commands (MDC, section 5.1): the coils and who presses them.
+
+The device
+----------
+Two coils stand left and right of the pendulum. The user's switches SW1 (left)
+and SW2 (right) energize them, giving the command ``c ∈ {-1, 0, +1}``
+(-1 = SW1 pressed, +1 = SW2 pressed). The right coil stands on the +θ2 side,
+so ``c = +1`` pulls the pendulum toward +θ2 and, under a balancing
+controller, turns the disk toward +θ1 (clockwise, fig. 11).
+
+Model (:class:`MDCParams`)
+--------------------------
+* Coil current, normalized to 1 when on, follows a first-order lag
+  ``τ_coil di/dt = s - i`` with ``s ∈ {0, 1}`` the switch (τ_coil = 30 ms by
+  default: a small coil's L/R). It is integrated exactly.
+* The attraction is a torque on the pendulum joint, proportional to the
+  current squared and to the inverse square of the air gap, which shrinks as
+  the pendulum leans toward the coil:
+
+      T2 = m g l_cg w0 [ i_R² (g0 / gap_R)² - i_L² (g0 / gap_L)² ]
+      gap_R = max(g0 - a sin θ2, g_min),   gap_L = max(g0 + a sin θ2, g_min)
+
+  with g0 the air gap at upright, a the height of the ferromagnetic
+  attachment above the pivot and g_min a floor standing for contact.
+* Sizing: the paper models the perturbation as "θ2 is modified as θ2 + w"
+  (section 4.1), which in the nonlinear plant is a torque ``m g l_cg w``.
+  ``w0`` is that equivalent tilt for one coil at full current with the
+  pendulum upright: 5 mrad by default. Under the paper's controller (16) this
+  gives the magnitudes of figs. 8-9 (pendulum under 1°, disk over 25° per
+  2-second press); see tests/baselines.
+* The reported ``w(t) = T2_magnets / (m g l_cg)`` is the true equivalent tilt.
+
+Within one control step the magnets' torque is evaluated on each 1 ms RK4
+substep at the substep's start angle and its mid-time coil current.
+
+Command sources
+---------------
+Chosen with the environment option ``commands=``; each draws only from the
+environment's ``np_random`` at reset:
+
+* ``"none"``: no presses.
+* ``"pulses"``: a scripted train like fig. 11: right presses, then left
+  (:class:`PulsesConfig`).
+* ``"telegraph"``: random presses (:class:`TelegraphConfig`).
+* ``"operator"``: a person who wants the disk at a target angle
+  (:class:`OperatorConfig`).
+* ``"manual"``: set from outside with ``env.unwrapped.set_command(c)`` (used
+  by ``furuta play``).
+
+Scripted and random schedules are drawn for the first ``horizon`` seconds of
+an episode (120 s by default); after it the switches stay released and the
+operator's target stays where it is.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from furuta_gym.params import FurutaParams
+
+__all__ = [
+    "COMMAND_SOURCES",
+    "MDCParams",
+    "OperatorConfig",
+    "PulsesConfig",
+    "TelegraphConfig",
+    "command_config",
+    "draw_schedule",
+]
+
+COMMAND_SOURCES = ("none", "pulses", "telegraph", "operator", "manual")
+
+
+def _check_fields(obj: Any, positive: tuple[str, ...] = (), skip: tuple[str, ...] = ()) -> None:
+    name = type(obj).__name__
+    for f in fields(obj):
+        if f.name in skip:
+            continue
+        value = getattr(obj, f.name)
+        items = value if isinstance(value, tuple) else (value,)
+        for v in items:
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)):
+                raise ValueError(f"{name}.{f.name} must be a real number, got {value!r}")
+            if not math.isfinite(v):
+                raise ValueError(f"{name}.{f.name} must be finite, got {value!r}")
+            if v < 0.0 or (f.name in positive and v == 0.0):
+                kind = "positive" if f.name in positive else "non-negative"
+                raise ValueError(f"{name}.{f.name} must be {kind}, got {value!r}")
+        if isinstance(value, tuple) and (len(value) != 2 or value[0] > value[1]):
+            raise ValueError(f"{name}.{f.name} must be a (low, high) pair, got {value!r}")
+
+
+@dataclass(frozen=True)
+class MDCParams:
+    """The MDC coils (section 5.1). Lengths in m, times in s, angles in rad.
+
+    Parameters
+    ----------
+    w0 : float
+        Equivalent tilt of one coil at full current, pendulum upright, rad.
+        The torque is ``m g l_cg w0``. Scale it for weaker or stronger magnets.
+    tau_coil : float
+        Time constant of the coil current, s.
+    gap : float
+        Air gap between the attachment and a coil at θ2 = 0, m.
+    arm : float
+        Height of the ferromagnetic attachment above the pendulum pivot, m.
+    min_gap : float
+        Smallest gap the force law uses (contact), m.
+    """
+
+    w0: float = 5e-3
+    tau_coil: float = 0.03
+    gap: float = 0.03
+    arm: float = 0.30
+    min_gap: float = 0.003
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("tau_coil", "gap", "arm", "min_gap"))
+        if self.min_gap >= self.gap:
+            raise ValueError(f"MDCParams.min_gap ({self.min_gap}) must be below gap ({self.gap})")
+
+
+# Layout of the magnet coefficient vector (one row per env).
+M_TAU0 = 0  # m g l_cg w0, N·m
+M_GAP = 1  # g0, m
+M_ARM = 2  # a, m
+M_MIN_GAP = 3  # g_min, m
+M_MGL = 4  # m g l_cg, N·m per rad (to report w)
+M_DECAY_HALF = 5  # exp(-h / (2 τ_coil)) for the RK4 substep h
+M_DECAY_FULL = 6  # exp(-h / τ_coil)
+N_MAG = 7
+
+
+def magnet_coefficients(mdc: MDCParams, params: FurutaParams, substep: float) -> np.ndarray:
+    """Pack the magnet model for the compiled kernel, for an RK4 substep ``substep`` (s)."""
+    return np.array(
+        [
+            params.mgl * mdc.w0,
+            mdc.gap,
+            mdc.arm,
+            mdc.min_gap,
+            params.mgl,
+            math.exp(-0.5 * substep / mdc.tau_coil),
+            math.exp(-substep / mdc.tau_coil),
+        ]
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def magnet_torque(mag, th2, i_left, i_right):
+    """Torque of the two coils on the pendulum joint, N·m (positive toward +θ2)."""
+    s = math.sin(th2)
+    g0 = mag[M_GAP]
+    torque = 0.0
+    if i_right != 0.0:
+        r = g0 / max(g0 - mag[M_ARM] * s, mag[M_MIN_GAP])
+        torque += i_right * i_right * r * r
+    if i_left != 0.0:
+        r = g0 / max(g0 + mag[M_ARM] * s, mag[M_MIN_GAP])
+        torque -= i_left * i_left * r * r
+    return mag[M_TAU0] * torque
+
+
+# --------------------------------------------------------------- command sources
+@dataclass(frozen=True)
+class PulsesConfig:
+    """Fig. 11's scripted train: presses following ``pattern``, each held ``press`` s.
+
+    Presses start at ``start`` s and are separated by ``pause`` s; each
+    duration is jittered by up to ±``jitter`` s from the env's np_random. The
+    pattern repeats until ``horizon``.
+    """
+
+    start: float = 1.0
+    press: float = 2.0
+    pause: float = 1.5
+    jitter: float = 0.2
+    pattern: tuple[float, ...] = (1.0, 1.0, -1.0, -1.0)
+    horizon: float = 120.0
+
+    def __post_init__(self) -> None:
+        pattern = tuple(float(c) for c in self.pattern)
+        if not pattern or any(c not in (-1.0, 1.0) for c in pattern):
+            raise ValueError(f"PulsesConfig.pattern must be a non-empty tuple of ±1, got {pattern}")
+        object.__setattr__(self, "pattern", pattern)
+        _check_fields(self, positive=("press", "horizon"), skip=("pattern",))
+        if self.jitter >= min(self.press, self.pause if self.pause > 0 else self.press):
+            raise ValueError("PulsesConfig.jitter must be smaller than press and pause")
+
+
+@dataclass(frozen=True)
+class TelegraphConfig:
+    """Random presses: released for Exp(``mean_pause``) s, then pressed left or right
+    (equally likely) for Uniform(``press``) s."""
+
+    mean_pause: float = 2.0
+    press: tuple[float, float] = (0.5, 2.5)
+    horizon: float = 120.0
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("mean_pause", "horizon"))
+        if self.press[0] <= 0.0:
+            raise ValueError("TelegraphConfig.press durations must be positive")
+
+
+@dataclass(frozen=True)
+class OperatorConfig:
+    """A person who wants the disk at a target angle and steers it with the switches.
+
+    The operator looks at the disk (true θ1) with a reaction delay, presses
+    right (+1) while the disk is more than ``deadband`` short of the target,
+    left (-1) while it is beyond it, and releases inside the deadband. A press
+    or release, once made, is held at least ``min_press`` s.
+
+    The target is piecewise constant: it equals the starting disk angle until
+    Uniform(``first_step``) s, then jumps by ±Uniform(``step``) rad (sign at
+    random, kept within ±``max_excursion`` of the start) every
+    Uniform(``hold``) s, until ``horizon``.
+    """
+
+    deadband: float = math.radians(3.0)
+    reaction_delay: float = 0.2
+    min_press: float = 0.2
+    first_step: tuple[float, float] = (1.0, 2.0)
+    hold: tuple[float, float] = (5.0, 8.0)
+    step: tuple[float, float] = (math.radians(20.0), math.radians(45.0))
+    max_excursion: float = math.radians(90.0)
+    horizon: float = 120.0
+
+    def __post_init__(self) -> None:
+        _check_fields(self, positive=("horizon", "max_excursion"))
+        if self.hold[0] <= 0.0:
+            raise ValueError("OperatorConfig.hold durations must be positive")
+        if self.step[1] > self.max_excursion:
+            raise ValueError("OperatorConfig.step must not exceed max_excursion")
+
+
+_CONFIGS: dict[str, type | None] = {
+    "none": None,
+    "pulses": PulsesConfig,
+    "telegraph": TelegraphConfig,
+    "operator": OperatorConfig,
+    "manual": None,
+}
+
+
+def command_config(source: str, options: Mapping[str, Any] | Any | None = None):
+    """Validate a command source name and its options; return its config (or None).
+
+    ``options`` is a mapping of the config's fields, or a config instance.
+    Unknown names raise ValueError listing the valid ones.
+    """
+    if source not in _CONFIGS:
+        raise ValueError(
+            f"unknown commands={source!r}; valid sources: {', '.join(COMMAND_SOURCES)}"
+        )
+    cls = _CONFIGS[source]
+    if cls is None:
+        if options:
+            raise ValueError(f"commands={source!r} takes no command_options, got {options!r}")
+        return None
+    if options is None:
+        return cls()
+    if isinstance(options, cls):
+        return options
+    if not isinstance(options, Mapping):
+        raise TypeError(f"command_options must be a mapping or {cls.__name__}, got {options!r}")
+    valid = [f.name for f in fields(cls)]
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ValueError(
+            f"unknown command_options {unknown} for commands={source!r}; valid: {', '.join(valid)}"
+        )
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
+    return cls(**kwargs)
+
+
+def draw_schedule(source: str, config: Any, rng: np.random.Generator) -> np.ndarray:
+    """Draw one episode's schedule: rows ``(time s, value)``, sorted by time.
+
+    For switch sources the value is the command held from that time on; for
+    the operator it is the target disk angle (rad). Sources without a
+    schedule return an empty (0, 2) array. Draws only from ``rng``.
+    """
+    events: list[tuple[float, float]] = []
+    if source == "pulses":
+        t = config.start
+        k = 0
+        while t < config.horizon:
+            press = config.press + config.jitter * rng.uniform(-1.0, 1.0)
+            pause = config.pause + config.jitter * rng.uniform(-1.0, 1.0)
+            events.append((t, config.pattern[k % len(config.pattern)]))
+            events.append((t + press, 0.0))
+            t += press + pause
+            k += 1
+    elif source == "telegraph":
+        t = rng.exponential(config.mean_pause)
+        while t < config.horizon:
+            direction = 1.0 if rng.uniform() < 0.5 else -1.0
+            press = rng.uniform(*config.press)
+            events.append((t, direction))
+            events.append((t + press, 0.0))
+            t += press + rng.exponential(config.mean_pause)
+    elif source == "operator":
+        target = 0.0
+        events.append((0.0, target))
+        t = rng.uniform(*config.first_step)
+        while t < config.horizon:
+            jump = rng.uniform(*config.step)
+            sign = 1.0 if rng.uniform() < 0.5 else -1.0
+            if abs(target + sign * jump) > config.max_excursion:
+                sign = -sign
+            target += sign * jump
+            events.append((t, target))
+            t += rng.uniform(*config.hold)
+    return np.array(events, dtype=np.float64).reshape(-1, 2)
+
+
+@nb.njit(cache=True, inline="always")
+def advance_schedule(sched, n_events, ptr, t, value):
+    """Consume the events of ``sched`` (rows (time, value)) due by time ``t``.
+
+    Returns the new pointer and the value now in force.
+    """
+    while ptr < n_events and sched[ptr, 0] <= t + 1e-9:
+        value = sched[ptr, 1]
+        ptr += 1
+    return ptr, value
+
+
+@nb.njit(cache=True, inline="always")
+def operator_press(error_seen, pressed, held_for, deadband, min_press):
+    """The operator's switch decision from the perceived error target - θ1 (rad)."""
+    if held_for < min_press:
+        return pressed
+    if error_seen > deadband:
+        return 1.0
+    if error_seen < -deadband:
+        return -1.0
+    return 0.0

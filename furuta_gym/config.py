@@ -1,0 +1,261 @@
+"""Configuration shared by the single and the vector Furuta environments.
+
+Every environment option is a field of :class:`FurutaConfig`; both
+``FurutaEnv(**options)`` and ``FurutaVectorEnv(num_envs, **options)`` build
+one, so they cannot drift apart. Unknown options raise TypeError listing the
+valid ones; invalid values raise ValueError naming the option.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from furuta_gym.commands import MDCParams, command_config
+from furuta_gym.params import FurutaParams
+from furuta_gym.sensors import SensorConfig
+
+__all__ = ["TASKS", "FurutaConfig", "RewardWeights"]
+
+TASKS = ("hold", "nav")
+_DEFAULT_COMMANDS = {"hold": "none", "nav": "operator"}
+_NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and scales of the reward (see the Rewards section of FurutaEnv).
+
+    ``reward = 1 - theta2·(θ2/θ2_limit)² - rate·min(1, (θ̇1/rate_scale)²)
+    - effort·(T1/torque_limit)² - track·min(1, ((θ1 - target)/track_scale)²)``,
+    the last term only when the command source has a target (the operator).
+    """
+
+    theta2: float = 1.0
+    rate: float = 0.05
+    effort: float = 0.05
+    track: float = 0.5
+    rate_scale: float = 10.0  # rad/s
+    track_scale: float = math.pi / 2  # rad
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f"reward_weights[{f.name!r}] must be a finite number, got {v!r}")
+            if v < 0 or (f.name.endswith("_scale") and v == 0):
+                raise ValueError(f"reward_weights[{f.name!r}] must be positive, got {v!r}")
+
+
+def _positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return float(value)
+
+
+def _non_negative(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class FurutaConfig:
+    """All options of the Furuta environments (units in brackets).
+
+    Parameters
+    ----------
+    task : {"hold", "nav"}
+        ``"hold"``: keep the pendulum upright, no commands. ``"nav"``: keep it
+        upright while the operator's commands steer the disk to a target.
+    params : FurutaParams or {"table2", "paper_fit"}
+        Nominal plant parameters (default Table 2 as printed).
+    param_ranges : mapping of name -> (low, high), optional
+        Domain randomization: at every reset each named field of FurutaParams
+        or MDCParams is drawn uniformly from its range with np_random.
+    mdc : MDCParams or mapping, optional
+        The magnet coils (default MDCParams()).
+    commands : {"none", "pulses", "telegraph", "operator", "manual"}, optional
+        Command source; default "none" for hold and "operator" for nav.
+    command_options : mapping, optional
+        Fields of the source's config (PulsesConfig, TelegraphConfig,
+        OperatorConfig).
+    control_hz : float
+        Control (step) rate [Hz], 100 by default.
+    sim_dt : float
+        RK4 substep [s], 1 ms by default; 1/control_hz must be a whole
+        number of substeps.
+    torque_limit : float
+        Motor torque at action ±1 [N·m].
+    torque_noise_std : float
+        Std of Gaussian noise added to the motor torque [N·m], held per step.
+    encoder_counts : int
+        Counts per revolution of each encoder (0: no quantization).
+    angle_noise_std : float or (float, float)
+        Std of Gaussian noise on the θ1, θ2 readings [rad].
+    measurement_delay : int
+        Delay of the readings [control steps].
+    velocity_cutoff : float
+        Cutoff of the velocity filter [rad/s].
+    privileged : bool
+        Observe the true state (ablations).
+    init_tilt : float
+        θ2 at reset is drawn from Uniform(-init_tilt, init_tilt) [rad].
+    theta2_limit : float
+        The episode terminates when |θ2| exceeds it [rad].
+    reward_weights : mapping, optional
+        Fields of RewardWeights.
+    """
+
+    task: str = "hold"
+    params: FurutaParams = field(default_factory=FurutaParams.table2)
+    param_ranges: tuple[tuple[str, float, float], ...] = ()
+    mdc: MDCParams = field(default_factory=MDCParams)
+    commands: str | None = None
+    command_options: Any = None
+    control_hz: float = 100.0
+    sim_dt: float = 1e-3
+    torque_limit: float = 0.5
+    torque_noise_std: float = 0.0
+    encoder_counts: int = 16000
+    angle_noise_std: Any = 0.0
+    measurement_delay: int = 0
+    velocity_cutoff: float = 50.0
+    privileged: bool = False
+    init_tilt: float = 0.05
+    theta2_limit: float = 0.35
+    reward_weights: Any = None
+
+    @classmethod
+    def from_options(cls, **options: Any) -> FurutaConfig:
+        """Build from keyword options; unknown names raise TypeError listing the valid ones."""
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(options) - set(valid))
+        if unknown:
+            raise TypeError(f"unknown Furuta env option(s) {unknown}; valid options: {valid}")
+        return cls(**options)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.task not in TASKS:
+            raise ValueError(f"unknown task={self.task!r}; valid tasks: {', '.join(TASKS)}")
+        params = self.params
+        if isinstance(params, str):
+            if params not in _NAMED_PARAMS:
+                raise ValueError(f"unknown params={params!r}; valid: {', '.join(_NAMED_PARAMS)}")
+            params = _NAMED_PARAMS[params]()
+        if not isinstance(params, FurutaParams):
+            raise ValueError(f"params must be FurutaParams or a name, got {params!r}")
+        set_(self, "params", params)
+        mdc = self.mdc
+        if isinstance(mdc, Mapping):
+            mdc = dataclasses.replace(MDCParams(), **dict(mdc))
+        if not isinstance(mdc, MDCParams):
+            raise ValueError(f"mdc must be MDCParams or a mapping, got {mdc!r}")
+        set_(self, "mdc", mdc)
+        set_(self, "param_ranges", self._check_ranges(self.param_ranges))
+        commands = self.commands if self.commands is not None else _DEFAULT_COMMANDS[self.task]
+        set_(self, "commands", commands)
+        set_(self, "command_options", command_config(commands, self.command_options))
+        set_(self, "control_hz", _positive("control_hz", self.control_hz))
+        set_(self, "sim_dt", _positive("sim_dt", self.sim_dt))
+        ratio = 1.0 / (self.control_hz * self.sim_dt)
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"1/control_hz = {1 / self.control_hz} s must be a whole number of "
+                f"sim_dt = {self.sim_dt} s substeps"
+            )
+        set_(self, "torque_limit", _positive("torque_limit", self.torque_limit))
+        set_(self, "torque_noise_std", _non_negative("torque_noise_std", self.torque_noise_std))
+        set_(self, "init_tilt", _non_negative("init_tilt", self.init_tilt))
+        set_(self, "theta2_limit", _positive("theta2_limit", self.theta2_limit))
+        if self.init_tilt >= self.theta2_limit:
+            raise ValueError(
+                f"init_tilt ({self.init_tilt}) must be below theta2_limit ({self.theta2_limit})"
+            )
+        weights = self.reward_weights
+        if weights is None:
+            weights = RewardWeights()
+        elif isinstance(weights, Mapping):
+            valid = [f.name for f in fields(RewardWeights)]
+            unknown = sorted(set(weights) - set(valid))
+            if unknown:
+                raise ValueError(f"unknown reward_weights {unknown}; valid: {valid}")
+            weights = RewardWeights(**weights)
+        if not isinstance(weights, RewardWeights):
+            raise ValueError(f"reward_weights must be a mapping, got {weights!r}")
+        set_(self, "reward_weights", weights)
+        # Validates the sensor options (raises ValueError naming them).
+        self.sensors  # noqa: B018
+
+    def _check_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
+        if ranges is None:
+            return ()
+        items = ranges.items() if isinstance(ranges, Mapping) else ranges
+        valid = [f.name for f in fields(FurutaParams)] + [f.name for f in fields(MDCParams)]
+        out = []
+        for item in items:
+            try:
+                name, (low, high) = item
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"param_ranges entries must be name: (low, high), got {item!r}"
+                ) from None
+            if name not in valid:
+                raise ValueError(f"unknown param_ranges key {name!r}; valid: {valid}")
+            low, high = float(low), float(high)
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ValueError(f"param_ranges[{name!r}] must be finite with low <= high")
+            out.append((name, low, high))
+        # Check that both ends give valid parameters (raises ValueError naming the field).
+        for end in (1, 2):
+            self.draw_params(lambda lo, hi, end=end: (lo, hi)[end - 1], tuple(out))
+        return tuple(out)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def sensors(self) -> SensorConfig:
+        """The measurement model."""
+        return SensorConfig(
+            encoder_counts=self.encoder_counts,
+            noise_std=self.angle_noise_std,
+            delay=self.measurement_delay,
+            velocity_cutoff=self.velocity_cutoff,
+            privileged=self.privileged,
+        )
+
+    @property
+    def dt(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.control_hz
+
+    @property
+    def substeps(self) -> int:
+        """RK4 substeps per control step."""
+        return round(1.0 / (self.control_hz * self.sim_dt))
+
+    @property
+    def has_noise(self) -> bool:
+        """Whether any per-step randomness is drawn (noise on sensors or torque)."""
+        return self.torque_noise_std > 0.0 or any(v > 0.0 for v in self.sensors.noise_std)
+
+    def draw_params(self, uniform, ranges=None) -> tuple[FurutaParams, MDCParams]:
+        """Plant and magnet parameters with each ranged field drawn by ``uniform(low, high)``."""
+        ranges = self.param_ranges if ranges is None else ranges
+        if not ranges:
+            return self.params, self.mdc
+        plant_names = {f.name for f in fields(FurutaParams)}
+        plant, mdc = {}, {}
+        for name, low, high in ranges:
+            (plant if name in plant_names else mdc)[name] = float(uniform(low, high))
+        return (
+            self.params.replace(**plant) if plant else self.params,
+            dataclasses.replace(self.mdc, **mdc) if mdc else self.mdc,
+        )

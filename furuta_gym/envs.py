@@ -1,0 +1,224 @@
+"""The Furuta pendulum environments FurutaHold-v0 and FurutaNav-v0."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from furuta_gym.batch import (
+    F_REWARD,
+    F_TERMINATED,
+    OBS_RATE_BOUND,
+    OBS_THETA1_BOUND,
+    FurutaBatch,
+)
+from furuta_gym.config import FurutaConfig
+
+__all__ = ["FurutaEnv", "action_space", "observation_space"]
+
+_RESET_OPTIONS = ("state",)
+
+
+def observation_space() -> spaces.Box:
+    """Box of ``[θ1, θ2, θ̇1, θ̇2, command]`` (rad, rad, rad/s, rad/s, -1..1), float32.
+
+    Bounds: |θ1| <= 1e4 rad, |θ2| <= π, rates <= 1e3 rad/s; observations are
+    clipped to them.
+    """
+    high = np.array(
+        [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0], dtype=np.float32
+    )
+    return spaces.Box(-high, high, dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    """Box(-1, 1, (1,), float32): the motor torque as a fraction of ``torque_limit``."""
+    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+def as_torque_fraction(action: Any) -> float:
+    """Validate one action and return it as a float (not yet clipped)."""
+    if type(action) is np.ndarray and action.shape == (1,):
+        u = float(action[0])
+    else:
+        a = np.asarray(action)
+        if a.shape != (1,):
+            raise ValueError(f"action must have shape (1,), got shape {a.shape}: {action!r}")
+        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
+            raise ValueError(f"action must be real, got dtype {a.dtype}")
+        u = float(a[0])
+    if not math.isfinite(u):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return u
+
+
+class FurutaEnv(gym.Env):
+    """The ECP Model 220 Furuta pendulum with magnetic navigation commands.
+
+    ## Description
+
+    The rotary inverted pendulum of Pujol-Vazquez et al. (2018): a motor turns
+    a load disk (angle θ1) that carries a pendulum (angle θ2, 0 upright).
+    Two coils beside the pendulum (the MDC device, section 5.1) pull it left
+    or right when a user presses SW1 or SW2. A controller that balances the
+    pendulum must then turn the disk, so the magnetic perturbation becomes a
+    navigation command. The nonlinear dynamics (eqs. 6-7, 7 corrected, see
+    :mod:`furuta_gym.dynamics`) are integrated by RK4 at 1 kHz; the agent acts
+    at 100 Hz.
+
+    * ``FurutaHold-v0`` (``task="hold"``): keep the pendulum upright from a
+      small random tilt; no commands.
+    * ``FurutaNav-v0`` (``task="nav"``): keep it upright while an operator
+      presses the switches to bring the disk to a target angle that only the
+      operator knows.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: motor torque T1 = action·torque_limit
+    (0.5 N·m by default). Out-of-range actions are clipped to [-1, 1]; an
+    action of another shape or a non-finite one raises ValueError.
+
+    ## Observation Space
+
+    ``Box((5,), float32)``, what the hardware measures:
+
+    | Num | Observation                            | Unit  |
+    |-----|----------------------------------------|-------|
+    | 0   | θ1, disk angle from the encoder        | rad   |
+    | 1   | θ2, pendulum angle from the encoder    | rad   |
+    | 2   | θ̇1 estimate (filtered difference)      | rad/s |
+    | 3   | θ̇2 estimate (filtered difference)      | rad/s |
+    | 4   | command c: -1 SW1, 0 none, +1 SW2      |       |
+
+    Encoders quantize to 16000 counts/rev; noise and delay are optional
+    (:mod:`furuta_gym.sensors`). ``privileged=True`` puts the true state in
+    0-3 instead. ``info["state"]`` always holds the true ``[θ1, θ̇1, θ2, θ̇2]``.
+
+    ## Rewards
+
+    Per step, on the true state and the applied torque:
+
+        r = 1 - (θ2/θ2_limit)² - 0.05·min(1, (θ̇1/10)²) - 0.05·(T1/torque_limit)²
+              - 0.5·min(1, ((θ1 - target)/(π/2))²)
+
+    The last term only applies when the command source has a target (the
+    operator of FurutaNav-v0). Weights and scales are ``reward_weights``
+    (:class:`furuta_gym.config.RewardWeights`).
+
+    ## Starting State
+
+    θ1 = θ̇1 = θ̇2 = 0 and θ2 ~ Uniform(-init_tilt, init_tilt), init_tilt =
+    0.05 rad. ``reset(options={"state": x0})`` starts from a given true state.
+
+    ## Episode End
+
+    * Termination: |θ2| > theta2_limit (0.35 rad, 20°), or a non-finite state
+      (``info["diverged"] = True``; the state is rolled back, no NaN is
+      returned).
+    * Truncation: by the registered ``max_episode_steps``: 1000 steps (10 s)
+      for FurutaHold-v0, 2000 (20 s) for FurutaNav-v0.
+
+    ## Arguments
+
+    ``gymnasium.make("FurutaNav-v0", **options)`` with the options of
+    :class:`furuta_gym.config.FurutaConfig`: ``params``, ``param_ranges``
+    (domain randomization, drawn at reset from ``np_random``), ``mdc``,
+    ``commands`` ("none", "pulses", "telegraph", "operator", "manual"),
+    ``command_options``, ``control_hz``, ``sim_dt``, ``torque_limit``,
+    ``torque_noise_std``, ``encoder_counts``, ``angle_noise_std``,
+    ``measurement_delay``, ``velocity_cutoff``, ``privileged``,
+    ``init_tilt``, ``theta2_limit``, ``reward_weights``, and ``render_mode``
+    ("rgb_array", "human"). Unknown options raise TypeError listing the
+    valid ones.
+
+    ## Info
+
+    ``state`` (true state), ``w`` (the magnets' equivalent tilt, rad),
+    ``pendulum_torque`` (the magnets' torque, N·m), ``command``, ``target``
+    (rad; None when the command source has no target), ``torque`` (applied T1, N·m), ``time`` (s)
+    and ``diverged``.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(self, task: str = "hold", render_mode: str | None = None, **options: Any):
+        self.config = FurutaConfig.from_options(task=task, **options)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"unknown render_mode={render_mode!r}; valid: {self.metadata['render_modes']}"
+            )
+        self.render_mode = render_mode
+        self.observation_space = observation_space()
+        self.action_space = action_space()
+        self._batch = FurutaBatch(self.config, 1)
+        # Views of the batch's only row, read every step.
+        self._obs, self._fs = self._batch.obs[0], self._batch.fs[0]
+        self._action = np.zeros(1)
+        self._renderer = None
+
+    # ------------------------------------------------------------------- api
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        state = None
+        if options:
+            unknown = sorted(set(options) - set(_RESET_OPTIONS))
+            if unknown:
+                raise ValueError(f"unknown reset options {unknown}; valid: {list(_RESET_OPTIONS)}")
+            if options.get("state") is not None:
+                state = np.asarray(options["state"], dtype=np.float64)
+                if state.shape != (4,) or not np.all(np.isfinite(state)):
+                    raise ValueError(
+                        f"options['state'] must be 4 finite numbers [θ1, θ̇1, θ2, θ̇2], got {state}"
+                    )
+        self._batch.reset_env(0, self.np_random, state)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs.copy(), self._batch.info(0)
+
+    def step(self, action: Any):
+        self._action[0] = as_torque_fraction(action)
+        batch = self._batch
+        if batch.step(self._action):
+            batch.refill_noise(0, self.np_random)
+        if self.render_mode == "human":
+            self.render()
+        f = self._fs.tolist()
+        return self._obs.copy(), f[F_REWARD], f[F_TERMINATED] > 0.0, False, batch.info(0, f)
+
+    # -------------------------------------------------------- outside inputs
+    def set_command(self, command: int) -> None:
+        """Press the switches from outside: -1 (SW1, left), 0, +1 (SW2, right).
+
+        Only with ``commands="manual"``; other sources own the switches.
+        """
+        if self.config.commands != "manual":
+            raise RuntimeError(f"set_command needs commands='manual', not {self.config.commands!r}")
+        if command not in (-1, 0, 1):
+            raise ValueError(f"command must be -1, 0 or +1, got {command!r}")
+        self._batch.set_command(0, float(command))
+
+    def nudge(self, torque: float) -> None:
+        """Apply ``torque`` (N·m) to the pendulum joint during the next step (an impulse)."""
+        if not math.isfinite(torque):
+            raise ValueError(f"torque must be finite, got {torque!r}")
+        self._batch.add_pendulum_torque(0, float(torque))
+
+    # ------------------------------------------------------------- rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from furuta_gym.render import FurutaRenderer
+
+            self._renderer = FurutaRenderer(self.render_mode, fps=self.metadata["render_fps"])
+        return self._renderer.draw_batch(self._batch, 0)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,264 @@
+"""A native Gymnasium vector environment: N Furuta plants stepped in one compiled call.
+
+``gymnasium.make_vec("FurutaNav-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+builds a :class:`FurutaVectorEnv`. Sub-environment ``i`` draws from its own
+generator, seeded with ``seed + i`` like :class:`gymnasium.vector.SyncVectorEnv`
+does, so with the same seeds and actions it returns exactly what N single
+``FurutaEnv`` (in a SyncVectorEnv) return, step for step.
+
+Autoreset
+---------
+``autoreset_mode`` is one of Gymnasium 1.x's :class:`~gymnasium.vector.AutoresetMode`:
+
+* ``NEXT_STEP`` (default, as SyncVectorEnv): the step after an episode ends
+  resets that sub-environment, ignores its action and returns its first
+  observation with reward 0 and terminated = truncated = False.
+* ``SAME_STEP``: a sub-environment that ends is reset in the same step; its
+  last observation and info are in ``info["final_obs"]`` and
+  ``info["final_info"]`` (masked with ``info["_final_obs"]``).
+* ``DISABLED``: no autoreset; call ``reset(options={"reset_mask": mask})``.
+
+Truncation happens after ``max_episode_steps`` (passed by ``make_vec`` from
+the registration), as the TimeLimit wrapper would.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from furuta_gym.batch import F_REWARD, F_TERMINATED, FurutaBatch
+from furuta_gym.config import FurutaConfig
+from furuta_gym.envs import action_space, observation_space
+
+__all__ = ["FurutaVectorEnv"]
+
+_INFO_KEYS = ("state", "w", "pendulum_torque", "command", "target", "torque", "time", "diverged")
+
+
+class FurutaVectorEnv(VectorEnv):
+    """``num_envs`` Furuta environments in one batch (see the module docstring).
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of sub-environments.
+    task : {"hold", "nav"}
+    max_episode_steps : int, optional
+        Truncate episodes after this many steps (None: never).
+    autoreset_mode : AutoresetMode or str
+        NEXT_STEP (default), SAME_STEP or DISABLED.
+    render_mode : {"rgb_array"}, optional
+        ``render()`` returns one frame per sub-environment.
+    **options
+        The options of :class:`furuta_gym.config.FurutaConfig`, shared by all
+        sub-environments.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        task: str = "hold",
+        *,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        self.config = FurutaConfig.from_options(task=task, **options)
+        self._batch = FurutaBatch(self.config, num_envs)
+        self.num_envs = self._batch.num_envs
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            valid = [m.value for m in AutoresetMode]
+            raise ValueError(f"unknown autoreset_mode={autoreset_mode!r}; valid: {valid}") from None
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
+            )
+        self.max_episode_steps = max_episode_steps
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"unknown render_mode={render_mode!r}; valid: ['rgb_array']")
+        self.render_mode = render_mode
+        self.metadata = {
+            "render_modes": ["rgb_array"],
+            "render_fps": 50,
+            "autoreset_mode": self.autoreset_mode,
+        }
+        self.single_observation_space = observation_space()
+        self.single_action_space = action_space()
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator] = []
+        self._actions = np.zeros(self.num_envs)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._renderers: list[Any] = []
+
+    # ------------------------------------------------------------------ seeding
+    def _seed(self, seed: int | list[int | None] | None) -> None:
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"reset(seed=...) needs {n} seeds, got {len(seeds)}")
+        if not self._rngs:
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        else:
+            for i, s in enumerate(seeds):
+                if s is not None:
+                    self._rngs[i] = seeding.np_random(s)[0]
+
+    @property
+    def np_randoms(self) -> tuple[np.random.Generator, ...]:
+        """Each sub-environment's generator."""
+        return tuple(self._rngs)
+
+    # ---------------------------------------------------------------------- api
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ):
+        """Reset all sub-environments, or those in ``options["reset_mask"]``.
+
+        ``options["state"]`` (num_envs, 4) sets the initial true states.
+        """
+        super().reset(seed=seed)
+        self._seed(seed)
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        states = options.pop("state", None)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; valid: reset_mask, state")
+        if mask is None:
+            mask = np.ones(self.num_envs, dtype=bool)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+                raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},)")
+        if states is not None:
+            states = np.asarray(states, dtype=np.float64)
+            if states.shape != (self.num_envs, 4) or not np.all(np.isfinite(states)):
+                raise ValueError(f"options['state'] must be finite with shape ({self.num_envs}, 4)")
+        for i in np.flatnonzero(mask):
+            self._batch.reset_env(i, self._rngs[i], None if states is None else states[i])
+        self._autoreset[mask] = False
+        return self._batch.obs.copy(), self._infos()
+
+    def step(self, actions: Any):
+        batch = self._batch
+        a = np.asarray(actions)
+        if a.shape != (self.num_envs, 1):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
+        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
+            raise ValueError(f"actions must be real, got dtype {a.dtype}")
+        self._actions[:] = a[:, 0]
+        if not np.all(np.isfinite(self._actions)):
+            raise ValueError("actions must be finite")
+
+        pending = self._autoreset
+        any_pending = self.autoreset_mode == AutoresetMode.NEXT_STEP and pending.any()
+        if self.autoreset_mode == AutoresetMode.DISABLED and pending.any():
+            raise RuntimeError(
+                "sub-environments "
+                f"{np.flatnonzero(pending).tolist()} have ended: reset them with "
+                "reset(options={'reset_mask': mask}) (autoreset_mode=DISABLED)"
+            )
+        if any_pending:
+            for i in np.flatnonzero(pending):
+                batch.reset_env(i, self._rngs[i])
+            batch.set_skip(pending)
+        if batch.step(self._actions):
+            for i in batch.envs_needing_noise():
+                batch.refill_noise(i, self._rngs[i])
+        if any_pending:
+            batch.set_skip(None)
+
+        obs = batch.obs.copy()
+        rewards = batch.fs[:, F_REWARD].copy()
+        terminated = batch.fs[:, F_TERMINATED] > 0.0
+        if self.max_episode_steps is not None:
+            truncated = batch.steps >= self.max_episode_steps
+        else:
+            truncated = np.zeros(self.num_envs, dtype=bool)
+        if any_pending:
+            rewards[pending] = 0.0
+            terminated[pending] = False
+            truncated[pending] = False
+        done = terminated | truncated
+
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            ended = np.flatnonzero(done)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in ended:
+                final_obs[i] = obs[i].copy()
+            final_info = self._infos(mask=done)
+            for i in ended:
+                batch.reset_env(i, self._rngs[i])
+            obs[ended] = batch.obs[ended]
+            infos = self._infos()
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            infos["final_info"], infos["_final_info"] = final_info, done.copy()
+        else:
+            infos = self._infos()
+        self._autoreset = done
+        return obs, rewards, terminated, truncated, infos
+
+    def _infos(self, mask: np.ndarray | None = None) -> dict[str, Any]:
+        b = self._batch
+        values = (
+            b.x.copy(),
+            b.w.copy(),
+            b.pendulum_torque.copy(),
+            b.command.copy(),
+            b.target.copy(),
+            b.torque.copy(),
+            b.time.copy(),
+            b.diverged,
+        )
+        present = np.ones(self.num_envs, dtype=bool) if mask is None else mask
+        infos: dict[str, Any] = {}
+        for key, value in zip(_INFO_KEYS, values, strict=True):
+            infos[key] = value
+            infos["_" + key] = present.copy()
+        # Sub-environments whose command source has no target: NaN, masked out.
+        infos["_target"] &= ~np.isnan(infos["target"])
+        return infos
+
+    # --------------------------------------------------------------- outside
+    def set_command(self, commands: Any) -> None:
+        """Set every sub-environment's switches (commands="manual"): array of -1/0/+1."""
+        if self.config.commands != "manual":
+            raise RuntimeError(f"set_command needs commands='manual', not {self.config.commands!r}")
+        c = np.asarray(commands, dtype=np.float64)
+        if c.shape != (self.num_envs,) or not np.all(np.isin(c, (-1.0, 0.0, 1.0))):
+            raise ValueError(f"commands must be -1, 0 or +1 with shape ({self.num_envs},)")
+        self._batch.set_command(slice(None), c)
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        from furuta_gym.render import FurutaRenderer
+
+        while len(self._renderers) < self.num_envs:
+            self._renderers.append(FurutaRenderer("rgb_array", fps=50))
+        return tuple(r.draw_batch(self._batch, i) for i, r in enumerate(self._renderers))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for r in self._renderers:
+            r.close()
+        self._renderers = []
