@@ -160,6 +160,15 @@ class FurutaEnv(gym.Env):
         self._action = np.zeros(1)
         self._renderer = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # pygame surfaces do not pickle
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._obs, self._fs = self._batch.obs[0], self._batch.fs[0]  # views, again
+
     # ------------------------------------------------------------------- api
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)

@@ -137,8 +137,8 @@ class FurutaVectorEnv(VectorEnv):
 
         ``options["state"]`` (num_envs, 4) sets the initial true states.
         """
-        super().reset(seed=seed)
         self._seed(seed)
+        super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         states = options.pop("state", None)

@@ -10,7 +10,9 @@ from furuta_gym.params import FurutaParams, fit_to_published
 
 def max_rel_error(params: FurutaParams) -> float:
     worst = 0.0
-    for model, published in zip(reduced_model(params), (PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2)):
+    for model, published in zip(
+        reduced_model(params), (PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2), strict=False
+    ):
         nz = published != 0.0
         assert np.all(model[~nz] == 0.0)
         worst = max(worst, float(np.max(np.abs(model[nz] / published[nz] - 1.0))))
