@@ -7,6 +7,8 @@ import pytest
 from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2, reduced_model
 from furuta_gym.params import FurutaParams, fit_to_published
 
+PUBLISHED = (PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2)
+
 
 def max_rel_error(params: FurutaParams) -> float:
     worst = 0.0
