@@ -93,7 +93,7 @@ class FurutaConfig:
         RK4 substep [s], 1 ms by default; 1/control_hz must be a whole
         number of substeps.
     torque_limit : float
-        Motor torque at action ±1 [N·m].
+        Motor torque at action ±1 [N·m] (0.2 by default).
     torque_noise_std : float
         Std of Gaussian noise added to the motor torque [N·m], held per step.
     encoder_counts : int
@@ -122,7 +122,7 @@ class FurutaConfig:
     command_options: Any = None
     control_hz: float = 100.0
     sim_dt: float = 1e-3
-    torque_limit: float = 0.5
+    torque_limit: float = 0.2
     torque_noise_std: float = 0.0
     encoder_counts: int = 16000
     angle_noise_std: Any = 0.0

@@ -79,8 +79,10 @@ class FurutaEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (1,), float32)``: motor torque T1 = action·torque_limit
-    (0.5 N·m by default). Out-of-range actions are clipped to [-1, 1]; an
-    action of another shape or a non-finite one raises ValueError.
+    (0.2 N·m by default; the paper does not state the ECP amplifier's limit,
+    and the paper's controller needs under 0.07 N·m from the largest initial
+    tilt). Out-of-range actions are clipped to [-1, 1]; an action of another
+    shape or a non-finite one raises ValueError.
 
     ## Observation Space
 

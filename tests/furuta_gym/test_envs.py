@@ -139,12 +139,12 @@ def test_out_of_range_actions_are_clipped():
         env.reset(seed=0)
         _, _, _, _, info = env.step(np.array([a], dtype=np.float32))
         results.append(info)
-    assert results[0]["torque"] == results[1]["torque"] == 0.5
+    assert results[0]["torque"] == results[1]["torque"] == 0.2
     np.testing.assert_array_equal(results[0]["state"], results[1]["state"])
     env = gym.make("FurutaHold-v0")
     env.reset(seed=0)
     _, _, _, _, info = env.step([-3.0])  # plain lists are accepted
-    assert info["torque"] == -0.5
+    assert info["torque"] == -0.2
 
 
 def test_unknown_options_raise_type_error_listing_the_valid_ones():
@@ -225,7 +225,7 @@ def test_reward_follows_the_documented_formula():
         - 0.05 * 0.4**2
         - 0.5 * min(1.0, ((th1 - info["target"]) / (math.pi / 2)) ** 2)
     )
-    assert info["torque"] == pytest.approx(0.2)
+    assert info["torque"] == pytest.approx(0.4 * 0.2)
     assert reward == pytest.approx(expected, rel=1e-6)
 
 

@@ -1,0 +1,267 @@
+"""Classical controllers as policies, with the interface of Stable-Baselines3 models.
+
+Every controller reads the environment's observation vector, the very one
+the learned agents get::
+
+    obs = [θ1, θ2, θ̇1, θ̇2, c]   (encoder angles, filtered velocity estimates, command)
+
+and returns the environment's normalized action ``T1 / torque_limit``,
+clipped to [-1, 1], under the same torque limit. ``predict`` accepts one
+observation of shape (5,) or a batch (N, 5), like an SB3 model::
+
+    action, state = controller.predict(obs, state=None, episode_start=None, deterministic=True)
+
+Controllers with a memory (the compensator of (16)) keep it per batch row;
+``reset()`` clears all rows and ``episode_start`` (a bool per row, as SB3's
+vectorized evaluation passes it) clears the rows whose episode just began. A
+row is also initialized on its first call.
+
+Controllers
+-----------
+* :class:`HInfObserverController`: the paper's controller (16), the gain of
+  (15) on the first-order compensators ṗi = -10 pi + 5 θi, scaled by 0.3.
+* :class:`HInfStateFeedback`: (15), ``u = K [θ̇1, θ2, θ̇2]`` on the env's
+  velocity estimates, for any gain K.
+* :class:`LQRController`: the LQR gain of the reduced model (10).
+* :class:`ZeroController`: no torque.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from baselines.paper import PAPER_COMPENSATOR_A, PAPER_COMPENSATOR_B, PAPER_K, PAPER_SCALE
+
+__all__ = [
+    "Controller",
+    "HInfObserverController",
+    "HInfStateFeedback",
+    "LQRController",
+    "ZeroController",
+    "control_settings",
+]
+
+OBS_SIZE = 5
+
+
+def control_settings(env: Any) -> tuple[float, float]:
+    """(control period s, torque limit N·m) of a Furuta env, vector env or wrapper."""
+    config = getattr(getattr(env, "unwrapped", env), "config", None)
+    if config is None:
+        raise TypeError(f"{env!r} is not a Furuta environment (it has no .config)")
+    return config.dt, config.torque_limit
+
+
+class Controller:
+    """Base class: SB3-style ``predict`` on Furuta observations.
+
+    Parameters
+    ----------
+    torque_limit : float
+        Torque at action ±1, N·m (the env's ``torque_limit``).
+    dt : float
+        Control period, s (the env's ``1 / control_hz``).
+    """
+
+    name = "controller"
+
+    def __init__(self, *, torque_limit: float = 0.2, dt: float = 0.01) -> None:
+        for label, value in (("torque_limit", torque_limit), ("dt", dt)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{label} must be a positive number, got {value!r}")
+        self.torque_limit = float(torque_limit)
+        self.dt = float(dt)
+        self._started = np.zeros(0, dtype=bool)
+
+    @classmethod
+    def for_env(cls, env: Any, **kwargs: Any) -> Controller:
+        """Build with the control period and torque limit of ``env``."""
+        dt, limit = control_settings(env)
+        return cls(torque_limit=limit, dt=dt, **kwargs)
+
+    def reset(self) -> None:
+        """Forget every row's memory (call at the start of new episodes)."""
+        self._started = np.zeros(0, dtype=bool)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """Normalized actions for one observation (5,) or a batch (N, 5).
+
+        Returns ``(action, None)`` with action of shape (1,) or (N, 1), float32.
+        """
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None, :]
+        if obs.ndim != 2 or obs.shape[1] != OBS_SIZE:
+            raise ValueError(
+                f"observation must have shape ({OBS_SIZE},) or (N, {OBS_SIZE}), got {obs.shape}"
+            )
+        if not np.all(np.isfinite(obs)):
+            raise ValueError("observation must be finite")
+        n = obs.shape[0]
+        if self._started.shape != (n,):
+            self._started = np.zeros(n, dtype=bool)
+        if episode_start is not None:
+            starts = np.asarray(episode_start, dtype=bool).reshape(-1)
+            if starts.shape != (n,):
+                raise ValueError(f"episode_start must have {n} entries, got {starts.shape}")
+            self._started &= ~starts
+        fresh = ~self._started
+        if fresh.any():
+            self._start_rows(obs, fresh)
+            self._started[:] = True
+        torque = self._torque(obs)
+        action = np.clip(torque / self.torque_limit, -1.0, 1.0).astype(np.float32)[:, None]
+        return (action[0] if single else action), None
+
+    def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
+        """Initialize the memory of ``rows`` from their first observation."""
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        """Motor torque T1 (N·m) per row; advances the memory by one control period."""
+        raise NotImplementedError
+
+
+class HInfObserverController(Controller):
+    """The paper's controller (16), the H∞ gain (15) with velocity compensators.
+
+    ``u = s · (K1 ṗ1 + K2 θ2 + K3 ṗ2)``, ``ṗi = a pi + b θi`` (a = -10, b = 5 1/s),
+    s = 0.3, on the measured angles θ1, θ2 only (obs[0], obs[1]). Below
+    10 rad/s, ṗi ≈ 0.5·θ̇i: a low-passed half-velocity.
+
+    The compensator is discretized exactly at the control period Δt for an
+    angle held over the period (zero-order hold)::
+
+        ṗ_k = a p_k + b θ_k,      p_{k+1} = e^{aΔt} p_k + (e^{aΔt} - 1)/a · b θ_k
+
+    and starts at rest, ``p = -(b/a) θ`` (ṗ = 0), on an episode's first
+    observation.
+
+    Parameters
+    ----------
+    K : array_like, shape (3,) or (1, 3)
+        Gain on ``[ṗ1, θ2, ṗ2]``, N·m per rad/s, rad, rad/s (default (15)).
+    scale : float
+        The factor s (default 0.3).
+    a, b : float
+        Compensator constants, 1/s (default -10 and 5).
+    """
+
+    name = "hinf"
+
+    def __init__(
+        self,
+        K: Any = PAPER_K,
+        *,
+        scale: float = PAPER_SCALE,
+        a: float = PAPER_COMPENSATOR_A,
+        b: float = PAPER_COMPENSATOR_B,
+        torque_limit: float = 0.2,
+        dt: float = 0.01,
+    ) -> None:
+        super().__init__(torque_limit=torque_limit, dt=dt)
+        self.K = _gain(K)
+        for label, value in (("scale", scale), ("a", a), ("b", b)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"{label} must be a finite number, got {value!r}")
+        if a >= 0:
+            raise ValueError(f"the compensator pole a must be negative (1/s), got {a!r}")
+        self.scale, self.a, self.b = float(scale), float(a), float(b)
+        self._phi = math.exp(a * self.dt)
+        self._gamma = (self._phi - 1.0) / a * b
+        self.p = np.zeros((0, 2))
+
+    def reset(self) -> None:
+        super().reset()
+        self.p = np.zeros((0, 2))
+
+    def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
+        if self.p.shape[0] != obs.shape[0]:
+            self.p = np.zeros((obs.shape[0], 2))
+        self.p[rows] = -(self.b / self.a) * obs[rows, :2]
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        theta = obs[:, :2]
+        p_dot = self.a * self.p + self.b * theta
+        self.p = self._phi * self.p + self._gamma * theta
+        K1, K2, K3 = self.K
+        return self.scale * (K1 * p_dot[:, 0] + K2 * theta[:, 1] + K3 * p_dot[:, 1])
+
+
+class HInfStateFeedback(Controller):
+    """State feedback (15), ``u = K [θ̇1, θ2, θ̇2]``, on the env's velocity estimates.
+
+    Parameters
+    ----------
+    K : array_like, shape (3,) or (1, 3)
+        Gain, N·m per (rad/s, rad, rad/s); default the paper's (15). Any
+        synthesized gain (``baselines.hinf.synthesize(...).K``) fits.
+    """
+
+    name = "hinf-ideal"
+
+    def __init__(self, K: Any = PAPER_K, *, torque_limit: float = 0.2, dt: float = 0.01):
+        super().__init__(torque_limit=torque_limit, dt=dt)
+        self.K = _gain(K)
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        K1, K2, K3 = self.K
+        return K1 * obs[:, 2] + K2 * obs[:, 1] + K3 * obs[:, 3]
+
+
+class LQRController(HInfStateFeedback):
+    """LQR state feedback on the reduced model (10), on the env's velocity estimates.
+
+    Parameters
+    ----------
+    A, B2 : array_like, optional
+        The design model; default the published matrices of section 5.2.
+    Q, R : array_like, optional
+        Weights; default ``baselines.lqr.lqr_gain``'s (the zᵀz of eq. 11).
+    """
+
+    name = "lqr"
+
+    def __init__(
+        self,
+        A: Any = None,
+        B2: Any = None,
+        Q: Any = None,
+        R: Any = None,
+        *,
+        torque_limit: float = 0.2,
+        dt: float = 0.01,
+    ) -> None:
+        from baselines.lqr import lqr_gain
+        from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B2
+
+        A = PUBLISHED_A if A is None else A
+        B2 = PUBLISHED_B2 if B2 is None else B2
+        super().__init__(lqr_gain(A, B2, Q, R), torque_limit=torque_limit, dt=dt)
+
+
+class ZeroController(Controller):
+    """No torque at all (the open-loop reference)."""
+
+    name = "zero"
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        return np.zeros(obs.shape[0])
+
+
+def _gain(K: Any) -> np.ndarray:
+    k = np.asarray(K, dtype=np.float64)
+    if k.shape not in ((3,), (1, 3)):
+        raise ValueError(f"K must have shape (3,) or (1, 3) for [θ̇1, θ2, θ̇2], got {k.shape}")
+    if not np.all(np.isfinite(k)):
+        raise ValueError("K must be finite")
+    return k.reshape(3).copy()
