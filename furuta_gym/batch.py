@@ -48,7 +48,14 @@ from furuta_gym.config import FurutaConfig
 from furuta_gym.dynamics import coefficients, rk4_step
 from furuta_gym.sensors import quantize
 
-__all__ = ["NOISE_TAPE", "OBS_RATE_BOUND", "OBS_SIZE", "OBS_THETA1_BOUND", "FurutaBatch"]
+__all__ = [
+    "INFO_KEYS",
+    "NOISE_TAPE",
+    "OBS_RATE_BOUND",
+    "OBS_SIZE",
+    "OBS_THETA1_BOUND",
+    "FurutaBatch",
+]
 
 OBS_SIZE = 5  # [θ1, θ2, θ̇1, θ̇2, command]
 OBS_THETA1_BOUND = 1.0e4  # rad (1600 turns)
@@ -308,6 +315,23 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
     return exhausted
 
 
+def _info_dict(state: np.ndarray, f: list[float]) -> dict:
+    return {
+        "state": state,
+        "w": f[F_W],
+        "pendulum_torque": f[F_TMAG],
+        "command": f[F_CMD],
+        "target": f[F_TARGET] if f[F_TARGET] == f[F_TARGET] else None,
+        "torque": f[F_T1],
+        "time": f[F_TIME],
+        "diverged": f[F_DIVERGED] > 0.0,
+    }
+
+
+#: Keys of the info dicts.
+INFO_KEYS = ("state", "w", "pendulum_torque", "command", "target", "torque", "time", "diverged")
+
+
 class FurutaBatch:
     """State of ``num_envs`` plants under one :class:`FurutaConfig`, and its kernels.
 
@@ -505,18 +529,15 @@ class FurutaBatch:
 
         ``f`` is ``fs[i].tolist()`` if the caller already has it.
         """
-        if f is None:
-            f = self.fs[i].tolist()
-        return {
-            "state": self.x[i].copy(),
-            "w": f[F_W],
-            "pendulum_torque": f[F_TMAG],
-            "command": f[F_CMD],
-            "target": f[F_TARGET] if f[F_TARGET] == f[F_TARGET] else None,
-            "torque": f[F_T1],
-            "time": f[F_TIME],
-            "diverged": f[F_DIVERGED] > 0.0,
-        }
+        return _info_dict(self.x[i].copy(), self.fs[i].tolist() if f is None else f)
+
+    def infos(self, rows: np.ndarray | None = None) -> list[dict]:
+        """The info dicts of all envs (or of ``rows``), as :meth:`info` makes them."""
+        if rows is None:
+            states, fs = self.x.copy(), self.fs.tolist()
+        else:
+            states, fs = self.x[rows], self.fs[rows].tolist()
+        return [_info_dict(s, f) for s, f in zip(states, fs, strict=True)]
 
     def set_command(self, i: int | slice, command: float | np.ndarray) -> None:
         """Set the switches of env(s) ``i`` from outside (for commands="manual")."""

@@ -31,13 +31,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from furuta_gym.batch import F_REWARD, F_TERMINATED, FurutaBatch
+from furuta_gym.batch import F_REWARD, F_TERMINATED, INFO_KEYS, FurutaBatch
 from furuta_gym.config import FurutaConfig
 from furuta_gym.envs import action_space, observation_space
 
 __all__ = ["FurutaVectorEnv"]
-
-_INFO_KEYS = ("state", "w", "pendulum_torque", "command", "target", "torque", "time", "diverged")
 
 
 class FurutaVectorEnv(VectorEnv):
@@ -160,6 +158,30 @@ class FurutaVectorEnv(VectorEnv):
         return self._batch.obs.copy(), self._infos()
 
     def step(self, actions: Any):
+        obs, rewards, terminated, truncated, final = self.advance(actions)
+        infos = self._infos()
+        if final is not None:
+            ended, final_obs, final_infos = final
+            done = np.zeros(self.num_envs, dtype=bool)
+            done[ended] = True
+            obs_column = np.full(self.num_envs, None, dtype=object)
+            for i, o in zip(ended, final_obs, strict=True):
+                obs_column[i] = o
+            infos["final_obs"], infos["_final_obs"] = obs_column, done
+            infos["final_info"], infos["_final_info"] = (
+                _stack(final_infos, ended, self.num_envs),
+                done,
+            )
+        return obs, rewards, terminated, truncated, infos
+
+    def advance(self, actions: Any):
+        """Step without building the info dict (for fast adapters such as the SB3 VecEnv).
+
+        Returns ``(obs, rewards, terminated, truncated, final)``. With SAME_STEP
+        autoreset, ``final`` is ``(ended, final_obs, final_infos)`` for the
+        sub-environments that ended and were reset (indices, their last
+        observations, their last per-env info dicts), else None.
+        """
         batch = self._batch
         a = np.asarray(actions)
         if a.shape != (self.num_envs, 1):
@@ -201,24 +223,17 @@ class FurutaVectorEnv(VectorEnv):
             truncated[pending] = False
         done = terminated | truncated
 
+        final = None
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             ended = np.flatnonzero(done)
-            final_obs = np.full(self.num_envs, None, dtype=object)
-            for i in ended:
-                final_obs[i] = obs[i].copy()
-            final_info = self._infos(mask=done)
+            final = (ended, obs[ended], batch.infos(ended))
             for i in ended:
                 batch.reset_env(i, self._rngs[i])
             obs[ended] = batch.obs[ended]
-            infos = self._infos()
-            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
-            infos["final_info"], infos["_final_info"] = final_info, done.copy()
-        else:
-            infos = self._infos()
         self._autoreset = done
-        return obs, rewards, terminated, truncated, infos
+        return obs, rewards, terminated, truncated, final
 
-    def _infos(self, mask: np.ndarray | None = None) -> dict[str, Any]:
+    def _infos(self) -> dict[str, Any]:
         b = self._batch
         values = (
             b.x.copy(),
@@ -230,9 +245,9 @@ class FurutaVectorEnv(VectorEnv):
             b.time.copy(),
             b.diverged,
         )
-        present = np.ones(self.num_envs, dtype=bool) if mask is None else mask
+        present = np.ones(self.num_envs, dtype=bool)
         infos: dict[str, Any] = {}
-        for key, value in zip(_INFO_KEYS, values, strict=True):
+        for key, value in zip(INFO_KEYS, values, strict=True):
             infos[key] = value
             infos["_" + key] = present.copy()
         # Sub-environments whose command source has no target: NaN, masked out.
@@ -262,3 +277,20 @@ class FurutaVectorEnv(VectorEnv):
         for r in self._renderers:
             r.close()
         self._renderers = []
+
+
+def _stack(infos: list[dict[str, Any]], rows: np.ndarray, n: int) -> dict[str, Any]:
+    """Per-env info dicts of ``rows`` as a vector info (arrays of length n with masks)."""
+    out: dict[str, Any] = {}
+    for key in INFO_KEYS:
+        if key == "state":
+            column = np.zeros((n, 4))
+        else:
+            column = np.zeros(n, dtype=bool if key == "diverged" else np.float64)
+        mask = np.zeros(n, dtype=bool)
+        for i, info in zip(rows, infos, strict=True):
+            value = info[key]
+            column[i] = np.nan if value is None else value
+            mask[i] = value is not None
+        out[key], out["_" + key] = column, mask
+    return out
