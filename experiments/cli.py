@@ -1,0 +1,63 @@
+"""The ``furuta`` command line: one entry point for every package of the project.
+
+Each subcommand lives in its own module of :mod:`experiments`, with a
+``HELP`` line, ``add_arguments(parser)`` and ``run(args) -> int``; heavy
+imports happen inside ``run``. Usage errors exit with status 2 (argparse's
+convention), failures of the work itself with 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+__all__ = ["COMMANDS", "UsageError", "main"]
+
+#: subcommand -> module that implements it
+COMMANDS = {
+    "rollout": "experiments.cli_rollout",
+}
+
+
+class UsageError(Exception):
+    """A bad argument found after parsing (exit status 2)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="furuta",
+        description=(
+            "furuta-gym: the Furuta pendulum with magnetic navigation commands "
+            "(Pujol-Vazquez et al., 2018), its H∞-LMI baseline and learned agents."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(
+            name,
+            help=module.HELP,
+            description=module.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._module.run(args) or 0)
+    except UsageError as exc:
+        parser.exit(2, f"furuta {args.command}: error: {exc}\n")
+    except KeyboardInterrupt:
+        print(f"furuta {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

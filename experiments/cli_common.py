@@ -1,0 +1,60 @@
+"""Argument helpers shared by the ``furuta`` subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import ast
+from typing import Any
+
+__all__ = ["add_env_arguments", "make_env", "parse_env_kwargs"]
+
+
+def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
+    """``["key=value", ...]`` -> dict; values are Python literals (numbers, tuples, dicts...)
+    or else plain strings. Raises UsageError on an item without ``=``."""
+    from experiments.cli import UsageError
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--env-kwargs expects key=value, got {item!r}")
+        try:
+            value = ast.literal_eval(raw)
+        except (ValueError, SyntaxError):
+            value = raw
+        out[key.strip()] = value
+    return out
+
+
+def add_env_arguments(parser: argparse.ArgumentParser, default_env: str = "FurutaNav-v0") -> None:
+    """--env and --env-kwargs."""
+    import furuta_gym
+
+    parser.add_argument(
+        "--env",
+        default=default_env,
+        choices=list(furuta_gym.ENV_IDS),
+        help=f"environment id (default {default_env})",
+    )
+    parser.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        metavar="KEY=VALUE",
+        default=[],
+        help="environment options (furuta_gym.FurutaConfig fields), e.g. commands=pulses "
+        "angle_noise_std=1e-3 'param_ranges={\"m_w\": (0.015, 0.021)}'",
+    )
+
+
+def make_env(env_id: str, env_kwargs: dict[str, Any], **extra: Any):
+    """gymnasium.make with option errors turned into usage errors (exit 2)."""
+    import gymnasium as gym
+
+    import furuta_gym  # noqa: F401  (registers the envs)
+    from experiments.cli import UsageError
+
+    try:
+        return gym.make(env_id, **env_kwargs, **extra)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(str(exc)) from None

@@ -1,0 +1,47 @@
+"""Policies by name: the classical baselines, or a trained run's directory.
+
+Every policy has the same interface (``predict``/``reset``, see
+:mod:`baselines.controllers`) and is built for a given env, so it uses that
+env's control period and torque limit: every controller, classical or
+learned, sees the same observation, control rate, torque limit, noise and
+seeds.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from baselines.controllers import (
+    HInfObserverController,
+    HInfStateFeedback,
+    LQRController,
+    ZeroController,
+)
+
+__all__ = ["BASELINES", "make_policy"]
+
+#: name -> (class, description)
+BASELINES: dict[str, tuple[type, str]] = {
+    "hinf": (HInfObserverController, "the paper's H∞ controller with compensators, eq. (16)"),
+    "hinf-ideal": (HInfStateFeedback, "the H∞ state feedback (15) on the env's velocity estimates"),
+    "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),
+    "zero": (ZeroController, "no torque"),
+}
+
+
+def make_policy(name: str, env: Any) -> Any:
+    """The policy called ``name`` (a baseline, or a trained run's directory) for ``env``.
+
+    Raises ValueError naming the valid baselines when ``name`` is neither.
+    """
+    if name in BASELINES:
+        return BASELINES[name][0].for_env(env)
+    path = Path(name)
+    if path.exists():
+        from agents import load_policy
+
+        return load_policy(path)
+    raise ValueError(
+        f"unknown policy {name!r}: not a baseline ({', '.join(BASELINES)}) nor an existing run"
+    )
