@@ -18,6 +18,7 @@ __all__ = ["COMMANDS", "UsageError", "main"]
 #: subcommand -> module that implements it
 COMMANDS = {
     "rollout": "experiments.cli_rollout",
+    "design": "experiments.cli_design",
 }
 
 

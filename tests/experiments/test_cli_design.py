@@ -1,0 +1,48 @@
+import json
+
+import pytest
+
+from experiments.cli import main
+
+
+def test_design_minimizes_and_certifies(capsys):
+    assert main(["design"]) == 0
+    out = capsys.readouterr().out
+    assert "K = [0.12" in out and "γ certified  = 4.16" in out
+    assert "paper's K (15) on this model: ‖T_zω‖∞ = 2.90" in out
+
+
+def test_design_writes_json(tmp_path):
+    path = tmp_path / "gain.json"
+    assert main(["design", "--params", "table2", "--gamma", "4.9139", "--out", str(path)]) == 0
+    data = json.loads(path.read_text())
+    assert data["gamma"] == pytest.approx(4.9139) and data["hinf_norm"] <= 4.9139
+    assert len(data["K"][0]) == 3 and data["provenance"]["versions"]["cvxpy"]
+
+
+def test_design_brl_backs_off_by_default(capsys):
+    assert main(["design", "--lmi", "brl"]) == 0
+    assert "γ minimized  = 1.15" in capsys.readouterr().out
+
+
+def test_infeasible_gamma_exits_1_naming_the_status(capsys):
+    assert main(["design", "--gamma", "0.5"]) == 1
+    assert "'infeasible'" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["design", "--gamma", "-1"],
+        ["design", "--gamma", "nan"],
+        ["design", "--params", "table3"],
+        ["design", "--lmi", "riccati"],
+        ["design", "--gamma", "5", "--backoff", "0.1"],
+        ["design", "--gamma", "abc"],
+    ],
+)
+def test_bad_arguments_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "error" in capsys.readouterr().err
