@@ -45,6 +45,22 @@ minimized γ ≈ 4.16 for (13) against an infimum ≈ 1.14 for the BRL (see
 :func:`optimal_state_feedback_gamma`), while the true closed-loop norm of the (13)-optimal
 gain is ≈ 2.14.
 
+The paper's numbers
+-------------------
+On the published matrices, with the paper's C1 and D12 (``furuta design``):
+
+* LMI (13) is feasible at the published γ = 4.9139 (K = [0.0838, 1.7979, 0.3177]).
+* The minimized γ is 4.1608, with K = [0.1202, 2.4531, 0.4280] (closed-loop
+  ‖T_zω‖∞ = 2.139, poles -38.6, -5.37 ± 1.38j).
+* The paper's K = [0.1627, 4.5475, 0.7761] is stabilizing (poles -97.5, -5.95,
+  -2.79) with an independently measured ‖T_zω‖∞ = 2.9025 ≤ 4.9139; the
+  smallest γ that (13) proves for it is 4.448.
+
+The solution of an LMI is not unique: the solver returns one point of a
+convex set, and any feasible (Y, V, N) gives a valid gain. The paper's K came
+from Matlab's LMI toolbox with unstated settings, so it is not expected digit
+for digit; what is reproduced is the claim (a certified gain at γ ≤ 4.9139).
+
 General D12
 -----------
 Rows 4-5 of (13) stand for the performance output through its Gram matrix only. For a general
