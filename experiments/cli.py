@@ -19,6 +19,7 @@ __all__ = ["COMMANDS", "UsageError", "main"]
 COMMANDS = {
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
+    "play": "experiments.cli_play",
 }
 
 

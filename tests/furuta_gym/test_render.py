@@ -1,0 +1,148 @@
+"""The picture of furuta_gym.render: where things are drawn, the traces, the window's pacing."""
+
+import math
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import furuta_gym  # noqa: F401
+from furuta_gym.render import (
+    COIL_OFF,
+    COIL_ON,
+    INK,
+    PENDULUM,
+    TARGET,
+    W_HAT1,
+    W_HAT3,
+    FurutaRenderer,
+    Geometry,
+    Sample,
+    nice_limits,
+)
+
+
+def px(frame, xy):
+    return tuple(int(v) for v in frame[round(xy[1]), round(xy[0])])
+
+
+def sample(t=0.0, theta1=0.0, theta2=0.0, command=0.0, **kw):
+    left, right = float(command < 0), float(command > 0)
+    return Sample(t, theta1, theta2, kw.pop("torque", 0.0), 0.2, left, right, command, **kw)
+
+
+@pytest.mark.parametrize(
+    ("theta1", "theta2", "command"), [(0.7, 0.4, 1.0), (-2.0, -0.4, -1.0), (3.0, 0.05, 1.0)]
+)
+def test_coils_disk_pendulum_and_gauge_are_drawn_where_the_state_says(theta1, theta2, command):
+    r = FurutaRenderer("rgb_array")
+    r.record(sample(1.0, theta1, theta2, command, target=-1.0))
+    frame = r.render()
+    g = r.geometry
+    on, off = g.coil_center(int(command)), g.coil_center(-int(command))
+    assert max(abs(a - b) for a, b in zip(px(frame, on), COIL_ON, strict=True)) < 5
+    assert max(abs(a - b) for a, b in zip(px(frame, off), COIL_OFF, strict=True)) < 5
+    assert px(frame, g.arm_tip(theta1)) == PENDULUM
+    assert px(frame, g.arm_tip(theta1 + math.pi / 2)) != PENDULUM
+    x, y = g.pendulum_tip(theta2)
+    p0, p1 = g.pivot
+    assert px(frame, (p0 + 0.7 * (x - p0), p1 + 0.7 * (y - p1))) == PENDULUM
+    x, y = g.pendulum_tip(-theta2)
+    assert px(frame, (p0 + 0.7 * (x - p0), p1 + 0.7 * (y - p1))) != PENDULUM
+    assert px(frame, (g.gauge_x(theta2), g.gauge_y)) == PENDULUM  # clamped at ±5°
+    cx, cy = g.disk_center
+    rim = g.disk_radius + 5
+    assert px(frame, (cx + rim * math.sin(-1.0), cy - rim * math.cos(-1.0))) == TARGET
+
+
+def test_draw_keeps_its_signature_and_returns_the_frame():
+    r = FurutaRenderer("rgb_array")
+    frame = r.draw(np.array([0.0, 0.0, 0.1, 0.0]), 0.0, 1.0, torque_fraction=0.5, time=0.2)
+    assert frame.shape == (400, 640, 3) and frame.dtype == np.uint8
+    assert np.array_equal(frame, r.frame())
+    assert r.png_bytes()[:4] == b"\x89PNG"
+
+
+def _ink_rows(frame, rect, colour, columns):
+    """Mean row of the pixels of ``colour`` in a band of columns of a trace panel."""
+    x, y, _, h = rect
+    band = frame[y : y + h, x + columns[0] : x + columns[1]]
+    rows = np.nonzero((band == colour).all(axis=2))[0]
+    return rows.mean() if rows.size else math.nan
+
+
+def test_traces_scroll_show_the_observer_only_when_given_and_clear_on_reset():
+    r = FurutaRenderer("rgb_array", span=5.0)
+    g = r.geometry
+    for k in range(800):  # 8 s at 100 Hz: θ1 ramps up, w steps up at 6 s
+        t = k / 100
+        w = 5e-3 if t >= 6 else 0.0
+        r.record(sample(t, theta1=t / 4, w=w))
+    frame = r.render()
+    theta1_panel, w_panel = g.traces[0], g.traces[3]
+    early = _ink_rows(frame, theta1_panel, INK, (100, 140))  # right of the title
+    late = _ink_rows(frame, theta1_panel, INK, (250, 300))
+    assert late < early - 10  # the rising disk angle rises to the right (19 px here)
+    assert r._n <= 1024 and (r._hist[: r._n, 0] >= 8 - 5 - 0.02).sum() >= 500
+    assert math.isnan(_ink_rows(frame, w_panel, W_HAT1, (0, 314)))  # no ŵ given: none drawn
+    r.record(sample(8.0, theta1=2.0, w=5e-3, w_hat1=4e-3, w_hat3=6e-3))
+    frame = r.render()
+    assert not math.isnan(_ink_rows(frame, w_panel, W_HAT1, (280, 314)))
+    assert not math.isnan(_ink_rows(frame, w_panel, W_HAT3, (280, 314)))
+    r.record(sample(0.0))  # a reset: time goes back
+    assert r._n == 1
+
+
+@pytest.mark.parametrize(
+    ("lo", "hi", "floor", "expected"),
+    [(0.0, 0.0, 1.0, (-0.5, 0.5)), (-0.3, 0.7, 0.5, (-0.5, 1.0)), (3.0, 47.0, 10.0, (0, 50))],
+)
+def test_nice_limits(lo, hi, floor, expected):
+    a, b = nice_limits(lo, hi, floor)
+    assert a <= lo and b >= hi and b - a >= floor
+    assert (a, b) == pytest.approx(expected)
+
+
+class TickRecorder:
+    def __init__(self):
+        self.rates = []
+
+    def tick(self, framerate=0):
+        self.rates.append(framerate)
+        return 0
+
+
+@pytest.mark.parametrize(("control_hz", "shown", "rate"), [(100.0, 10, 50.0), (20.0, 20, 20.0)])
+def test_human_mode_follows_simulated_time(control_hz, shown, rate):
+    env = gym.make("FurutaHold-v0", render_mode="human", control_hz=control_hz).unwrapped
+    env.reset(seed=0)
+    clock = env._renderer._clock = TickRecorder()
+    for _ in range(20):
+        env.step(np.zeros(1, dtype=np.float32))
+    # At most render_fps frames per simulated second, each waited for in real time.
+    assert len(clock.rates) == shown
+    assert clock.rates == pytest.approx([rate] * shown)
+    env.close()
+
+
+def test_without_pygame_rendering_says_how_to_install_it(monkeypatch):
+    from gymnasium.error import DependencyNotInstalled
+
+    monkeypatch.setitem(sys.modules, "pygame", None)
+    with pytest.raises(DependencyNotInstalled, match=r'pip install "furuta-gym\[render\]"'):
+        FurutaRenderer()
+    env = gym.make("FurutaHold-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    with pytest.raises(DependencyNotInstalled, match="pygame"):
+        env.render()
+
+
+def test_bad_renderer_arguments():
+    with pytest.raises(ValueError, match="mode"):
+        FurutaRenderer("ascii")
+    with pytest.raises(ValueError, match="positive"):
+        FurutaRenderer(fps=0)
+    with pytest.raises(RuntimeError, match="record"):
+        FurutaRenderer().render()
+    assert Geometry().gauge_x(math.radians(50)) == Geometry().pivot[0] + Geometry().gauge_half
