@@ -105,16 +105,24 @@ class FurutaSB3VecEnv(VecEnv):
 
     def step_wait(self):
         obs, rewards, terminated, truncated, final = self.venv.advance(self._actions)
-        infos = self._info_list()
+        late = (truncated & ~terminated).tolist()
+        if self.info_keys:
+            infos = self._info_list()
+            for info, by_time in zip(infos, late, strict=True):
+                info["TimeLimit.truncated"] = by_time
+        else:  # the common case in training: no dicts to fill from the batch
+            infos = [{"TimeLimit.truncated": by_time} for by_time in late]
         if final is not None:
             for i, last_obs, last_info in zip(*final, strict=True):
-                infos[i] = self._select(last_info)
-                infos[i]["terminal_observation"] = last_obs
-        for info, late in zip(infos, (truncated & ~terminated).tolist(), strict=True):
-            info["TimeLimit.truncated"] = late
+                info = self._select(last_info)
+                info["terminal_observation"] = last_obs
+                info["TimeLimit.truncated"] = late[i]
+                infos[i] = info
         return obs, rewards.astype(np.float32), terminated | truncated, infos
 
     def _info_list(self) -> list[dict[str, Any]]:
+        if not self.info_keys:
+            return [{} for _ in range(self.num_envs)]
         infos = self.venv._batch.infos()
         if len(self.info_keys) < len(INFO_KEYS):
             infos = [self._select(info) for info in infos]

@@ -25,11 +25,27 @@ command schedules and noise are drawn in Python from each environment's own
 ``np_random`` (at reset, and when a noise tape of ``NOISE_TAPE`` steps runs
 out), so the same seed gives the same episode bit for bit whatever the
 batch size.
+
+Speed
+-----
+The integration dominates a step: ten RK4 substeps, four evaluations of
+the equations of motion each, a sine and a cosine per evaluation. So the
+kernel keeps everything else out of the substep loop: each env's
+coefficients and magnet constants are unpacked once per step into tuples of
+floats (an array row passed to the inlined functions would be
+reference-counted at every call), the magnets' sine is shared with the first
+RK4 stage (the compiler merges the two), and ``error_model="numpy"`` drops
+the division-by-zero checks. A step of the whole pipeline costs about 1.2
+times the bare ten substeps (``furuta bench``). Resets draw their random
+numbers in Python, env by env, then finish in one compiled call for all the
+envs that reset together (:meth:`FurutaBatch.reset_envs`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Sequence
 
 import numba as nb
 import numpy as np
@@ -43,9 +59,11 @@ from furuta_gym.commands import (
     magnet_coefficients,
     magnet_torque,
     operator_press,
+    uniform,
+    unpack_magnets,
 )
 from furuta_gym.config import FurutaConfig
-from furuta_gym.dynamics import coefficients, rk4_step
+from furuta_gym.dynamics import coefficients, rk4_step, unpack_coefficients
 from furuta_gym.sensors import quantize
 
 __all__ = [
@@ -208,18 +226,26 @@ def _write_obs(i, cfg, x, fs, obs):
     obs[i, 4] = fs[i, F_CMD]
 
 
-@nb.njit(cache=True)
-def _reset_kernel(i, cfg, coef, mag, x, fs, ist, sched, ring, noise, obs):
-    """Finish the reset of env ``i`` (its arrays already hold the drawn values)."""
-    fs[i, F_TMAG] = magnet_torque(mag[i], x[i, 2], fs[i, F_IL], fs[i, F_IR])
-    fs[i, F_W] = fs[i, F_TMAG] / mag[i, M_MGL]
-    _sense_and_command(i, True, cfg, x, fs, ist, sched, ring, noise)
-    if cfg[G_NOISE_ON] > 0.0:
-        ist[i, I_NOISE] += 1
-    _write_obs(i, cfg, x, fs, obs)
+@nb.njit(cache=True, error_model="numpy")
+def _reset_kernel(rows, n_events, cfg, coef, mag, x, fs, ist, sched, ring, noise, obs):
+    """Finish the reset of envs ``rows`` (their x, coef, mag, sched and noise rows already
+    hold the drawn values; ``n_events[k]`` is the schedule length of env ``rows[k]``)."""
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        fs[i, :] = 0.0
+        fs[i, F_TARGET] = math.nan
+        fs[i, F_HELD] = math.inf
+        ist[i, :] = 0
+        ist[i, I_NEV] = n_events[k]
+        fs[i, F_TMAG] = magnet_torque(mag[i], x[i, 2], fs[i, F_IL], fs[i, F_IR])
+        fs[i, F_W] = fs[i, F_TMAG] / mag[i, M_MGL]
+        _sense_and_command(i, True, cfg, x, fs, ist, sched, ring, noise)
+        if cfg[G_NOISE_ON] > 0.0:
+            ist[i, I_NOISE] += 1
+        _write_obs(i, cfg, x, fs, obs)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
     """One control step of every env (but those flagged I_SKIP).
 
@@ -250,8 +276,8 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
         s_right = 1.0 if cmd > 0.0 else 0.0
         i_left = fs[i, F_IL]
         i_right = fs[i, F_IR]
-        mag_i = mag[i]
-        coef_i = coef[i]
+        coef_i = unpack_coefficients(coef[i])
+        mag_i = unpack_magnets(mag[i])
         half = mag_i[M_DECAY_HALF]
         full = mag_i[M_DECAY_FULL]
         extra = fs[i, F_TEXT]
@@ -383,42 +409,62 @@ class FurutaBatch:
         self.ist = np.zeros((n, N_IS), dtype=np.int64)
         self.sched = np.zeros((n, 1, 2))
         self.ring = np.zeros((n, ring_size, 3))
-        tape = NOISE_TAPE if config.has_noise else 1
+        self._noise_on = config.has_noise
+        tape = NOISE_TAPE if self._noise_on else 1
         self.noise = np.zeros((n, tape, 3))
         self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
 
     # ----------------------------------------------------------------- reset
     def reset_env(self, i: int, rng: np.random.Generator, state: np.ndarray | None = None) -> None:
-        """Reset env ``i``, drawing everything random from ``rng``, in a fixed order:
-        parameters (if ranged), initial tilt, command schedule, noise tape."""
+        """Reset env ``i``, drawing everything random from ``rng`` (see :meth:`reset_envs`)."""
+        self.reset_envs([i], [rng], None if state is None else [state])
+
+    def reset_envs(
+        self,
+        rows: Sequence[int] | np.ndarray,
+        rngs: Sequence[np.random.Generator],
+        states: Sequence[np.ndarray] | np.ndarray | None = None,
+    ) -> None:
+        """Reset envs ``rows``; env ``rows[k]`` draws from ``rngs[k]`` and starts from
+        ``states[k]`` (true state [θ1, θ̇1, θ2, θ̇2], rad and rad/s) or from a random tilt.
+
+        Each env draws in a fixed order: parameters (if ranged), initial tilt,
+        command schedule, noise tape. The draws are made in Python, env by env
+        (each has its own generator); the rest of the reset is one compiled call.
+        """
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if len(rngs) != len(rows) or (states is not None and len(states) != len(rows)):
+            raise ValueError(f"reset_envs needs one generator (and state) per row ({len(rows)})")
         config = self.config
-        if config.param_ranges:
-            params, mdc = config.draw_params(rng.uniform)
-            self.coef[i] = coefficients(params)
-            self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
-        if state is None:
-            tilt = rng.uniform(-config.init_tilt, config.init_tilt)
-            self.x[i] = (0.0, 0.0, tilt, 0.0)
-        else:
-            self.x[i] = state
-        events = draw_schedule(config.commands, config.command_options, rng)
-        if config.commands == "operator":
-            events[:, 1] += self.x[i, 0]  # targets are relative to the starting disk angle
-        if len(events) > self.sched.shape[1]:
-            grown = np.zeros((self.num_envs, len(events), 2))
-            grown[:, : self.sched.shape[1]] = self.sched
-            self.sched = grown
-        self.sched[i, : len(events)] = events
-        if config.has_noise:
-            self.noise[i] = rng.standard_normal((self.noise.shape[1], 3))
-        fs = self.fs[i]
-        fs[:] = 0.0
-        fs[F_TARGET] = math.nan
-        fs[F_HELD] = math.inf
-        self.ist[i] = 0
-        self.ist[i, I_NEV] = len(events)
+        schedule = self.cfg[G_MODE] != MODE_FIXED
+        relative = config.commands == "operator"  # targets relative to the starting disk angle
+        tilt = config.init_tilt
+        n_events = np.zeros(len(rows), dtype=np.int64)
+        for k, i in enumerate(rows.tolist()):
+            rng = rngs[k]
+            if config.param_ranges:
+                params, mdc = config.draw_params(functools.partial(uniform, rng))
+                self.coef[i] = coefficients(params)
+                self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
+            if states is None:
+                self.x[i] = (0.0, 0.0, uniform(rng, -tilt, tilt), 0.0)
+            else:
+                self.x[i] = states[k]
+            if schedule:
+                events = draw_schedule(config.commands, config.command_options, rng)
+                if relative:
+                    events[:, 1] += self.x[i, 0]
+                if len(events) > self.sched.shape[1]:
+                    grown = np.zeros((self.num_envs, len(events), 2))
+                    grown[:, : self.sched.shape[1]] = self.sched
+                    self.sched = grown
+                self.sched[i, : len(events)] = events
+                n_events[k] = len(events)
+            if self._noise_on:
+                self.noise[i] = rng.standard_normal((self.noise.shape[1], 3))
         _reset_kernel(
-            i,
+            rows,
+            n_events,
             self.cfg,
             self.coef,
             self.mag,

@@ -72,6 +72,7 @@ __all__ = [
     "TelegraphConfig",
     "command_config",
     "draw_schedule",
+    "uniform",
 ]
 
 COMMAND_SOURCES = ("none", "pulses", "telegraph", "operator", "manual")
@@ -154,8 +155,30 @@ def magnet_coefficients(mdc: MDCParams, params: FurutaParams, substep: float) ->
 
 
 @nb.njit(cache=True, inline="always")
+def unpack_magnets(row):
+    """A magnet coefficient row (N_MAG,) as a tuple of floats, for the compiled kernel.
+
+    (A tuple is not reference-counted on every inlined call, as an array row is.)
+    """
+    return (
+        row[M_TAU0],
+        row[M_GAP],
+        row[M_ARM],
+        row[M_MIN_GAP],
+        row[M_MGL],
+        row[M_DECAY_HALF],
+        row[M_DECAY_FULL],
+    )
+
+
+@nb.njit(cache=True, inline="always")
 def magnet_torque(mag, th2, i_left, i_right):
-    """Torque of the two coils on the pendulum joint, N·m (positive toward +θ2)."""
+    """Torque of the two coils on the pendulum joint, N·m (positive toward +θ2).
+
+    ``mag`` is a row of :func:`magnet_coefficients` or its :func:`unpack_magnets` tuple.
+    """
+    if i_left == 0.0 and i_right == 0.0:
+        return 0.0  # both coils off, the common case: no sin(θ2) to compute
     s = math.sin(th2)
     g0 = mag[M_GAP]
     torque = 0.0
@@ -282,44 +305,82 @@ def command_config(source: str, options: Mapping[str, Any] | Any | None = None):
     return cls(**kwargs)
 
 
+def uniform(rng: np.random.Generator, low: float, high: float, r: float | None = None) -> float:
+    """``rng.uniform(low, high)``, bit for bit, from one draw ``r`` of ``rng.random()``.
+
+    ``low + (high - low) * r`` is numpy's own formula, so a block drawn at once
+    with ``rng.random(size)`` gives the numbers that one call per number would
+    give (the scalar ``rng.uniform`` call also costs three times
+    ``rng.random()``). ``r=None`` draws it now.
+    """
+    return low + (high - low) * (rng.random() if r is None else r)
+
+
+def _certain_iterations(remaining: float, longest: float) -> int:
+    """How many more loop iterations are certain (at least 1) when each moves time by at
+    most ``longest`` s and ``remaining`` s are left before the horizon.
+
+    One iteration is kept as a margin for rounding, so a block of draws of this size is
+    always used up and the random stream is the one of drawing number by number.
+    """
+    return max(1, math.ceil(remaining / longest) - 1)
+
+
 def draw_schedule(source: str, config: Any, rng: np.random.Generator) -> np.ndarray:
     """Draw one episode's schedule: rows ``(time s, value)``, sorted by time.
 
     For switch sources the value is the command held from that time on; for
     the operator it is the target disk angle (rad). Sources without a
     schedule return an empty (0, 2) array. Draws only from ``rng``.
+
+    The pulses and the operator draw their uniform numbers in blocks of
+    iterations that are certain to run (:func:`_certain_iterations`), in the
+    order of one draw at a time: the schedules are the same as drawing number
+    by number, at a fraction of the cost (a reset of FurutaNav-v0 draws about
+    60 numbers).
     """
     events: list[tuple[float, float]] = []
     if source == "pulses":
         t = config.start
         k = 0
-        while t < config.horizon:
-            press = config.press + config.jitter * rng.uniform(-1.0, 1.0)
-            pause = config.pause + config.jitter * rng.uniform(-1.0, 1.0)
-            events.append((t, config.pattern[k % len(config.pattern)]))
-            events.append((t + press, 0.0))
-            t += press + pause
-            k += 1
+        horizon, jitter, pattern = config.horizon, config.jitter, config.pattern
+        longest = config.press + config.pause + 2.0 * jitter
+        while t < horizon:
+            block = rng.random((_certain_iterations(horizon - t, longest), 2))
+            for r_press, r_pause in block.tolist():
+                # uniform(rng, -1.0, 1.0, r) = -1.0 + 2.0 * r
+                press = config.press + jitter * (-1.0 + 2.0 * r_press)
+                pause = config.pause + jitter * (-1.0 + 2.0 * r_pause)
+                events.append((t, pattern[k % len(pattern)]))
+                events.append((t + press, 0.0))
+                t += press + pause
+                k += 1
     elif source == "telegraph":
+        # Exponential and uniform draws alternate: drawn one by one.
         t = rng.exponential(config.mean_pause)
         while t < config.horizon:
-            direction = 1.0 if rng.uniform() < 0.5 else -1.0
-            press = rng.uniform(*config.press)
+            direction = 1.0 if rng.random() < 0.5 else -1.0
+            press = uniform(rng, *config.press)
             events.append((t, direction))
             events.append((t + press, 0.0))
             t += press + rng.exponential(config.mean_pause)
     elif source == "operator":
         target = 0.0
         events.append((0.0, target))
-        t = rng.uniform(*config.first_step)
-        while t < config.horizon:
-            jump = rng.uniform(*config.step)
-            sign = 1.0 if rng.uniform() < 0.5 else -1.0
-            if abs(target + sign * jump) > config.max_excursion:
-                sign = -sign
-            target += sign * jump
-            events.append((t, target))
-            t += rng.uniform(*config.hold)
+        t = uniform(rng, *config.first_step)
+        horizon, excursion = config.horizon, config.max_excursion
+        (step_low, step_high), (hold_low, hold_high) = config.step, config.hold
+        step_span, hold_span = step_high - step_low, hold_high - hold_low
+        while t < horizon:
+            block = rng.random((_certain_iterations(horizon - t, hold_high), 3))
+            for r_jump, r_sign, r_hold in block.tolist():
+                jump = step_low + step_span * r_jump  # uniform(rng, *config.step, r_jump)
+                sign = 1.0 if r_sign < 0.5 else -1.0
+                if abs(target + sign * jump) > excursion:
+                    sign = -sign
+                target += sign * jump
+                events.append((t, target))
+                t += hold_low + hold_span * r_hold  # uniform(rng, *config.hold, r_hold)
     return np.array(events, dtype=np.float64).reshape(-1, 2)
 
 

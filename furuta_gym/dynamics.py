@@ -46,6 +46,15 @@ Integration
 Fixed-step classical Runge-Kutta (RK4), 1 ms by default, compiled with numba.
 :func:`rk4_step` is the only integrator; the environments, the vector
 environments and :func:`integrate` all call it.
+
+Compiled code takes the coefficients as a tuple of floats
+(:func:`unpack_coefficients`), not as an array row: a row view is
+reference-counted on every inlined call (atomic NRT increments and
+decrements), which cost a third of the integration time. The kernels use
+numba's ``error_model="numpy"``: a division by zero gives inf or NaN (caught
+as a diverged state) instead of raising, which spares a test and a branch
+per division. The mass matrix is positive definite, so ``det > 0`` for any
+physical parameters and the results are the same bit for bit.
 """
 
 from __future__ import annotations
@@ -65,6 +74,7 @@ __all__ = [
     "rk4_step",
     "state_derivative",
     "total_energy",
+    "unpack_coefficients",
 ]
 
 # Layout of the coefficient vector built by `coefficients` (one row per env).
@@ -102,8 +112,27 @@ def coefficients(params: FurutaParams) -> np.ndarray:
 
 
 @nb.njit(cache=True, inline="always")
+def unpack_coefficients(row):
+    """A coefficient row (N_COEF,) as a tuple of floats, for :func:`rk4_step` in a kernel."""
+    return (
+        row[C_J1BAR],
+        row[C_JXBAR],
+        row[C_JY],
+        row[C_JZBAR],
+        row[C_H],
+        row[C_MGL],
+        row[C_C1],
+        row[C_C2],
+        row[C_EPS],
+    )
+
+
+@nb.njit(cache=True, inline="always")
 def accelerations(coef, th2, dth1, dth2, T1, T2):
-    """(θ̈1, θ̈2) from equations (6) and (7'), for torques T1 (disk) and T2 (pendulum)."""
+    """(θ̈1, θ̈2) from equations (6) and (7'), for torques T1 (disk) and T2 (pendulum).
+
+    ``coef`` is the vector of :func:`coefficients` or its :func:`unpack_coefficients` tuple.
+    """
     s = math.sin(th2)
     c = math.cos(th2)
     dj = coef[C_JXBAR] - coef[C_JY]
@@ -143,22 +172,24 @@ def rk4_step(coef, th1, dth1, th2, dth2, T1, T2, h):
     )
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _derivative_batch(coef, x, T1, T2, out):
+    c = unpack_coefficients(coef)
     for i in range(x.shape[0]):
-        a, b = accelerations(coef, x[i, 2], x[i, 1], x[i, 3], T1[i], T2[i])
+        a, b = accelerations(c, x[i, 2], x[i, 1], x[i, 3], T1[i], T2[i])
         out[i, 0] = x[i, 1]
         out[i, 1] = a
         out[i, 2] = x[i, 3]
         out[i, 3] = b
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _integrate_batch(coef, x, T1, T2, h, n_steps):
+    c = unpack_coefficients(coef)
     for i in range(x.shape[0]):
         th1, dth1, th2, dth2 = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
         for _ in range(n_steps):
-            th1, dth1, th2, dth2 = rk4_step(coef, th1, dth1, th2, dth2, T1[i], T2[i], h)
+            th1, dth1, th2, dth2 = rk4_step(c, th1, dth1, th2, dth2, T1[i], T2[i], h)
         x[i, 0] = th1
         x[i, 1] = dth1
         x[i, 2] = th2

@@ -31,11 +31,28 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from furuta_gym.batch import F_REWARD, F_TERMINATED, INFO_KEYS, FurutaBatch
+from furuta_gym.batch import (
+    F_CMD,
+    F_REWARD,
+    F_T1,
+    F_TARGET,
+    F_TERMINATED,
+    F_TIME,
+    F_TMAG,
+    F_W,
+    INFO_KEYS,
+    FurutaBatch,
+)
 from furuta_gym.config import FurutaConfig
 from furuta_gym.envs import action_space, observation_space
 
 __all__ = ["FurutaVectorEnv"]
+
+# Columns of the batch's float state holding the scalar info entries, in INFO_KEYS order
+# (between "state" and "diverged").
+_SCALAR_COLUMNS = np.array([F_W, F_TMAG, F_CMD, F_TARGET, F_T1, F_TIME])
+assert INFO_KEYS[0] == "state" and INFO_KEYS[-1] == "diverged"
+assert len(INFO_KEYS) == len(_SCALAR_COLUMNS) + 2
 
 
 class FurutaVectorEnv(VectorEnv):
@@ -99,6 +116,7 @@ class FurutaVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] = []
         self._actions = np.zeros(self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._present = np.ones((len(INFO_KEYS), self.num_envs), dtype=bool)  # info masks
         self._renderers: list[Any] = []
 
     # ------------------------------------------------------------------ seeding
@@ -152,8 +170,10 @@ class FurutaVectorEnv(VectorEnv):
             states = np.asarray(states, dtype=np.float64)
             if states.shape != (self.num_envs, 4) or not np.all(np.isfinite(states)):
                 raise ValueError(f"options['state'] must be finite with shape ({self.num_envs}, 4)")
-        for i in np.flatnonzero(mask):
-            self._batch.reset_env(i, self._rngs[i], None if states is None else states[i])
+        rows = np.flatnonzero(mask)
+        self._batch.reset_envs(
+            rows, [self._rngs[i] for i in rows], None if states is None else states[rows]
+        )
         self._autoreset[mask] = False
         return self._batch.obs.copy(), self._infos()
 
@@ -186,23 +206,24 @@ class FurutaVectorEnv(VectorEnv):
         a = np.asarray(actions)
         if a.shape != (self.num_envs, 1):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")
-        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
+        if a.dtype.kind not in "fiu":  # real numbers (not bool, complex or object)
             raise ValueError(f"actions must be real, got dtype {a.dtype}")
         self._actions[:] = a[:, 0]
-        if not np.all(np.isfinite(self._actions)):
+        if np.count_nonzero(np.isfinite(self._actions)) < self.num_envs:
             raise ValueError("actions must be finite")
 
         pending = self._autoreset
-        any_pending = self.autoreset_mode == AutoresetMode.NEXT_STEP and pending.any()
-        if self.autoreset_mode == AutoresetMode.DISABLED and pending.any():
+        any_pending = np.count_nonzero(pending) > 0  # (cheaper than .any() on small arrays)
+        if any_pending and self.autoreset_mode == AutoresetMode.DISABLED:
             raise RuntimeError(
                 "sub-environments "
                 f"{np.flatnonzero(pending).tolist()} have ended: reset them with "
                 "reset(options={'reset_mask': mask}) (autoreset_mode=DISABLED)"
             )
+        any_pending = any_pending and self.autoreset_mode == AutoresetMode.NEXT_STEP
         if any_pending:
-            for i in np.flatnonzero(pending):
-                batch.reset_env(i, self._rngs[i])
+            rows = np.flatnonzero(pending)
+            batch.reset_envs(rows, [self._rngs[i] for i in rows])
             batch.set_skip(pending)
         if batch.step(self._actions):
             for i in batch.envs_needing_noise():
@@ -224,34 +245,26 @@ class FurutaVectorEnv(VectorEnv):
         done = terminated | truncated
 
         final = None
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and np.count_nonzero(done):
             ended = np.flatnonzero(done)
             final = (ended, obs[ended], batch.infos(ended))
-            for i in ended:
-                batch.reset_env(i, self._rngs[i])
+            batch.reset_envs(ended, [self._rngs[i] for i in ended])
             obs[ended] = batch.obs[ended]
         self._autoreset = done
         return obs, rewards, terminated, truncated, final
 
     def _infos(self) -> dict[str, Any]:
         b = self._batch
-        values = (
-            b.x.copy(),
-            b.w.copy(),
-            b.pendulum_torque.copy(),
-            b.command.copy(),
-            b.target.copy(),
-            b.torque.copy(),
-            b.time.copy(),
-            b.diverged,
-        )
-        present = np.ones(self.num_envs, dtype=bool)
-        infos: dict[str, Any] = {}
-        for key, value in zip(INFO_KEYS, values, strict=True):
-            infos[key] = value
-            infos["_" + key] = present.copy()
+        # One gather for the scalar entries and one allocation for all the masks.
+        scalars = b.fs.T.take(_SCALAR_COLUMNS, axis=0)  # (6, N), C-contiguous rows
+        present = self._present.copy()
+        infos: dict[str, Any] = {"state": b.x.copy(), "_state": present[0]}
+        for k, key in enumerate(INFO_KEYS[1:-1]):
+            infos[key] = scalars[k]
+            infos["_" + key] = present[k + 1]
+        infos["diverged"], infos["_diverged"] = b.diverged, present[-1]
         # Sub-environments whose command source has no target: NaN, masked out.
-        infos["_target"] &= ~np.isnan(infos["target"])
+        np.equal(infos["target"], infos["target"], out=infos["_target"])
         return infos
 
     # --------------------------------------------------------------- outside
