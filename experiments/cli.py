@@ -20,6 +20,7 @@ COMMANDS = {
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
     "play": "experiments.cli_play",
+    "train": "experiments.cli_train",
 }
 
 

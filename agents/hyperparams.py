@@ -1,0 +1,414 @@
+"""Hyperparameter files in rl-baselines3-zoo's format, read without the zoo.
+
+A file ``agents/hyperparams/<algo>.yml`` maps environment ids (or ``default``)
+to one entry each, as in rl-baselines3-zoo (rl_zoo3)::
+
+    FurutaHold-v0:
+      n_timesteps: 200000          # default training budget, env steps
+      policy: MlpPolicy
+      n_envs: 8
+      normalize: "dict(norm_obs=True, norm_reward=True)"   # or true / a mapping
+      learning_rate: lin_3e-4      # linear decay to 0 over the budget
+      policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+      ...                          # any other keyword of the algorithm's constructor
+
+The conversion follows rl_zoo3's ``ExperimentManager`` (``read_hyperparameters``
+and ``_preprocess_hyperparams``), so the same file trains unchanged there:
+
+* ``learning_rate``, ``clip_range``, ``clip_range_vf``: ``lin_<x>`` is a
+  schedule decaying linearly from x to 0 over training; a number is a constant.
+* ``normalize``: ``true`` wraps the env in VecNormalize; a mapping (or a string
+  ``dict(...)``) gives its keyword arguments. ``gamma`` is copied from the
+  algorithm's, as the zoo does.
+* ``policy_kwargs``, ``replay_buffer_kwargs``: a mapping or a ``dict(...)``
+  string, evaluated here by a restricted evaluator (literals, ``dict(...)``,
+  ``nn.<Module>`` activations, ``th.optim.<Optimizer>``): no arbitrary code.
+* ``noise_type`` (``normal`` or ``ornstein-uhlenbeck``) and ``noise_std``:
+  action noise of the off-policy algorithms.
+* ``train_freq`` given as a list becomes a tuple.
+* ``env_kwargs``: environment options, merged under the caller's.
+
+The zoo's wrapper and callback keys (``env_wrapper``, ``vec_env_wrapper``,
+``frame_stack``, ``callback``, ``monitor_kwargs``) are rejected: the Furuta
+runs use the native batched VecEnv. Every problem raises
+:class:`HyperparamError` (a ValueError) naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.errors import HyperparamError
+
+__all__ = [
+    "ALGOS",
+    "DEFAULT_DIR",
+    "HyperparamError",
+    "Hyperparams",
+    "default_file",
+    "read_entry",
+    "resolve",
+    "safe_eval",
+]
+
+#: algorithm name -> Stable-Baselines3 class name
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "ddpg": "DDPG"}
+OFF_POLICY = ("sac", "td3", "ddpg")
+DEFAULT_DIR = Path(__file__).resolve().parent / "hyperparams"
+
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+KWARGS_KEYS = ("policy_kwargs", "replay_buffer_kwargs")
+UNSUPPORTED = ("env_wrapper", "vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs")
+#: set by the trainer, not by a hyperparameter file
+RESERVED = ("env", "seed", "device", "verbose", "tensorboard_log", "_init_setup_model")
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+
+
+def default_file(algo: str) -> Path:
+    """``agents/hyperparams/<algo>.yml``."""
+    return DEFAULT_DIR / f"{algo}.yml"
+
+
+# --------------------------------------------------------------------------- safe evaluation
+def _allowed_names() -> dict[str, Any]:
+    import torch
+    from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
+
+    return {"nn": torch.nn, "th": torch, "torch": torch, "RMSpropTFLike": RMSpropTFLike}
+
+
+def safe_eval(text: str, *, what: str = "expression") -> Any:
+    """Evaluate a zoo-style ``dict(...)`` string without running arbitrary code.
+
+    Allowed: numbers, strings, booleans, None, lists, tuples, ``{...}`` and
+    ``dict(key=value, ...)``, unary minus, and attribute paths to torch modules
+    and optimizers (``nn.Tanh``, ``th.nn.ReLU``, ``th.optim.Adam``) or
+    ``RMSpropTFLike``.
+
+    Raises
+    ------
+    HyperparamError
+        On a syntax error or anything outside that grammar.
+    """
+    import torch
+
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise HyperparamError(f"{what}: cannot parse {text!r} ({exc.msg})") from None
+    names = _allowed_names()
+
+    def ev(node: ast.AST) -> Any:
+        if isinstance(node, ast.Constant):
+            return node.value
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            value = ev(node.operand)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise HyperparamError(f"{what}: sign applied to a non-number in {text!r}")
+            return -value if isinstance(node.op, ast.USub) else value
+        if isinstance(node, ast.List):
+            return [ev(e) for e in node.elts]
+        if isinstance(node, ast.Tuple):
+            return tuple(ev(e) for e in node.elts)
+        if isinstance(node, ast.Dict):
+            if any(k is None for k in node.keys):
+                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+            return {ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True)}
+        if isinstance(node, ast.Call):
+            if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args:
+                raise HyperparamError(
+                    f"{what}: only dict(key=value, ...) calls are allowed, in {text!r}"
+                )
+            if any(k.arg is None for k in node.keywords):
+                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+            return {k.arg: ev(k.value) for k in node.keywords}
+        if isinstance(node, (ast.Name, ast.Attribute)):
+            path = []
+            while isinstance(node, ast.Attribute):
+                path.append(node.attr)
+                node = node.value
+            if not isinstance(node, ast.Name):
+                raise HyperparamError(f"{what}: unsupported expression in {text!r}")
+            if node.id in ("True", "False", "None"):  # pragma: no cover (Constant in py3.8+)
+                return {"True": True, "False": False, "None": None}[node.id]
+            if node.id not in names:
+                raise HyperparamError(
+                    f"{what}: unknown name {node.id!r} in {text!r} (allowed: {', '.join(names)})"
+                )
+            value = names[node.id]
+            for attr in reversed(path):
+                if attr.startswith("_") or not hasattr(value, attr):
+                    raise HyperparamError(f"{what}: unknown attribute {attr!r} in {text!r}")
+                value = getattr(value, attr)
+            ok = isinstance(value, type) and (
+                issubclass(value, (torch.nn.Module, torch.optim.Optimizer))
+            )
+            if not ok:
+                raise HyperparamError(
+                    f"{what}: {text!r} names {value!r}; only torch module and optimizer "
+                    "classes may be named"
+                )
+            return value
+        raise HyperparamError(f"{what}: unsupported expression {ast.dump(node)[:60]} in {text!r}")
+
+    return ev(tree.body)
+
+
+# --------------------------------------------------------------------------- reading
+def read_entry(path: str | Path, env_id: str) -> tuple[dict[str, Any], str]:
+    """The raw entry for ``env_id`` (or ``default``) of a hyperparameter file.
+
+    Returns
+    -------
+    entry : dict
+        A copy of the entry, as written in the file.
+    key : str
+        The key it was found under (``env_id`` or ``"default"``).
+
+    Raises
+    ------
+    HyperparamError
+        The file is missing or unreadable, is not valid YAML, is not a mapping,
+        or has no entry for ``env_id`` nor a ``default`` one.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        raise HyperparamError(f"cannot read hyperparameter file {path}: {reason}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise HyperparamError(
+            f"malformed hyperparameter file {path}: not valid YAML ({detail})"
+        ) from None
+    if not isinstance(data, dict):
+        raise HyperparamError(
+            f"malformed hyperparameter file {path}: expected a mapping of env ids to "
+            f"hyperparameters, got {type(data).__name__}"
+        )
+    key = env_id if env_id in data else "default" if "default" in data else None
+    if key is None:
+        listed = ", ".join(map(str, data)) or "none"
+        raise HyperparamError(
+            f"hyperparameter file {path} has no entry for {env_id} nor a 'default' one "
+            f"(entries: {listed})"
+        )
+    entry = data[key]
+    if not isinstance(entry, dict):
+        raise HyperparamError(
+            f"malformed hyperparameter file {path}: the entry {key!r} must be a mapping, "
+            f"got {type(entry).__name__}"
+        )
+    return dict(entry), key
+
+
+# --------------------------------------------------------------------------- conversion
+@dataclass
+class Hyperparams:
+    """A resolved hyperparameter entry, ready for a Stable-Baselines3 constructor.
+
+    Attributes
+    ----------
+    algo : str
+        Algorithm name (a key of :data:`ALGOS`).
+    n_timesteps : int
+        Training budget from the file, env steps (all environments together).
+    n_envs : int
+        Number of parallel environments.
+    normalize : dict or None
+        VecNormalize keyword arguments, None without normalization.
+    env_kwargs : dict
+        Environment options from the file.
+    algo_kwargs : dict
+        Keyword arguments of the algorithm's constructor (policy included), with
+        schedules and noise objects built.
+    raw : dict
+        The entry as written (after overrides), for the run's metadata.
+    source : str
+        Where it came from (``file#key``).
+    """
+
+    algo: str
+    n_timesteps: int
+    n_envs: int
+    normalize: dict[str, Any] | None
+    env_kwargs: dict[str, Any]
+    algo_kwargs: dict[str, Any]
+    raw: dict[str, Any]
+    source: str = ""
+
+
+def _algo_class(algo: str) -> type:
+    import stable_baselines3
+
+    if algo not in ALGOS:
+        raise HyperparamError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+    return getattr(stable_baselines3, ALGOS[algo])
+
+
+def _positive_int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+    if isinstance(value, float) and not (math.isfinite(value) and value == int(value)):
+        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+    if int(value) < 1:
+        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _schedule(value: Any, what: str) -> Any:
+    from stable_baselines3.common.utils import ConstantSchedule, LinearSchedule
+
+    if isinstance(value, str):
+        kind, sep, number = value.partition("_")
+        try:
+            start = float(number) if sep and kind == "lin" else None
+        except ValueError:
+            start = None
+        if start is None or not math.isfinite(start):
+            raise HyperparamError(
+                f"{what}: {value!r} is not a schedule; write lin_<value> (linear decay to 0) "
+                "or a number (YAML reads 3e-4 as a string: write !!float 3e-4 or 0.0003)"
+            )
+        return LinearSchedule(start, 0.0, 1.0)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise HyperparamError(f"{what} must be a number or lin_<value>, got {value!r}")
+    # Negative clip ranges mean "off" in SB3, as in the zoo.
+    return float(value) if value < 0 else ConstantSchedule(float(value))
+
+
+def _mapping(value: Any, what: str) -> dict[str, Any]:
+    if isinstance(value, str):
+        value = safe_eval(value, what=what)
+    if not isinstance(value, dict):
+        raise HyperparamError(f"{what} must be a mapping or a dict(...) string, got {value!r}")
+    return dict(value)
+
+
+def _normalize(value: Any, gamma: Any, where: str) -> dict[str, Any] | None:
+    if value is None or value is False:
+        return None
+    kwargs = {} if value is True else _mapping(value, f"{where}: normalize")
+    unknown = sorted(set(kwargs) - set(NORMALIZE_KEYS))
+    if unknown:
+        raise HyperparamError(
+            f"{where}: unknown normalize option(s) {unknown}; valid: {list(NORMALIZE_KEYS)}"
+        )
+    if gamma is not None:
+        kwargs["gamma"] = gamma  # as rl_zoo3: the algorithm's discount
+    return kwargs
+
+
+def _action_noise(noise_type: Any, noise_std: Any, where: str) -> Any:
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    if isinstance(noise_std, bool) or not isinstance(noise_std, (int, float)) or noise_std < 0:
+        raise HyperparamError(f"{where}: noise_std must be a number >= 0, got {noise_std!r}")
+    kind = str(noise_type).strip()
+    cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}.get(
+        kind
+    )
+    if cls is None:
+        raise HyperparamError(
+            f"{where}: unknown noise_type {noise_type!r}; valid: normal, ornstein-uhlenbeck"
+        )
+    return cls(mean=np.zeros(1), sigma=float(noise_std) * np.ones(1))
+
+
+def resolve(
+    algo: str,
+    env_id: str,
+    path: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Hyperparams:
+    """Read and convert the hyperparameters of ``algo`` on ``env_id``.
+
+    Parameters
+    ----------
+    algo : str
+        One of :data:`ALGOS`.
+    env_id : str
+        The entry to read (falls back to ``default``).
+    path : str or Path, optional
+        The file; default ``agents/hyperparams/<algo>.yml``.
+    overrides : dict, optional
+        Entries replacing the file's (same keys and formats as in the file).
+
+    Raises
+    ------
+    HyperparamError
+        Anything that makes the entry unusable (see the module docstring).
+    """
+    cls = _algo_class(algo)
+    path = Path(path) if path is not None else default_file(algo)
+    entry, key = read_entry(path, env_id)
+    entry.update(overrides or {})
+    where = f"{path} [{key}]"
+    raw = dict(entry)
+
+    for name in UNSUPPORTED:
+        if name in entry:
+            raise HyperparamError(f"{where}: {name!r} is not supported by furuta train")
+    for name in RESERVED:
+        if name in entry:
+            raise HyperparamError(f"{where}: {name!r} is set by furuta train, not by the file")
+    if "n_timesteps" not in entry:
+        raise HyperparamError(f"{where}: n_timesteps is missing")
+    n_timesteps = _positive_int(entry.pop("n_timesteps"), f"{where}: n_timesteps")
+    n_envs = _positive_int(entry.pop("n_envs", 1), f"{where}: n_envs")
+    if "policy" not in entry:
+        raise HyperparamError(f"{where}: policy is missing (e.g. policy: MlpPolicy)")
+    if entry["policy"] not in cls.policy_aliases:
+        raise HyperparamError(
+            f"{where}: unknown policy {entry['policy']!r} for {algo}; "
+            f"valid: {', '.join(cls.policy_aliases)}"
+        )
+    env_kwargs = _mapping(entry.pop("env_kwargs", {}) or {}, f"{where}: env_kwargs")
+    normalize = _normalize(entry.pop("normalize", None), entry.get("gamma"), where)
+
+    for name in SCHEDULE_KEYS:
+        if name in entry:
+            entry[name] = _schedule(entry[name], f"{where}: {name}")
+    for name in KWARGS_KEYS:
+        if name in entry:
+            entry[name] = _mapping(entry[name], f"{where}: {name}")
+    if isinstance(entry.get("train_freq"), list):
+        entry["train_freq"] = tuple(entry["train_freq"])
+    has_type, has_std = "noise_type" in entry, "noise_std" in entry
+    if has_type or has_std:
+        if not (has_type and has_std):
+            raise HyperparamError(f"{where}: noise_type and noise_std go together")
+        if algo not in OFF_POLICY:
+            raise HyperparamError(f"{where}: action noise applies to {', '.join(OFF_POLICY)} only")
+        entry["action_noise"] = _action_noise(
+            entry.pop("noise_type"), entry.pop("noise_std"), where
+        )
+
+    valid = set(inspect.signature(cls.__init__).parameters) - {"self", *RESERVED}
+    unknown = sorted(set(entry) - valid)
+    if unknown:
+        raise HyperparamError(
+            f"{where}: unknown hyperparameter(s) {unknown} for {algo}; "
+            f"valid: {', '.join(sorted(valid))}"
+        )
+    return Hyperparams(
+        algo=algo,
+        n_timesteps=n_timesteps,
+        n_envs=n_envs,
+        normalize=normalize,
+        env_kwargs=env_kwargs,
+        algo_kwargs=entry,
+        raw=raw,
+        source=f"{path}#{key}",
+    )

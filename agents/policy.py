@@ -1,0 +1,212 @@
+"""A trained agent as a policy with the baselines' interface.
+
+:func:`load_policy` reads a run directory written by :func:`agents.train` and
+returns a :class:`LoadedPolicy`::
+
+    policy = load_policy("runs/ppo-FurutaHold-v0-0")
+    policy.reset()
+    action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
+
+It takes the raw Furuta observation (5,) or a batch (N, 5), exactly like the
+controllers of :mod:`baselines.controllers`, and:
+
+1. normalizes it with the run's saved VecNormalize statistics, frozen (they are
+   never updated at evaluation);
+2. asks the Stable-Baselines3 model for its action;
+3. for a residual run, adds the base controller's action on the raw observation
+   (with its own per-row memory, cleared by ``episode_start`` and ``reset``)
+   and clips to [-1, 1], exactly as :class:`agents.residual.ResidualVecEnv`
+   did in training.
+
+Every problem with the directory (missing, no or malformed metadata.json, a
+corrupt or foreign model.zip, bad normalization statistics) raises
+:class:`agents.rundir.RunError`, a ValueError with a one-line message.
+"""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.hyperparams import ALGOS
+from agents.residual import RESIDUALS, make_residual
+from agents.rundir import MODEL, VECNORMALIZE, RunError, read_metadata
+
+__all__ = ["LoadedPolicy", "load_policy"]
+
+OBS_SIZE = 5
+
+
+class LoadedPolicy:
+    """A Stable-Baselines3 model with its frozen normalization and residual base.
+
+    Parameters
+    ----------
+    model : stable_baselines3 BaseAlgorithm
+        The trained model.
+    normalizer : VecNormalize or None
+        Detached (no venv), ``training=False``: only ``normalize_obs`` is used.
+    residual : controller or None
+        The base controller whose action is added (residual runs).
+    metadata : dict
+        The run's metadata.json.
+    path : Path, optional
+        Where it was loaded from.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        normalizer: Any = None,
+        residual: Any = None,
+        metadata: dict[str, Any] | None = None,
+        path: Path | None = None,
+    ) -> None:
+        self.model = model
+        self.normalizer = normalizer
+        if normalizer is not None:
+            normalizer.training = False
+            normalizer.norm_reward = False
+        self.residual = residual
+        self.metadata = dict(metadata or {})
+        self.path = path
+        self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
+
+    def reset(self) -> None:
+        """Forget the residual controller's memory (the network itself has none)."""
+        if self.residual is not None:
+            self.residual.reset()
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        """What the network sees: the observation(s) under the frozen statistics."""
+        obs = np.asarray(observation, dtype=np.float32)
+        return obs if self.normalizer is None else self.normalizer.normalize_obs(obs)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Normalized torque actions for one observation (5,) or a batch (N, 5).
+
+        Returns ``(action, state)``: action of shape (1,) or (N, 1), float32 in
+        [-1, 1]; ``state`` is passed through (the networks are memoryless).
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        if single:
+            obs = obs[None, :]
+        if obs.ndim != 2 or obs.shape[1] != OBS_SIZE:
+            raise ValueError(
+                f"observation must have shape ({OBS_SIZE},) or (N, {OBS_SIZE}), "
+                f"got {np.shape(observation)}"
+            )
+        if not np.all(np.isfinite(obs)):
+            raise ValueError("observation must be finite")
+        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
+        if self.residual is not None:
+            base, _ = self.residual.predict(obs, episode_start=episode_start)
+            action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
+        return (action[0] if single else action), state
+
+    def __repr__(self) -> str:
+        algo = self.metadata.get("algorithm", "?")
+        residual = self.metadata.get("residual")
+        extra = f" + {residual}" if residual else ""
+        return f"LoadedPolicy({algo}{extra} on {self.metadata.get('env_id', '?')}, {self.name})"
+
+
+def _load_model(algo: str, path: Path) -> Any:
+    import stable_baselines3
+
+    cls = getattr(stable_baselines3, ALGOS[algo])
+    if not path.is_file():
+        raise RunError(f"{path.parent} has no {MODEL}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # SB3 warns about objects it could not unpickle
+            model = cls.load(path, device="cpu")
+    except Exception as exc:  # any failure to read a foreign or damaged archive
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise RunError(
+            f"cannot load {path}: not a valid Stable-Baselines3 {ALGOS[algo]} model "
+            f"({type(exc).__name__}{': ' + detail if detail else ''})"
+        ) from None
+    obs_shape = getattr(model.observation_space, "shape", None)
+    act_shape = getattr(model.action_space, "shape", None)
+    if obs_shape != (OBS_SIZE,) or act_shape != (1,):
+        raise RunError(
+            f"{path} is not a Furuta agent: observation space {model.observation_space}, "
+            f"action space {model.action_space}"
+        )
+    return model
+
+
+def _load_normalizer(path: Path) -> Any:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    try:
+        with open(path, "rb") as f:
+            normalizer = pickle.load(f)
+    except FileNotFoundError:
+        raise RunError(
+            f"{path.parent} trained with normalization but has no {VECNORMALIZE}"
+        ) from None
+    except Exception as exc:  # a truncated or foreign pickle
+        raise RunError(f"cannot load {path}: {type(exc).__name__}: {exc}") from None
+    mean = getattr(getattr(normalizer, "obs_rms", None), "mean", None)
+    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != (OBS_SIZE,):
+        raise RunError(f"{path} does not hold VecNormalize statistics of a Furuta env")
+    return normalizer
+
+
+def load_policy(path: str | Path) -> LoadedPolicy:
+    """Load a trained run (its directory, a snapshot in it, or its model.zip) as a policy.
+
+    Parameters
+    ----------
+    path : str or Path
+        A directory written by :func:`agents.train` (the run, ``best/`` or a
+        checkpoint), or the ``model.zip`` inside one.
+
+    Returns
+    -------
+    LoadedPolicy
+        ``.predict``/``.reset`` like the baselines; ``.metadata`` is the run's
+        metadata.json.
+
+    Raises
+    ------
+    RunError
+        (a ValueError) for a missing directory, missing or malformed metadata,
+        a corrupt or foreign model.zip, or unusable normalization statistics.
+    """
+    path = Path(path)
+    directory = path.parent if path.suffix == ".zip" and path.is_file() else path
+    meta = read_metadata(directory)
+    algo = meta["algorithm"]
+    if algo not in ALGOS:
+        raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
+    model = _load_model(algo, directory / MODEL)
+    normalizer = _load_normalizer(directory / VECNORMALIZE) if meta["normalize"] else None
+    residual = None
+    if meta["residual"] is not None:
+        if meta["residual"] not in RESIDUALS:
+            raise RunError(f"{directory}: unknown residual base {meta['residual']!r}")
+        control = meta["control"]
+        try:
+            residual = make_residual(
+                meta["residual"],
+                dt=float(control["dt"]),
+                torque_limit=float(control["torque_limit"]),
+            )
+        except (TypeError, KeyError, ValueError):
+            raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
+    return LoadedPolicy(model, normalizer, residual, meta, directory)

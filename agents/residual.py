@@ -1,0 +1,88 @@
+"""Residual reinforcement learning on top of a classical controller.
+
+With ``--residual hinf`` the environment the agent trains in applies::
+
+    a_env = clip(a_policy + a_hinf(obs), -1, 1)
+
+where ``a_hinf`` is the paper's observer-based H∞ controller (16)
+(:class:`baselines.controllers.HInfObserverController`) on the raw
+observation. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
+VecNormalize, so the controller sees unnormalized observations); it passes the
+done flags as ``episode_start`` so the controller's compensator memory restarts
+with every episode, exactly as at evaluation, where
+:class:`agents.policy.LoadedPolicy` adds the same controller's action.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+__all__ = ["RESIDUALS", "ResidualVecEnv", "make_residual"]
+
+#: name -> description of the base controllers a residual policy can learn on
+RESIDUALS = {"hinf": "the paper's observer-based H∞ controller (16)"}
+
+
+def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
+    """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name.
+    """
+    if name == "hinf":
+        from baselines.controllers import HInfObserverController
+
+        return HInfObserverController(dt=dt, torque_limit=torque_limit)
+    raise ValueError(f"unknown residual base {name!r}; valid: {', '.join(RESIDUALS)}")
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """Adds a controller's action to the agent's, then clips to the action space.
+
+    Parameters
+    ----------
+    venv : VecEnv
+        Furuta environments (raw observations).
+    controller : object
+        Has ``predict(obs, episode_start=...) -> (action, None)`` and
+        ``reset()`` (a :mod:`baselines.controllers` controller).
+    """
+
+    def __init__(self, venv: VecEnv, controller: Any) -> None:
+        super().__init__(venv)
+        self.controller = controller
+        self._obs: np.ndarray | None = None
+        self._starts = np.ones(self.num_envs, dtype=bool)
+        self._low = np.asarray(self.action_space.low, dtype=np.float32)
+        self._high = np.asarray(self.action_space.high, dtype=np.float32)
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self.controller.reset()
+        self._obs = obs
+        self._starts = np.ones(self.num_envs, dtype=bool)
+        return obs
+
+    def base_action(self) -> np.ndarray:
+        """The controller's action on the current observations (advances its memory)."""
+        if self._obs is None:
+            raise RuntimeError("reset the environment before stepping it")
+        action, _ = self.controller.predict(self._obs, episode_start=self._starts)
+        self._starts = np.zeros(self.num_envs, dtype=bool)
+        return action
+
+    def step_async(self, actions: np.ndarray) -> None:
+        policy = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        total = np.clip(policy + self.base_action(), self._low, self._high)
+        self.venv.step_async(total)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = obs
+        self._starts = np.asarray(dones, dtype=bool).copy()
+        return obs, rewards, dones, infos

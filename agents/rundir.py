@@ -1,0 +1,187 @@
+"""The files of a training run, written atomically, and their metadata.
+
+A run directory (``furuta train --out DIR``) holds::
+
+    DIR/
+      model.zip            the final (or, after an interrupt, the latest) model
+      vecnormalize.pkl     its VecNormalize statistics, when normalization is on
+      metadata.json        what produced it (see :data:`METADATA_KEYS`); written last
+      hyperparams.yml      the entry used, in rl-baselines3-zoo's format
+      evaluations.json     every periodic evaluation (the project's metrics)
+      best/                the best evaluated model (model.zip, vecnormalize.pkl, metadata.json)
+      checkpoints/<N>/     periodic checkpoints after N env steps, the newest with the
+                           replay buffer (off-policy algorithms); --resume starts there
+      tb/                  TensorBoard logs
+
+Every directory holding a ``model.zip`` and a ``metadata.json`` loads with
+:func:`agents.load_policy`. Each file is written to a temporary file and renamed
+over its target, and ``metadata.json`` is renamed last, so an interrupted save
+leaves the previous complete snapshot (metadata and model agree) or none.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import shutil
+from pathlib import Path
+from typing import Any
+
+from agents.errors import RunError
+from furuta_gym.runinfo import atomic_open, atomic_write_json
+
+__all__ = [
+    "BEST_DIR",
+    "CHECKPOINT_DIR",
+    "METADATA",
+    "METADATA_KEYS",
+    "MODEL",
+    "REPLAY_BUFFER",
+    "SCHEMA",
+    "VECNORMALIZE",
+    "RunError",
+    "checkpoints",
+    "clear_run",
+    "latest_checkpoint",
+    "prune_checkpoints",
+    "read_metadata",
+    "save_snapshot",
+]
+
+MODEL = "model.zip"
+VECNORMALIZE = "vecnormalize.pkl"
+REPLAY_BUFFER = "replay_buffer.pkl"
+METADATA = "metadata.json"
+BEST_DIR = "best"
+CHECKPOINT_DIR = "checkpoints"
+SCHEMA = "furuta-gym/agent-run/1"
+
+#: The keys every metadata.json has (the schema ``furuta-gym/agent-run/1``):
+METADATA_KEYS = {
+    "schema": "the schema name, " + SCHEMA,
+    "status": "running | interrupted | complete | checkpoint | best",
+    "algorithm": "ppo, sac, td3, a2c or ddpg",
+    "env_id": "the registered env id",
+    "env_kwargs": "the env options the agent trained with",
+    "control": "{'dt': control period s, 'torque_limit': N·m} of that env",
+    "residual": "null, or the base controller ('hinf') the policy's action is added to",
+    "hyperparams": "the hyperparameter entry as written (rl-baselines3-zoo format)",
+    "hyperparams_source": "file#key it came from",
+    "n_envs": "parallel environments",
+    "normalize": "VecNormalize options, or null without normalization",
+    "seed": "the training seed",
+    "timesteps": "the training budget, env steps",
+    "timesteps_done": "env steps trained when this snapshot was taken",
+    "wall_time_s": "training wall time so far (all sessions of the run), s",
+    "steps_per_s": "timesteps_done / wall_time_s",
+    "files": "{'model': 'model.zip', 'vecnormalize': 'vecnormalize.pkl' or null}",
+    "provenance": "package versions, python, platform, git commit (furuta_gym.runinfo)",
+    "created": "UTC time the run started",
+    "updated": "UTC time of this snapshot",
+}
+
+
+def save_snapshot(
+    directory: Path,
+    model: Any,
+    vecnormalize: Any,
+    metadata: dict[str, Any],
+    *,
+    replay_buffer: bool = False,
+) -> Path:
+    """Write model.zip, vecnormalize.pkl (if any), the replay buffer (if asked), then metadata.
+
+    Parameters
+    ----------
+    directory : Path
+        Created if needed.
+    model : stable_baselines3 BaseAlgorithm
+    vecnormalize : VecNormalize or None
+    metadata : dict
+        Written last, with ``files`` filled in.
+    replay_buffer : bool
+        Also save the replay buffer of an off-policy model.
+    """
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    with atomic_open(directory / MODEL, "wb") as f:
+        model.save(f)
+    if vecnormalize is not None:
+        with atomic_open(directory / VECNORMALIZE, "wb") as f:
+            pickle.dump(vecnormalize, f, protocol=pickle.HIGHEST_PROTOCOL)
+    if replay_buffer and getattr(model, "replay_buffer", None) is not None:
+        with atomic_open(directory / REPLAY_BUFFER, "wb") as f:
+            model.save_replay_buffer(f)
+    files = {"model": MODEL, "vecnormalize": VECNORMALIZE if vecnormalize is not None else None}
+    if replay_buffer and (directory / REPLAY_BUFFER).exists():
+        files["replay_buffer"] = REPLAY_BUFFER
+    atomic_write_json(directory / METADATA, {**metadata, "files": files})
+    return directory
+
+
+def read_metadata(directory: Path) -> dict[str, Any]:
+    """The metadata.json of a run or snapshot directory, checked against the schema.
+
+    Raises
+    ------
+    RunError
+        The directory or its metadata.json is missing, not JSON, or lacks keys.
+    """
+    directory = Path(directory)
+    if not directory.exists():
+        raise RunError(f"no trained run at {directory}: it does not exist")
+    if not directory.is_dir():
+        raise RunError(f"{directory} is not a run directory")
+    path = directory / METADATA
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise RunError(f"{directory} has no {METADATA}: not a furuta train run") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RunError(f"cannot read {path}: {exc}") from None
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise RunError(f"malformed {path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if not isinstance(meta, dict):
+        raise RunError(f"malformed {path}: expected a JSON object, got {type(meta).__name__}")
+    missing = sorted(set(METADATA_KEYS) - set(meta))
+    if missing:
+        raise RunError(f"malformed {path}: missing {', '.join(missing)}")
+    if meta["schema"] != SCHEMA:
+        raise RunError(f"{path} has schema {meta['schema']!r}; this version reads {SCHEMA!r}")
+    return meta
+
+
+def checkpoints(run_dir: Path) -> list[Path]:
+    """Complete checkpoint directories of a run (with metadata), oldest first."""
+    root = Path(run_dir) / CHECKPOINT_DIR
+    found = []
+    if root.is_dir():
+        for d in root.iterdir():
+            if d.is_dir() and d.name.isdigit() and (d / METADATA).exists() and (d / MODEL).exists():
+                found.append(d)
+    return sorted(found, key=lambda d: int(d.name))
+
+
+def latest_checkpoint(run_dir: Path) -> Path | None:
+    """The newest complete checkpoint of a run, or None."""
+    found = checkpoints(run_dir)
+    return found[-1] if found else None
+
+
+def prune_checkpoints(run_dir: Path, keep_last_buffer: bool = True) -> None:
+    """Delete the replay buffers of all but the newest checkpoint (they are large)."""
+    found = checkpoints(run_dir)
+    for d in found[:-1] if keep_last_buffer else found:
+        (d / REPLAY_BUFFER).unlink(missing_ok=True)
+
+
+def clear_run(run_dir: Path) -> None:
+    """Remove the files a previous run left in ``run_dir`` (only the ones train writes)."""
+    run_dir = Path(run_dir)
+    for name in (MODEL, VECNORMALIZE, METADATA, "hyperparams.yml", "evaluations.json"):
+        (run_dir / name).unlink(missing_ok=True)
+    for name in (BEST_DIR, CHECKPOINT_DIR, "tb"):
+        if (run_dir / name).is_dir():
+            shutil.rmtree(run_dir / name)

@@ -1,0 +1,494 @@
+"""Train a Stable-Baselines3 agent on a Furuta environment: :func:`train`.
+
+The set-up, top to bottom (each step is a function below):
+
+1. ``_plan``: validate the :class:`~agents.config.TrainConfig` and read the
+   hyperparameter entry (rl-baselines3-zoo format, :mod:`agents.hyperparams`);
+   on ``resume``, the saved run's configuration and newest checkpoint.
+2. ``_make_env``: ``n_envs`` training envs in the compiled batch
+   (:class:`agents.vec_env.FurutaSB3VecEnv`, env i seeded ``seed + i``), wrapped
+   by :class:`agents.residual.ResidualVecEnv` for residual runs, then by
+   VecNormalize when the entry normalizes (statistics restored on resume).
+3. ``_make_model``: the SB3 model (CPU, seeded), or the checkpoint's model and
+   replay buffer on resume.
+4. Learning, with callbacks: periodic evaluation on ``n_eval_episodes`` fixed
+   seeds with the project's metrics (:mod:`agents.evaluation`), logged to
+   TensorBoard and ``evaluations.json``, the best model (highest mean return)
+   kept in ``best/``; periodic checkpoints in ``checkpoints/<steps>/``.
+5. The end, or Ctrl-C: a checkpoint, then ``model.zip``,
+   ``vecnormalize.pkl`` and ``metadata.json`` in the run directory (see
+   :mod:`agents.rundir`), all written atomically. After Ctrl-C,
+   :class:`~agents.errors.TrainingInterrupted` is raised; ``resume`` continues
+   from the checkpoint, with the learning-rate schedules where they were.
+
+A resumed run is reproducible given its checkpoint (the RNGs are reseeded
+with ``seed + timesteps_done``), but not bit-equal to an uninterrupted run:
+the envs restart their episodes at the checkpoint.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import pickle
+import signal
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents import rundir
+from agents.config import TrainConfig
+from agents.errors import ConfigError, RunError, TrainingInterrupted
+from agents.evaluation import evaluate, summarize
+from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
+from agents.policy import LoadedPolicy
+from agents.residual import ResidualVecEnv, make_residual
+from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
+
+__all__ = ["saved_config", "train"]
+
+EVALUATIONS = "evaluations.json"
+
+
+# --------------------------------------------------------------------------- 1. plan
+@dataclass
+class _Plan:
+    """What a run will do, resolved from its config."""
+
+    config: TrainConfig
+    hp: Hyperparams
+    run_dir: Path
+    timesteps: int
+    n_envs: int
+    env_kwargs: dict[str, Any]
+    eval_freq: int
+    checkpoint_freq: int
+    checkpoint: Path | None = None  # resume from here
+    previous: dict[str, Any] | None = None  # the checkpoint's metadata
+    clear: bool = False  # remove the previous run's files (overwrite) before writing
+
+
+def _plan(config: TrainConfig) -> _Plan:
+    checkpoint = previous = None
+    if config.resume is not None:
+        config, checkpoint, previous = _resume_config(config)
+    config.validate()
+    hp = resolve(config.algo, config.env_id, config.hyperparams, config.overrides)
+    timesteps = config.timesteps if config.timesteps is not None else hp.n_timesteps
+    n_envs = config.n_envs if config.n_envs is not None else hp.n_envs
+    run_dir = config.run_dir()
+    taken = (run_dir / rundir.METADATA).exists() or rundir.latest_checkpoint(run_dir) is not None
+    if checkpoint is None and taken and not config.overwrite:
+        raise ConfigError(
+            f"{run_dir} already holds a run; continue it with --resume {run_dir}, "
+            "or pass --overwrite or another --out"
+        )
+    if previous is not None and previous["timesteps_done"] >= timesteps:
+        raise ConfigError(
+            f"{run_dir} has trained {previous['timesteps_done']} of {timesteps} steps: "
+            "nothing to resume (pass a larger --timesteps to train on)"
+        )
+    eval_freq = max(timesteps // 10, 1) if config.eval_freq is None else config.eval_freq
+    ckpt_freq = max(timesteps // 5, 1) if config.checkpoint_freq is None else config.checkpoint_freq
+    return _Plan(
+        config=config,
+        hp=hp,
+        run_dir=run_dir,
+        timesteps=timesteps,
+        n_envs=n_envs,
+        env_kwargs={**hp.env_kwargs, **config.env_kwargs},
+        eval_freq=eval_freq,
+        checkpoint_freq=ckpt_freq,
+        checkpoint=checkpoint,
+        previous=previous,
+        clear=checkpoint is None and taken,
+    )
+
+
+def saved_config(run_dir: str | Path) -> TrainConfig:
+    """The configuration a run was started with, from its newest checkpoint.
+
+    Raises
+    ------
+    ConfigError
+        The directory does not exist or has no complete checkpoint.
+    """
+    return _saved(Path(run_dir))[0]
+
+
+def _saved(run_dir: Path) -> tuple[TrainConfig, Path, dict[str, Any]]:
+    if not run_dir.is_dir():
+        raise ConfigError(f"cannot resume {run_dir}: no such run directory")
+    checkpoint = rundir.latest_checkpoint(run_dir)
+    if checkpoint is None:
+        raise ConfigError(f"cannot resume {run_dir}: it has no complete checkpoint")
+    try:
+        meta = rundir.read_metadata(checkpoint)
+        saved = TrainConfig.from_dict(meta["config"])
+    except (RunError, KeyError, TypeError) as exc:
+        raise ConfigError(f"cannot resume {run_dir}: {exc}") from None
+    return saved, checkpoint, meta
+
+
+def _resume_config(given: TrainConfig) -> tuple[TrainConfig, Path, dict[str, Any]]:
+    """The saved configuration of the run in ``given.resume`` and its newest checkpoint."""
+    run_dir = Path(given.resume)
+    saved, checkpoint, meta = _saved(run_dir)
+    if given.algo != saved.algo:
+        raise ConfigError(f"cannot resume {run_dir} with {given.algo}: it trains {saved.algo}")
+    if given.env_id != saved.env_id:
+        raise ConfigError(f"cannot resume {run_dir} on {given.env_id}: it trains {saved.env_id}")
+    saved.out = run_dir
+    saved.resume = None
+    saved.overwrite = False
+    # The entry this run trained with, whatever happened to the original file since.
+    saved.hyperparams = run_dir / "hyperparams.yml"
+    saved.overrides = {}
+    saved.timesteps = given.timesteps if given.timesteps is not None else meta["timesteps"]
+    saved.progress_bar = given.progress_bar
+    saved.verbose = given.verbose
+    saved.torch_threads = given.torch_threads
+    saved.callbacks = list(given.callbacks)
+    return saved, checkpoint, meta
+
+
+# --------------------------------------------------------------------------- 2. env
+def _make_env(plan: _Plan) -> tuple[Any, Any]:
+    """The training VecEnv and its VecNormalize (or None)."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.vec_env import FurutaSB3VecEnv
+
+    cfg = plan.config
+    try:
+        if cfg.vec_env == "native":
+            env = FurutaSB3VecEnv(
+                cfg.env_id, plan.n_envs, env_kwargs=plan.env_kwargs, seed=cfg.seed, info_keys=()
+            )
+        else:
+            env = make_vec_env(
+                cfg.env_id, n_envs=plan.n_envs, seed=cfg.seed, env_kwargs=plan.env_kwargs
+            )
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
+    if cfg.residual is not None:
+        env = ResidualVecEnv(env, _residual(plan))
+    normalizer = None
+    if plan.hp.normalize is not None:
+        saved = plan.checkpoint / rundir.VECNORMALIZE if plan.checkpoint else None
+        if saved is not None:
+            try:
+                normalizer = VecNormalize.load(str(saved), env)
+            except Exception as exc:  # a damaged pickle
+                raise ConfigError(f"cannot resume: {saved}: {type(exc).__name__}: {exc}") from None
+            normalizer.training = True
+        else:
+            normalizer = VecNormalize(env, **plan.hp.normalize)
+        env = normalizer
+    return env, normalizer
+
+
+# --------------------------------------------------------------------------- 3. model
+def _make_model(plan: _Plan, env: Any) -> Any:
+    import stable_baselines3
+
+    cls = getattr(stable_baselines3, ALGOS[plan.config.algo])
+    tb = str(plan.run_dir / "tb") if plan.config.tensorboard else None
+    if plan.checkpoint is None:
+        try:
+            return cls(
+                env=env,
+                seed=plan.config.seed,
+                device="cpu",
+                verbose=plan.config.verbose,
+                tensorboard_log=tb,
+                **plan.hp.algo_kwargs,
+            )
+        except (TypeError, ValueError, AssertionError, KeyError) as exc:
+            raise ConfigError(
+                f"{plan.hp.source}: rejected by {ALGOS[plan.config.algo]}: {exc}"
+            ) from None
+    try:
+        model = cls.load(
+            plan.checkpoint / rundir.MODEL,
+            env=env,
+            device="cpu",
+            tensorboard_log=tb,
+            verbose=plan.config.verbose,
+        )
+        if (plan.checkpoint / rundir.REPLAY_BUFFER).exists():
+            model.load_replay_buffer(plan.checkpoint / rundir.REPLAY_BUFFER)
+    except Exception as exc:  # a damaged checkpoint
+        raise ConfigError(
+            f"cannot resume from {plan.checkpoint}: {type(exc).__name__}: {exc}"
+        ) from None
+    model.set_random_seed(plan.config.seed + model.num_timesteps)
+    return model
+
+
+# --------------------------------------------------------------------------- 4. callbacks
+class _Run:
+    """Book-keeping shared by the callbacks: metadata, timing, evaluations, best score."""
+
+    def __init__(self, plan: _Plan, normalizer: Any) -> None:
+        self.plan = plan
+        self.normalizer = normalizer
+        prev = plan.previous or {}
+        self.created = prev.get("created") or _now()
+        self.wall_before = float(prev.get("wall_time_s") or 0.0)
+        self.started = time.perf_counter()
+        self.steps_at_start = int(prev.get("timesteps_done") or 0)
+        self.best_return = -math.inf
+        self.evaluations: list[dict[str, Any]] = []
+        self.best: dict[str, Any] | None = None
+        if plan.previous is not None:
+            # The best snapshot may be newer than the checkpoint (after a hard kill).
+            best_dir = plan.run_dir / rundir.BEST_DIR
+            try:
+                self.best = rundir.read_metadata(best_dir)["best"]
+            except RunError:
+                self.best = prev.get("best")
+            score = (self.best or {}).get("return")
+            self.best_return = -math.inf if score is None else float(score)
+            self.evaluations = [
+                e for e in _read_evaluations(plan.run_dir) if e["timesteps"] <= self.steps_at_start
+            ]
+        self.last_eval: dict[str, Any] | None = prev.get("evaluation")
+        self.provenance = provenance()
+
+    def wall_time(self) -> float:
+        return self.wall_before + time.perf_counter() - self.started
+
+    def metadata(self, model: Any, status: str) -> dict[str, Any]:
+        plan, cfg = self.plan, self.plan.config
+        env_config = _env_config(cfg.env_id, plan.env_kwargs)
+        wall = self.wall_time()
+        done = int(model.num_timesteps)
+        return {
+            "schema": rundir.SCHEMA,
+            "status": status,
+            "algorithm": cfg.algo,
+            "env_id": cfg.env_id,
+            "env_kwargs": plan.env_kwargs,
+            "control": {"dt": env_config.dt, "torque_limit": env_config.torque_limit},
+            "residual": cfg.residual,
+            "hyperparams": plan.hp.raw,
+            "hyperparams_source": plan.hp.source,
+            "n_envs": plan.n_envs,
+            "normalize": plan.hp.normalize,
+            "seed": cfg.seed,
+            "timesteps": plan.timesteps,
+            "timesteps_done": done,
+            "wall_time_s": round(wall, 3),
+            "steps_per_s": round(done / wall, 1) if wall > 0 else None,
+            "evaluation": self.last_eval,
+            "best": self.best,
+            "config": cfg.to_dict(),
+            "provenance": self.provenance,
+            "created": self.created,
+            "updated": _now(),
+        }
+
+    def frozen_normalizer(self) -> Any:
+        """A detached copy of the live statistics (VecNormalize pickles without its venv)."""
+        if self.normalizer is None:
+            return None
+        return pickle.loads(pickle.dumps(self.normalizer))
+
+    def snapshot(self, directory: Path, model: Any, status: str, replay: bool = False) -> Path:
+        with _deferred_interrupts():
+            return rundir.save_snapshot(
+                directory,
+                model,
+                self.normalizer,
+                self.metadata(model, status),
+                replay_buffer=replay,
+            )
+
+    def checkpoint(self, model: Any) -> Path:
+        directory = self.plan.run_dir / rundir.CHECKPOINT_DIR / str(int(model.num_timesteps))
+        replay = self.plan.config.algo in OFF_POLICY
+        path = self.snapshot(directory, model, "checkpoint", replay=replay)
+        rundir.prune_checkpoints(self.plan.run_dir)
+        return path
+
+
+class _EvalCallback(BaseCallback):
+    """At every multiple of ``freq`` env steps: evaluate, log, keep the best model."""
+
+    def __init__(self, run: _Run, freq: int) -> None:
+        super().__init__()
+        self.run = run
+        self.freq = freq
+        self.last = run.steps_at_start
+
+    def _on_step(self) -> bool:
+        if _crossed(self.last, self.num_timesteps, self.freq):
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict[str, Any]:
+        run, cfg = self.run, self.run.plan.config
+        self.last = self.num_timesteps
+        residual = _residual(run.plan) if cfg.residual else None
+        policy = LoadedPolicy(self.model, run.frozen_normalizer(), residual, {})
+        episodes = evaluate(
+            policy,
+            cfg.env_id,
+            run.plan.env_kwargs,
+            n_episodes=cfg.n_eval_episodes,
+            seed=cfg.eval_seed,
+        )
+        summary = {"timesteps": int(self.num_timesteps), **summarize(episodes)}
+        for name, value in summary.items():
+            if name != "timesteps" and not math.isnan(value):
+                self.logger.record(f"eval/{name}", value)
+        run.last_eval = summary
+        run.evaluations.append(summary)
+        atomic_write_json(run.plan.run_dir / EVALUATIONS, run.evaluations)
+        if summary["return"] > run.best_return:
+            run.best_return = summary["return"]
+            run.best = summary
+            run.snapshot(run.plan.run_dir / rundir.BEST_DIR, self.model, "best")
+        return summary
+
+
+class _CheckpointCallback(BaseCallback):
+    """At every multiple of ``freq`` env steps: a resumable checkpoint."""
+
+    def __init__(self, run: _Run, freq: int) -> None:
+        super().__init__()
+        self.run = run
+        self.freq = freq
+        self.last = run.steps_at_start
+
+    def _on_step(self) -> bool:
+        if _crossed(self.last, self.num_timesteps, self.freq):
+            self.last = self.num_timesteps
+            self.run.checkpoint(self.model)
+        return True
+
+
+# --------------------------------------------------------------------------- train
+def train(config: TrainConfig) -> Path:
+    """Train an agent as ``config`` says; returns the run directory.
+
+    Raises
+    ------
+    ConfigError
+        (a ValueError) for a bad configuration, hyperparameter file, env
+        option or resume directory, before any training.
+    TrainingInterrupted
+        (a KeyboardInterrupt) after Ctrl-C, once the checkpoint is saved.
+    """
+    import torch
+
+    plan = _plan(config)
+    cfg = plan.config
+    torch.set_num_threads(cfg.torch_threads)
+    env, normalizer = _make_env(plan)
+    try:
+        model = _make_model(plan, env)
+        if plan.clear:
+            rundir.clear_run(plan.run_dir)
+        plan.run_dir.mkdir(parents=True, exist_ok=True)
+        _write_hyperparams(plan)
+        run = _Run(plan, normalizer)
+        evaluator = _EvalCallback(run, plan.eval_freq)
+        callbacks = [evaluator, _CheckpointCallback(run, plan.checkpoint_freq), *cfg.callbacks]
+        remaining = plan.timesteps - int(model.num_timesteps)
+        interrupted = False
+        try:
+            model.learn(
+                remaining,
+                callback=callbacks,
+                progress_bar=cfg.progress_bar,
+                reset_num_timesteps=plan.checkpoint is None,
+                tb_log_name="run",
+            )
+        except KeyboardInterrupt:
+            interrupted = True
+        if not interrupted and plan.eval_freq > 0 and evaluator.last < model.num_timesteps:
+            evaluator.evaluate()
+        checkpoint = run.checkpoint(model)
+        status = "interrupted" if interrupted else "complete"
+        run.snapshot(plan.run_dir, model, status)
+        if interrupted:
+            raise TrainingInterrupted(plan.run_dir, checkpoint, int(model.num_timesteps))
+    finally:
+        env.close()
+    return plan.run_dir
+
+
+# --------------------------------------------------------------------------- helpers
+def _crossed(last: int, now: int, freq: int) -> bool:
+    """Whether a multiple of ``freq`` lies in (last, now]: the schedule survives a resume."""
+    return freq > 0 and now // freq > last // freq
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _env_config(env_id: str, env_kwargs: dict[str, Any]) -> Any:
+    import gymnasium as gym
+
+    from furuta_gym.config import FurutaConfig
+
+    kwargs = {**gym.spec(env_id).kwargs, **env_kwargs}
+    kwargs.pop("max_episode_steps", None)
+    return FurutaConfig.from_options(**kwargs)
+
+
+def _residual(plan: _Plan) -> Any:
+    """A fresh base controller for the run's env (control period and torque limit)."""
+    env_config = _env_config(plan.config.env_id, plan.env_kwargs)
+    return make_residual(
+        plan.config.residual, dt=env_config.dt, torque_limit=env_config.torque_limit
+    )
+
+
+def _write_hyperparams(plan: _Plan) -> None:
+    """The entry used, in the zoo's format, so ``--hyperparams run/hyperparams.yml`` repeats it."""
+    entry = {**plan.hp.raw, "n_timesteps": plan.timesteps, "n_envs": plan.n_envs}
+    if plan.env_kwargs:
+        entry["env_kwargs"] = plan.env_kwargs
+    text = yaml.safe_dump({plan.config.env_id: entry}, sort_keys=False)
+    atomic_write(plan.run_dir / "hyperparams.yml", text)
+
+
+def _read_evaluations(run_dir: Path) -> list[dict[str, Any]]:
+    try:
+        data = json.loads((run_dir / EVALUATIONS).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return []
+    return (
+        [e for e in data if isinstance(e, dict) and "timesteps" in e]
+        if isinstance(data, list)
+        else []
+    )
+
+
+@contextlib.contextmanager
+def _deferred_interrupts() -> Iterator[None]:
+    """Hold a Ctrl-C arriving while files are written until they are (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[Any] = []
+    previous = signal.signal(signal.SIGINT, lambda *args: received.append(args))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received and callable(previous):
+            previous(*received[0])

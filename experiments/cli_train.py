@@ -1,0 +1,199 @@
+"""Train a Stable-Baselines3 agent on a Furuta environment.
+
+The hyperparameters come from agents/hyperparams/<algo>.yml (rl-baselines3-zoo's
+format, keyed by env id), or from --hyperparams FILE. Training runs the envs in
+the compiled batch, shows a progress bar, logs to TensorBoard (DIR/tb),
+evaluates every --eval-freq steps with the project's metrics (DIR/evaluations.json,
+the best model in DIR/best) and checkpoints every --checkpoint-freq steps.
+Ctrl-C saves a checkpoint and exits; --resume DIR continues from it.
+
+The run directory (default runs/<algo>-<env>-<seed>) holds model.zip,
+vecnormalize.pkl and metadata.json; score it with
+`furuta rollout --policy DIR`.
+
+Examples:
+  furuta train --algo ppo
+  furuta train --algo sac --env FurutaNav-v0 --timesteps 300000 --seed 1
+  furuta train --algo ppo --residual hinf --env-kwargs angle_noise_std=1e-3
+  furuta train --resume runs/ppo-FurutaHold-v0-0
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from experiments.cli_common import add_env_arguments, parse_env_kwargs
+
+HELP = "train an SB3 agent (PPO, SAC, TD3, A2C, DDPG) on a Furuta env"
+
+ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg")  # agents.ALGOS, without importing SB3 for --help
+
+
+def _count(minimum: int):
+    """argparse type: an integer >= minimum; accepts 2e5-style integral floats."""
+
+    def parse(text: str) -> int:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not math.isfinite(value) or value != int(value):
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+        if value < minimum:
+            what = "positive" if minimum == 1 else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+        return int(value)
+
+    return parse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--algo", choices=ALGOS, help="algorithm (required unless --resume)")
+    add_env_arguments(parser, default_env="FurutaHold-v0")
+    parser.add_argument(
+        "--timesteps",
+        type=_count(1),
+        metavar="N",
+        help="training budget in env steps (default: n_timesteps of the hyperparameter file)",
+    )
+    parser.add_argument("--seed", type=_count(0), default=0, help="training seed (default 0)")
+    parser.add_argument(
+        "--n-envs", type=_count(1), metavar="K", help="parallel envs (default: from the file)"
+    )
+    parser.add_argument(
+        "--hyperparams",
+        metavar="FILE",
+        help="hyperparameter file in rl-baselines3-zoo format "
+        "(default agents/hyperparams/<algo>.yml)",
+    )
+    parser.add_argument(
+        "--override",
+        nargs="*",
+        metavar="KEY=VALUE",
+        default=[],
+        help="hyperparameters replacing the file's, e.g. learning_rate=lin_1e-3 n_epochs=5",
+    )
+    parser.add_argument(
+        "--residual",
+        choices=("hinf",),
+        help="learn a residual added to the H∞ observer controller's action",
+    )
+    parser.add_argument(
+        "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-<seed>)"
+    )
+    parser.add_argument("--resume", metavar="DIR", help="continue an interrupted run")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace a run already in the directory"
+    )
+    parser.add_argument(
+        "--eval-freq",
+        type=_count(0),
+        metavar="N",
+        help="env steps between evaluations (default: a tenth of the budget; 0: none)",
+    )
+    parser.add_argument(
+        "--eval-episodes",
+        type=_count(1),
+        default=5,
+        metavar="N",
+        help="episodes per evaluation (default 5)",
+    )
+    parser.add_argument(
+        "--checkpoint-freq",
+        type=_count(0),
+        metavar="N",
+        help="env steps between checkpoints (default: a fifth of the budget; 0: at the end only)",
+    )
+    parser.add_argument(
+        "--vec-env",
+        choices=("native", "dummy"),
+        default="native",
+        help="the compiled batched VecEnv (default) or SB3's DummyVecEnv of single envs",
+    )
+    parser.add_argument(
+        "--threads", type=_count(1), default=1, help="torch threads (default 1: fastest for MLPs)"
+    )
+    parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    parser.add_argument(
+        "--no-tensorboard", action="store_true", help="do not write TensorBoard logs"
+    )
+    parser.add_argument("--verbose", action="store_true", help="print SB3's training logs")
+
+
+def _config(args: argparse.Namespace):
+    import dataclasses
+
+    from agents import ConfigError, TrainConfig, saved_config
+    from experiments.cli import UsageError
+
+    overrides = parse_env_kwargs(args.override) if args.override else {}
+    if args.resume:
+        try:
+            saved = saved_config(args.resume)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+        if args.algo is not None and args.algo != saved.algo:
+            raise UsageError(f"--resume {args.resume} trains {saved.algo}, not {args.algo}")
+        return dataclasses.replace(
+            saved,
+            resume=args.resume,
+            timesteps=args.timesteps,
+            progress_bar=not args.no_progress_bar,
+            verbose=int(args.verbose),
+            torch_threads=args.threads,
+        )
+    if args.algo is None:
+        raise UsageError("--algo is required (or --resume DIR)")
+    return TrainConfig(
+        algo=args.algo,
+        env_id=args.env,
+        timesteps=args.timesteps,
+        seed=args.seed,
+        n_envs=args.n_envs,
+        env_kwargs=parse_env_kwargs(args.env_kwargs),
+        hyperparams=args.hyperparams,
+        overrides=overrides,
+        residual=args.residual,
+        out=args.out,
+        overwrite=args.overwrite,
+        progress_bar=not args.no_progress_bar,
+        eval_freq=args.eval_freq,
+        n_eval_episodes=args.eval_episodes,
+        checkpoint_freq=args.checkpoint_freq,
+        tensorboard=not args.no_tensorboard,
+        vec_env=args.vec_env,
+        torch_threads=args.threads,
+        verbose=int(args.verbose),
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents import ConfigError, TrainingInterrupted, load_policy, train
+    from experiments.cli import UsageError
+
+    config = _config(args)
+    try:
+        run_dir = train(config)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    except TrainingInterrupted as exc:
+        print(
+            f"\ninterrupted after {exc.timesteps_done} steps; "
+            f"checkpoint saved in {exc.checkpoint}\n"
+            f"continue with: furuta train --resume {exc.run_dir}"
+        )
+        return 130
+    meta = load_policy(run_dir).metadata
+    print(
+        f"trained {meta['algorithm']} on {meta['env_id']} for {meta['timesteps_done']} steps "
+        f"in {meta['wall_time_s']:.0f} s ({meta['steps_per_s']:.0f} steps/s): {run_dir}"
+    )
+    last = meta.get("evaluation")
+    if last:
+        print(
+            f"last evaluation ({last['episodes']:.0f} episodes): {last['falls']:.0f} falls, "
+            f"RMS θ2 {last['rms_theta2']:.3f}°, mean return {last['return']:.1f}"
+        )
+    print(f"roll it out with: furuta rollout --env {meta['env_id']} --policy {run_dir}")
+    return 0

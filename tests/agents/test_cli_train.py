@@ -1,0 +1,137 @@
+"""`furuta train` from the command line: a run, Ctrl-C and --resume, and usage errors (exit 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+
+import pytest
+
+from agents.vec_env import FurutaSB3VecEnv
+from experiments.cli import main
+
+TINY = [
+    "--n-envs", "2",
+    "--override", "n_steps=32", "batch_size=32", "n_epochs=2",
+    "--no-progress-bar", "--no-tensorboard", "--eval-freq", "128", "--eval-episodes", "3",
+]  # fmt: skip
+
+
+def test_train_then_rollout_the_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--algo", "ppo", "--timesteps", "256", "--out", str(out), *TINY]) == 0
+    printed = capsys.readouterr().out
+    assert "for 256 steps" in printed and str(out) in printed and "falls" in printed
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["algorithm"] == "ppo" and meta["hyperparams"]["n_steps"] == 32
+    # The run is a policy for the rest of the CLI.
+    assert main(["rollout", "--env", "FurutaHold-v0", "--policy", str(out), "--steps", "20"]) == 0
+    assert "rms_theta2" in capsys.readouterr().out
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path, capsys, monkeypatch):
+    """A real SIGINT in the middle of training, as Ctrl-C sends it."""
+    calls = {"n": 0}
+    step_wait = FurutaSB3VecEnv.step_wait
+
+    def step_wait_then_ctrl_c(self):
+        calls["n"] += self.num_envs == 2  # the training envs, not the evaluation's 3
+        if calls["n"] == 100 and self.num_envs == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return step_wait(self)
+
+    monkeypatch.setattr(FurutaSB3VecEnv, "step_wait", step_wait_then_ctrl_c)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    out = tmp_path / "run"
+    try:
+        rc = main(["train", "--algo", "ppo", "--timesteps", "512", "--out", str(out), *TINY])
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert rc == 130
+    printed = capsys.readouterr().out
+    assert "interrupted after" in printed and f"furuta train --resume {out}" in printed
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and meta["timesteps_done"] == 198  # 99 steps of 2
+    assert (out / "checkpoints" / str(meta["timesteps_done"]) / "model.zip").is_file()
+
+    monkeypatch.setattr(FurutaSB3VecEnv, "step_wait", step_wait)
+    assert main(["train", "--resume", str(out), "--no-progress-bar"]) == 0
+    meta = json.loads((out / "metadata.json").read_text())
+    # PPO trains whole rollouts (of 64 steps from the checkpoint at 198): it ends at 518.
+    assert meta["status"] == "complete" and meta["timesteps_done"] == 518
+    # Evaluations every 128 steps, across the interrupt, then one of the final model.
+    evaluations = json.loads((out / "evaluations.json").read_text())
+    assert [e["timesteps"] for e in evaluations] == [128, 256, 384, 512, 518]
+
+
+def _hp(tmp_path, text: str, name: str = "hp.yml") -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+GOOD = "FurutaHold-v0:\n  n_timesteps: 1000\n  policy: MlpPolicy\n"
+HP = ["--algo", "ppo", "--hyperparams"]
+
+
+def bad(text: str) -> list[str]:
+    """--hyperparams with a file holding ``text`` (written by the test)."""
+    return [*HP, "FILE:" + text]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--algo", "dqn"], "invalid choice: 'dqn'"),
+        (["--algo", "ppo", "--env", "CartPole-v1"], "invalid choice: 'CartPole-v1'"),
+        (["--algo", "ppo", "--timesteps", "0"], "--timesteps: must be positive, got 0"),
+        (["--algo", "ppo", "--timesteps", "-5"], "--timesteps: must be positive"),
+        (["--algo", "ppo", "--timesteps", "1.5"], "--timesteps: expected an integer"),
+        (["--algo", "ppo", "--n-envs", "0"], "--n-envs: must be positive"),
+        (["--algo", "ppo", "--residual", "lqr"], "invalid choice: 'lqr'"),
+        (["--algo", "ppo", "--env-kwargs", "speed"], "--env-kwargs expects key=value"),
+        (["--algo", "ppo", "--env-kwargs", "speed=1"], "bad env options"),
+        ([], "--algo is required"),
+        (["--resume", "{tmp}/nowhere"], "no such run directory"),
+        ([*HP, "{tmp}/missing.yml"], "cannot read hyperparameter file"),
+        ([*HP, "{tmp}"], "cannot read hyperparameter file"),
+        (bad("a: b: c"), "not valid YAML"),
+        (bad("- 1\n- 2\n"), "expected a mapping"),
+        (bad("Other-v0: {}\n"), "no entry for FurutaHold-v0"),
+        (bad("FurutaHold-v0: 3\n"), "must be a mapping"),
+        (bad("FurutaHold-v0: {policy: MlpPolicy}"), "n_timesteps is missing"),
+        (bad("FurutaHold-v0: {n_timesteps: -3}"), "n_timesteps must be a positive integer"),
+        (bad(GOOD.replace("MlpPolicy", "CnnPolicyX")), "unknown policy 'CnnPolicyX'"),
+        (bad(GOOD + "  learning_rate: fast\n"), "not a schedule"),
+        (bad(GOOD + "  learning_rate: 3e-4\n"), "write !!float 3e-4"),
+        (bad(GOOD + "  n_step: 8\n"), "unknown hyperparameter(s) ['n_step']"),
+        (bad(GOOD + "  policy_kwargs: \"__import__('os')\"\n"), "only dict(key=value, ...)"),
+        (bad(GOOD + '  policy_kwargs: "dict(f=os.system)"\n'), "unknown name 'os'"),
+        (bad(GOOD + '  normalize: "dict(norm_ob=True)"\n'), "unknown normalize option"),
+        (bad(GOOD + "  env_wrapper: x.Y\n"), "'env_wrapper' is not supported"),
+        (bad(GOOD + "  noise_type: normal\n  noise_std: 0.1\n"), "action noise applies to"),
+    ],
+)
+def test_usage_errors_exit_2_with_a_clear_message(argv, message, tmp_path, capsys):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    argv = [_hp(tmp_path, a[5:]) if a.startswith("FILE:") else a for a in argv]
+    with pytest.raises(SystemExit) as exc:
+        main(["train", *argv, "--out", str(tmp_path / "out"), "--no-progress-bar"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_finished_run_is_not_overwritten_without_asking(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "a2c", "--timesteps", "64", "--out", str(out), *TINY[:2]]
+    argv += ["--override", "n_steps=8", "--no-progress-bar", "--no-tensorboard"]
+    argv += ["--eval-freq", "0", "--checkpoint-freq", "0"]
+    assert main(argv) == 0
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2 and "already holds a run" in capsys.readouterr().err
+    assert main([*argv, "--overwrite"]) == 0

@@ -1,0 +1,96 @@
+"""Residual RL on the H∞ observer controller: training env, loaded policy, equivalences."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+
+from agents import load_policy, train
+from agents.residual import ResidualVecEnv, make_residual
+from agents.vec_env import FurutaSB3VecEnv
+from baselines.controllers import HInfObserverController
+
+N = 3
+
+
+def _hinf() -> HInfObserverController:
+    return make_residual("hinf", dt=0.01, torque_limit=0.2)
+
+
+@pytest.mark.parametrize("kind", ["native", "dummy"])
+def test_zero_residual_is_the_hinf_closed_loop(kind):
+    """With a zero policy the wrapped env runs exactly the H∞ controller, resets included."""
+    kwargs = {"max_episode_steps": 40}
+
+    def base():
+        if kind == "native":
+            return FurutaSB3VecEnv("FurutaHold-v0", N, env_kwargs=kwargs, seed=7, info_keys=())
+        return make_vec_env("FurutaHold-v0", n_envs=N, seed=7, env_kwargs=kwargs)
+
+    wrapped = ResidualVecEnv(base(), _hinf())
+    plain, controller = base(), _hinf()
+    obs_w, obs_p = wrapped.reset(), plain.reset()
+    starts = np.ones(N, dtype=bool)
+    zero = np.zeros((N, 1), dtype=np.float32)
+    resets = 0
+    for _ in range(100):  # 2.5 episodes: the compensator restarts with every episode
+        action, _ = controller.predict(obs_p, episode_start=starts)
+        obs_w, r_w, d_w, _ = wrapped.step(zero)
+        obs_p, r_p, d_p, _ = plain.step(action)
+        np.testing.assert_array_equal(obs_w, obs_p)
+        np.testing.assert_array_equal(r_w, r_p)
+        np.testing.assert_array_equal(d_w, d_p)
+        starts = d_p
+        resets += int(d_p.sum())
+    assert resets == 2 * N
+
+
+def test_residual_action_is_added_and_clipped():
+    env = ResidualVecEnv(FurutaSB3VecEnv("FurutaHold-v0", 2, seed=0, info_keys=()), _hinf())
+    sent = []
+    inner_step_async = env.venv.step_async
+    env.venv.step_async = lambda a: (sent.append(np.array(a)), inner_step_async(a))[1]
+    obs = env.reset()
+    reference = _hinf()
+    base, _ = reference.predict(obs, episode_start=np.ones(2, dtype=bool))
+    env.step(np.array([[0.25], [5.0]], dtype=np.float32))
+    np.testing.assert_allclose(sent[0][0], np.clip(base[0] + 0.25, -1, 1), rtol=0, atol=1e-7)
+    assert sent[0][1, 0] == 1.0  # clipped to the action space
+
+
+def test_residual_run_loads_as_hinf_plus_residual(tmp_path, kit):
+    grab = kit.Grab()
+    run_dir = train(kit.tiny_config("ppo", tmp_path / "res", residual="hinf", callbacks=[grab]))
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert meta["residual"] == "hinf"
+    policy = load_policy(run_dir)
+    model, stats = grab.model, grab.model.get_vec_normalize_env()
+
+    # Step episodes with the loaded policy; alongside, compute hinf + the raw network by hand.
+    env = FurutaSB3VecEnv("FurutaHold-v0", N, env_kwargs={"max_episode_steps": 30}, seed=11)
+    reference = HInfObserverController.for_env(env)
+    obs = env.reset()
+    policy.reset()
+    starts = np.ones(N, dtype=bool)
+    differs = 0.0
+    for _ in range(70):
+        action, _ = policy.predict(obs, episode_start=starts)
+        base, _ = reference.predict(obs, episode_start=starts)
+        residual, _ = model.predict(stats.normalize_obs(obs), deterministic=True)
+        np.testing.assert_array_equal(action, np.clip(base + residual, -1, 1))
+        differs = max(differs, float(np.max(np.abs(action - base))))
+        obs, _, starts, _ = env.step(action)
+    assert differs > 0  # the residual is not zero
+    # The compensator's memory: reset() and episode_start clear it, per row.
+    obs_a, obs_b = obs, obs + np.float32(0.01)
+    policy.reset()
+    policy.predict(obs_a)
+    continued = policy.predict(obs_b)[0]
+    policy.reset()
+    fresh = policy.predict(obs_b)[0]
+    assert not np.array_equal(continued, fresh)
+    policy.predict(obs_a)
+    np.testing.assert_array_equal(policy.predict(obs_b, episode_start=np.ones(N, bool))[0], fresh)
