@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/furuta rollout
+	$(BIN)/furuta compare --quick
 
 test: $(STAMP)
 	$(BIN)/ruff check .

@@ -21,6 +21,9 @@ COMMANDS = {
     "design": "experiments.cli_design",
     "play": "experiments.cli_play",
     "train": "experiments.cli_train",
+    "evaluate": "experiments.cli_evaluate",
+    "reproduce": "experiments.cli_reproduce",
+    "compare": "experiments.cli_compare",
 }
 
 

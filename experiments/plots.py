@@ -1,15 +1,21 @@
-"""Figures of the experiments, saved atomically as PNG.
+"""Figures of the experiments, saved atomically as PNG (and episode GIFs).
 
-The time-series figure mirrors the paper's figs. 8-13 in simulation: the
-pendulum angle (fig. 8), the disk angle with the operator's target and the
-command (figs. 9, 11), the control effort (fig. 10) and the perturbation w
-with its estimates (figs. 12, 13).
+* :func:`plot_trace`: time series mirroring the paper's figs. 8-13 in
+  simulation: the pendulum angle (fig. 8), the disk angle with the
+  operator's target and the command (figs. 9, 11), the control effort
+  (fig. 10) and the perturbation w with its estimates (figs. 12, 13).
+* :func:`plot_metric_bars`: per policy, the mean of a metric with its 95 %
+  CI and the CVaR of the worst 10 % of episodes.
+* :func:`plot_robustness`: a metric against the level of each robustness
+  family, one line per policy.
+* :func:`write_gif`: frames from render_mode "rgb_array" as a GIF (Pillow).
 """
 
 from __future__ import annotations
 
 import io
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +24,7 @@ import numpy as np
 from furuta_gym.metrics import EpisodeTrace
 from furuta_gym.runinfo import atomic_write
 
-__all__ = ["plot_trace", "save_figure"]
+__all__ = ["plot_metric_bars", "plot_robustness", "plot_trace", "save_figure", "write_gif"]
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
@@ -99,11 +105,15 @@ def plot_trace(
         )
         ax1.legend(loc="best", fontsize=8)
     axw.plot(first.time, 1e3 * first.w, color="k", lw=1.2, label="w (true)")
+    w_max = max(float(np.max(np.abs(tr.w))) for tr in traces.values())
+    if w_max > 0:  # estimates of a falling episode would swamp the scale
+        axw.set_ylim(-2.5e3 * w_max, 2.5e3 * w_max)
     ax2.set_ylabel("θ2 pendulum (°)")
     ax1.set_ylabel("θ1 disk (°)")
     axu.set_ylabel("T1 torque (N·m)")
     axw.set_ylabel("w (mrad)")
-    axw.set_xlabel("time (s)   shading: right press orange, left press blue")
+    whose = f" of {next(iter(traces))}'s episode" if len(traces) > 1 else ""
+    axw.set_xlabel(f"time (s)   shading: the command{whose}, right press orange, left blue")
     ax2.legend(loc="best", fontsize=8)
     axw.legend(loc="best", fontsize=8)
     for ax in axes:
@@ -111,3 +121,209 @@ def plot_trace(
     if title:
         fig.suptitle(title)
     return save_figure(fig, path)
+
+
+def _policy_colors(policies: Sequence[str]) -> dict[str, Any]:
+    """A fixed colour per policy, in order (matplotlib's tab10 cycle)."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    return {p: cmap(i % 10) for i, p in enumerate(policies)}
+
+
+def _yerr(rows: Sequence[Mapping[str, Any]]) -> np.ndarray:
+    """Asymmetric error bars (2, n) from ci_low/ci_high around the mean (0 when undefined)."""
+    low, high = [], []
+    for r in rows:
+        m, lo, hi = (_num(r.get(k)) for k in ("mean", "ci_low", "ci_high"))
+        low.append(m - lo if np.isfinite(m - lo) else 0.0)
+        high.append(hi - m if np.isfinite(hi - m) else 0.0)
+    return np.maximum(np.array([low, high]), 0.0)
+
+
+def _num(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _always_fell(cells: Mapping[tuple[str, str, str], Any], policy: str, scenarios: Any) -> bool:
+    """Whether ``policy`` fell in every episode of every listed (evaluated) scenario."""
+    found = [cells[(policy, s, "fell")] for s in scenarios if (policy, s, "fell") in cells]
+    return bool(found) and all(_num(r["mean"]) == 1.0 for r in found)
+
+
+def plot_metric_bars(
+    rows: Sequence[Mapping[str, Any]],
+    scenarios: Sequence[str],
+    metrics: Sequence[str],
+    path: str | Path,
+    title: str = "",
+) -> Path:
+    """Bars of each policy's mean with its 95 % CI, and its CVaR 10 % (black ×).
+
+    One panel per (metric, scenario): rows of panels are ``metrics``, columns
+    ``scenarios``. ``rows`` are summary rows of :func:`experiments.aggregate.summarize_sets`.
+    In the panels of metrics other than ``fell``, a policy that fell in every
+    episode of that scenario is left out (its metrics describe the fall only
+    and would flatten the others' bars); the ``fell`` panels show every policy.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from furuta_gym.metrics import METRICS
+
+    if not scenarios or not metrics:
+        raise ValueError("plot_metric_bars needs at least one scenario and one metric")
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    colors = _policy_colors(policies)
+    cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+    fig, axes = plt.subplots(
+        len(metrics),
+        len(scenarios),
+        figsize=(3.2 * len(scenarios) + 1, 2.3 * len(metrics) + 0.6),
+        squeeze=False,
+    )
+    for i, metric in enumerate(metrics):
+        for j, scenario in enumerate(scenarios):
+            ax = axes[i, j]
+            chosen = [
+                cells[(p, scenario, metric)]
+                for p in policies
+                if (p, scenario, metric) in cells
+                and (metric == "fell" or not _always_fell(cells, p, [scenario]))
+            ]
+            x = np.arange(len(chosen))
+            means = np.array([_num(r["mean"]) for r in chosen])
+            ax.bar(
+                x,
+                np.nan_to_num(means),
+                yerr=_yerr(chosen),
+                color=[colors[r["policy"]] for r in chosen],
+                capsize=3,
+                error_kw={"lw": 0.8},
+            )
+            ax.plot(x, [_num(r["cvar10"]) for r in chosen], "kx", ms=5, label="CVaR 10 %")
+            for k, m in enumerate(means):
+                if not np.isfinite(m):
+                    ax.text(k, 0, "n/a", ha="center", va="bottom", fontsize=7)
+            ax.set_xticks(x, [r["policy"] for r in chosen], rotation=45, ha="right", fontsize=7)
+            unit = METRICS[metric][0]
+            if j == 0:
+                ax.set_ylabel(f"{metric}" + (f" ({unit})" if unit else ""), fontsize=8)
+            if i == 0:
+                ax.set_title(scenario, fontsize=9)
+            ax.tick_params(axis="y", labelsize=7)
+            ax.grid(axis="y", alpha=0.3)
+    axes[0, -1].legend(fontsize=7, loc="best")
+    fig.suptitle(title or "mean with 95 % CI (bars), CVaR of the worst 10 % (×)")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_robustness(
+    rows: Sequence[Mapping[str, Any]],
+    families: Sequence[Any],
+    metric: str,
+    path: str | Path,
+) -> Path:
+    """Robustness curves: ``metric`` against each family's level, one line per policy.
+
+    One panel per :class:`experiments.scenarios.Family` (levels that were not
+    evaluated are skipped); the band is the 95 % CI of the mean. For metrics
+    other than ``fell``, a policy that fell in every episode at every level of
+    a family is left out of that panel (as in :func:`plot_metric_bars`).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from furuta_gym.metrics import METRICS
+
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    colors = _policy_colors(policies)
+    cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+    shown = [
+        f for f in families if sum((policies[0], s.name, metric) in cells for s in f.levels) >= 2
+    ]
+    if not shown:
+        raise ValueError(f"no family has two evaluated levels for {metric!r}")
+    cols = min(4, len(shown))
+    nrows = math.ceil(len(shown) / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.4 * cols, 2.7 * nrows + 0.5), squeeze=False)
+    unit = METRICS[metric][0]
+    for ax, family in zip(axes.flat, shown, strict=False):
+        for p in policies:
+            if metric != "fell" and _always_fell(cells, p, [s.name for s in family.levels]):
+                continue
+            pts = [
+                (s.level, cells[(p, s.name, metric)])
+                for s in family.levels
+                if (p, s.name, metric) in cells
+            ]
+            if not pts:
+                continue
+            x = np.array([lv for lv, _ in pts], dtype=float)
+            m = np.array([_num(r["mean"]) for _, r in pts])
+            lo = np.array([_num(r["ci_low"]) for _, r in pts])
+            hi = np.array([_num(r["ci_high"]) for _, r in pts])
+            ax.plot(x, m, "o-", color=colors[p], lw=1.2, ms=3, label=p)
+            ax.fill_between(x, lo, hi, color=colors[p], alpha=0.15, lw=0)
+        ax.set_title(family.name, fontsize=9)
+        ax.set_xlabel(f"level ({family.unit})", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(shown) :]:
+        ax.axis("off")
+    axes[0, 0].set_ylabel(metric + (f" ({unit})" if unit else ""), fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.suptitle(f"robustness: {metric} against the perturbation level (mean, 95 % CI)")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.legend(
+        handles, labels, loc="lower center", fontsize=8, ncol=min(len(labels), 8), frameon=False
+    )
+    return save_figure(fig, path)
+
+
+def write_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) -> Path:
+    """Write RGB frames (H, W, 3) uint8 as a looping GIF, atomically (with Pillow).
+
+    Consecutive identical frames are merged by Pillow (their durations add up).
+    Raises ValueError on no frames or frames of another shape.
+    """
+    from PIL import Image
+
+    from furuta_gym.runinfo import atomic_open
+
+    if len(frames) == 0:
+        raise ValueError("write_gif needs at least one frame")
+    if not (fps > 0 and math.isfinite(fps)):
+        raise ValueError(f"fps must be positive, got {fps!r}")
+    shape = np.asarray(frames[0]).shape
+    arrays = []
+    for f in frames:
+        a = np.asarray(f)
+        if a.shape != shape or a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
+            raise ValueError(f"frames must all be (H, W, 3) uint8 like the first {shape}")
+        arrays.append(a)
+    # One palette for every frame (so unchanged pixels stay unchanged and compress), made
+    # from up to 16 frames spread over the episode so that colours appearing late are in it.
+    sample = np.concatenate(
+        [arrays[i] for i in np.linspace(0, len(arrays) - 1, min(16, len(arrays))).astype(int)]
+    )
+    palette = Image.fromarray(sample).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
+    images = [
+        Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE) for a in arrays
+    ]
+    with atomic_open(path, "wb") as f:
+        images[0].save(
+            f,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=round(1000 / fps),
+            loop=0,
+            optimize=False,
+        )
+    return Path(path)

@@ -1,0 +1,458 @@
+"""End to end: design the H∞ gain, train (or reuse) PPO and SAC, evaluate, write report/.
+
+1. Design: LMI (13) of Theorem 1 on the published model (K, γ printed and
+   recorded), and the paper's K certified (‖T_zω‖∞ ≤ 4.9139).
+2. Agents: for every --algos and training seed, the run
+   RUNS_DIR/<algo>-<train env>-seed<k> is reused when its metadata.json
+   matches the requested set-up (algorithm, env id and options, seed, budget,
+   the current hyperparameter entry, no residual) and is complete; resumed
+   when it matches but was interrupted; trained otherwise. A full run whose
+   directory holds a different set-up is not overwritten without --retrain
+   (exit 2); --quick runs live in their own directory (runs/quick) and are
+   replaced freely.
+3. Evaluation: the baselines and the agents (episodes pooled over training
+   seeds) on every scenario (experiments.scenarios), every policy on the same
+   episodes.
+4. Report: OUT/report.md with the leaderboard, the result files, the figures
+   and one GIF per policy (experiments.report).
+
+--quick: tiny budgets (PPO 4096 and SAC 2000 steps per seed, 3 seeds), 8
+episodes per scenario, the scenario subset "quick"; it checks the pipeline
+in a few minutes on 2 cores and writes report/quick/ (so it never replaces a
+full report). Every budget, seed count, episode count and scenario list can
+be set by flags.
+
+Examples:
+  furuta compare --quick
+  furuta compare                                   # the full comparison (hours on 2 cores)
+  furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
+  furuta compare --algos --scenario main           # baselines only
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
+
+QUICK_TIMESTEPS = {"ppo": 4096, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
+QUICK_EPISODES = 8
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from experiments.policies import BASELINES
+
+    parser.add_argument(
+        "--quick", action="store_true", help="tiny budgets and a scenario subset (a few minutes)"
+    )
+    parser.add_argument(
+        "--out", default=None, help="report directory (default report/, quick: report/quick/)"
+    )
+    parser.add_argument(
+        "--algos",
+        nargs="*",
+        default=["ppo", "sac"],
+        metavar="ALGO",
+        help="algorithms to train or reuse (default ppo sac; none: baselines only)",
+    )
+    parser.add_argument(
+        "--seeds", type=int, default=3, help="training seeds per algorithm (default 3)"
+    )
+    parser.add_argument("--first-seed", type=int, default=0, help="first training seed (default 0)")
+    parser.add_argument(
+        "--timesteps",
+        nargs="*",
+        default=[],
+        metavar="[ALGO=]N",
+        help="training budget per seed, for all algorithms or per algorithm "
+        "(default: the hyperparameter file's; quick: ppo 4096, sac 2000)",
+    )
+    parser.add_argument(
+        "--train-env",
+        default="FurutaNav-v0",
+        help="env the agents train on (default FurutaNav-v0, the operator task)",
+    )
+    parser.add_argument(
+        "--train-env-kwargs",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="options of the training env (JSON values; default none)",
+    )
+    parser.add_argument(
+        "--train-eval-freq",
+        type=int,
+        default=None,
+        metavar="N",
+        help="env steps between the agents' periodic evaluations during training (0: none; "
+        "default: the trainer's, a tenth of the budget; quick: 0)",
+    )
+    parser.add_argument(
+        "--runs-dir",
+        default=None,
+        help="where runs are found and put (default runs/, quick: runs/quick/)",
+    )
+    parser.add_argument(
+        "--retrain", action="store_true", help="train again even when a matching run exists"
+    )
+    parser.add_argument(
+        "--baselines",
+        nargs="*",
+        default=list(BASELINES),
+        metavar="NAME",
+        help=f"baselines to include (default {' '.join(BASELINES)}; hinf is always included)",
+    )
+    parser.add_argument(
+        "--policy",
+        action="append",
+        default=[],
+        metavar="[LABEL=]DIR[,DIR...]",
+        help="more trained runs to include, as in furuta evaluate",
+    )
+    parser.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME",
+        help="scenarios (as in furuta evaluate; default all, quick: quick)",
+    )
+    parser.add_argument(
+        "--episodes", type=int, default=None, help="episodes per scenario (default: each's own)"
+    )
+    parser.add_argument("--no-gif", action="store_true", help="skip the episode GIFs")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int | None]:
+    from experiments.cli import UsageError
+
+    out: dict[str, int | None] = {
+        a: (QUICK_TIMESTEPS.get(a, 2000) if quick else None) for a in algos
+    }
+    for item in items:
+        algo, sep, raw = item.rpartition("=")
+        try:
+            n = int(raw)
+        except ValueError:
+            raise UsageError(f"--timesteps expects N or ALGO=N, got {item!r}") from None
+        if n < 1:
+            raise UsageError(f"--timesteps must be positive, got {item!r}")
+        if sep:
+            if algo not in algos:
+                raise UsageError(f"--timesteps {item!r}: {algo!r} is not in --algos")
+            out[algo] = n
+        else:
+            out = dict.fromkeys(algos, n)
+    return out
+
+
+def run_dir_for(runs_dir: Path, algo: str, env_id: str, seed: int) -> Path:
+    """``runs_dir/<algo>-<env_id>-seed<seed>``."""
+    return runs_dir / f"{algo}-{env_id}-seed{seed}"
+
+
+def check_run(
+    path: Path,
+    *,
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    timesteps: int | None,
+) -> tuple[str, str]:
+    """What to do with a run directory: ``("reuse" | "resume" | "train" | "mismatch", why)``.
+
+    ``reuse``: complete and its metadata matches; ``resume``: it matches but
+    stopped early (interrupted, running); ``train``: no run there;
+    ``mismatch``: a run of another set-up (``why`` names the difference).
+    """
+    from agents.hyperparams import default_file, read_entry
+    from agents.rundir import RunError, read_metadata
+
+    if not (path / "metadata.json").exists():
+        return "train", "no run yet"
+    try:
+        meta = read_metadata(path)
+    except RunError as exc:
+        return "mismatch", str(exc)
+    try:
+        entry, _ = read_entry(default_file(algo), env_id)
+    except ValueError as exc:
+        return "mismatch", str(exc)
+    budget = timesteps if timesteps is not None else entry.get("n_timesteps")
+    wanted = {
+        "algorithm": algo,
+        "env_id": env_id,
+        # The run records the file's env_kwargs (e.g. SAC's training reward weights) merged
+        # with the command line's.
+        "env_kwargs": {**entry.get("env_kwargs", {}), **env_kwargs},
+        "seed": seed,
+        "timesteps": budget,
+        "residual": None,
+        "hyperparams": entry,
+    }
+    for key, value in wanted.items():
+        if meta.get(key) != value:
+            return "mismatch", f"{key} is {meta.get(key)!r}, wanted {value!r}"
+    if meta.get("status") == "complete" and meta.get("timesteps_done", 0) >= budget:
+        return "reuse", "matching complete run"
+    return "resume", f"matching run stopped at {meta.get('timesteps_done')} steps"
+
+
+def train_or_reuse(
+    *,
+    algos: list[str],
+    seeds: list[int],
+    timesteps: dict[str, int | None],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    runs_dir: Path,
+    retrain: bool,
+    quick: bool,
+    progress: bool,
+    eval_freq: int | None = None,
+) -> tuple[list[Any], list[dict[str, Any]]]:
+    """Train, resume or reuse every (algo, seed) run; returns (PolicySpecs, run records)."""
+    from agents.rundir import read_metadata
+    from experiments.cli import UsageError
+    from experiments.evaluate import PolicySpec
+
+    specs, records = [], []
+    plan = []
+    for algo in algos:
+        for seed in seeds:
+            path = run_dir_for(runs_dir, algo, env_id, seed)
+            action, why = check_run(
+                path,
+                algo=algo,
+                env_id=env_id,
+                env_kwargs=env_kwargs,
+                seed=seed,
+                timesteps=timesteps[algo],
+            )
+            if retrain and action != "train":
+                action, why = "retrain", "--retrain"
+            if action == "mismatch":
+                if not quick:
+                    raise UsageError(
+                        f"{path} holds a run of another set-up ({why}); pass --retrain to "
+                        "replace it, or --runs-dir to train elsewhere"
+                    )
+                action = "retrain"
+            plan.append((algo, seed, path, action, why))
+    for algo, seed, path, action, why in plan:
+        print(f"  {algo} seed {seed}: {action} {path} ({why})")
+    for algo, seed, path, action, _ in plan:
+        started = time.perf_counter()
+        config = {
+            "algo": algo,
+            "env_id": env_id,
+            "timesteps": timesteps[algo],
+            "seed": seed,
+            "env_kwargs": env_kwargs,
+            "eval_freq": eval_freq,
+        }
+        try:
+            _train(config, action, path, quick=quick, progress=progress)
+        except ValueError as exc:  # agents.ConfigError / HyperparamError / RunError
+            raise UsageError(f"cannot train {algo} seed {seed} in {path}: {exc}") from None
+        meta = read_metadata(path)
+        records.append(
+            {
+                "algo": algo,
+                "seed": seed,
+                "path": str(path),
+                "action": {"retrain": "trained (replaced)", "train": "trained"}.get(action, action)
+                + ("" if action == "reuse" else f" in {time.perf_counter() - started:.0f} s"),
+                "timesteps": meta.get("timesteps_done"),
+                "wall_time_s": meta.get("wall_time_s"),
+            }
+        )
+    for algo in algos:
+        sources = tuple(str(run_dir_for(runs_dir, algo, env_id, s)) for s in seeds)
+        specs.append(PolicySpec(algo, "agent", sources))
+    return specs, records
+
+
+def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, progress: bool) -> None:
+    """Train (``train``/``retrain``) or resume one run; nothing for ``reuse``.
+
+    ``config`` holds algo, env_id, timesteps, seed, env_kwargs and eval_freq.
+    """
+    from agents import TrainConfig, train
+
+    if action in ("train", "retrain"):
+        train(
+            TrainConfig(
+                **config,
+                out=path,
+                overwrite=action == "retrain",
+                progress_bar=progress,
+                tensorboard=not quick,
+            )
+        )
+    elif action == "resume":
+        train(
+            TrainConfig(
+                algo=config["algo"],
+                env_id=config["env_id"],
+                timesteps=config["timesteps"],
+                resume=path,
+                progress_bar=progress,
+            )
+        )
+
+
+def _command(args: argparse.Namespace) -> str:
+    import shlex
+
+    if sys.argv and Path(sys.argv[0]).name == "furuta":
+        return shlex.join(["furuta", *sys.argv[1:]])
+    return f"furuta compare (from Python: {args.argv_text})"
+
+
+def run(args: argparse.Namespace) -> int:
+    from experiments.cli import UsageError
+    from experiments.cli_common import parse_env_kwargs
+    from experiments.cli_evaluate import parse_policies
+    from experiments.policies import BASELINES
+    from experiments.scenarios import resolve_scenarios
+
+    started = time.perf_counter()
+    args.argv_text = " ".join(
+        f"--{k.replace('_', '-')}={v}" for k, v in vars(args).items() if not k.startswith("_")
+    )
+    import furuta_gym
+
+    quick = args.quick
+    if args.seeds < 1:
+        raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
+    if args.first_seed < 0:
+        raise UsageError(f"--first-seed must be >= 0, got {args.first_seed}")
+    if args.episodes is not None and args.episodes < 1:
+        raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.train_eval_freq is not None and args.train_eval_freq < 0:
+        raise UsageError(f"--train-eval-freq must be >= 0, got {args.train_eval_freq}")
+    if args.train_env not in furuta_gym.ENV_IDS:
+        raise UsageError(
+            f"unknown --train-env {args.train_env!r}; valid: {', '.join(furuta_gym.ENV_IDS)}"
+        )
+    from agents import ALGOS
+
+    algos = list(dict.fromkeys(a for a in args.algos if a != "none"))
+    for a in algos:
+        if a not in ALGOS:
+            raise UsageError(f"unknown algorithm {a!r}; valid: {', '.join(ALGOS)}")
+    for b in args.baselines:
+        if b not in BASELINES:
+            raise UsageError(f"unknown baseline {b!r}; valid: {', '.join(BASELINES)}")
+    timesteps = _timesteps(args.timesteps, algos, quick)
+    env_kwargs = parse_env_kwargs(args.train_env_kwargs)
+    try:
+        furuta_gym.FurutaConfig.from_options(
+            task=furuta_gym.ENV_IDS[args.train_env][0], **env_kwargs
+        )
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"--train-env-kwargs: {exc}") from None
+    try:
+        scenarios = resolve_scenarios(args.scenario or (["quick"] if quick else ["all"]))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
+    extra = parse_policies(args.policy)
+    out = Path(args.out or ("report/quick" if quick else "report"))
+    runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    progress = not args.no_progress
+
+    print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
+    from experiments.cli_reproduce import synthesis_claims
+
+    claims, design = synthesis_claims()
+    for c in claims:
+        print("  " + c.line())
+
+    print(
+        f"2. agents: {', '.join(algos)}, seeds {seeds}, on {args.train_env}"
+        if algos
+        else "2. agents: none"
+    )
+    agent_specs, runs = [], []
+    if algos:
+        agent_specs, runs = train_or_reuse(
+            algos=algos,
+            seeds=seeds,
+            timesteps=timesteps,
+            env_id=args.train_env,
+            env_kwargs=env_kwargs,
+            runs_dir=runs_dir,
+            retrain=args.retrain,
+            quick=quick,
+            progress=progress,
+            eval_freq=args.train_eval_freq
+            if args.train_eval_freq is not None
+            else (0 if quick else None),
+        )
+    baselines = ["hinf", *[b for b in args.baselines if b != "hinf"]]
+    from experiments.evaluate import PolicySpec, evaluate, training_mismatches
+
+    specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(baselines)]
+    specs += agent_specs + extra
+    labels = [s.label for s in specs]
+    if len(set(labels)) != len(labels):
+        raise UsageError(f"two policies share a label: {labels}")
+
+    n_text = episodes if episodes is not None else "default"
+    print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
+    warnings = training_mismatches(specs, scenarios)
+    for w in warnings:
+        print(f"  warning: {w}")
+    sets = evaluate(specs, scenarios, episodes, keep=[0], estimates=True, progress=progress)
+
+    from experiments.aggregate import summarize_sets
+    from experiments.report import leaderboard, write_report
+
+    rows = summarize_sets(sets, specs, scenarios)
+    print(f"4. report: {out}/")
+    config = {
+        "quick": quick,
+        "algos": algos,
+        "seeds": seeds,
+        "timesteps": timesteps,
+        "train_env": args.train_env,
+        "train_env_kwargs": env_kwargs,
+        "train_eval_freq": args.train_eval_freq,
+        "runs_dir": str(runs_dir),
+        "baselines": baselines,
+        "extra_policies": args.policy,
+        "scenarios": [s.name for s in scenarios],
+        "episodes": episodes,
+        "gifs": not args.no_gif,
+    }
+    paths = write_report(
+        out,
+        sets=sets,
+        specs=specs,
+        scenarios=scenarios,
+        rows=rows,
+        command=_command(args),
+        started=started,
+        config=config,
+        design=design,
+        runs=runs,
+        gifs=not args.no_gif,
+        progress=progress,
+        warnings=warnings,
+    )
+    print("leaderboard (fall rate over all scenarios):")
+    for e in leaderboard(rows, specs):
+        rate = e["fall_rate"]
+        text = f"{rate:.3f}" if math.isfinite(rate) else "-"
+        print(f"  {e['rank']:2d}. {e['policy']:12s} {text}")
+    print(f"wrote {paths['report']} and {len(paths) - 1} more files")
+    print(f"wall time {time.perf_counter() - started:.0f} s")
+    return 0

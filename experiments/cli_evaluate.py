@@ -1,0 +1,177 @@
+"""Score policies on named scenarios, with batched rollouts and confidence intervals.
+
+Every policy plays the same episodes of every scenario (same env options,
+same episode seeds; see experiments.scenarios). Writes into --out:
+results.json (schema in experiments.aggregate), results.csv (one row per
+policy × scenario × metric), episodes.csv (one row per episode) and
+results.md (Markdown tables), and prints a short table.
+
+A policy is a baseline (hinf, hinf-ideal, lqr, zero), a trained run's
+directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
+(episodes pooled over the seeds). A scenario is a name (hold, pulses,
+operator, montecarlo, a family level such as m_w@+25%), a family name (all
+its levels), main, quick or all; --list shows them.
+
+Examples:
+  furuta evaluate --policy hinf --policy lqr --scenario operator --episodes 20 --out eval
+  furuta evaluate --policy hinf --policy sac=runs/sac-FurutaNav-v0-seed0,runs/sac-FurutaNav-v0-seed1
+  furuta evaluate --policy hinf --scenario delay --scenario montecarlo
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf)"
+
+#: metrics printed by the command (all of them are in the files)
+SHOWN = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--policy",
+        action="append",
+        metavar="POLICY",
+        help="a baseline (hinf, hinf-ideal, lqr, zero), a run directory, or "
+        "LABEL=DIR1,DIR2,... (one agent, several training seeds); repeat for more",
+    )
+    parser.add_argument(
+        "--scenario",
+        action="append",
+        metavar="NAME",
+        help="a scenario, a family (all its levels), main, quick or all; repeat for more "
+        "(default: main = hold, pulses, operator)",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="episodes per scenario (default: each scenario's own, 20-100)",
+    )
+    parser.add_argument(
+        "--out", default="results", metavar="DIR", help="output directory (default results/)"
+    )
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def list_scenarios() -> str:
+    """The scenarios and families, one per line."""
+    from experiments.scenarios import FAMILIES, MAIN, MONTECARLO
+
+    lines = ["main scenarios:"]
+    for s in (*MAIN, MONTECARLO):
+        lines.append(f"  {s.name:12s} {s.episodes:4d} episodes, seeds {s.seed}+i: {s.description}")
+    lines.append("robustness families (levels of the operator scenario; name@level):")
+    for f in FAMILIES.values():
+        levels = ", ".join(s.name for s in f.levels)
+        lines.append(f"  {f.name:12s} {f.description}: {levels}")
+    return "\n".join(lines)
+
+
+def parse_policies(items: list[str]) -> list:
+    """PolicySpecs from --policy values; loads agents now so that a bad run exits 2.
+
+    Agents run on one torch thread (small MLPs are fastest on one; the CPU is shared).
+    """
+    from experiments.cli import UsageError
+    from experiments.evaluate import PolicySource, parse_policy
+
+    specs = []
+    for item in items:
+        try:
+            spec = parse_policy(item)
+            if spec.kind == "agent":
+                import torch
+
+                torch.set_num_threads(1)
+                for i in range(len(spec.sources)):
+                    PolicySource(spec, i).load()
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        if any(s.label == spec.label for s in specs):
+            raise UsageError(f"two policies are labelled {spec.label!r}; use LABEL=DIR")
+        specs.append(spec)
+    return specs
+
+
+def print_table(rows: list[dict], scenarios: list, out=None) -> None:
+    """Mean [95 % CI] of the SHOWN metrics, one line per policy and scenario."""
+    from experiments.aggregate import format_value
+    from furuta_gym.metrics import METRICS
+
+    out = out or sys.stdout
+    cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    for scenario in scenarios:
+        print(f"{scenario.name}: {scenario.description}", file=out)
+        header = "".join(
+            f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in SHOWN
+        )
+        print(f"  {'policy':14s}{header}", file=out)
+        for p in policies:
+            line = []
+            for m in SHOWN:
+                r = cells.get((p, scenario.name, m))
+                if r is None:
+                    line.append(f"{'':>26s}")
+                    continue
+                text = (
+                    f"{format_value(r['mean'])} [{format_value(r['ci_low'])},"
+                    f" {format_value(r['ci_high'])}]"
+                )
+                line.append(f"{text:>26s}")
+            print(f"  {p:14s}{''.join(line)}", file=out)
+
+
+def run(args: argparse.Namespace) -> int:
+    import shlex
+    import time
+
+    from experiments.cli import UsageError
+    from experiments.scenarios import resolve_scenarios
+
+    started = time.perf_counter()
+    if args.list:
+        print(list_scenarios())
+        return 0
+    if not args.policy:
+        raise UsageError("give at least one --policy (a baseline such as hinf, or a run directory)")
+    if args.episodes is not None and args.episodes < 1:
+        raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    try:
+        scenarios = resolve_scenarios(args.scenario or ["main"])
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    specs = parse_policies(args.policy)
+
+    from experiments.aggregate import summarize_sets, write_results
+    from experiments.evaluate import evaluate, training_mismatches
+
+    warnings = training_mismatches(specs, scenarios)
+    for w in warnings:
+        print(f"furuta evaluate: warning: {w}", file=sys.stderr)
+    sets = evaluate(specs, scenarios, args.episodes, progress=not args.no_progress)
+    rows = summarize_sets(sets, specs, scenarios)
+    command = shlex.join(["furuta", *sys.argv[1:]]) if sys.argv else "furuta evaluate"
+    paths = write_results(
+        args.out,
+        sets,
+        specs,
+        scenarios,
+        config={
+            "policies": args.policy,
+            "scenarios": [s.name for s in scenarios],
+            "episodes": args.episodes,
+        },
+        command=command,
+        started=started,
+        rows=rows,
+        warnings=warnings,
+    )
+    print_table(rows, scenarios)
+    for path in paths.values():
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,278 @@
+"""Reproduce the paper's experiment in simulation and check each of its claims.
+
+Pujol-Vazquez et al. (2018), sections 4-5: the H∞ gain of Theorem 1 on the
+published model, then the controller (16) on the pendulum while the MDC
+coils play the pulse train of fig. 11, and the disturbance observer (17).
+Claims checked (each printed with the measured value and its threshold):
+
+1. LMI (13) on the published matrices gives a certified gain at γ ≤ 4.9139.
+2. The paper's K = [0.1627, 4.5475, 0.7761] stabilizes the published model and
+   its closed-loop ‖T_zω‖∞ (measured independently) is ≤ 4.9139.
+3. Under the pulse train, with (16), the pendulum stays within 1° (fig. 8)
+   and does not fall.
+4. Each 2-s press moves the load disk by more than 25° in the pressed
+   direction (figs. 9, 11), from the press to 1 s after its release (presses
+   still held at the end of the episode are left out).
+5. ŵ1 ≈ ŵ3 and both track w: pairwise correlations of w, ŵ1, ŵ3 ≥ 0.9 (fig. 12).
+6. ŵ ≈ 0 (fig. 13): RMS ŵ below 10 % of the RMS of dw/dt, the value a
+   kinematic perturbation θ2 + w would show.
+
+The episode is the ``pulses`` scenario (FurutaNav-v0, commands="pulses",
+initial tilt U(±0.005 rad), 100 Hz, 16000-count encoders) with seed --seed.
+--env-kwargs changes the plant or sensors to see which claims survive.
+
+Exit status: 0 if every claim holds, 1 if one fails, 2 on bad arguments.
+
+Examples:
+  furuta reproduce
+  furuta reproduce --plot figs8-13.png --out reproduce.json
+  furuta reproduce --env-kwargs measurement_delay=1
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+HELP = "reproduce the paper's experiment in simulation and check its claims"
+
+#: seconds after a release at which the disk displacement of a press is read
+SETTLE = 1.0
+
+
+@dataclass
+class Claim:
+    """One checked claim: what, the measured value, the threshold and the verdict."""
+
+    name: str
+    text: str
+    value: float
+    threshold: str
+    passed: bool
+
+    def line(self) -> str:
+        mark = "PASS" if self.passed else "FAIL"
+        return f"[{mark}] {self.text}: {self.value:.4g} ({self.threshold})"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="episode seed (default: the pulses scenario's, 200000)",
+    )
+    parser.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        metavar="KEY=VALUE",
+        default=[],
+        help="change env options of the pulses scenario (e.g. measurement_delay=1)",
+    )
+    parser.add_argument("--plot", metavar="FILE.png", help="save the figs. 8-13 time series")
+    parser.add_argument("--out", metavar="FILE.json", help="write the claims as JSON")
+
+
+def press_displacements(theta1: np.ndarray, command: np.ndarray, dt: float) -> list[tuple]:
+    """Per complete press (a maximal run of one nonzero command that is released before
+    the end): (sign, displacement in θ1's units).
+
+    The displacement is θ1 ``SETTLE`` s after the release (or at the end)
+    minus θ1 at the press's first step. A press still held when the episode
+    ends is left out (the pulse train's last press is cut by the 20 s limit).
+    """
+    out = []
+    edges = np.flatnonzero(np.diff(command) != 0) + 1
+    bounds = [0, *edges.tolist(), len(command)]
+    settle = round(SETTLE / dt)
+    for start, stop in itertools.pairwise(bounds):
+        c = command[start]
+        if c == 0 or stop >= len(command):
+            continue
+        end = min(stop + settle, len(theta1) - 1)
+        out.append((float(c), float(theta1[end] - theta1[start])))
+    return out
+
+
+def synthesis_claims() -> tuple[list[Claim], dict[str, Any]]:
+    """Claims 1-2: the LMI synthesis and the paper's gain."""
+    from baselines.hinf import CertificateError, SynthesisError, certify, synthesize
+    from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
+    from furuta_gym.linear import published_model
+
+    A, B1, B2 = published_model()
+    claims = []
+    record: dict[str, Any] = {}
+    try:
+        result = synthesize(A, B1, B2, PAPER_C1, PAPER_D12)
+        gamma = float(result.gamma)
+        record.update(K=result.K.ravel().tolist(), gamma=gamma, hinf_norm=result.hinf_norm)
+        gain = ", ".join(f"{k:.4f}" for k in result.K.ravel())
+        print(
+            f"Theorem 1 on the published model: K = [{gain}], γ = {gamma:.4f}, "
+            f"‖T_zω‖∞ = {result.hinf_norm:.4f}"
+        )
+    except SynthesisError as exc:
+        gamma = math.inf
+        print(f"Theorem 1 on the published model: no certified gain ({exc.status}: {exc})")
+    claims.append(
+        Claim(
+            "synthesis_gamma",
+            "LMI (13) certified γ",
+            gamma,
+            f"≤ {PAPER_GAMMA}",
+            gamma <= PAPER_GAMMA,
+        )
+    )
+    try:
+        cert = certify(A, B1, B2, PAPER_C1, PAPER_D12, PAPER_K)
+        norm, abscissa = float(cert.hinf_norm), float(cert.spectral_abscissa)
+    except CertificateError:
+        norm, abscissa = math.inf, math.inf
+    poles = np.linalg.eigvals(A + B2 @ PAPER_K)
+    record.update(paper_K=PAPER_K.ravel().tolist(), paper_K_norm=norm)
+    print(
+        f"the paper's K = {PAPER_K.ravel().tolist()}: poles "
+        f"{', '.join(f'{p.real:.2f}{p.imag:+.2f}j' for p in sorted(poles, key=lambda p: p.real))}"
+    )
+    claims.append(
+        Claim(
+            "paper_K_stable",
+            "paper's K: largest closed-loop pole real part (1/s)",
+            abscissa,
+            "< 0",
+            abscissa < 0,
+        )
+    )
+    claims.append(
+        Claim(
+            "paper_K_norm",
+            "paper's K: closed-loop ‖T_zω‖∞",
+            norm,
+            f"≤ {PAPER_GAMMA}",
+            norm <= PAPER_GAMMA,
+        )
+    )
+    return claims, record
+
+
+def episode_claims(trace: Any, estimates: np.ndarray) -> list[Claim]:
+    """Claims 3-6 on one pulse-train episode and its observer estimates (ŵ1, ŵ, ŵ3)."""
+    theta1 = np.degrees(trace.state[:, 0])
+    theta2 = np.degrees(trace.state[:, 2])
+    claims = [
+        Claim(
+            "no_fall",
+            "episode steps held (of the full length)",
+            len(trace),
+            f"= {trace.horizon}",
+            not trace.terminated and len(trace) >= trace.horizon,
+        ),
+        Claim(
+            "pendulum_under_1deg",
+            "max |θ2| (deg)",
+            float(np.max(np.abs(theta2))),
+            "< 1°",
+            float(np.max(np.abs(theta2))) < 1.0,
+        ),
+    ]
+    presses = press_displacements(theta1, trace.command, trace.dt)
+    signed = [c * d for c, d in presses]
+    worst = min(signed) if signed else math.nan
+    claims.append(
+        Claim(
+            "disk_over_25deg",
+            f"smallest disk displacement of the {len(presses)} presses, pressed direction (deg)",
+            worst,
+            "> 25°",
+            bool(signed) and worst > 25.0,
+        )
+    )
+    w, w1, w_rate, w3 = trace.w, estimates[:, 0], estimates[:, 1], estimates[:, 2]
+
+    def corr(a: np.ndarray, b: np.ndarray) -> float:
+        if np.std(a) == 0 or np.std(b) == 0:
+            return math.nan
+        return float(np.corrcoef(a, b)[0, 1])
+
+    for name, text, a, b in (
+        ("w1_tracks_w", "corr(w, ŵ1)", w, w1),
+        ("w3_tracks_w", "corr(w, ŵ3)", w, w3),
+        ("w1_equals_w3", "corr(ŵ1, ŵ3)", w1, w3),
+    ):
+        value = corr(a, b)
+        claims.append(Claim(name, text, value, "≥ 0.9", value >= 0.9))
+    dw = np.diff(w) / trace.dt
+    rms_rate = float(np.sqrt(np.mean(w_rate**2)))
+    rms_dw = float(np.sqrt(np.mean(dw**2))) if dw.size else math.nan
+    ratio = rms_rate / rms_dw if rms_dw > 0 else math.inf
+    claims.append(Claim("w_rate_near_zero", "RMS ŵ / RMS dw/dt", ratio, "< 0.1", ratio < 0.1))
+    return claims
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from experiments.cli import UsageError
+    from experiments.cli_common import parse_env_kwargs
+    from experiments.evaluate import PolicySource, parse_policy, run_episodes
+    from experiments.scenarios import get_scenario
+
+    base = get_scenario("pulses")
+    extra = parse_env_kwargs(args.env_kwargs)
+    scenario = dataclasses.replace(
+        base,
+        options={**base.options, **extra},
+        seed=base.seed if args.seed is None else args.seed,
+    )
+    claims, record = synthesis_claims()
+    try:
+        episodes = run_episodes(
+            PolicySource(parse_policy("hinf")).for_env, scenario, 1, keep=[0], estimates=True
+        )
+    except (TypeError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    trace, est = episodes.traces[0], episodes.estimates[0]
+    print(
+        f"episode: {scenario.env_id} {dict(scenario.options)} seed {scenario.seed}, "
+        f"controller (16), {len(trace)} steps at {1 / trace.dt:g} Hz"
+    )
+    claims += episode_claims(trace, est)
+    for claim in claims:
+        print(claim.line())
+    failed = [c.name for c in claims if not c.passed]
+    print(
+        "all claims hold" if not failed else f"{len(failed)} claim(s) failed: {', '.join(failed)}"
+    )
+    if args.plot:
+        from experiments.plots import plot_trace
+
+        path = plot_trace(
+            {"hinf (16)": trace},
+            args.plot,
+            title="Pulse train with the paper's controller (figs. 8-13 in simulation)",
+            estimates={"hinf (16)": est[:, [0, 2]]},
+        )
+        print(f"wrote {path}")
+    if args.out:
+        from experiments.scenarios import jsonable
+        from furuta_gym.runinfo import atomic_write_json, provenance
+
+        path = atomic_write_json(
+            args.out,
+            {
+                "scenario": scenario.describe(),
+                "synthesis": record,
+                "claims": [dataclasses.asdict(c) for c in claims],
+                "passed": not failed,
+                "env_kwargs": jsonable(extra),
+                "provenance": provenance(),
+            },
+        )
+        print(f"wrote {path}")
+    return 0 if not failed else 1

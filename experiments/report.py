@@ -1,0 +1,575 @@
+"""The comparison report: leaderboard, tables, figures and episode GIFs.
+
+:func:`write_report` fills a directory (``report/`` for ``furuta compare``)::
+
+    report.md                 the report (leaderboard, tables, figures, provenance)
+    results.json, results.csv, episodes.csv, results.md
+                              the results (experiments.aggregate; schema there)
+    timeseries_pulses.png     figs. 8-13 in simulation on the pulse train: θ2, θ1 with the
+                              command, torque, w with the observer's ŵ1, ŵ3; the baseline
+                              and the best agent overlaid (episode 0)
+    timeseries_operator.png   the same on the operator scenario (θ1 with its target)
+    bars.png                  main metrics per policy: mean, 95 % CI, CVaR 10 %
+    robustness_<metric>.png   metric against each family's level, one line per policy
+    episode_<policy>.gif      one operator episode (episode 0) per policy, rendered
+                              from render_mode "rgb_array" (an agent: its best seed)
+
+Leaderboard order (:func:`leaderboard`): policies are sorted by their fall
+rate averaged over every evaluated scenario (each scenario weighs the same),
+then by the RMS tracking error on ``operator``, then by the RMS pendulum
+angle on ``hold`` (lower is better for all three). The best agent is the
+first learned policy in that order; its training seed shown in the plots
+and GIF is the one with the lowest (fall rate, RMS tracking) on ``operator``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, format_value
+from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
+from experiments.scenarios import FAMILIES, Scenario
+
+__all__ = ["best_source", "leaderboard", "render_gif", "write_report"]
+
+#: (scenario, metric) columns of the leaderboard, when evaluated
+LEADERBOARD_COLUMNS = (
+    ("hold", "fell"),
+    ("hold", "rms_theta2"),
+    ("pulses", "max_theta2"),
+    ("pulses", "agreement"),
+    ("operator", "fell"),
+    ("operator", "rms_tracking"),
+    ("operator", "rms_torque"),
+    ("montecarlo", "fell"),
+    ("montecarlo", "rms_theta2"),
+)
+#: metrics of the bar chart and the per-scenario tables
+MAIN_METRICS = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+#: metrics with a robustness figure
+ROBUSTNESS_METRICS = ("fell", "rms_theta2", "rms_tracking")
+
+
+def _cells(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
+    return {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+
+
+def _mean(cells: Mapping, policy: str, scenario: str, metric: str) -> float:
+    r = cells.get((policy, scenario, metric))
+    if r is None or r["mean"] is None:
+        return math.nan
+    return float(r["mean"])
+
+
+def _key(value: float) -> float:
+    """Sort key: NaN last."""
+    return math.inf if not math.isfinite(value) else value
+
+
+def leaderboard(
+    rows: Sequence[Mapping[str, Any]], specs: Sequence[PolicySpec]
+) -> list[dict[str, Any]]:
+    """The policies in leaderboard order (see the module docstring).
+
+    Returns one dict per policy: ``rank``, ``policy``, ``kind``, ``seeds``,
+    ``fall_rate`` (mean over scenarios), and ``columns``: the summary row of
+    each evaluated (scenario, metric) of :data:`LEADERBOARD_COLUMNS`.
+    """
+    cells = _cells(rows)
+    entries = []
+    for spec in specs:
+        falls = [
+            float(r["mean"])
+            for r in rows
+            if r["policy"] == spec.label and r["metric"] == "fell" and r["mean"] is not None
+        ]
+        fall_rate = float(np.mean(falls)) if falls else math.nan
+        entries.append(
+            {
+                "policy": spec.label,
+                "kind": spec.kind,
+                "seeds": len(spec.sources) if spec.kind == "agent" else None,
+                "fall_rate": fall_rate,
+                "columns": {
+                    (s, m): cells[(spec.label, s, m)]
+                    for s, m in LEADERBOARD_COLUMNS
+                    if (spec.label, s, m) in cells
+                },
+                "_key": (
+                    _key(fall_rate),
+                    _key(_mean(cells, spec.label, "operator", "rms_tracking")),
+                    _key(_mean(cells, spec.label, "hold", "rms_theta2")),
+                ),
+            }
+        )
+    entries.sort(key=lambda e: e["_key"])
+    for i, e in enumerate(entries, 1):
+        e["rank"] = i
+        del e["_key"]
+    return entries
+
+
+def best_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
+    """The source (training seed's run) of ``spec`` with the lowest (fall rate, RMS tracking)
+    on ``operator`` (or on the first scenario it played, if operator was not evaluated)."""
+    own = [s for s in sets if s.policy == spec.label]
+    if not own:
+        raise ValueError(f"policy {spec.label!r} was not evaluated")
+    scenario = "operator" if any(s.scenario == "operator" for s in own) else own[0].scenario
+    chosen = [s for s in own if s.scenario == scenario]
+
+    def score(s: EpisodeSet) -> tuple[float, float]:
+        track = s.metrics["rms_tracking"]
+        track = track[np.isfinite(track)]
+        return (
+            float(np.mean(s.metrics["fell"])),
+            float(np.mean(track)) if track.size else math.inf,
+        )
+
+    return min(chosen, key=score).source
+
+
+def render_gif(
+    source: PolicySource,
+    scenario: Scenario,
+    path: str | Path,
+    *,
+    episode: int = 0,
+    every: int = 10,
+    scale: float = 1.0,
+    fps: float = 10.0,
+) -> Path:
+    """Render episode ``episode`` of ``scenario`` with one policy source as a GIF.
+
+    The env is ``gymnasium.make(scenario.env_id, render_mode="rgb_array", **options)``
+    reset with the episode's seed, so it is the evaluated episode. Every
+    ``every``-th step is kept (10 fps at ``every=10`` is real time at 100 Hz)
+    and scaled by ``scale`` (full size compresses best: about 3 MB for 20 s).
+    """
+    import gymnasium as gym
+    from PIL import Image
+
+    import furuta_gym  # noqa: F401
+    from experiments.plots import write_gif
+
+    options, idx = next((o, i) for o, i in scenario.episode_groups(episode + 1) if episode in i)
+    del idx
+    env = gym.make(scenario.env_id, render_mode="rgb_array", **options)
+    policy = source.for_env(env)
+    obs, _ = env.reset(seed=int(scenario.seed + episode))
+    policy.reset()
+    frames = []
+
+    def grab() -> None:
+        frame = env.render()
+        if scale != 1.0:
+            h, w = frame.shape[:2]
+            size = (max(1, round(w * scale)), max(1, round(h * scale)))
+            frame = np.asarray(Image.fromarray(frame).resize(size, Image.Resampling.BILINEAR))
+        frames.append(frame)
+
+    grab()
+    k = 0
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, _ = env.step(action)
+        k += 1
+        if k % every == 0 or terminated or truncated:
+            grab()
+        if terminated or truncated:
+            break
+    env.close()
+    return write_gif(frames, path, fps=fps)
+
+
+def _md_table(header: Sequence[str], lines: Sequence[Sequence[str]], align: str = "") -> str:
+    out = ["| " + " | ".join(header) + " |"]
+    out.append("| " + " | ".join(align or ["---"] * len(header)) + " |")
+    out += ["| " + " | ".join(line) + " |" for line in lines]
+    return "\n".join(out)
+
+
+def _cell(r: Mapping[str, Any] | None, ci: bool = True, ratio: bool = False) -> str:
+    if r is None:
+        return ""
+    if r["mean"] is None or not math.isfinite(r["mean"]):
+        return "n/a"
+    text = format_value(r["mean"])
+    if ci and r["ci_low"] is not None and r["mean"] is not None:
+        text += f" [{format_value(r['ci_low'])}, {format_value(r['ci_high'])}]"
+    if ratio and r["policy"] != BASELINE and r.get("ratio") is not None:
+        text += f" ×{format_value(r['ratio'], 2)}"
+    return text
+
+
+def _metric_label(metric: str) -> str:
+    from furuta_gym.metrics import METRICS
+
+    unit = METRICS[metric][0]
+    return f"{metric} ({unit})" if unit else metric
+
+
+def write_report(
+    out_dir: str | Path,
+    *,
+    sets: Sequence[EpisodeSet],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    rows: list[dict[str, Any]],
+    command: str,
+    started: float,
+    config: Mapping[str, Any],
+    design: Mapping[str, Any] | None = None,
+    runs: Sequence[Mapping[str, Any]] = (),
+    gifs: bool = True,
+    progress: bool = True,
+    warnings: Sequence[str] = (),
+) -> dict[str, Path]:
+    """Write the report directory (see the module docstring); returns the files by name.
+
+    Parameters
+    ----------
+    out_dir : path
+    sets, specs, scenarios, rows
+        The evaluation (episode sets with episode 0's traces kept, and the
+        :func:`experiments.aggregate.summarize_sets` rows).
+    command : str
+        The command line.
+    started : float
+        ``time.perf_counter()`` when the command started.
+    config : mapping
+        The command's settings (recorded in results.json and report.md).
+    design : mapping, optional
+        The H∞ design (``K``, ``gamma``, ``hinf_norm``, ``paper_K``, ``paper_K_norm``).
+    runs : sequence of mapping
+        The agent runs (``algo``, ``seed``, ``path``, ``action``: trained/reused/resumed,
+        ``timesteps``, ``wall_time_s``).
+    gifs : bool
+        Render one GIF per policy.
+    progress : bool
+        Progress bar over the figures and GIFs.
+    warnings : sequence of str
+        Listed in the report and results.json (agents evaluated off their training set-up).
+    """
+    from tqdm.auto import tqdm
+
+    from experiments.aggregate import write_results
+    from experiments.plots import plot_metric_bars, plot_robustness, plot_trace
+    from furuta_gym.runinfo import atomic_write, provenance
+
+    out = Path(out_dir)
+    names = {s.name for s in scenarios}
+    by_name = {s.name: s for s in scenarios}
+    board = leaderboard(rows, specs)
+    agents = [e for e in board if e["kind"] == "agent"]
+    best = next((s for s in specs if agents and s.label == agents[0]["policy"]), None)
+    best_src = best_source(sets, best) if best is not None else None
+    baseline = next((s for s in specs if s.label == BASELINE), None)
+
+    tasks: list[tuple[str, Any]] = []
+    for scenario in ("pulses", "operator"):
+        if scenario in names:
+            tasks.append((f"timeseries_{scenario}.png", ("trace", scenario)))
+    bar_scenarios = [s for s in ("hold", "pulses", "operator", "montecarlo") if s in names]
+    if bar_scenarios:
+        tasks.append(("bars.png", ("bars", bar_scenarios)))
+    families = [f for f in FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2]
+    if families:
+        for metric in ROBUSTNESS_METRICS:
+            tasks.append((f"robustness_{metric}.png", ("robustness", metric)))
+    gif_scenario = by_name.get("operator") or scenarios[0]
+    if gifs:
+        for spec in specs:
+            tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
+
+    paths: dict[str, Path] = {}
+    for name, (kind, arg) in tqdm(tasks, desc="report", unit="file", disable=not progress):
+        target = out / name
+        if kind == "trace":
+            traces, estimates = {}, {}
+            for spec, src in ((baseline, BASELINE), (best, best_src)):
+                if spec is None:
+                    continue
+                s = next(
+                    (x for x in sets if x.source == src and x.scenario == arg and 0 in x.traces),
+                    None,
+                )
+                if s is None:
+                    continue
+                label = (
+                    spec.label if spec.kind == "baseline" else f"{spec.label} ({Path(src).name})"
+                )
+                traces[label] = s.traces[0]
+                if 0 in s.estimates:
+                    estimates[label] = s.estimates[0][:, [0, 2]]
+            if traces:
+                paths[name] = plot_trace(
+                    traces,
+                    target,
+                    title=f"{arg}, episode 0 (seed {by_name[arg].seed}): figs. 8-13 in simulation",
+                    estimates=estimates,
+                )
+        elif kind == "bars":
+            paths[name] = plot_metric_bars(rows, arg, MAIN_METRICS, target)
+        elif kind == "robustness":
+            paths[name] = plot_robustness(rows, families, arg, target)
+        elif kind == "gif":
+            spec = arg
+            index = spec.sources.index(best_source(sets, spec)) if spec.kind == "agent" else 0
+            paths[name] = render_gif(PolicySource(spec, index), gif_scenario, target)
+
+    wall = time.perf_counter() - started
+    result_paths = write_results(
+        out,
+        sets,
+        specs,
+        scenarios,
+        config={**config, "design": design, "runs": list(runs)},
+        command=command,
+        started=started,
+        rows=rows,
+        warnings=warnings,
+    )
+    paths.update({f"results_{k}": v for k, v in result_paths.items()})
+    text = _report_text(
+        board=board,
+        rows=rows,
+        specs=specs,
+        scenarios=scenarios,
+        families=families,
+        command=command,
+        wall=wall,
+        config=config,
+        design=design,
+        runs=runs,
+        figures=paths,
+        best=(best.label, best_src) if best is not None else None,
+        provenance=provenance(),
+        gif_scenario=gif_scenario,
+        warnings=warnings,
+    )
+    paths["report"] = atomic_write(out / "report.md", text)
+    return paths
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in label)
+
+
+def _report_text(
+    *,
+    board: list[dict[str, Any]],
+    rows: Sequence[Mapping[str, Any]],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    families: Sequence[Any],
+    command: str,
+    wall: float,
+    config: Mapping[str, Any],
+    design: Mapping[str, Any] | None,
+    runs: Sequence[Mapping[str, Any]],
+    figures: Mapping[str, Path],
+    best: tuple[str, str] | None,
+    provenance: Mapping[str, Any],
+    gif_scenario: Scenario,
+    warnings: Sequence[str] = (),
+) -> str:
+    cells = _cells(rows)
+    names = [s.name for s in scenarios]
+    md: list[str] = ["# furuta-gym: learned policies against the H∞ baseline", ""]
+    md += [
+        f"Command: `{command}`  ",
+        f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
+        f"Git commit: `{provenance.get('git_commit')}`"
+        + (" (uncommitted changes)" if provenance.get("git_dirty") else "")
+        + f"; Python {provenance.get('python')} on {provenance.get('platform')}",
+        "",
+    ]
+    if config.get("quick"):
+        md += [
+            "> **Quick run** (`--quick`): tiny training budgets, few episodes and a subset of",
+            "> the scenarios, to check the pipeline end to end. The agents are barely trained;",
+            "> do not read these numbers as the comparison. Run `furuta compare` for that.",
+            "",
+        ]
+    md += ["## Fair comparison", "", FAIRNESS, ""]
+    md += [
+        "Episode i of a scenario is reset with seed base + i (the bases are far from every "
+        "training seed); a learned policy is evaluated as its final `model.zip` with its "
+        "frozen normalization statistics, deterministic actions.",
+        "",
+    ]
+    if warnings:
+        md += ["**Agents evaluated off their training set-up:**", ""]
+        md += [f"* {w}" for w in warnings] + [""]
+
+    md += ["## Leaderboard", ""]
+    header = ["rank", "policy", "fall rate (all scenarios)"]
+    present = [(s, m) for s, m in LEADERBOARD_COLUMNS if s in names]
+    header += [f"{s}: {_metric_label(m)}" for s, m in present]
+    lines = []
+    for e in board:
+        seeds = e["seeds"]
+        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        line = [str(e["rank"]), policy, format_value(e["fall_rate"])]
+        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
+        lines.append(line)
+    md += [_md_table(header, lines), ""]
+    md += [
+        "Cells: mean over episodes (×: ratio to the hinf baseline's mean, omitted when the "
+        "baseline's is 0). Order: fall rate averaged over every evaluated scenario, then "
+        "RMS tracking error on operator, then RMS θ2 on hold. Confidence intervals and the "
+        "CVaR are in the tables below and in results.md. Every metric of an episode that "
+        "ends in a fall covers the steps before the fall only: a policy that falls at once "
+        "has a small RMS tracking error because the operator's target has not moved yet, so "
+        "read the tracking and effort columns together with the fall rate. n/a: the metric "
+        "is undefined there (no target, no press).",
+        "",
+    ]
+
+    md += ["## Policies", ""]
+    from experiments.policies import BASELINES
+
+    for spec in specs:
+        if spec.kind == "baseline":
+            md.append(f"* `{spec.label}`: {BASELINES[spec.label][1]}")
+        else:
+            few = " (fewer than 3 training seeds)" if len(spec.sources) < 3 else ""
+            md.append(
+                f"* `{spec.label}`: {len(spec.sources)} training seed(s){few}, episodes pooled: "
+                + ", ".join(f"`{s}`" for s in spec.sources)
+            )
+    md.append("")
+    if design:
+        K = ", ".join(f"{k:.4f}" for k in np.ravel(design["K"]))
+        md += [
+            "### H∞ design (Theorem 1, LMI (13), on the published model of section 5.2)",
+            "",
+            f"* synthesized: K = [{K}], certified γ = {design['gamma']:.4f} "
+            f"(paper: γ = 4.9139), closed-loop ‖T_zω‖∞ = {design['hinf_norm']:.4f}",
+            f"* the paper's K = [{', '.join(f'{k:.4f}' for k in np.ravel(design['paper_K']))}]: "
+            "closed-loop "
+            f"‖T_zω‖∞ = {design['paper_K_norm']:.4f} ≤ 4.9139. The `hinf` baseline is the paper's "
+            "controller (16) with this K.",
+            "",
+        ]
+    if runs:
+        md += ["### Agent runs", ""]
+        md.append(
+            _md_table(
+                ["algo", "seed", "timesteps", "training wall time (s)", "run", "this command"],
+                [
+                    [
+                        str(r["algo"]),
+                        str(r["seed"]),
+                        str(r.get("timesteps")),
+                        format_value(r.get("wall_time_s")),
+                        f"`{r['path']}`",
+                        str(r["action"]),
+                    ]
+                    for r in runs
+                ],
+            )
+        )
+        md.append("")
+
+    md += ["## Main scenarios", ""]
+    md += [
+        f"Mean with its {CI_TEXT}; CVaR: mean of the worst 10 % of episodes (the highest "
+        "values, or the lowest for uptime and agreement).",
+        "",
+    ]
+    for s in scenarios:
+        if s.family is not None:
+            continue
+        md += [f"### {s.name}", "", f"{s.description}; {_episodes(rows, s.name)} episodes.", ""]
+        header = ["policy"] + [_metric_label(m) for m in MAIN_METRICS]
+        lines = []
+        for spec in specs:
+            line = [spec.label]
+            for m in MAIN_METRICS:
+                r = cells.get((spec.label, s.name, m))
+                text = _cell(r)
+                if r is not None and r["cvar10"] is not None and text != "n/a":
+                    text += f"; CVaR {format_value(r['cvar10'])}"
+                line.append(text)
+            lines.append(line)
+        md += [_md_table(header, lines), ""]
+
+    if families:
+        md += ["## Robustness", ""]
+        md += [
+            "One change at a time from the operator scenario (same episode seeds at every "
+            "level). Worst fall rate over each family's evaluated levels:",
+            "",
+        ]
+        header = ["policy"] + [f.name for f in families]
+        lines = []
+        for spec in specs:
+            line = [spec.label]
+            for f in families:
+                vals = [_mean(cells, spec.label, lv.name, "fell") for lv in f.levels]
+                vals = [v for v in vals if math.isfinite(v)]
+                line.append(format_value(max(vals)) if vals else "")
+            lines.append(line)
+        md += [_md_table(header, lines), ""]
+        md += [
+            "Robustness curves (mean and 95 % CI per level; outside the fell panels, a policy "
+            "that fell in every episode of a family is left out of its panel):",
+            "",
+        ]
+        for metric in ROBUSTNESS_METRICS:
+            name = f"robustness_{metric}.png"
+            if name in figures:
+                md += [f"![robustness {metric}]({name})", ""]
+
+    md += ["## Figures", ""]
+    if best:
+        md += [f"Best agent: `{best[0]}`, shown with its run `{best[1]}`.", ""]
+    for name, caption in (
+        ("timeseries_pulses.png", "Pulse train (figs. 8-13 in simulation)"),
+        ("timeseries_operator.png", "Operator scenario"),
+        (
+            "bars.png",
+            "Main metrics: mean, 95 % CI, CVaR 10 % (a policy that fell in every episode of "
+            "a scenario is shown in its fell panel only)",
+        ),
+    ):
+        if name in figures:
+            md += [f"**{caption}**", "", f"![{caption}]({name})", ""]
+    gif_names = [n for n in figures if n.endswith(".gif")]
+    if gif_names:
+        md += [f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time):", ""]
+        md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
+
+    md += ["## Files", ""]
+    md += [
+        "* `results.json`: everything (config, provenance, scenarios with their env options "
+        "and seeds, policies with their runs' metadata, one summary row per policy × "
+        "scenario × metric); schema `furuta-gym/results/1`, documented in "
+        "`experiments/aggregate.py`.",
+        "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
+        "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
+        "seed_means, seed_ci_low, seed_ci_high, sources).",
+        "* `episodes.csv`: one row per episode (policy, source, train_seed, scenario, "
+        "episode, seed, steps, every metric).",
+        "* `results.md`: every summary row as Markdown tables.",
+        "",
+        "Versions: "
+        + ", ".join(f"{k} {v}" for k, v in (provenance.get("versions") or {}).items() if v),
+        "",
+    ]
+    return "\n".join(md)
+
+
+def _episodes(rows: Sequence[Mapping[str, Any]], scenario: str) -> str:
+    for r in rows:
+        if r["scenario"] == scenario:
+            return str(r["n"] // max(1, r["sources"]))
+    return "?"

@@ -1,0 +1,129 @@
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from experiments.cli import main
+from furuta_gym.metrics import METRICS
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    """Two tiny PPO runs (two training seeds) on FurutaHold-v0."""
+    from agents import TrainConfig, train
+
+    root = tmp_path_factory.mktemp("runs")
+    dirs = []
+    for seed in (0, 1):
+        config = TrainConfig(
+            algo="ppo",
+            env_id="FurutaHold-v0",
+            timesteps=128,
+            n_envs=2,
+            overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+            seed=seed,
+            out=root / f"ppo-{seed}",
+            progress_bar=False,
+            eval_freq=0,
+            checkpoint_freq=0,
+            tensorboard=False,
+        )
+        dirs.append(train(config))
+    return dirs
+
+
+def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, tiny_runs, capsys):
+    out = tmp_path / "eval"
+    agent = "ppo=" + ",".join(str(d) for d in tiny_runs)
+    argv = ["evaluate", "--policy", "hinf", "--policy", "zero", "--policy", agent]
+    argv += ["--scenario", "hold", "--scenario", "m_w@+25%", "--episodes", "3"]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "hold: FurutaHold-v0" in text and "wrote" in text
+
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["schema"] == "furuta-gym/results/1"
+    assert doc["provenance"]["versions"]["numpy"] and "git_commit" in doc["provenance"]
+    assert doc["statistics"]["baseline"] == "hinf" and "same episode seeds" in doc["fairness"]
+    assert set(doc["scenarios"]) == {"hold", "m_w@+25%"}
+    assert doc["scenarios"]["m_w@+25%"]["options"]["params"]["m_w"] == pytest.approx(0.0225)
+    assert doc["scenarios"]["hold"]["episodes_run"] == 3
+    runs = doc["policies"]["ppo"]["runs"]
+    assert [r["metadata"]["seed"] for r in runs] == [0, 1]
+    rows = doc["summary"]
+    assert len(rows) == 3 * 2 * len(METRICS)
+    by = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+    zero_fell = by[("zero", "hold", "fell")]
+    assert zero_fell["mean"] == 1.0 and zero_fell["cvar10"] == 1.0 and zero_fell["n"] == 3
+    assert by[("hinf", "hold", "rms_theta2")]["ratio"] == 1.0
+    z = by[("zero", "hold", "rms_theta2")]
+    assert z["ratio"] == pytest.approx(z["mean"] / by[("hinf", "hold", "rms_theta2")]["mean"])
+    assert z["ci_low"] <= z["mean"] <= z["ci_high"]
+    ppo = by[("ppo", "hold", "rms_theta2")]
+    assert ppo["n"] == 6 and len(ppo["seed_means"]) == 2 and ppo["sources"] == 2
+    assert by[("hinf", "hold", "rms_tracking")]["mean"] is None  # NaN -> null
+
+    with open(out / "results.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == len(rows) and table[0]["policy"] == "hinf"
+    with open(out / "episodes.csv", newline="") as f:
+        episodes = list(csv.DictReader(f))
+    assert len(episodes) == (1 + 1 + 2) * 2 * 3  # sources × scenarios × episodes
+    hinf_hold = [e for e in episodes if e["policy"] == "hinf" and e["scenario"] == "hold"]
+    assert [e["seed"] for e in hinf_hold] == ["100000", "100001", "100002"]
+    # Every source played the same episode seeds.
+    ppo_seeds = {e["seed"] for e in episodes if e["policy"] == "ppo" and e["scenario"] == "hold"}
+    assert ppo_seeds == {"100000", "100001", "100002"}
+    assert "| zero | fell | 1 |" in (out / "results.md").read_text()
+    assert doc["warnings"] == []
+
+
+def test_list_shows_scenarios(capsys):
+    assert main(["evaluate", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "montecarlo" in out and "delay@20ms" in out and "operator" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["evaluate", "--policy", "runs/does-not-exist"], "unknown policy 'runs/does-not-exist'"),
+        (["evaluate", "--policy", "hinf", "--scenario", "windy"], "unknown scenario 'windy'"),
+        (["evaluate", "--policy", "hinf", "--episodes", "0"], "--episodes must be at least 1"),
+        (["evaluate"], "at least one --policy"),
+        (["evaluate", "--policy", "hinf", "--policy", "hinf"], "two policies are labelled"),
+    ],
+)
+def test_bad_arguments_exit_2(argv, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_directory_that_is_not_a_run_exits_2(tmp_path, capsys):
+    bogus = tmp_path / "not-a-run"
+    bogus.mkdir()
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", "--policy", str(bogus), "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert "metadata.json" in capsys.readouterr().err
+    assert Path(bogus).exists()
+
+
+def test_agents_evaluated_off_their_training_setup_are_flagged(tmp_path, tiny_runs, capsys):
+    import shutil
+
+    run = tmp_path / "ppo-limit"
+    shutil.copytree(tiny_runs[0], run)
+    meta = json.loads((run / "metadata.json").read_text())
+    meta["control"]["torque_limit"] = 0.3
+    (run / "metadata.json").write_text(json.dumps(meta))
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", str(run), "--scenario", "hold", "--episodes", "1"]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    assert "warning:" in capsys.readouterr().err
+    warnings = json.loads((out / "results.json").read_text())["warnings"]
+    assert warnings == [f"{run} on hold: torque limit 0.3 N·m, evaluated at 0.2"]

@@ -1,0 +1,99 @@
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import furuta_gym  # noqa: F401
+from baselines.observer import DisturbanceObserver
+from experiments.evaluate import PolicySource, evaluate, parse_policy, run_episodes
+from experiments.policies import make_policy
+from experiments.scenarios import MONTECARLO, get_scenario
+from furuta_gym.metrics import METRICS, TraceRecorder, episode_metrics
+
+
+def single_env_episode(scenario, options, episode, policy_name):
+    """A plain gymnasium.make rollout of one episode, as `furuta rollout` does it."""
+    env = gym.make(scenario.env_id, **options)
+    policy = make_policy(policy_name, env)
+    recorder = TraceRecorder.for_env(env)
+    observer = DisturbanceObserver.for_env(env)
+    obs, info = env.reset(seed=int(scenario.seed + episode))
+    policy.reset()
+    observer.update(obs, 0.0)
+    estimates = []
+    while True:
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        recorder.record(info)
+        estimates.append(observer.update(obs, info["torque"]))
+        if terminated or truncated:
+            break
+    return episode_metrics(recorder.trace(terminated)), np.array(estimates)
+
+
+def test_batched_episodes_equal_single_env_rollouts_across_groups():
+    # The Monte Carlo scenario steps several vector envs (sensor settings) in lockstep
+    # with one batched predict: each episode must still be the plain single-env episode.
+    n = 4
+    result = run_episodes(
+        PolicySource(parse_policy("hinf")).for_env, MONTECARLO, n, keep=[2], estimates=True
+    )
+    assert result.episode.tolist() == list(range(n))
+    assert result.seed.tolist() == [MONTECARLO.seed + i for i in range(n)]
+    groups = MONTECARLO.episode_groups(n)
+    assert len(groups) > 1
+    for options, idx in groups:
+        for i in idx:
+            expected, estimates = single_env_episode(MONTECARLO, options, int(i), "hinf")
+            for name in METRICS:
+                np.testing.assert_equal(result.metrics[name][i], expected[name], err_msg=name)
+            if i == 2:
+                np.testing.assert_allclose(result.estimates[2], estimates, rtol=0, atol=1e-12)
+                assert len(result.traces[2]) == len(estimates) == result.steps[2]
+    assert set(result.traces) == {2} and result.observations[2].shape == (result.steps[2], 5)
+
+
+def test_each_sub_env_plays_one_episode_to_its_first_end():
+    zero = PolicySource(parse_policy("zero"))
+    result = run_episodes(zero.for_env, get_scenario("hold"), 3, keep=[0])
+    assert result.metrics["fell"].tolist() == [1.0, 1.0, 1.0]
+    assert np.all(result.steps < 1000) and len(result.traces[0]) == result.steps[0]
+    assert abs(np.degrees(result.traces[0].state[-1, 2])) > 20.0  # the step that fell
+    held = run_episodes(PolicySource(parse_policy("lqr")).for_env, get_scenario("hold"), 2)
+    assert held.steps.tolist() == [1000, 1000] and held.metrics["fell"].tolist() == [0.0, 0.0]
+    with pytest.raises(ValueError, match="keep"):
+        run_episodes(zero.for_env, get_scenario("hold"), 2, keep=[5])
+
+
+def test_evaluate_plays_scenarios_with_equal_episodes_once(monkeypatch):
+    import experiments.evaluate as ev
+
+    calls = []
+    real = ev.run_episodes
+
+    def counting(*args, **kwargs):
+        calls.append(args[1].name)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ev, "run_episodes", counting)
+    scenarios = [get_scenario("hold"), dataclasses.replace(get_scenario("hold"), name="hold-copy")]
+    sets = evaluate([parse_policy("zero"), parse_policy("lqr")], scenarios, 2, progress=False)
+    assert calls == ["hold", "hold"]  # once per policy
+    assert [(s.policy, s.scenario) for s in sets] == [
+        ("zero", "hold"),
+        ("zero", "hold-copy"),
+        ("lqr", "hold"),
+        ("lqr", "hold-copy"),
+    ]
+    np.testing.assert_array_equal(sets[0].steps, sets[1].steps)
+
+
+def test_parse_policy():
+    assert parse_policy("hinf").kind == "baseline"
+    with pytest.raises(ValueError, match="unknown policy 'nope'"):
+        parse_policy("nope")
+    with pytest.raises(ValueError, match="empty"):
+        parse_policy(" ")
+    with pytest.raises(ValueError, match="no run directory"):
+        parse_policy("label=")

@@ -1,0 +1,76 @@
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from experiments.evaluate import PolicySpec
+from experiments.plots import plot_metric_bars, plot_robustness, write_gif
+from experiments.report import leaderboard
+from experiments.scenarios import FAMILIES
+
+
+def row(policy, scenario, metric, mean, low=None, high=None):
+    return {
+        "policy": policy,
+        "scenario": scenario,
+        "metric": metric,
+        "mean": mean,
+        "ci_low": mean if low is None else low,
+        "ci_high": mean if high is None else high,
+        "cvar10": mean,
+        "ratio": None,
+    }
+
+
+def test_leaderboard_orders_by_fall_rate_then_tracking_then_hold():
+    specs = [PolicySpec(p, "baseline", (p,)) for p in ("a", "b", "c", "d")]
+    rows = []
+    for p, falls, track, hold in (
+        ("a", (0.5, 0.0), 10.0, 0.1),  # mean fall rate 0.25
+        ("b", (0.0, 0.0), 20.0, 0.1),
+        ("c", (0.0, 0.0), 15.0, 0.3),
+        ("d", (0.0, 0.0), 15.0, 0.2),
+    ):
+        rows += [row(p, "hold", "fell", falls[0]), row(p, "operator", "fell", falls[1])]
+        rows += [row(p, "operator", "rms_tracking", track), row(p, "hold", "rms_theta2", hold)]
+    board = leaderboard(rows, specs)
+    assert [e["policy"] for e in board] == ["d", "c", "b", "a"]
+    assert [e["rank"] for e in board] == [1, 2, 3, 4]
+    assert board[-1]["fall_rate"] == pytest.approx(0.25)
+    assert board[0]["columns"][("operator", "rms_tracking")]["mean"] == 15.0
+
+
+def test_bars_and_robustness_figures(tmp_path):
+    rows = []
+    family = FAMILIES["delay"]
+    for p, slope in (("hinf", 0.5), ("lqr", 0.0)):
+        rows.append(row(p, "hold", "fell", 0.1, 0.0, 0.3))
+        rows.append(row(p, "hold", "rms_tracking", math.nan))
+        for s in family.levels:
+            rows.append(row(p, s.name, "fell", min(1.0, slope * s.level / 10), 0.0, 1.0))
+    bars = plot_metric_bars(rows, ["hold"], ["fell", "rms_tracking"], tmp_path / "b.png")
+    curves = plot_robustness(rows, list(FAMILIES.values()), "fell", tmp_path / "r.png")
+    for path in (bars, curves):
+        assert path.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="no family"):
+        plot_robustness(rows, [FAMILIES["m_w"]], "fell", tmp_path / "x.png")
+    with pytest.raises(ValueError):
+        plot_metric_bars(rows, [], ["fell"], tmp_path / "y.png")
+
+
+def test_write_gif_round_trip_and_bad_frames(tmp_path):
+    frames = [np.full((8, 12, 3), 40 * k, dtype=np.uint8) for k in range(5)]
+    frames[4][:, :, 0] = 250  # a colour only the last frame has
+    path = write_gif(frames, tmp_path / "a.gif", fps=10)
+    gif = Image.open(path)
+    assert gif.n_frames == 5 and gif.size == (12, 8) and gif.info["duration"] == 100
+    gif.seek(3)
+    assert np.asarray(gif.convert("RGB"))[0, 0].tolist() == pytest.approx([120] * 3, abs=8)
+    gif.seek(4)
+    assert np.asarray(gif.convert("RGB"))[0, 0].tolist() == pytest.approx([250, 160, 160], abs=8)
+    with pytest.raises(ValueError, match="at least one frame"):
+        write_gif([], tmp_path / "b.gif")
+    with pytest.raises(ValueError, match="uint8"):
+        write_gif([frames[0], np.zeros((8, 12, 3))], tmp_path / "c.gif")
+    assert not (tmp_path / "c.gif").exists()
