@@ -17,13 +17,14 @@ __all__ = ["COMMANDS", "UsageError", "main"]
 
 #: subcommand -> module that implements it
 COMMANDS = {
+    "train": "experiments.cli_train",
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
     "play": "experiments.cli_play",
-    "train": "experiments.cli_train",
     "evaluate": "experiments.cli_evaluate",
     "reproduce": "experiments.cli_reproduce",
     "compare": "experiments.cli_compare",
+    "bench": "experiments.cli_bench",
 }
 
 

@@ -1,0 +1,17 @@
+"""The measurements of ``furuta bench``, one importable function per measurement.
+
+Every function returns plain dicts of figures (JSON-ready) and prints nothing
+but optional progress lines; :mod:`experiments.cli_bench` runs them, prints the
+table with the targets of issue 6 and writes the JSON.
+
+* :mod:`benchmarks.timing`: best-of-repeats timers, interleaved comparisons.
+* :mod:`benchmarks.kernels`: the bare RK4 kernel (the integration alone).
+* :mod:`benchmarks.single`: one env through ``gymnasium.make``, against CartPole-v1.
+* :mod:`benchmarks.vector`: the native vector env at several N, the kernel, the bare RK4.
+* :mod:`benchmarks.sb3`: SB3 DummyVecEnv against the native VecEnv, and PPO with each.
+* :mod:`benchmarks.startup`: cold start, LMI synthesis time, memory.
+
+These are benchmarks, not timed tests: the machine may be shared, so every
+figure is the best of several repeats, and the figures that are compared with
+each other are measured in the same process, interleaved.
+"""

@@ -1,0 +1,68 @@
+"""furuta bench: the quick run measures everything and writes valid JSON; bad arguments exit 2.
+
+A smoke test, not a timed test: the figures themselves are not checked.
+"""
+
+import json
+
+import pytest
+
+from experiments.cli import main
+
+
+def test_quick_bench_prints_the_targets_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--quiet", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "targets" in printed and "CartPole-v1" in printed and "bare RK4" in printed
+
+    data = json.loads(out.read_text(encoding="utf-8"))
+    assert {"config", "provenance", "elapsed_s", "results", "targets"} <= set(data)
+    assert data["config"]["quick"] is True and data["provenance"]["versions"]["numba"]
+    results = data["results"]
+    assert set(results) == {"single", "vector", "sb3", "lmi", "startup"}
+    assert set(results["single"]) == {
+        "FurutaHold-v0",
+        "FurutaHold-v0 noisy",
+        "FurutaNav-v0",
+        "CartPole-v1",
+    }
+    assert all(r["per_s"] > 0 and r["cpu_per_s"] > 0 for r in results["single"].values())
+    sizes = [at["num_envs"] for at in results["vector"]]
+    assert 1024 in sizes
+    for at in results["vector"]:
+        assert {(r["env_id"], r["policy"]) for r in at["envs"]} == {
+            (env_id, policy)
+            for env_id in ("FurutaHold-v0", "FurutaNav-v0")
+            for policy in ("hinf", "zero")
+        }
+        assert at["kernel"]["per_s"] > 0 and at["bare_rk4"]["per_s"] > 0
+    sb3 = results["sb3"]
+    assert set(sb3["env_step"]) == {"dummy", "native", "native_info"}
+    ppo = sb3["ppo"][0]
+    assert ppo["num_envs"] == 16
+    for kind in ("dummy", "native"):
+        assert ppo[kind]["collect"]["per_s"] > 0 and ppo[kind]["train"]["per_s"] > 0
+        assert set(ppo[kind]["per_step_us"]) == {"policy", "env_step", "vec_normalize"}
+    assert results["lmi"]["gamma"] > 0
+    cold = results["startup"]["cold_start"]
+    assert cold["best_s"] > 0 and cold["phases"]["torch_imported"] is False
+    names = [t["target"] for t in data["targets"]]
+    assert len(names) == 5  # no bench-duration verdict for a quick run
+    assert all(t["passed"] in (True, False) for t in data["targets"])
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench", "--repeat", "0"],
+        ["bench", "--torch-threads", "0"],
+        ["bench", "--only", "nothing"],
+        ["bench", "--repeat", "two"],
+    ],
+)
+def test_bad_arguments_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "error" in capsys.readouterr().err
