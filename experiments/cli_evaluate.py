@@ -107,7 +107,7 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     for scenario in scenarios:
         print(f"{scenario.name}: {scenario.description}", file=out)
-        header = "".join(
+        header = " ".join(
             f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in SHOWN
         )
         print(f"  {'policy':14s}{header}", file=out)
@@ -123,7 +123,7 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
                     f" {format_value(r['ci_high'])}]"
                 )
                 line.append(f"{text:>26s}")
-            print(f"  {p:14s}{''.join(line)}", file=out)
+            print(f"  {p:14s}{' '.join(line)}", file=out)
 
 
 def run(args: argparse.Namespace) -> int:
