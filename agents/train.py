@@ -322,8 +322,8 @@ class _Run:
         return path
 
 
-class _EvalCallback(BaseCallback):
-    """At every multiple of ``freq`` env steps: evaluate, log, keep the best model."""
+class _Periodic(BaseCallback):
+    """Calls :meth:`act` at every multiple of ``freq`` env steps."""
 
     def __init__(self, run: _Run, freq: int) -> None:
         super().__init__()
@@ -333,8 +333,19 @@ class _EvalCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         if _crossed(self.last, self.num_timesteps, self.freq):
-            self.evaluate()
+            self.last = self.num_timesteps
+            self.act()
         return True
+
+    def act(self) -> None:
+        raise NotImplementedError
+
+
+class _EvalCallback(_Periodic):
+    """Periodically: evaluate with the project's metrics, log, keep the best model."""
+
+    def act(self) -> None:
+        self.evaluate()
 
     def evaluate(self) -> dict[str, Any]:
         run, cfg = self.run, self.run.plan.config
@@ -362,20 +373,11 @@ class _EvalCallback(BaseCallback):
         return summary
 
 
-class _CheckpointCallback(BaseCallback):
-    """At every multiple of ``freq`` env steps: a resumable checkpoint."""
+class _CheckpointCallback(_Periodic):
+    """Periodically: a resumable checkpoint."""
 
-    def __init__(self, run: _Run, freq: int) -> None:
-        super().__init__()
-        self.run = run
-        self.freq = freq
-        self.last = run.steps_at_start
-
-    def _on_step(self) -> bool:
-        if _crossed(self.last, self.num_timesteps, self.freq):
-            self.last = self.num_timesteps
-            self.run.checkpoint(self.model)
-        return True
+    def act(self) -> None:
+        self.run.checkpoint(self.model)
 
 
 # --------------------------------------------------------------------------- train
