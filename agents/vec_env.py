@@ -123,7 +123,7 @@ class FurutaSB3VecEnv(VecEnv):
     def _info_list(self) -> list[dict[str, Any]]:
         if not self.info_keys:
             return [{} for _ in range(self.num_envs)]
-        infos = self.venv._batch.infos()
+        infos = self.venv.batch.infos()
         if len(self.info_keys) < len(INFO_KEYS):
             infos = [self._select(info) for info in infos]
         return infos

@@ -486,7 +486,7 @@ class PlaySession:
     @property
     def batch(self) -> Any:
         """The env's :class:`furuta_gym.batch.FurutaBatch` (for the renderer's coil currents)."""
-        return self.env._batch
+        return self.env.batch
 
     def say(self, text: str) -> None:
         """Show ``text`` for a couple of seconds."""

@@ -162,6 +162,11 @@ class FurutaEnv(gym.Env):
         self._action = np.zeros(1)
         self._renderer = None
 
+    @property
+    def batch(self) -> FurutaBatch:
+        """The simulator under this env (a batch of one): arrays of the state, coils, sensors."""
+        return self._batch
+
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle

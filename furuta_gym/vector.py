@@ -138,6 +138,11 @@ class FurutaVectorEnv(VectorEnv):
                     self._rngs[i] = seeding.np_random(s)[0]
 
     @property
+    def batch(self) -> FurutaBatch:
+        """The simulator under this vector env: one row per sub-environment."""
+        return self._batch
+
+    @property
     def np_randoms(self) -> tuple[np.random.Generator, ...]:
         """Each sub-environment's generator."""
         return tuple(self._rngs)

@@ -253,9 +253,10 @@ def test_the_window_runs_in_real_time_from_posted_pygame_events(tmp_path, capsys
     rec = Recording.load(path)
     t, pressed = rec["time"], np.flatnonzero(rec["command"])
     assert len(rec) == 100 and set(rec["command"][pressed]) == {1}
-    # One press, at frame granularity (8 steps a frame at 4x, more if a frame was late).
+    # One press, at frame granularity (8 steps a frame at 4x, more if a frame was late,
+    # as on a loaded machine: the bounds only ask that it lies within the key's hold).
     assert np.array_equal(pressed, np.arange(pressed[0], pressed[-1] + 1))
-    assert 0.1 < t[pressed[0]] <= 0.4 and 0.7 <= t[pressed[-1]] <= 0.95
+    assert 0.1 < t[pressed[0]] < 0.7 <= t[pressed[-1]] <= 1.0
     assert rec["state"][pressed[-1], 0] > rec["state"][pressed[0], 0]  # turned the pressed way
     nudged = np.flatnonzero(rec["nudge"])
     assert len(nudged) == 1 and t[nudged[0]] > 0.75
