@@ -7,34 +7,42 @@ returns a :class:`LoadedPolicy`::
     policy.reset()
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 
-It takes the raw Furuta observation (5,) or a batch (N, 5), exactly like the
+It reads only the safe policy files (policy.json, policy.pt:
+:mod:`agents.policy_format`) and metadata.json, and never unpickles: a
+crafted model.zip or vecnormalize.pkl in the folder is not opened. It takes
+the raw Furuta observation (5,) or a batch (N, 5), exactly like the
 controllers of :mod:`baselines.controllers`, and:
 
 1. normalizes it with the run's saved VecNormalize statistics, frozen (they are
    never updated at evaluation);
-2. asks the Stable-Baselines3 model for its action;
+2. asks the Stable-Baselines3 policy network for its action;
 3. for a residual run, adds the base controller's action on the raw observation
    (with its own per-row memory, cleared by ``episode_start`` and ``reset``)
    and clips to [-1, 1], exactly as :class:`agents.residual.ResidualVecEnv`
    did in training.
 
-Every problem with the directory (missing, no or malformed metadata.json, a
-corrupt or foreign model.zip, bad normalization statistics) raises
-:class:`agents.rundir.RunError`, a ValueError with a one-line message.
+:meth:`LoadedPolicy.torch_module` gives steps 1-2 and the action scaling as
+one ``torch.nn.Module``, for autograd.
+
+Every problem with the directory (missing, no or malformed metadata.json,
+missing, corrupt or foreign policy files, files of two different saves) raises
+:class:`agents.rundir.RunError`, a ValueError with a one-line message. A run
+saved before the safe format gets a message naming ``furuta export-policy``,
+which converts a run the user trusts.
 """
 
 from __future__ import annotations
 
-import pickle
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents import rundir
 from agents.hyperparams import ALGOS
+from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
 from agents.residual import RESIDUALS, make_residual
-from agents.rundir import MODEL, VECNORMALIZE, RunError, read_metadata
+from agents.rundir import RunError, read_metadata
 
 __all__ = ["LoadedPolicy", "load_policy"]
 
@@ -46,10 +54,10 @@ class LoadedPolicy:
 
     Parameters
     ----------
-    model : stable_baselines3 BaseAlgorithm
-        The trained model.
-    normalizer : VecNormalize or None
-        Detached (no venv), ``training=False``: only ``normalize_obs`` is used.
+    model : agents.policy_format.SafePolicy or stable_baselines3 BaseAlgorithm
+        The trained network (loaded from the safe files, or live in training).
+    normalizer : agents.policy_format.ObsNormalization or None
+        The frozen observation statistics: only ``normalize_obs`` is used.
     residual : controller or None
         The base controller whose action is added (residual runs).
     metadata : dict
@@ -68,9 +76,6 @@ class LoadedPolicy:
     ) -> None:
         self.model = model
         self.normalizer = normalizer
-        if normalizer is not None:
-            normalizer.training = False
-            normalizer.norm_reward = False
         self.residual = residual
         self.metadata = dict(metadata or {})
         self.path = path
@@ -96,7 +101,8 @@ class LoadedPolicy:
         """Normalized torque actions for one observation (5,) or a batch (N, 5).
 
         Returns ``(action, state)``: action of shape (1,) or (N, 1), float32 in
-        [-1, 1]; ``state`` is passed through (the networks are memoryless).
+        [-1, 1]; ``state`` is passed through (the networks are memoryless), or,
+        for a recurrent policy, is its LSTM state (None to start).
         """
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
@@ -109,12 +115,41 @@ class LoadedPolicy:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        if getattr(self.model, "recurrent", False):
+            action, state = self.model.predict(
+                self.normalize(obs), state, episode_start, deterministic=deterministic
+            )
+        else:
+            action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
         return (action[0] if single else action), state
+
+    def torch_module(self, network_only: bool = False) -> Any:
+        """The policy as a ``torch.nn.Module``: raw observations (N, 5) -> actions (N, 1).
+
+        Normalization (frozen statistics) -> network (deterministic action) ->
+        action scaling to [-1, 1], all in torch, so autograd differentiates the
+        action with respect to the observation (or the weights). It computes
+        what :meth:`predict` returns, in float32.
+
+        Parameters
+        ----------
+        network_only : bool
+            For a residual run, accept a module without the base controller's
+            action (which :meth:`predict` adds, with its own memory, outside
+            torch). Without it a residual run raises ValueError.
+        """
+        if self.residual is not None and not network_only:
+            raise ValueError(
+                "a residual policy adds the base controller's action outside torch; "
+                "pass network_only=True for the network's part alone"
+            )
+        if hasattr(self.model, "torch_module"):
+            return self.model.torch_module()
+        return ActorModule(self.model.policy, self.normalizer)
 
     def __repr__(self) -> str:
         algo = self.metadata.get("algorithm", "?")
@@ -123,48 +158,38 @@ class LoadedPolicy:
         return f"LoadedPolicy({algo}{extra} on {self.metadata.get('env_id', '?')}, {self.name})"
 
 
-def _load_model(algo: str, path: Path) -> Any:
-    import stable_baselines3
+OLD_RUN = (
+    "{dir} was saved without the safe policy files ({files}) that evaluation reads "
+    "(an older furuta-gym); if you trust where it came from, convert it with: "
+    "furuta export-policy {dir}"
+)
 
-    cls = getattr(stable_baselines3, ALGOS[algo])
-    if not path.is_file():
-        raise RunError(f"{path.parent} has no {MODEL}")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # SB3 warns about objects it could not unpickle
-            model = cls.load(path, device="cpu")
-    except Exception as exc:  # any failure to read a foreign or damaged archive
-        detail = str(exc).splitlines()[0] if str(exc) else ""
+
+def _load_safe(directory: Path, meta: dict[str, Any]) -> Any:
+    """The SafePolicy of a snapshot, its files checked against metadata.json's hashes."""
+    if "sha256" not in meta or not (directory / POLICY_JSON).exists():
+        raise RunError(OLD_RUN.format(dir=directory, files=f"{POLICY_JSON}, {POLICY_WEIGHTS}"))
+    rundir.check_files(directory, meta, (POLICY_JSON, POLICY_WEIGHTS))
+    safe = read_policy(directory)
+    if safe.spec.get("algorithm") != meta["algorithm"]:
         raise RunError(
-            f"cannot load {path}: not a valid Stable-Baselines3 {ALGOS[algo]} model "
-            f"({type(exc).__name__}{': ' + detail if detail else ''})"
-        ) from None
-    obs_shape = getattr(model.observation_space, "shape", None)
-    act_shape = getattr(model.action_space, "shape", None)
+            f"{directory / POLICY_JSON} holds a {safe.spec.get('algorithm')} policy, "
+            f"metadata.json says {meta['algorithm']}"
+        )
+    obs_shape = getattr(safe.observation_space, "shape", None)
+    act_shape = getattr(safe.action_space, "shape", None)
     if obs_shape != (OBS_SIZE,) or act_shape != (1,):
         raise RunError(
-            f"{path} is not a Furuta agent: observation space {model.observation_space}, "
-            f"action space {model.action_space}"
+            f"{directory} is not a Furuta agent: observation space {safe.observation_space}, "
+            f"action space {safe.action_space}"
         )
-    return model
-
-
-def _load_normalizer(path: Path) -> Any:
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    try:
-        with open(path, "rb") as f:
-            normalizer = pickle.load(f)
-    except FileNotFoundError:
+    if bool(meta["normalize"]) != (safe.normalization is not None):
         raise RunError(
-            f"{path.parent} trained with normalization but has no {VECNORMALIZE}"
-        ) from None
-    except Exception as exc:  # a truncated or foreign pickle
-        raise RunError(f"cannot load {path}: {type(exc).__name__}: {exc}") from None
-    mean = getattr(getattr(normalizer, "obs_rms", None), "mean", None)
-    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != (OBS_SIZE,):
-        raise RunError(f"{path} does not hold VecNormalize statistics of a Furuta env")
-    return normalizer
+            f"{directory / POLICY_JSON}: normalization statistics "
+            f"{'missing' if meta['normalize'] else 'present'}, but metadata.json says "
+            f"normalize={meta['normalize']!r}"
+        )
+    return safe
 
 
 def load_policy(path: str | Path) -> LoadedPolicy:
@@ -174,7 +199,8 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     ----------
     path : str or Path
         A directory written by :func:`agents.train` (the run, ``best/`` or a
-        checkpoint), or the ``model.zip`` inside one.
+        checkpoint), or the ``policy.json`` (or ``model.zip``, which is not
+        read) inside one.
 
     Returns
     -------
@@ -186,16 +212,17 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     ------
     RunError
         (a ValueError) for a missing directory, missing or malformed metadata,
-        a corrupt or foreign model.zip, or unusable normalization statistics.
+        missing, corrupt or foreign policy files, files of two saves, or a run
+        saved before the safe format (convert it with ``furuta export-policy``).
     """
     path = Path(path)
-    directory = path.parent if path.suffix == ".zip" and path.is_file() else path
+    named_file = path.is_file() and path.name in (rundir.MODEL, POLICY_JSON)
+    directory = path.parent if named_file else path
     meta = read_metadata(directory)
     algo = meta["algorithm"]
     if algo not in ALGOS:
         raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
-    model = _load_model(algo, directory / MODEL)
-    normalizer = _load_normalizer(directory / VECNORMALIZE) if meta["normalize"] else None
+    safe = _load_safe(directory, meta)
     residual = None
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
@@ -209,4 +236,4 @@ def load_policy(path: str | Path) -> LoadedPolicy:
             )
         except (TypeError, KeyError, ValueError):
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
-    return LoadedPolicy(model, normalizer, residual, meta, directory)
+    return LoadedPolicy(safe, safe.normalization, residual, meta, directory)

@@ -3,9 +3,12 @@
 A run directory (``furuta train --out DIR``) holds::
 
     DIR/
-      model.zip            the final (or, after an interrupt, the latest) model
-      vecnormalize.pkl     its VecNormalize statistics, when normalization is on
-      metadata.json        what produced it (see :data:`METADATA_KEYS`); written last
+      policy.json          the policy in the safe format (:mod:`agents.policy_format`):
+      policy.pt            architecture, spaces, normalization as JSON; weights as tensors
+      model.zip            SB3's archive of the same model (pickles: only --resume reads it)
+      vecnormalize.pkl     its VecNormalize statistics (a pickle: only --resume reads it)
+      metadata.json        what produced it (see :data:`METADATA_KEYS`) and the SHA-256
+                           of every file above; written last
       hyperparams.yml      the entry used, in rl-baselines3-zoo's format
       evaluations.json     every periodic evaluation (the project's metrics)
       best/                the best evaluated model (model.zip, vecnormalize.pkl, metadata.json)
@@ -13,10 +16,12 @@ A run directory (``furuta train --out DIR``) holds::
                            replay buffer (off-policy algorithms); --resume starts there
       tb/                  TensorBoard logs
 
-Every directory holding a ``model.zip`` and a ``metadata.json`` loads with
-:func:`agents.load_policy`. Each file is written to a temporary file and renamed
-over its target, and ``metadata.json`` is renamed last, so an interrupted save
-leaves the previous complete snapshot (metadata and model agree) or none.
+Every directory holding a ``metadata.json`` and the safe policy files loads
+with :func:`agents.load_policy`, which never unpickles. Each file is written
+to a temporary file and renamed over its target, and ``metadata.json`` is
+renamed last with the hashes of the others (``sha256``): a snapshot is one
+generation, and a load that finds files of another generation beside it (an
+interrupted save) refuses them (:func:`check_files`).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.errors import RunError
+from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, sha256, write_policy
 from furuta_gym.runinfo import atomic_open, atomic_write_json
 
 __all__ = [
@@ -40,12 +46,15 @@ __all__ = [
     "SCHEMA",
     "VECNORMALIZE",
     "RunError",
+    "check_files",
     "checkpoints",
     "clear_run",
+    "export_policy",
     "latest_checkpoint",
     "prune_checkpoints",
     "read_metadata",
     "save_snapshot",
+    "snapshots",
 ]
 
 MODEL = "model.zip"
@@ -74,7 +83,9 @@ METADATA_KEYS = {
     "timesteps_done": "env steps trained when this snapshot was taken",
     "wall_time_s": "training wall time so far (all sessions of the run), s",
     "steps_per_s": "timesteps_done / wall_time_s",
-    "files": "{'model': 'model.zip', 'vecnormalize': 'vecnormalize.pkl' or null}",
+    "files": "{'model': 'model.zip', 'vecnormalize': 'vecnormalize.pkl' or null, "
+    "'policy': 'policy.json', 'weights': 'policy.pt'}",
+    "sha256": "{file name: SHA-256} of every file of the snapshot, checked on load",
     "provenance": "package versions, python, platform, git commit (furuta_gym.runinfo)",
     "created": "UTC time the run started",
     "updated": "UTC time of this snapshot",
@@ -104,19 +115,54 @@ def save_snapshot(
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
+    hashes = write_policy(directory, metadata["algorithm"], model.policy, vecnormalize)
     with atomic_open(directory / MODEL, "wb") as f:
         model.save(f)
     if vecnormalize is not None:
         with atomic_open(directory / VECNORMALIZE, "wb") as f:
             pickle.dump(vecnormalize, f, protocol=pickle.HIGHEST_PROTOCOL)
+    else:
+        (directory / VECNORMALIZE).unlink(missing_ok=True)
     if replay_buffer and getattr(model, "replay_buffer", None) is not None:
         with atomic_open(directory / REPLAY_BUFFER, "wb") as f:
             model.save_replay_buffer(f)
-    files = {"model": MODEL, "vecnormalize": VECNORMALIZE if vecnormalize is not None else None}
+    files = {
+        "model": MODEL,
+        "vecnormalize": VECNORMALIZE if vecnormalize is not None else None,
+        "policy": POLICY_JSON,
+        "weights": POLICY_WEIGHTS,
+    }
     if replay_buffer and (directory / REPLAY_BUFFER).exists():
         files["replay_buffer"] = REPLAY_BUFFER
-    atomic_write_json(directory / METADATA, {**metadata, "files": files})
+    for name in (MODEL, files["vecnormalize"], files.get("replay_buffer")):
+        if name is not None:
+            hashes[name] = sha256(directory / name)
+    atomic_write_json(directory / METADATA, {**metadata, "files": files, "sha256": hashes})
     return directory
+
+
+def check_files(directory: Path, meta: dict[str, Any], names: tuple[str, ...]) -> None:
+    """Check that the files ``names`` of a snapshot are the ones its metadata.json lists.
+
+    Raises
+    ------
+    RunError
+        A file is missing or differs from the hash in metadata.json: the
+        snapshot mixes two saves (interrupted), or was edited.
+    """
+    directory = Path(directory)
+    hashes = meta.get("sha256")
+    if not isinstance(hashes, dict):
+        raise RunError(f"malformed {directory / METADATA}: no 'sha256' of its files")
+    for name in names:
+        path = directory / name
+        if not path.is_file():
+            raise RunError(f"{directory} has no {name}")
+        if hashes.get(name) != sha256(path):
+            raise RunError(
+                f"{path} is not the file {METADATA} describes (its SHA-256 differs): "
+                "an interrupted save mixed two snapshots, or the file was changed"
+            )
 
 
 def read_metadata(directory: Path) -> dict[str, Any]:
@@ -145,7 +191,8 @@ def read_metadata(directory: Path) -> dict[str, Any]:
         raise RunError(f"malformed {path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
     if not isinstance(meta, dict):
         raise RunError(f"malformed {path}: expected a JSON object, got {type(meta).__name__}")
-    missing = sorted(set(METADATA_KEYS) - set(meta))
+    # (runs saved before the safe policy format lack the hashes: load_policy explains)
+    missing = sorted(set(METADATA_KEYS) - set(meta) - {"sha256"})
     if missing:
         raise RunError(f"malformed {path}: missing {', '.join(missing)}")
     if meta["schema"] != SCHEMA:
@@ -180,8 +227,63 @@ def prune_checkpoints(run_dir: Path, keep_last_buffer: bool = True) -> None:
 def clear_run(run_dir: Path) -> None:
     """Remove the files a previous run left in ``run_dir`` (only the ones train writes)."""
     run_dir = Path(run_dir)
-    for name in (MODEL, VECNORMALIZE, METADATA, "hyperparams.yml", "evaluations.json"):
+    names = (MODEL, VECNORMALIZE, POLICY_JSON, POLICY_WEIGHTS, METADATA)
+    for name in (*names, "hyperparams.yml", "evaluations.json"):
         (run_dir / name).unlink(missing_ok=True)
     for name in (BEST_DIR, CHECKPOINT_DIR, "tb"):
         if (run_dir / name).is_dir():
             shutil.rmtree(run_dir / name)
+
+
+def snapshots(run_dir: Path) -> list[Path]:
+    """The snapshot directories of a run: itself, ``best/`` and every checkpoint (those present)."""
+    run_dir = Path(run_dir)
+    found = [d for d in (run_dir, run_dir / BEST_DIR) if (d / METADATA).is_file()]
+    return found + checkpoints(run_dir)
+
+
+def export_policy(directory: Path) -> Path:
+    """Write the safe policy files of a snapshot from its SB3 files. **Unpickles them.**
+
+    For runs saved before the safe format (or whose safe files were lost):
+    model.zip and vecnormalize.pkl are loaded with SB3 (which runs the
+    pickles they hold: only for runs you trust), then policy.json,
+    policy.pt and the hashes in metadata.json are written.
+
+    Raises
+    ------
+    RunError
+        The directory is not a snapshot or its SB3 files do not load.
+    """
+    import warnings
+
+    import stable_baselines3
+
+    from agents.hyperparams import ALGOS
+
+    directory = Path(directory)
+    meta = read_metadata(directory)
+    algo = meta["algorithm"]
+    if algo not in ALGOS:
+        raise RunError(f"{directory / METADATA}: unknown algorithm {algo!r}")
+    cls = getattr(stable_baselines3, ALGOS[algo])
+    if not (directory / MODEL).is_file():
+        raise RunError(f"{directory} has no {MODEL}")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = cls.load(directory / MODEL, device="cpu")
+        normalizer = None
+        if meta["normalize"]:
+            with open(directory / VECNORMALIZE, "rb") as f:
+                normalizer = pickle.load(f)
+    except Exception as exc:  # a damaged or foreign archive
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        raise RunError(f"cannot convert {directory}: {type(exc).__name__}: {detail}") from None
+    hashes = write_policy(directory, algo, model.policy, normalizer)
+    files = {**meta.get("files", {}), "policy": POLICY_JSON, "weights": POLICY_WEIGHTS}
+    for name in (MODEL, files.get("vecnormalize"), files.get("replay_buffer")):
+        if name and (directory / name).is_file():
+            hashes[name] = sha256(directory / name)
+    atomic_write_json(directory / METADATA, {**meta, "files": files, "sha256": hashes})
+    return directory

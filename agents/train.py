@@ -31,7 +31,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import pickle
 import signal
 import threading
 import time
@@ -50,6 +49,7 @@ from agents.errors import ConfigError, RunError, TrainingInterrupted
 from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
 from agents.policy import LoadedPolicy
+from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
 
@@ -299,10 +299,10 @@ class _Run:
         }
 
     def frozen_normalizer(self) -> Any:
-        """A detached copy of the live statistics (VecNormalize pickles without its venv)."""
+        """A frozen copy of the live observation statistics."""
         if self.normalizer is None:
             return None
-        return pickle.loads(pickle.dumps(self.normalizer))
+        return ObsNormalization.from_vecnormalize(self.normalizer)
 
     def snapshot(self, directory: Path, model: Any, status: str, replay: bool = False) -> Path:
         with _deferred_interrupts():

@@ -25,6 +25,7 @@ COMMANDS = {
     "reproduce": "experiments.cli_reproduce",
     "compare": "experiments.cli_compare",
     "bench": "experiments.cli_bench",
+    "export-policy": "experiments.cli_export",
 }
 
 

@@ -7,9 +7,10 @@ evaluates every --eval-freq steps with the project's metrics (DIR/evaluations.js
 the best model in DIR/best) and checkpoints every --checkpoint-freq steps.
 Ctrl-C saves a checkpoint and exits; --resume DIR continues from it.
 
-The run directory (default runs/<algo>-<env>-<seed>) holds model.zip,
-vecnormalize.pkl and metadata.json; score it with
-`furuta rollout --policy DIR`.
+The run directory (default runs/<algo>-<env>-<seed>) holds policy.json and
+policy.pt (the safe format every evaluation reads), model.zip and
+vecnormalize.pkl (pickles, read only by --resume) and metadata.json; score it
+with `furuta rollout --policy DIR`.
 
 Examples:
   furuta train --algo ppo

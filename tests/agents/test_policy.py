@@ -26,13 +26,23 @@ def copy(run_dir, tmp_path):
     return shutil.copytree(run_dir, tmp_path / "copy")
 
 
-def _foreign_zip(path):
-    with zipfile.ZipFile(path, "w") as z:
-        z.writestr("hello.txt", "not a model")
+def _edit_spec(directory, change):
+    """Change policy.json and re-hash it into metadata.json (a consistent but bad file)."""
+    from agents.policy_format import sha256
+
+    spec = json.loads((directory / "policy.json").read_text())
+    change(spec)
+    (directory / "policy.json").write_text(json.dumps(spec))
+    meta = json.loads((directory / "metadata.json").read_text())
+    meta["sha256"]["policy.json"] = sha256(directory / "policy.json")
+    (directory / "metadata.json").write_text(json.dumps(meta))
 
 
-def _other_env_model(path):
-    stable_baselines3.PPO("MlpPolicy", "Pendulum-v1", device="cpu").save(path)
+def _set(key, value):
+    def change(spec):
+        spec[key] = value
+
+    return change
 
 
 @pytest.mark.parametrize(
@@ -43,22 +53,32 @@ def _other_env_model(path):
         (lambda d: (d / "metadata.json").write_text("{not json"), "not valid JSON"),
         (lambda d: (d / "metadata.json").write_text("[1, 2]"), "expected a JSON object"),
         (lambda d: (d / "metadata.json").write_text('{"schema": 1}'), "missing algorithm"),
-        (lambda d: (d / "model.zip").unlink(), "has no model.zip"),
+        (lambda d: (d / "policy.json").unlink(), "furuta export-policy"),
+        (lambda d: (d / "policy.pt").unlink(), "has no policy.pt"),
+        (lambda d: (d / "policy.pt").write_bytes(b"garbage" * 100), "SHA-256 differs"),
+        (lambda d: (d / "policy.json").write_text("{}"), "SHA-256 differs"),
+        (lambda d: _edit_spec(d, _set("format_version", 99)), "format version 99"),
+        (lambda d: _edit_spec(d, _set("format", "x")), "is not a furuta-gym/policy file"),
+        (lambda d: _edit_spec(d, _set("policy_class", "os.system")), "is not registered"),
+        (lambda d: _edit_spec(d, _set("weights_sha256", "0")), "different saves"),
+        (lambda d: _edit_spec(d, _set("observation_space", {"type": "Dict"})), "not a valid Box"),
         (
-            lambda d: (d / "model.zip").write_bytes(b"garbage" * 100),
-            "not a valid Stable-Baselines3",
+            lambda d: _edit_spec(
+                d, lambda s: s["policy_kwargs"].update(activation_fn={"__class__": "os.system"})
+            ),
+            "class 'os.system' is not allowed",
         ),
         (
-            lambda d: (d / "model.zip").write_bytes((d / "model.zip").read_bytes()[:3000]),
-            "not a valid Stable-Baselines3 PPO model",
+            lambda d: _edit_spec(d, lambda s: s["policy_kwargs"].update(net_arch=[7])),
+            "does not fit the architecture",
         ),
-        (lambda d: _foreign_zip(d / "model.zip"), "not a valid Stable-Baselines3 PPO model"),
-        (lambda d: _other_env_model(d / "model.zip"), "is not a Furuta agent"),
-        (lambda d: (d / "vecnormalize.pkl").unlink(), "has no vecnormalize.pkl"),
-        (lambda d: (d / "vecnormalize.pkl").write_bytes(b"\x80\x05junk"), "cannot load"),
         (
-            lambda d: (d / "vecnormalize.pkl").write_bytes(pickle.dumps({"a": 1})),
-            "does not hold VecNormalize statistics",
+            lambda d: _edit_spec(d, lambda s: s["normalization"].update(mean=[0.0, 1.0])),
+            "do not fit observations",
+        ),
+        (
+            lambda d: _edit_spec(d, lambda s: s["normalization"].update(var=[-1.0] * 5)),
+            "not finite and non-negative",
         ),
     ],
 )
@@ -105,3 +125,119 @@ def test_predict_checks_its_input(run_dir):
         policy.predict(np.full(5, np.nan))
     state = object()
     assert policy.predict(np.zeros(5), state=state)[1] is state
+
+
+class _Payload:
+    """A pickle that creates a marker file when it is loaded."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _plant_pickles(directory, marker):
+    """Replace model.zip's data and vecnormalize.pkl by pickles that create ``marker``."""
+    import base64
+
+    import cloudpickle
+
+    payload = base64.b64encode(cloudpickle.dumps(_Payload(marker))).decode()
+    with zipfile.ZipFile(directory / "model.zip") as z:
+        parts = {name: z.read(name) for name in z.namelist()}
+    data = json.loads(parts["data"])
+    data["policy_class"] = {":type:": "<class 'type'>", ":serialized:": payload}
+    parts["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(directory / "model.zip", "w") as z:
+        for name, blob in parts.items():
+            z.writestr(name, blob)
+    (directory / "vecnormalize.pkl").write_bytes(pickle.dumps(_Payload(marker)))
+
+
+def test_a_folder_with_malicious_pickles_is_evaluated_without_running_them(copy, tmp_path):
+    marker = tmp_path / "pwned"
+    _plant_pickles(copy, marker)
+    # The planted pickles are live: SB3's loader would run them.
+    with pytest.raises(Exception):  # noqa: B017  (whatever the payload's object breaks)
+        stable_baselines3.PPO.load(copy / "model.zip", device="cpu")
+    assert marker.exists()
+    marker.unlink()
+    pickle.loads((copy / "vecnormalize.pkl").read_bytes()).close()
+    assert marker.exists()
+    marker.unlink()
+    # Every evaluation path reads the safe files only.
+    assert main(["rollout", "--env", "FurutaHold-v0", "--policy", str(copy), "--steps", "5"]) == 0
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", str(copy), "--episodes", "1", "--out", str(out)]
+    assert main([*argv, "--scenario", "hold", "--no-progress"]) == 0
+    assert not marker.exists()
+
+
+def test_weights_holding_a_pickled_object_are_refused(copy, tmp_path):
+    import torch
+
+    from agents.policy_format import sha256
+
+    marker = tmp_path / "pwned"
+    torch.save({"w": _Payload(marker)}, copy / "policy.pt")
+    spec = json.loads((copy / "policy.json").read_text())
+    spec["weights_sha256"] = sha256(copy / "policy.pt")
+    (copy / "policy.json").write_text(json.dumps(spec))
+    meta = json.loads((copy / "metadata.json").read_text())
+    meta["sha256"]["policy.json"] = sha256(copy / "policy.json")
+    meta["sha256"]["policy.pt"] = spec["weights_sha256"]
+    (copy / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(RunError, match=r"cannot load .*policy\.pt"):
+        load_policy(copy)
+    assert not marker.exists()
+
+
+def test_safe_files_act_exactly_like_the_sb3_model(run_dir, kit):
+    """The policy rebuilt from JSON + tensors equals SB3's own load, bit for bit."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    obs = kit.sample_observations(64)
+    sb3 = stable_baselines3.PPO.load(run_dir / "model.zip", device="cpu")
+    with open(run_dir / "vecnormalize.pkl", "rb") as f:
+        normalizer = pickle.load(f)
+    assert isinstance(normalizer, VecNormalize)
+    expected, _ = sb3.predict(normalizer.normalize_obs(obs), deterministic=True)
+    policy = load_policy(run_dir)
+    np.testing.assert_array_equal(policy.normalize(obs), normalizer.normalize_obs(obs))
+    np.testing.assert_array_equal(policy.predict(obs)[0], expected)
+
+
+def test_torch_module_is_predict_and_differentiable(run_dir, kit):
+    import torch
+
+    policy = load_policy(run_dir)
+    module = policy.torch_module()
+    obs = torch.tensor(kit.sample_observations(16), requires_grad=True)
+    action = module(obs)
+    np.testing.assert_allclose(
+        action.detach().numpy(), policy.predict(obs.detach().numpy())[0], atol=1e-6
+    )
+    action.sum().backward()
+    assert obs.grad is not None and torch.all(torch.isfinite(obs.grad))
+    assert float(obs.grad.abs().sum()) > 0
+
+
+def test_an_old_run_names_export_policy_which_converts_it(copy, kit, capsys):
+    obs = kit.sample_observations(8)
+    expected = load_policy(copy).predict(obs)[0]
+    for snapshot in (copy, copy / "best", *sorted((copy / "checkpoints").iterdir())):
+        if (snapshot / "policy.json").exists():
+            (snapshot / "policy.json").unlink()
+            (snapshot / "policy.pt").unlink()
+            meta = json.loads((snapshot / "metadata.json").read_text())
+            del meta["sha256"]
+            (snapshot / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(RunError, match=f"convert it with: furuta export-policy {copy}$"):
+        load_policy(copy)
+    assert main(["export-policy", str(copy)]) == 0
+    assert "policy.json" in capsys.readouterr().out
+    np.testing.assert_array_equal(load_policy(copy).predict(obs)[0], expected)
+    with pytest.raises(SystemExit) as code:
+        main(["export-policy", str(copy / "nothing")])
+    assert code.value.code == 2

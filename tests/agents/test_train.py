@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import pickle
 
 import numpy as np
 import pytest
 import stable_baselines3
+import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -16,13 +16,14 @@ import furuta_gym
 from agents import (
     ALGOS,
     ConfigError,
+    RunError,
     TrainingInterrupted,
     load_policy,
     saved_config,
     train,
 )
 from agents.hyperparams import default_file, read_entry
-from agents.rundir import METADATA_KEYS, SCHEMA
+from agents.rundir import METADATA_KEYS, SCHEMA, check_files
 from agents.vec_env import FurutaSB3VecEnv
 from furuta_gym.runinfo import provenance
 
@@ -115,7 +116,13 @@ def test_metadata_schema(tmp_path, kit):
     assert versions["torch"] and versions["gymnasium"] and versions["furuta-gym"]
     assert meta["provenance"]["git_commit"] == provenance()["git_commit"]
     assert meta["config"]["algo"] == "ppo" and meta["config"]["seed"] == 3
-    assert meta["files"] == {"model": "model.zip", "vecnormalize": "vecnormalize.pkl"}
+    assert meta["files"] == {
+        "model": "model.zip",
+        "vecnormalize": "vecnormalize.pkl",
+        "policy": "policy.json",
+        "weights": "policy.pt",
+    }
+    assert set(meta["sha256"]) == {"model.zip", "vecnormalize.pkl", "policy.json", "policy.pt"}
 
     # Periodic evaluation with the project's metrics, the best model, checkpoints, TensorBoard.
     evaluations = json.loads((run_dir / "evaluations.json").read_text())
@@ -202,24 +209,33 @@ def test_resume_keeps_the_learning_rate_schedule(tmp_path, kit):
     assert probe.lrs == pytest.approx([1e-3 * (1 - 64 / 256), 1e-3 * (1 - 192 / 256)])
 
 
-def test_snapshot_is_atomic_when_saving_fails(tmp_path):
+def test_snapshot_is_atomic_when_saving_fails(tmp_path, kit):
     from agents.rundir import save_snapshot
+    from agents.vec_env import FurutaSB3VecEnv
 
-    class Model:
-        def __init__(self, payload: bytes, fail: bool) -> None:
-            self.payload, self.fail = payload, fail
+    model = stable_baselines3.PPO(
+        "MlpPolicy", FurutaSB3VecEnv(n_envs=1), device="cpu", policy_kwargs={"net_arch": [4]}
+    )
+    meta = {"algorithm": "ppo", "n": 1}
+    save_snapshot(tmp_path, model, None, meta)
+    first = (tmp_path / "model.zip").read_bytes()
 
-        def save(self, f) -> None:
-            f.write(self.payload)
-            if self.fail:
-                raise KeyboardInterrupt
+    def cut(f) -> None:
+        f.write(b"second, cut")
+        raise KeyboardInterrupt
 
-    save_snapshot(tmp_path, Model(b"first", False), None, {"n": 1})
+    with torch.no_grad():
+        for p in model.policy.parameters():
+            p.add_(1.0)
+    model.save = cut
     with pytest.raises(KeyboardInterrupt):
-        save_snapshot(tmp_path, Model(b"second, cut", True), None, {"n": 2})
-    assert (tmp_path / "model.zip").read_bytes() == b"first"
+        save_snapshot(tmp_path, model, None, {**meta, "n": 2})
+    assert (tmp_path / "model.zip").read_bytes() == first
     assert json.loads((tmp_path / "metadata.json").read_text())["n"] == 1
     assert _no_temp_files(tmp_path) == []
+    # policy.json/policy.pt of the cut save are refused: they are not what metadata.json lists
+    with pytest.raises(RunError, match="interrupted save mixed two snapshots"):
+        check_files(tmp_path, json.loads((tmp_path / "metadata.json").read_text()), ("policy.pt",))
 
 
 def test_bad_configs_raise_config_errors(tmp_path, kit):
@@ -248,11 +264,11 @@ def test_bad_configs_raise_config_errors(tmp_path, kit):
 def test_vecnormalize_statistics_are_frozen_at_evaluation(tmp_path, kit):
     run_dir = train(kit.tiny_config("ppo", tmp_path / "run"))
     policy = load_policy(run_dir)
-    before = pickle.dumps(policy.normalizer.obs_rms)
+    before = (policy.normalizer.mean.copy(), policy.normalizer.var.copy())
     obs = kit.sample_observations(32, seed=5) * 50  # far outside the training distribution
     first = policy.predict(obs)[0]
     for _ in range(3):
         policy.predict(obs)
-    assert pickle.dumps(policy.normalizer.obs_rms) == before
+    np.testing.assert_array_equal(policy.normalizer.mean, before[0])
+    np.testing.assert_array_equal(policy.normalizer.var, before[1])
     np.testing.assert_array_equal(policy.predict(obs)[0], first)
-    assert policy.normalizer.training is False
