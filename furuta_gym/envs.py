@@ -18,7 +18,7 @@ from furuta_gym.batch import (
 )
 from furuta_gym.config import FurutaConfig
 
-__all__ = ["FurutaEnv", "action_space", "observation_space"]
+__all__ = ["FurutaEnv", "action_space", "observation_space", "render_fps"]
 
 _RESET_OPTIONS = ("state",)
 
@@ -38,6 +38,17 @@ def observation_space() -> spaces.Box:
 def action_space() -> spaces.Box:
     """Box(-1, 1, (1,), float32): the motor torque as a fraction of ``torque_limit``."""
     return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+def render_fps(config: FurutaConfig) -> float:
+    """Frames per second of a rendering with one frame per control step: ``control_hz``.
+
+    ``metadata["render_fps"]`` of every Furuta env instance, so that
+    ``gymnasium.wrappers.RecordVideo`` writes videos that play in real time.
+    An integer when the rate is a whole number of hertz.
+    """
+    hz = float(config.control_hz)
+    return int(hz) if hz.is_integer() else hz
 
 
 def as_torque_fraction(action: Any) -> float:
@@ -145,7 +156,8 @@ class FurutaEnv(gym.Env):
     and ``diverged``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    #: ``render_fps`` is replaced per instance by the control rate (see :func:`render_fps`).
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
 
     def __init__(self, task: str = "hold", render_mode: str | None = None, **options: Any):
         self.config = FurutaConfig.from_options(task=task, **options)
@@ -154,6 +166,8 @@ class FurutaEnv(gym.Env):
                 f"unknown render_mode={render_mode!r}; valid: {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
+        # Per instance: a frame per control step, so videos play in real time at any control_hz.
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.config)}
         self.observation_space = observation_space()
         self.action_space = action_space()
         self._batch = FurutaBatch(self.config, 1)

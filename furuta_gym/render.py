@@ -36,7 +36,15 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["HEIGHT", "WIDTH", "FurutaRenderer", "Geometry", "Sample", "nice_limits"]
+__all__ = [
+    "HEIGHT",
+    "WIDTH",
+    "FurutaRenderer",
+    "Geometry",
+    "Sample",
+    "nice_limits",
+    "w_panel_title",
+]
 
 WIDTH, HEIGHT = 640, 400
 BACKGROUND = (250, 250, 246)
@@ -150,6 +158,16 @@ def _require_pygame():
             'pygame is needed to render: pip install "furuta-gym[render]" (or pip install pygame)'
         ) from None
     return pygame
+
+
+def w_panel_title(w_hat1: np.ndarray, w_hat3: np.ndarray) -> str:
+    """Title of the w panel: ŵ1, ŵ3 (eq. 17) are named only when some are drawn.
+
+    They are drawn when the caller supplies them (``furuta play``, which runs the
+    disturbance observer); an env's ``render()`` has only the magnets' true w.
+    """
+    estimated = bool(np.isfinite(w_hat1).any() or np.isfinite(w_hat3).any())
+    return "w  ŵ1  ŵ3, mrad" if estimated else "w, mrad"
 
 
 class FurutaRenderer:
@@ -507,11 +525,12 @@ class FurutaRenderer:
         h = h[h[:, 0] >= now - self.span]
         t = h[:, 0]
         target = h[:, 7]
+        w_title = w_panel_title(h[:, 5], h[:, 6])
         panels = [
             ("θ1 disk, °", [(h[:, 1], INK), (target, TARGET)], None, 10.0),
             ("θ2 pendulum, °", [(h[:, 2], PENDULUM)], 0.0, 0.5),
             ("T1 torque, N·m", [(h[:, 3], TORQUE)], 0.0, 0.01),
-            ("w  ŵ1  ŵ3, mrad", [(h[:, 4], INK), (h[:, 5], W_HAT1), (h[:, 6], W_HAT3)], 0.0, 1.0),
+            (w_title, [(h[:, 4], INK), (h[:, 5], W_HAT1), (h[:, 6], W_HAT3)], 0.0, 1.0),
         ]
         for rect, (title, series, centre, floor) in zip(self.geometry.traces, panels, strict=True):
             self._trace(self.pygame.Rect(rect), t, now, title, series, centre, floor)

@@ -44,7 +44,7 @@ from furuta_gym.batch import (
     FurutaBatch,
 )
 from furuta_gym.config import FurutaConfig
-from furuta_gym.envs import action_space, observation_space
+from furuta_gym.envs import action_space, observation_space, render_fps
 
 __all__ = ["FurutaVectorEnv"]
 
@@ -106,7 +106,7 @@ class FurutaVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.metadata = {
             "render_modes": ["rgb_array"],
-            "render_fps": 50,
+            "render_fps": render_fps(self.config),
             "autoreset_mode": self.autoreset_mode,
         }
         self.single_observation_space = observation_space()

@@ -20,6 +20,7 @@ from furuta_gym.render import (
     Geometry,
     Sample,
     nice_limits,
+    w_panel_title,
 )
 
 
@@ -113,7 +114,7 @@ class TickRecorder:
         return 0
 
 
-@pytest.mark.parametrize(("control_hz", "shown", "rate"), [(100.0, 10, 50.0), (20.0, 20, 20.0)])
+@pytest.mark.parametrize(("control_hz", "shown", "rate"), [(100.0, 20, 100.0), (20.0, 20, 20.0)])
 def test_human_mode_follows_simulated_time(control_hz, shown, rate):
     env = gym.make("FurutaHold-v0", render_mode="human", control_hz=control_hz).unwrapped
     env.reset(seed=0)
@@ -146,3 +147,45 @@ def test_bad_renderer_arguments():
     with pytest.raises(RuntimeError, match="record"):
         FurutaRenderer().render()
     assert Geometry().gauge_x(math.radians(50)) == Geometry().pivot[0] + Geometry().gauge_half
+
+
+def test_the_w_panel_names_the_estimates_only_when_they_are_drawn():
+    assert w_panel_title(np.full(3, np.nan), np.full(3, np.nan)) == "w, mrad"
+    assert w_panel_title(np.array([np.nan, 1e-3]), np.full(2, np.nan)) == "w  ŵ1  ŵ3, mrad"
+    # An env's rgb_array frame has no ŵ, so its title is the short one: the title strip of
+    # the w panel differs from that of a frame drawn with the observer's estimates.
+    frames = []
+    for estimates in ({}, {"w_hat1": 0.0, "w_hat3": 0.0}):
+        r = FurutaRenderer("rgb_array")
+        r.record(sample(0.0, w=0.0, **estimates))
+        frames.append(r.render())
+    x, y, w, _ = r.geometry.traces[3]
+    strip = (slice(y + 2, y + 18), slice(x + 4, x + w))
+    assert not np.array_equal(frames[0][strip], frames[1][strip])
+
+
+def test_videos_play_in_real_time(tmp_path):
+    """RecordVideo writes one frame per step at metadata["render_fps"] = control_hz."""
+    pytest.importorskip("moviepy")
+    import imageio_ffmpeg
+
+    slow = gym.make("FurutaHold-v0", render_mode="rgb_array", control_hz=50)
+    assert slow.metadata["render_fps"] == 50 == slow.unwrapped.metadata["render_fps"]
+    control_hz = 100
+    env = gym.make("FurutaHold-v0", render_mode="rgb_array")
+    assert env.metadata["render_fps"] == control_hz  # per instance, the other env unchanged
+    env = gym.wrappers.RecordVideo(env, str(tmp_path / "videos"), disable_logger=True)
+    env.reset(seed=0)
+    steps = 29
+    for _ in range(steps):
+        env.step(np.zeros(1, dtype=np.float32))
+    env.close()
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames == steps + 1  # the reset's frame and one per step
+    assert seconds == pytest.approx((steps + 1) / control_hz, abs=0.03)  # simulated time
+
+
+def test_the_vector_env_renders_at_its_control_rate():
+    envs = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="vector_entry_point", control_hz=50)
+    assert envs.metadata["render_fps"] == 50
