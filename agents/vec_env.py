@@ -9,12 +9,18 @@ the time limit (and not a fall) ended it, exactly as SB3's DummyVecEnv does
 for single environments under a TimeLimit. The info dicts of finished
 environments describe their last step, not the reset.
 
+Like SB3's VecMonitor (and the Monitor that ``make_vec_env`` puts around each
+env of a DummyVecEnv), the info of an environment whose episode ends carries
+``info["episode"] = {"r": return, "l": length, "t": seconds since the VecEnv
+was made}``, so SB3 logs ``rollout/ep_rew_mean`` and ``rollout/ep_len_mean``.
+
 All N plants are stepped in one compiled call, so collecting experience costs
 little more than integrating the plant.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
@@ -82,6 +88,10 @@ class FurutaSB3VecEnv(VecEnv):
         if seed is not None:
             self.seed(seed)
         self._actions = np.zeros((n_envs, 1), dtype=np.float32)
+        # Episode statistics, as VecMonitor keeps them.
+        self._t_start = time.time()
+        self._episode_returns = np.zeros(n_envs, dtype=np.float64)
+        self._episode_lengths = np.zeros(n_envs, dtype=np.int64)
 
     @property
     def config(self) -> furuta_gym.FurutaConfig:
@@ -94,6 +104,8 @@ class FurutaSB3VecEnv(VecEnv):
         if seeds is not None and any(s is None for s in seeds):
             raise ValueError("seed either all environments or none")
         obs, _ = self.venv.reset(seed=seeds)
+        self._episode_returns[:] = 0.0
+        self._episode_lengths[:] = 0
         self.reset_infos = self._info_list()
         self._reset_seeds()
         self._reset_options()
@@ -105,6 +117,10 @@ class FurutaSB3VecEnv(VecEnv):
 
     def step_wait(self):
         obs, rewards, terminated, truncated, final = self.venv.advance(self._actions)
+        dones = terminated | truncated
+        self._episode_returns += rewards  # in float64, as Monitor sums them
+        self._episode_lengths += 1
+        rewards = rewards.astype(np.float32)
         late = (truncated & ~terminated).tolist()
         if self.info_keys:
             infos = self._info_list()
@@ -118,7 +134,21 @@ class FurutaSB3VecEnv(VecEnv):
                 info["terminal_observation"] = last_obs
                 info["TimeLimit.truncated"] = late[i]
                 infos[i] = info
-        return obs, rewards.astype(np.float32), terminated | truncated, infos
+        if dones.any():
+            self._episode_statistics(np.flatnonzero(dones), infos)
+        return obs, rewards, dones, infos
+
+    def _episode_statistics(self, ended: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        """``info["episode"]`` of the environments whose episode just ended (VecMonitor's)."""
+        elapsed = round(time.time() - self._t_start, 6)
+        for i in ended.tolist():
+            infos[i]["episode"] = {
+                "r": round(float(self._episode_returns[i]), 6),
+                "l": int(self._episode_lengths[i]),
+                "t": elapsed,
+            }
+        self._episode_returns[ended] = 0.0
+        self._episode_lengths[ended] = 0
 
     def _info_list(self) -> list[dict[str, Any]]:
         if not self.info_keys:

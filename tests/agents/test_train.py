@@ -256,3 +256,31 @@ def test_vecnormalize_statistics_are_frozen_at_evaluation(tmp_path, kit):
     assert pickle.dumps(policy.normalizer.obs_rms) == before
     np.testing.assert_array_equal(policy.predict(obs)[0], first)
     assert policy.normalizer.training is False
+
+
+def _tensorboard_tags(run_dir):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    tags = set()
+    for events in (run_dir / "tb").rglob("events.out.tfevents.*"):
+        accumulator = EventAccumulator(str(events))
+        accumulator.Reload()
+        tags |= set(accumulator.Tags()["scalars"])
+    return tags
+
+
+def test_native_and_dummy_vec_envs_log_the_same_tensorboard_tags(tmp_path, kit):
+    """The native VecEnv reports SB3's episode statistics, as the Monitor of Dummy does."""
+    tags = {}
+    for vec_env in ("native", "dummy"):
+        config = kit.tiny_config(
+            "ppo",
+            tmp_path / vec_env,
+            vec_env=vec_env,
+            tensorboard=True,
+            timesteps=128,
+            env_kwargs={"max_episode_steps": 20},  # episodes end within the budget
+        )
+        tags[vec_env] = _tensorboard_tags(train(config))
+    assert {"rollout/ep_rew_mean", "rollout/ep_len_mean"} <= tags["native"]
+    assert tags["native"] == tags["dummy"]

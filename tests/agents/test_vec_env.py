@@ -33,6 +33,14 @@ def test_native_vec_env_equals_dummy_vec_env_of_single_envs(env_id):
                 np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
                 terminal += 1
                 truncations += a["TimeLimit.truncated"]
+            # The episode statistics of make_vec_env's Monitor, as VecMonitor reports them.
+            assert ("episode" in a) == ("episode" in b)
+            if "episode" in a:
+                assert (a["episode"]["r"], a["episode"]["l"]) == (
+                    b["episode"]["r"],
+                    b["episode"]["l"],
+                )
+                assert a["episode"]["t"] >= 0.0
     assert terminal > N and 0 < truncations < terminal  # falls and time limits both seen
 
 
