@@ -154,3 +154,33 @@ def test_safe_eval_allows_the_zoo_idioms_and_nothing_else():
     ]:
         with pytest.raises(HyperparamError, match=message.replace("(", r"\(")):
             safe_eval(text)
+
+
+def test_rl_zoo3_trains_on_our_env_and_enjoy_plays_it_back(tmp_path, monkeypatch, capsys):
+    """``python -m rl_zoo3.train`` then ``python -m rl_zoo3.enjoy`` on FurutaHold-v0.
+
+    Run in-process (the zoo's entry points read sys.argv), on a tiny budget, with
+    episodes cut at 20 steps so enjoy finishes some.
+    """
+    import sys
+
+    from rl_zoo3.enjoy import enjoy
+    from rl_zoo3.train import train as zoo_train
+
+    common = ["--algo", "ppo", "--env", "FurutaHold-v0", "--gym-packages", "furuta_gym"]
+    common += ["-f", str(tmp_path / "logs"), "--env-kwargs", "max_episode_steps:20"]
+    monkeypatch.chdir(tmp_path)
+    train_args = ["-n", "64", "--conf-file", str(default_file("ppo")), "--seed", "1"]
+    train_args += ["--eval-freq", "-1", "--device", "cpu", "--hyperparams", "n_steps:32"]
+    train_args += ["batch_size:32", "n_epochs:1", "n_envs:2"]
+    monkeypatch.setattr(sys, "argv", ["train", *common, *train_args])
+    zoo_train()
+    assert (tmp_path / "logs/ppo/FurutaHold-v0_1/FurutaHold-v0.zip").is_file()
+    capsys.readouterr()
+    enjoy_args = ["--exp-id", "1", "-n", "45", "--no-render", "--deterministic", "--device", "cpu"]
+    monkeypatch.setattr(sys, "argv", ["enjoy", *common, *enjoy_args])
+    enjoy()
+    out = capsys.readouterr().out
+    assert "Loading running average" in out  # our VecNormalize statistics, read back
+    lengths = [line for line in out.splitlines() if line.startswith("Episode Length")]
+    assert lengths and all(int(line.split()[-1]) <= 20 for line in lengths)
