@@ -167,7 +167,7 @@ def _load_normalizer(path: Path) -> Any:
     return normalizer
 
 
-def load_policy(path: str | Path) -> LoadedPolicy:
+def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     """Load a trained run (its directory, a snapshot in it, or its model.zip) as a policy.
 
     Parameters
@@ -175,6 +175,13 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     path : str or Path
         A directory written by :func:`agents.train` (the run, ``best/`` or a
         checkpoint), or the ``model.zip`` inside one.
+    env : optional
+        The env the policy will act in, as for the baselines' ``for_env``: a
+        Furuta env or wrapper, or a Gymnasium vector env of them in any mode
+        (``gymnasium.make_vec``; ``predict`` takes its batched observations).
+        A residual run's base controller then uses this env's control period
+        and torque limit; a warning names any setting that differs from
+        training. Without it, the training env's settings are used.
 
     Returns
     -------
@@ -187,6 +194,8 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     RunError
         (a ValueError) for a missing directory, missing or malformed metadata,
         a corrupt or foreign model.zip, or unusable normalization statistics.
+    TypeError
+        ``env`` is not a Furuta environment.
     """
     path = Path(path)
     directory = path.parent if path.suffix == ".zip" and path.is_file() else path
@@ -200,7 +209,7 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
             raise RunError(f"{directory}: unknown residual base {meta['residual']!r}")
-        control = meta["control"]
+        control = meta["control"] if env is None else _control_of(env, meta)
         try:
             residual = make_residual(
                 meta["residual"],
@@ -209,4 +218,33 @@ def load_policy(path: str | Path) -> LoadedPolicy:
             )
         except (TypeError, KeyError, ValueError):
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
+    elif env is not None:
+        _control_of(env, meta)  # checks the env and warns about a change of settings
     return LoadedPolicy(model, normalizer, residual, meta, directory)
+
+
+def _control_of(env: Any, meta: dict[str, Any]) -> dict[str, float]:
+    """``{"dt", "torque_limit"}`` of ``env`` (single or vector, any mode), checked against
+    the spaces of a Furuta agent; warns when they differ from the run's training env."""
+    from furuta_gym.envinfo import config_of, single_spaces
+
+    config = config_of(env)
+    observation, action = single_spaces(env)
+    if getattr(observation, "shape", None) != (OBS_SIZE,) or getattr(action, "shape", None) != (1,):
+        raise TypeError(
+            f"{env!r} does not have the Furuta spaces: observation {observation}, action {action}"
+        )
+    control = {"dt": config.dt, "torque_limit": config.torque_limit}
+    trained = meta.get("control") or {}
+    changed = [
+        f"{name} {trained[name]} in training, {value} here"
+        for name, value in control.items()
+        if isinstance(trained.get(name), (int, float)) and abs(trained[name] - value) > 1e-12
+    ]
+    if changed:
+        warnings.warn(
+            f"{meta.get('algorithm', 'the agent')} acts in an env unlike its training env: "
+            + "; ".join(changed),
+            stacklevel=3,
+        )
+    return control

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from baselines.paper import PAPER_COMPENSATOR_A, PAPER_COMPENSATOR_B, PAPER_K, PAPER_SCALE
+from furuta_gym.envinfo import config_of
 
 __all__ = [
     "Controller",
@@ -48,10 +49,10 @@ OBS_SIZE = 5
 
 
 def control_settings(env: Any) -> tuple[float, float]:
-    """(control period s, torque limit N·m) of a Furuta env, vector env or wrapper."""
-    config = getattr(getattr(env, "unwrapped", env), "config", None)
-    if config is None:
-        raise TypeError(f"{env!r} is not a Furuta environment (it has no .config)")
+    """(control period s, torque limit N·m) of a Furuta env or wrapper, or of a Gymnasium
+    vector env of them in any mode (``make_vec``: native, sync, async); see
+    :func:`furuta_gym.envinfo.config_of`."""
+    config = config_of(env)
     return config.dt, config.torque_limit
 
 

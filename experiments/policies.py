@@ -41,7 +41,7 @@ def make_policy(name: str, env: Any) -> Any:
     if path.exists():
         from agents import load_policy
 
-        return load_policy(path)
+        return load_policy(path, env)
     raise ValueError(
         f"unknown policy {name!r}: not a baseline ({', '.join(BASELINES)}) nor an existing run"
     )

@@ -105,3 +105,30 @@ def test_predict_checks_its_input(run_dir):
         policy.predict(np.full(5, np.nan))
     state = object()
     assert policy.predict(np.zeros(5), state=state)[1] is state
+
+
+@pytest.mark.parametrize("mode", ["single", "vector_entry_point", "sync"])
+def test_loads_for_a_single_or_vector_env(run_dir, mode):
+    import gymnasium as gym
+
+    if mode == "single":
+        env = gym.make("FurutaHold-v0")
+    else:
+        env = gym.make_vec("FurutaHold-v0", 3, vectorization_mode=mode)
+    policy = load_policy(run_dir, env)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert action.shape == np.shape(env.action_space.sample())
+    np.testing.assert_array_equal(action, load_policy(run_dir).predict(obs)[0])
+    env.step(action)
+    env.close()
+
+
+def test_load_policy_refuses_other_envs_and_warns_about_other_settings(run_dir):
+    import gymnasium as gym
+
+    with pytest.raises(TypeError, match="not a Furuta environment"):
+        load_policy(run_dir, gym.make_vec("CartPole-v1", 2, vectorization_mode="sync"))
+    slower = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="sync", control_hz=50.0)
+    with pytest.warns(UserWarning, match=r"dt 0\.01 in training, 0\.02 here"):
+        load_policy(run_dir, slower)

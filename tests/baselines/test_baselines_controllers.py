@@ -175,3 +175,21 @@ def test_bad_observations():
         ctl.predict(np.zeros((2, 5)), episode_start=[True])
     with pytest.raises(ValueError, match="shape"):
         DisturbanceObserver().update(np.zeros(3), 0.0)
+
+
+@pytest.mark.parametrize("mode", ["vector_entry_point", "sync", "async"])
+def test_for_env_accepts_a_vector_env_of_any_mode(mode):
+    envs = gym.make_vec(
+        "FurutaHold-v0", 2, vectorization_mode=mode, control_hz=200.0, torque_limit=0.3
+    )
+    try:
+        ctl = HInfObserverController.for_env(envs)
+        assert ctl.dt == 0.005 and ctl.torque_limit == 0.3
+        assert DisturbanceObserver.for_env(envs).dt == 0.005
+        obs, _ = envs.reset(seed=0)
+        for _ in range(3):
+            action, _ = ctl.predict(obs)
+            assert action.shape == (2, 1)
+            obs, *_ = envs.step(action)
+    finally:
+        envs.close()
