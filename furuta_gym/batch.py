@@ -131,6 +131,14 @@ F_TERMINATED = 15  # 1.0 if the last step terminated the episode
 F_DIVERGED = 16  # 1.0 if the last step produced a non-finite state (rolled back)
 N_FS = 17
 
+# Per-env sensor and actuator settings `sens` (fixed options, or drawn at reset from
+# ``sensor_ranges``).
+S_SIG1 = 0  # std of the θ1 reading noise, rad
+S_SIG2 = 1  # std of the θ2 reading noise, rad
+S_TNOISE = 2  # std of the torque noise, N·m
+S_DELAY = 3  # measurement delay, control steps
+N_SENS = 4
+
 # Per-env integer state `ist`.
 I_STEP = 0  # control steps since reset
 I_PTR = 1  # next schedule event
@@ -145,7 +153,7 @@ _MODES |= {"telegraph": MODE_SCHEDULE, "operator": MODE_OPERATOR}
 
 
 @nb.njit(cache=True, inline="always")
-def _sense_and_command(i, first, cfg, x, fs, ist, sched, ring, noise):
+def _sense_and_command(i, first, cfg, sens, x, fs, ist, sched, ring, noise):
     """Steps 5-6 for env ``i`` at time fs[i, F_TIME]; ``first`` is the reset call."""
     t = fs[i, F_TIME]
     mode = int(cfg[G_MODE])
@@ -163,8 +171,8 @@ def _sense_and_command(i, first, cfg, x, fs, ist, sched, ring, noise):
     n2 = 0.0
     if cfg[G_NOISE_ON] > 0.0:
         k = ist[i, I_NOISE]
-        n1 = cfg[G_SIG1] * noise[i, k, 0]
-        n2 = cfg[G_SIG2] * noise[i, k, 1]
+        n1 = sens[i, S_SIG1] * noise[i, k, 0]
+        n2 = sens[i, S_SIG2] * noise[i, k, 1]
     q = cfg[G_QUANTUM]
     y1 = quantize(th1 + n1, q)
     y2 = quantize(x[i, 2] + n2, q)
@@ -184,7 +192,7 @@ def _sense_and_command(i, first, cfg, x, fs, ist, sched, ring, noise):
         ring[i, pos, 2] = err
     ist[i, I_RING] = pos
 
-    j = (pos - int(cfg[G_DELAY])) % size
+    j = (pos - int(sens[i, S_DELAY])) % size
     m1 = ring[i, j, 0]
     m2 = ring[i, j, 1]
     if first:
@@ -227,7 +235,7 @@ def _write_obs(i, cfg, x, fs, obs):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _reset_kernel(rows, n_events, cfg, coef, mag, x, fs, ist, sched, ring, noise, obs):
+def _reset_kernel(rows, n_events, cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, obs):
     """Finish the reset of envs ``rows`` (their x, coef, mag, sched and noise rows already
     hold the drawn values; ``n_events[k]`` is the schedule length of env ``rows[k]``)."""
     for k in range(rows.shape[0]):
@@ -239,14 +247,14 @@ def _reset_kernel(rows, n_events, cfg, coef, mag, x, fs, ist, sched, ring, noise
         ist[i, I_NEV] = n_events[k]
         fs[i, F_TMAG] = magnet_torque(mag[i], x[i, 2], fs[i, F_IL], fs[i, F_IR])
         fs[i, F_W] = fs[i, F_TMAG] / mag[i, M_MGL]
-        _sense_and_command(i, True, cfg, x, fs, ist, sched, ring, noise)
+        _sense_and_command(i, True, cfg, sens, x, fs, ist, sched, ring, noise)
         if cfg[G_NOISE_ON] > 0.0:
             ist[i, I_NOISE] += 1
         _write_obs(i, cfg, x, fs, obs)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
+def _step_kernel(cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
     """One control step of every env (but those flagged I_SKIP).
 
     Returns how many noise tapes ran out."""
@@ -268,7 +276,7 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
             u = -1.0
         T1 = u * tlim
         if noise_on:
-            T1 += cfg[G_TNOISE] * noise[i, ist[i, I_NOISE], 2]
+            T1 += sens[i, S_TNOISE] * noise[i, ist[i, I_NOISE], 2]
             T1 = min(max(T1, -tlim), tlim)
 
         cmd = fs[i, F_CMD]
@@ -321,7 +329,7 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
 
         if noise_on:
             ist[i, I_NOISE] += 1
-        _sense_and_command(i, False, cfg, x, fs, ist, sched, ring, noise)
+        _sense_and_command(i, False, cfg, sens, x, fs, ist, sched, ring, noise)
         if noise_on and ist[i, I_NOISE] >= tape - 1:
             exhausted += 1
 
@@ -335,7 +343,7 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
         if target == target:  # not NaN: the source has a target
             track = (th1 - target) / cfg[G_TRACK_SCALE]
             r -= cfg[G_W_TRACK] * min(1.0, track * track)
-        fs[i, F_REWARD] = r
+        fs[i, F_REWARD] = max(r, 0.0)  # never negative: a fall must not pay
         fs[i, F_TERMINATED] = 1.0 if diverged or abs(th2) > th2_lim else 0.0
         _write_obs(i, cfg, x, fs, obs)
     return exhausted
@@ -375,7 +383,7 @@ class FurutaBatch:
         sensors = config.sensors
         op = config.command_options if config.commands == "operator" else None
         op_delay = round(op.reaction_delay * config.control_hz) if op is not None else 0
-        ring_size = max(sensors.delay, op_delay) + 1
+        ring_size = max(config.max_delay, op_delay) + 1
 
         cfg = np.zeros(N_CFG)
         cfg[G_DT] = config.dt
@@ -409,6 +417,8 @@ class FurutaBatch:
         self.ist = np.zeros((n, N_IS), dtype=np.int64)
         self.sched = np.zeros((n, 1, 2))
         self.ring = np.zeros((n, ring_size, 3))
+        self.sens = np.zeros((n, N_SENS))
+        self.sens[:] = (cfg[G_SIG1], cfg[G_SIG2], cfg[G_TNOISE], cfg[G_DELAY])
         self._noise_on = config.has_noise
         tape = NOISE_TAPE if self._noise_on else 1
         self.noise = np.zeros((n, tape, 3))
@@ -428,7 +438,8 @@ class FurutaBatch:
         """Reset envs ``rows``; env ``rows[k]`` draws from ``rngs[k]`` and starts from
         ``states[k]`` (true state [θ1, θ̇1, θ2, θ̇2], rad and rad/s) or from a random tilt.
 
-        Each env draws in a fixed order: parameters (if ranged), initial tilt,
+        Each env draws in a fixed order: parameters (if ranged), sensor and
+        actuator settings (if ranged), initial tilt,
         command schedule, noise tape. The draws are made in Python, env by env
         (each has its own generator); the rest of the reset is one compiled call.
         """
@@ -446,6 +457,8 @@ class FurutaBatch:
                 params, mdc = config.draw_params(functools.partial(uniform, rng))
                 self.coef[i] = coefficients(params)
                 self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
+            if config.sensor_ranges:
+                self.sens[i] = config.draw_sensors(rng)
             if states is None:
                 self.x[i] = (0.0, 0.0, uniform(rng, -tilt, tilt), 0.0)
             else:
@@ -466,6 +479,7 @@ class FurutaBatch:
             rows,
             n_events,
             self.cfg,
+            self.sens,
             self.coef,
             self.mag,
             self.x,
@@ -494,6 +508,7 @@ class FurutaBatch:
         """
         return _step_kernel(
             self.cfg,
+            self.sens,
             self.coef,
             self.mag,
             self.x,

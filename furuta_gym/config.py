@@ -14,29 +14,41 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
 from furuta_gym.sensors import SensorConfig
 
-__all__ = ["TASKS", "FurutaConfig", "RewardWeights"]
+__all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights"]
 
 TASKS = ("hold", "nav")
 _DEFAULT_COMMANDS = {"hold": "none", "nav": "operator"}
 _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
+#: The sensor and actuator settings ``sensor_ranges`` can draw per episode (units: rad, steps,
+#: N·m); ``measurement_delay`` is drawn as a whole number of steps, low and high included.
+SENSOR_RANGE_NAMES = ("angle_noise_std", "measurement_delay", "torque_noise_std")
 
 
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights and scales of the reward (see the Rewards section of FurutaEnv).
 
-    ``reward = 1 - theta2·(θ2/θ2_limit)² - rate·min(1, (θ̇1/rate_scale)²)
-    - effort·(T1/torque_limit)² - track·min(1, ((θ1 - target)/track_scale)²)``,
+    ``reward = max(0, 1 - theta2·(θ2/θ2_limit)² - rate·min(1, (θ̇1/rate_scale)²)
+    - effort·(T1/torque_limit)² - track·min(1, ((θ1 - target)/track_scale)²))``,
     the last term only when the command source has a target (the operator).
+
+    Every step's reward is in [0, 1], so ending an episode early (a fall) can
+    never pay: it only forfeits the rewards of the steps not played. The rate
+    and effort weights are 1 (they were 0.05, and a policy using three times
+    the torque of the paper's controller then lost 1e-4 of its return); the
+    rate term is the action-smoothness cost on the disk, the effort term the
+    energy cost. Evaluation never uses the reward (:mod:`furuta_gym.metrics`).
     """
 
     theta2: float = 1.0
-    rate: float = 0.05
-    effort: float = 0.05
+    rate: float = 1.0
+    effort: float = 1.0
     track: float = 0.5
     rate_scale: float = 10.0  # rad/s
     track_scale: float = math.pi / 2  # rad
@@ -112,6 +124,22 @@ class FurutaConfig:
         The episode terminates when |θ2| exceeds it [rad].
     reward_weights : mapping, optional
         Fields of RewardWeights.
+    sensor_ranges : mapping of name -> (low, high), optional
+        Per-episode randomization of the sensors and the actuator: at every
+        reset each named setting of :data:`SENSOR_RANGE_NAMES` is drawn
+        uniformly from its range with np_random (after ``param_ranges``),
+        replacing the fixed option of the same name for that episode:
+        ``angle_noise_std`` [rad] (one std for both encoders),
+        ``measurement_delay`` [control steps, whole numbers, both ends
+        included], ``torque_noise_std`` [N·m].
+    mask_theta1 : bool
+        Put 0 in place of the absolute disk angle θ1 in the observation. The
+        physics does not depend on θ1, so a network that sees it learns a
+        false "home" at θ1 = 0; θ̇1 is still observed. For agents only: the
+        baselines need the raw reading (:mod:`furuta_gym.observation`).
+    history : int
+        Observe the last ``history`` observations and actions (0: the
+        current observation only); layout in :mod:`furuta_gym.observation`.
     """
 
     task: str = "hold"
@@ -132,6 +160,9 @@ class FurutaConfig:
     init_tilt: float = 0.05
     theta2_limit: float = 0.35
     reward_weights: Any = None
+    sensor_ranges: tuple[tuple[str, float, float], ...] = ()
+    mask_theta1: bool = False
+    history: int = 0
 
     @classmethod
     def from_options(cls, **options: Any) -> FurutaConfig:
@@ -194,6 +225,47 @@ class FurutaConfig:
         set_(self, "reward_weights", weights)
         # Validates the sensor options (raises ValueError naming them).
         self.sensors  # noqa: B018
+        set_(self, "sensor_ranges", self._check_sensor_ranges(self.sensor_ranges))
+        if not isinstance(self.mask_theta1, (bool, np.bool_)):
+            raise ValueError(f"mask_theta1 must be a bool, got {self.mask_theta1!r}")
+        set_(self, "mask_theta1", bool(self.mask_theta1))
+        history = self.history
+        if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or history < 0:
+            raise ValueError(f"history must be a whole number of steps >= 0, got {history!r}")
+        set_(self, "history", int(history))
+
+    def _check_sensor_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
+        if ranges is None:
+            return ()
+        items = ranges.items() if isinstance(ranges, Mapping) else ranges
+        out = []
+        for item in items:
+            try:
+                name, (low, high) = item
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"sensor_ranges entries must be name: (low, high), got {item!r}"
+                ) from None
+            if name not in SENSOR_RANGE_NAMES:
+                raise ValueError(
+                    f"unknown sensor_ranges key {name!r}; valid: {list(SENSOR_RANGE_NAMES)}"
+                )
+            if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in (low, high)):
+                raise ValueError(f"sensor_ranges[{name!r}] must be two numbers, got {item!r}")
+            low, high = float(low), float(high)
+            if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
+                raise ValueError(
+                    f"sensor_ranges[{name!r}] must be finite with 0 <= low <= high, "
+                    f"got ({low}, {high})"
+                )
+            if name == "measurement_delay" and not (low.is_integer() and high.is_integer()):
+                raise ValueError(
+                    f"sensor_ranges['measurement_delay'] must be whole steps, got ({low}, {high})"
+                )
+            if any(name == n for n, _, _ in out):
+                raise ValueError(f"sensor_ranges names {name!r} twice")
+            out.append((name, low, high))
+        return tuple(out)
 
     def _check_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
         if ranges is None:
@@ -244,7 +316,34 @@ class FurutaConfig:
     @property
     def has_noise(self) -> bool:
         """Whether any per-step randomness is drawn (noise on sensors or torque)."""
-        return self.torque_noise_std > 0.0 or any(v > 0.0 for v in self.sensors.noise_std)
+        ranged = any(
+            high > 0.0 for name, _, high in self.sensor_ranges if name != "measurement_delay"
+        )
+        return ranged or self.torque_noise_std > 0.0 or any(v > 0.0 for v in self.sensors.noise_std)
+
+    @property
+    def max_delay(self) -> int:
+        """The largest measurement delay an episode can have [control steps]."""
+        ranged = [high for name, _, high in self.sensor_ranges if name == "measurement_delay"]
+        return int(max([self.measurement_delay, *ranged]))
+
+    def draw_sensors(self, rng: np.random.Generator) -> tuple[float, float, float, int]:
+        """One episode's (σ θ1, σ θ2 [rad], torque noise std [N·m], delay [steps]).
+
+        The settings named in ``sensor_ranges`` are drawn from ``rng`` in that
+        order (uniform; the delay an integer in [low, high]); the others are
+        the fixed options.
+        """
+        sig1, sig2 = self.sensors.noise_std
+        tnoise, delay = self.torque_noise_std, self.measurement_delay
+        for name, low, high in self.sensor_ranges:
+            if name == "angle_noise_std":
+                sig1 = sig2 = float(rng.uniform(low, high))
+            elif name == "torque_noise_std":
+                tnoise = float(rng.uniform(low, high))
+            else:
+                delay = int(rng.integers(int(low), int(high) + 1))
+        return sig1, sig2, tnoise, delay
 
     def draw_params(self, uniform, ranges=None) -> tuple[FurutaParams, MDCParams]:
         """Plant and magnet parameters with each ranged field drawn by ``uniform(low, high)``."""

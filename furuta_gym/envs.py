@@ -17,6 +17,7 @@ from furuta_gym.batch import (
     FurutaBatch,
 )
 from furuta_gym.config import FurutaConfig
+from furuta_gym.observation import AgentObservation
 
 __all__ = ["FurutaEnv", "action_space", "observation_space"]
 
@@ -97,19 +98,29 @@ class FurutaEnv(gym.Env):
     | 4   | command c: -1 SW1, 0 none, +1 SW2      |       |
 
     Encoders quantize to 16000 counts/rev; noise and delay are optional
-    (:mod:`furuta_gym.sensors`). ``privileged=True`` puts the true state in
-    0-3 instead. ``info["state"]`` always holds the true ``[θ1, θ̇1, θ2, θ̇2]``.
+    (:mod:`furuta_gym.sensors`), fixed or drawn per episode
+    (``sensor_ranges``). ``privileged=True`` puts the true state in 0-3
+    instead. ``info["state"]`` always holds the true ``[θ1, θ̇1, θ2, θ̇2]``.
+
+    For learned agents (:mod:`furuta_gym.observation`): ``mask_theta1=True``
+    puts 0 in place of θ1 (the physics does not depend on it), and
+    ``history=k`` observes ``Box((6k,))``: the last k observations, newest
+    first, then the last k applied actions, newest first
+    (``[o_t, ..., o_{t-k+1}, a_{t-1}, ..., a_{t-k}]``).
 
     ## Rewards
 
     Per step, on the true state and the applied torque:
 
-        r = 1 - (θ2/θ2_limit)² - 0.05·min(1, (θ̇1/10)²) - 0.05·(T1/torque_limit)²
-              - 0.5·min(1, ((θ1 - target)/(π/2))²)
+        r = max(0, 1 - (θ2/θ2_limit)² - min(1, (θ̇1/10)²) - (T1/torque_limit)²
+                   - 0.5·min(1, ((θ1 - target)/(π/2))²))
 
     The last term only applies when the command source has a target (the
     operator of FurutaNav-v0). Weights and scales are ``reward_weights``
-    (:class:`furuta_gym.config.RewardWeights`).
+    (:class:`furuta_gym.config.RewardWeights`). Every step's reward lies in
+    [0, 1], so a fall, which ends the episode, is never rewarded. The disk
+    rate term is the smoothness cost, the torque term the effort cost. The
+    reward is a training choice: evaluation never uses it.
 
     ## Starting State
 
@@ -133,7 +144,9 @@ class FurutaEnv(gym.Env):
     ``command_options``, ``control_hz``, ``sim_dt``, ``torque_limit``,
     ``torque_noise_std``, ``encoder_counts``, ``angle_noise_std``,
     ``measurement_delay``, ``velocity_cutoff``, ``privileged``,
-    ``init_tilt``, ``theta2_limit``, ``reward_weights``, and ``render_mode``
+    ``init_tilt``, ``theta2_limit``, ``reward_weights``, ``sensor_ranges``
+    (per-episode angle noise, delay and torque noise, drawn at reset from
+    ``np_random``), ``mask_theta1``, ``history``, and ``render_mode``
     ("rgb_array", "human"). Unknown options raise TypeError listing the
     valid ones.
 
@@ -154,9 +167,11 @@ class FurutaEnv(gym.Env):
                 f"unknown render_mode={render_mode!r}; valid: {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
-        self.observation_space = observation_space()
         self.action_space = action_space()
         self._batch = FurutaBatch(self.config, 1)
+        agent = AgentObservation(1, self.config.mask_theta1, self.config.history)
+        self._agent = None if agent.identity else agent
+        self.observation_space = agent.space(observation_space())
         # Views of the batch's only row, read every step.
         self._obs, self._fs = self._batch.obs[0], self._batch.fs[0]
         self._action = np.zeros(1)
@@ -193,6 +208,9 @@ class FurutaEnv(gym.Env):
         self._batch.reset_env(0, self.np_random, state)
         if self.render_mode == "human":
             self.render()
+        if self._agent is not None:
+            self._agent.reset(None, self._batch.obs)
+            return self._agent.obs[0].copy(), self._batch.info(0)
         return self._obs.copy(), self._batch.info(0)
 
     def step(self, action: Any):
@@ -203,7 +221,12 @@ class FurutaEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         f = self._fs.tolist()
-        return self._obs.copy(), f[F_REWARD], f[F_TERMINATED] > 0.0, False, batch.info(0, f)
+        if self._agent is not None:
+            self._agent.push(batch.obs, self._action)
+            obs = self._agent.obs[0].copy()
+        else:
+            obs = self._obs.copy()
+        return obs, f[F_REWARD], f[F_TERMINATED] > 0.0, False, batch.info(0, f)
 
     # -------------------------------------------------------- outside inputs
     def set_command(self, command: int) -> None:

@@ -45,6 +45,7 @@ from furuta_gym.batch import (
 )
 from furuta_gym.config import FurutaConfig
 from furuta_gym.envs import action_space, observation_space
+from furuta_gym.observation import AgentObservation
 
 __all__ = ["FurutaVectorEnv"]
 
@@ -109,7 +110,9 @@ class FurutaVectorEnv(VectorEnv):
             "render_fps": 50,
             "autoreset_mode": self.autoreset_mode,
         }
-        self.single_observation_space = observation_space()
+        agent = AgentObservation(self.num_envs, self.config.mask_theta1, self.config.history)
+        self._agent = None if agent.identity else agent
+        self.single_observation_space = agent.space(observation_space())
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -180,6 +183,9 @@ class FurutaVectorEnv(VectorEnv):
             rows, [self._rngs[i] for i in rows], None if states is None else states[rows]
         )
         self._autoreset[mask] = False
+        if self._agent is not None:
+            self._agent.reset(rows, self._batch.obs[rows])
+            return self._agent.obs.copy(), self._infos()
         return self._batch.obs.copy(), self._infos()
 
     def step(self, actions: Any):
@@ -236,7 +242,14 @@ class FurutaVectorEnv(VectorEnv):
         if any_pending:
             batch.set_skip(None)
 
-        obs = batch.obs.copy()
+        agent = self._agent
+        if agent is None:
+            obs = batch.obs.copy()
+        else:
+            agent.push(batch.obs, self._actions)
+            if any_pending:
+                agent.reset(rows, batch.obs[rows])
+            obs = agent.obs.copy()
         rewards = batch.fs[:, F_REWARD].copy()
         terminated = batch.fs[:, F_TERMINATED] > 0.0
         if self.max_episode_steps is not None:
@@ -254,7 +267,11 @@ class FurutaVectorEnv(VectorEnv):
             ended = np.flatnonzero(done)
             final = (ended, obs[ended], batch.infos(ended))
             batch.reset_envs(ended, [self._rngs[i] for i in ended])
-            obs[ended] = batch.obs[ended]
+            if agent is None:
+                obs[ended] = batch.obs[ended]
+            else:
+                agent.reset(ended, batch.obs[ended])
+                obs[ended] = agent.obs[ended]
         self._autoreset = done
         return obs, rewards, terminated, truncated, final
 

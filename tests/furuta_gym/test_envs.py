@@ -221,10 +221,11 @@ def test_reward_follows_the_documented_formula():
     expected = (
         1
         - (th2 / 0.35) ** 2
-        - 0.05 * min(1.0, (dth1 / 10) ** 2)
-        - 0.05 * 0.4**2
+        - 1.0 * min(1.0, (dth1 / 10) ** 2)
+        - 1.0 * 0.4**2
         - 0.5 * min(1.0, ((th1 - info["target"]) / (math.pi / 2)) ** 2)
     )
+    assert expected > 0
     assert info["torque"] == pytest.approx(0.4 * 0.2)
     assert reward == pytest.approx(expected, rel=1e-6)
 

@@ -13,6 +13,17 @@ NOISY = {
     "measurement_delay": 2,
     "param_ranges": {"m_w": (0.015, 0.021), "w0": (3e-3, 7e-3)},
 }
+# The agents' training options: per-episode sensors, θ1 masked, a history.
+ROBUST = {
+    **NOISY,
+    "sensor_ranges": {
+        "angle_noise_std": (0.0, 2e-3),
+        "measurement_delay": (0, 3),
+        "torque_noise_std": (0.0, 0.02),
+    },
+    "mask_theta1": True,
+    "history": 3,
+}
 
 
 def actions(steps: int, seed: int = 0) -> np.ndarray:
@@ -31,7 +42,10 @@ def test_make_vec_builds_the_native_vector_env():
     assert info["state"].shape == (N, 4) and info["_state"].all()
 
 
-@pytest.mark.parametrize(("env_id", "options"), [("FurutaHold-v0", {}), ("FurutaNav-v0", NOISY)])
+@pytest.mark.parametrize(
+    ("env_id", "options"),
+    [("FurutaHold-v0", {}), ("FurutaNav-v0", NOISY), ("FurutaNav-v0", ROBUST)],
+)
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_equals_single_envs_bit_for_bit(env_id, options, mode):
     kw = dict(options, max_episode_steps=90)
