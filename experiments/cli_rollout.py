@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     steps = args.steps or env.spec.max_episode_steps
     recorder = TraceRecorder.for_env(env, horizon=steps)
     obs, info = env.reset(seed=args.seed)
+    recorder.begin(info)
     policy.reset()
     per_second = round(env.unwrapped.config.control_hz)
     commands = env.unwrapped.config.commands

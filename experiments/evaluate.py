@@ -344,6 +344,11 @@ def run_episodes(
     for env, sl, (_, idx) in zip(envs, slices, groups, strict=True):
         o, _ = env.reset(seed=[int(s) for s in seeds[idx]])
         obs[sl] = o
+    command0 = obs[:, 4].astype(np.float64)  # the switches at reset: they act during step 1
+    theta2_limits = {e.config.theta2_limit for e in envs}
+    if len(theta2_limits) != 1:  # pragma: no cover - scenarios never do this
+        raise ValueError("every episode group of a scenario needs one theta2_limit")
+    theta2_limit = theta2_limits.pop()
     policy = make(envs[0])
     policy.reset()
     observer = None
@@ -400,6 +405,8 @@ def run_episodes(
             terminated=bool(terminated[r]),
             torque_limit=limit,
             horizon=horizon,
+            command0=float(command0[r]),
+            theta2_limit=theta2_limit,
         )
         for name, value in episode_metrics(trace).items():
             metrics[name][r] = value

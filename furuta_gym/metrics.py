@@ -1,4 +1,4 @@
-"""Episode metrics: upright-holding, disk-tracking and effort.
+"""Episode metrics: upright-holding, disk-tracking and effort (scoring protocol v2).
 
 A metric is a property of one episode, computed from its trace: the values
 the environment reports in ``info`` after every step k = 1..T (true state,
@@ -6,58 +6,128 @@ command, target, applied torque, w). Training callbacks and the experiments
 both call :func:`episode_metrics`, so there is one definition of each.
 
 Notation: θ2_k, θ1_k, θ̇1_k are the true angles and disk rate after step k;
-c_k is ``info["command"]`` after step k (the switch state at that time); u_k
-is the motor torque applied during step k; r_k the target; T the number of
-steps taken; H = max(T, horizon) the nominal episode length (``horizon`` is
-the registered max_episode_steps, so an early fall counts the missing steps
-as "not upright"); Δt the control period.
+u_k is the motor torque applied during step k; r_k the target; T the number
+of steps taken; H = max(T, horizon) the nominal episode length (``horizon``
+is the registered max_episode_steps); Δt the control period; t_k = k·Δt;
+θ2_lim the env's fall threshold (``theta2_limit``, 0.35 rad = 20.05°).
+
+The command. ``info["command"]`` after step k is the switch state computed at
+the end of step k, i.e. the command that acts during step k + 1 (the env
+senses and updates the switches after integrating). So the command that
+acted during step k is a_k = ``info["command"]`` after step k - 1, with
+a_1 the command at reset (:attr:`EpisodeTrace.command0`). Agreement and
+response delay compare θ̇1_k with a_k (protocol v1 compared it with the
+next step's command, one step off).
+
+How falls count (the rule of protocol v2: **a fall never improves a metric**)
+    * The holding metrics (``rms_theta2``, ``max_theta2``, ``uptime``,
+      ``steady_*``, ``held``) are defined over the whole nominal horizon H:
+      every step missing after a fall counts at the worst value a surviving
+      step can have, |θ2| = θ2_lim (and "not upright"). No surviving step has
+      |θ2| > θ2_lim, so a fall can only make these worse.
+    * The tracking and effort metrics (``rms_tracking``, ``agreement``,
+      ``response_delay``, ``rms_torque``, ``saturation``, ``smoothness``)
+      have no worst value (the disk error and torque history after a fall are
+      unknown), so they are reported **over surviving episodes only**: a
+      fallen episode gives NaN, and every summary shows the survivor count
+      (``n_valid``) beside the value. A policy that falls at once therefore
+      shows no tracking error instead of a small one.
 
 Upright-holding (true angles, degrees)
-    ``fell``          1 if the episode terminated (|θ2| > θ2_limit or divergence), else 0
-    ``rms_theta2``    sqrt( (1/T) Σ_k θ2_k² )
-    ``max_theta2``    max_k |θ2_k|
-    ``uptime``        (1/H) · #{k : |θ2_k| < 1°}
-Disk-tracking
+    ``fell``          1 if the episode terminated (|θ2| > θ2_lim or divergence), else 0
+    ``held``          1 if it did not fall and max_{t_k > t_s} |θ2_k| < 1° (:data:`HELD_DEG`):
+                      settled under the paper's "pendulum under 1°" after the
+                      settling time t_s = 1 s (:data:`SETTLING_TIME`), else 0.
+                      A loop held in a limit cycle by the torque limit does not
+                      fall but is not held.
+    ``rms_theta2``    sqrt( (1/H) [Σ_{k≤T} θ2_k² + (H - T) θ2_lim²] )
+    ``max_theta2``    max_k |θ2_k| (a fall exceeds θ2_lim, so it is the worst)
+    ``steady_rms_theta2``, ``steady_max_theta2``
+                      the same over the steps with t_k > t_s only (padded in
+                      the same way; NaN if H·Δt ≤ t_s)
+    ``uptime``        (1/H) · #{k ≤ T : |θ2_k| < 1°}
+Disk-tracking (surviving episodes only; NaN after a fall)
     ``rms_tracking``  sqrt( mean over k with a target of (θ1_k - r_k)² ), degrees
                       (NaN without a target)
-    ``agreement``     #{k : c_k ≠ 0 and sign(θ̇1_k) = c_k} / #{k : c_k ≠ 0}
+    ``agreement``     #{k : a_k ≠ 0 and sign(θ̇1_k) = a_k} / #{k : a_k ≠ 0}
                       (NaN without presses)
-    ``response_delay`` mean over presses (maximal runs of equal nonzero c) of the
+    ``response_delay`` mean over presses (maximal runs of equal nonzero a) of the
                       time from the press's first step to the first step of the
-                      run with c·θ̇1 > 0.05 rad/s, s; a press with no response
+                      run with a·θ̇1 > 0.05 rad/s, s; a press with no response
                       counts its whole duration (NaN without presses)
-Effort
+Effort (surviving episodes only; NaN after a fall)
     ``rms_torque``    sqrt( (1/T) Σ_k u_k² ), N·m
     ``saturation``    (1/T) · #{k : |u_k| ≥ (1 - 1e-6)·torque_limit}
     ``smoothness``    std_k (u_k - u_{k-1}) over k = 2..T, N·m (0 if T < 2)
+
+The protocol's score of a set of episodes (:func:`protocol_score`), used by
+the leaderboard of ``furuta compare`` and by training's selection of its
+best model, is lexicographic, lower is better: (fall rate, 1 - held rate,
+mean RMS tracking over survivors, mean steady RMS θ2).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["METRICS", "EpisodeTrace", "TraceRecorder", "episode_metrics"]
+__all__ = [
+    "HELD_DEG",
+    "METRICS",
+    "PROTOCOL_SCORE",
+    "RANGES",
+    "SETTLING_TIME",
+    "SURVIVOR_METRICS",
+    "EpisodeTrace",
+    "TraceRecorder",
+    "episode_metrics",
+    "protocol_score",
+]
 
 #: name -> (unit, short description), in report order.
 METRICS: dict[str, tuple[str, str]] = {
     "fell": ("", "episode ended by a fall"),
-    "rms_theta2": ("deg", "RMS pendulum angle"),
+    "held": ("", "no fall, and |θ2| < 1° after the 1 s settling time"),
+    "rms_theta2": ("deg", "RMS pendulum angle (a fall counts θ2_lim to the horizon)"),
     "max_theta2": ("deg", "largest |pendulum angle|"),
-    "uptime": ("", "fraction of the episode with |θ2| < 1°"),
-    "rms_tracking": ("deg", "RMS disk error to the operator's target"),
-    "agreement": ("", "fraction of pressed time the disk turns the commanded way"),
-    "response_delay": ("s", "time from a press to the disk turning that way"),
-    "rms_torque": ("N·m", "RMS motor torque"),
-    "saturation": ("", "fraction of steps at the torque limit"),
-    "smoothness": ("N·m", "std of the torque's step-to-step change"),
+    "steady_rms_theta2": ("deg", "RMS pendulum angle after the 1 s settling time"),
+    "steady_max_theta2": ("deg", "largest |pendulum angle| after the 1 s settling time"),
+    "uptime": ("", "fraction of the horizon with |θ2| < 1°"),
+    "rms_tracking": ("deg", "RMS disk error to the operator's target (survivors)"),
+    "agreement": ("", "fraction of pressed time the disk turns the commanded way (survivors)"),
+    "response_delay": ("s", "time from a press to the disk turning that way (survivors)"),
+    "rms_torque": ("N·m", "RMS motor torque (survivors)"),
+    "saturation": ("", "fraction of steps at the torque limit (survivors)"),
+    "smoothness": ("N·m", "std of the torque's step-to-step change (survivors)"),
+}
+
+#: metrics reported over surviving episodes only (NaN in an episode that fell)
+SURVIVOR_METRICS = frozenset(
+    {"rms_tracking", "agreement", "response_delay", "rms_torque", "saturation", "smoothness"}
+)
+
+#: name -> (lowest, highest) value a metric can take (intervals are clipped to it)
+RANGES: dict[str, tuple[float, float]] = {
+    name: (0.0, 1.0)
+    if name in ("fell", "held", "uptime", "agreement", "saturation")
+    else (0.0, math.inf)
+    for name in METRICS
 }
 
 UPRIGHT_DEG = 1.0
+#: the bound of the "held" outcome, degrees (the paper's "pendulum under 1°")
+HELD_DEG = 1.0
+#: the settling time after which the steady-state metrics and "held" are measured, s
+SETTLING_TIME = 1.0
 RESPONSE_RATE = 0.05  # rad/s
+#: the default fall threshold of the envs (FurutaConfig.theta2_limit), rad
+THETA2_LIMIT = 0.35
+#: the criteria of :func:`protocol_score`, in order
+PROTOCOL_SCORE = ("fall_rate", "not_held_rate", "rms_tracking", "steady_rms_theta2")
 
 
 @dataclass
@@ -71,13 +141,19 @@ class EpisodeTrace:
     state : ndarray (T, 4)
         True ``[θ1, θ̇1, θ2, θ̇2]``.
     command, target, torque, w : ndarray (T,)
-        Command c, target (NaN: none), applied torque u (N·m), the magnets' w (rad).
+        ``info["command"]`` after each step (the command of the *next* step),
+        target (NaN: none), applied torque u (N·m), the magnets' w (rad).
     terminated : bool
         The episode ended by a fall or divergence.
     torque_limit : float
         N·m.
     horizon : int
         Nominal episode length in steps (0: the trace's own length).
+    command0 : float
+        ``info["command"]`` at reset: the command acting during step 1.
+    theta2_limit : float
+        The env's fall threshold θ2_lim, rad: the value a fallen episode's
+        missing steps count at.
     """
 
     dt: float
@@ -89,6 +165,8 @@ class EpisodeTrace:
     terminated: bool
     torque_limit: float
     horizon: int = 0
+    command0: float = 0.0
+    theta2_limit: float = THETA2_LIMIT
 
     def __post_init__(self) -> None:
         T = len(self.state)
@@ -100,6 +178,10 @@ class EpisodeTrace:
             setattr(self, name, value)
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"EpisodeTrace.dt must be positive, got {self.dt!r}")
+        if not (math.isfinite(self.theta2_limit) and self.theta2_limit > 0):
+            raise ValueError(
+                f"EpisodeTrace.theta2_limit must be positive, got {self.theta2_limit!r}"
+            )
         if not np.all(np.isfinite(self.state)):
             raise ValueError("EpisodeTrace.state must be finite")
 
@@ -108,18 +190,24 @@ class EpisodeTrace:
         """Time after each step, s."""
         return self.dt * np.arange(1, len(self.state) + 1)
 
+    @property
+    def acting_command(self) -> np.ndarray:
+        """a_k, the command that acted during step k (see the module docstring)."""
+        return np.concatenate([[float(self.command0)], self.command[:-1]])
+
     def __len__(self) -> int:
         return len(self.state)
 
 
 @dataclass
 class TraceRecorder:
-    """Collects an :class:`EpisodeTrace` from the info dicts of ``env.step``.
+    """Collects an :class:`EpisodeTrace` from the info dicts of ``env.reset``/``env.step``.
 
     Example
     -------
     >>> rec = TraceRecorder.for_env(env, horizon=1000)
     >>> obs, info = env.reset(seed=0)
+    >>> rec.begin(info)
     >>> while True:
     ...     obs, r, terminated, truncated, info = env.step(policy(obs))
     ...     rec.record(info)
@@ -131,17 +219,29 @@ class TraceRecorder:
     dt: float
     torque_limit: float
     horizon: int = 0
+    theta2_limit: float = THETA2_LIMIT
+    command0: float = 0.0
     _rows: list[tuple[Any, ...]] = field(default_factory=list)
 
     @classmethod
     def for_env(cls, env: Any, horizon: int | None = None) -> TraceRecorder:
-        """A recorder with the control period and torque limit of a Furuta env."""
+        """A recorder with the control period, torque limit and fall threshold of an env."""
         unwrapped = getattr(env, "unwrapped", env)
         config = unwrapped.config
         if horizon is None:
             spec = getattr(env, "spec", None)
             horizon = (spec.max_episode_steps if spec is not None else None) or 0
-        return cls(dt=config.dt, torque_limit=config.torque_limit, horizon=int(horizon))
+        return cls(
+            dt=config.dt,
+            torque_limit=config.torque_limit,
+            horizon=int(horizon),
+            theta2_limit=config.theta2_limit,
+        )
+
+    def begin(self, info: dict[str, Any]) -> None:
+        """Start an episode from ``env.reset``'s info (its command acts during step 1)."""
+        self._rows.clear()
+        self.command0 = float(info["command"])
 
     def record(self, info: dict[str, Any]) -> None:
         """Append one step from an env's info dict."""
@@ -158,6 +258,7 @@ class TraceRecorder:
 
     def clear(self) -> None:
         self._rows.clear()
+        self.command0 = 0.0
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -177,7 +278,20 @@ class TraceRecorder:
             terminated=bool(terminated),
             torque_limit=self.torque_limit,
             horizon=self.horizon,
+            command0=self.command0,
+            theta2_limit=self.theta2_limit,
         )
+
+
+def _padded_abs_theta2(trace: EpisodeTrace) -> np.ndarray:
+    """|θ2_k| in degrees over the horizon H, the steps missing after a fall at θ2_lim."""
+    theta2_deg = np.abs(np.degrees(trace.state[:, 2]))
+    missing = max(len(trace), trace.horizon) - len(trace)
+    if missing and trace.terminated:
+        theta2_deg = np.concatenate(
+            [theta2_deg, np.full(missing, math.degrees(trace.theta2_limit))]
+        )
+    return theta2_deg
 
 
 def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
@@ -185,15 +299,24 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     T = len(trace)
     if T == 0:
         raise ValueError("an episode needs at least one step")
-    theta1, rate1, theta2 = trace.state[:, 0], trace.state[:, 1], trace.state[:, 2]
-    theta2_deg = np.degrees(theta2)
+    theta1, rate1 = trace.state[:, 0], trace.state[:, 1]
     H = max(T, trace.horizon)
+    padded = _padded_abs_theta2(trace)  # length H after a fall, T otherwise
+    settle = round(SETTLING_TIME / trace.dt)  # steps k <= settle are the transient
+    steady = padded[settle:]
+    fell = bool(trace.terminated)
     out: dict[str, float] = {
-        "fell": float(trace.terminated),
-        "rms_theta2": float(np.sqrt(np.mean(theta2_deg**2))),
-        "max_theta2": float(np.max(np.abs(theta2_deg))),
-        "uptime": float(np.count_nonzero(np.abs(theta2_deg) < UPRIGHT_DEG) / H),
+        "fell": float(fell),
+        "held": float(not fell and steady.size > 0 and float(np.max(steady)) < HELD_DEG),
+        "rms_theta2": float(np.sqrt(np.mean(padded**2))),
+        "max_theta2": float(np.max(padded)),
+        "steady_rms_theta2": float(np.sqrt(np.mean(steady**2))) if steady.size else math.nan,
+        "steady_max_theta2": float(np.max(steady)) if steady.size else math.nan,
+        "uptime": float(np.count_nonzero(padded[:T] < UPRIGHT_DEG) / H),
     }
+    if fell:
+        out.update(dict.fromkeys(sorted(SURVIVOR_METRICS), math.nan))
+        return {name: out[name] for name in METRICS}
 
     has_target = np.isfinite(trace.target)
     if has_target.any():
@@ -202,11 +325,11 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     else:
         out["rms_tracking"] = math.nan
 
-    c = trace.command
-    pressed = c != 0
+    a = trace.acting_command
+    pressed = a != 0
     if pressed.any():
-        out["agreement"] = float(np.mean(np.sign(rate1[pressed]) == c[pressed]))
-        out["response_delay"] = float(np.mean(_response_delays(c, rate1, trace.dt)))
+        out["agreement"] = float(np.mean(np.sign(rate1[pressed]) == a[pressed]))
+        out["response_delay"] = float(np.mean(_response_delays(a, rate1, trace.dt)))
     else:
         out["agreement"] = math.nan
         out["response_delay"] = math.nan
@@ -215,11 +338,11 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     out["rms_torque"] = float(np.sqrt(np.mean(u**2)))
     out["saturation"] = float(np.mean(np.abs(u) >= (1 - 1e-6) * trace.torque_limit))
     out["smoothness"] = float(np.std(np.diff(u))) if T >= 2 else 0.0
-    return out
+    return {name: out[name] for name in METRICS}
 
 
 def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[float]:
-    """Delay of each press (maximal run of one nonzero command), s."""
+    """Delay of each press (maximal run of one nonzero acting command), s."""
     delays = []
     change = np.flatnonzero(np.diff(command) != 0) + 1
     starts = np.concatenate([[0], change])
@@ -231,3 +354,56 @@ def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[f
         responding = np.flatnonzero(c * rate[start:stop] > RESPONSE_RATE)
         delays.append((responding[0] if responding.size else stop - start) * dt)
     return delays
+
+
+def protocol_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, float, float, float]:
+    """The scoring protocol's score of a policy on a set of episodes; lower is better.
+
+    Compare two scores as tuples (lexicographically): fewer falls first, then
+    more episodes held, then a smaller tracking error, then a smaller
+    steady-state pendulum angle. The leaderboard of ``furuta compare``
+    applies the same criteria with confidence intervals
+    (:mod:`experiments.stats`), and training selects its ``best/`` model
+    with this function.
+
+    Parameters
+    ----------
+    episodes : iterable of mapping
+        Per-episode metrics, as returned by :func:`episode_metrics` (at least
+        ``fell``, ``held``, ``rms_tracking``, ``steady_rms_theta2``).
+
+    Returns
+    -------
+    (fall_rate, not_held_rate, rms_tracking, steady_rms_theta2) : tuple of float
+        The fraction of episodes that fell and that were not held; the mean
+        RMS tracking error over the surviving episodes with a target (deg;
+        0 when no episode has a target, as on FurutaHold-v0; inf when every
+        episode fell); the mean steady RMS θ2 (deg, falls counted at θ2_lim).
+
+    Raises
+    ------
+    ValueError
+        On no episodes, or a missing metric.
+    """
+    rows = list(episodes)
+    if not rows:
+        raise ValueError("protocol_score needs at least one episode")
+    try:
+        fell = np.array([float(r["fell"]) for r in rows])
+        held = np.array([float(r["held"]) for r in rows])
+        track = np.array([float(r["rms_tracking"]) for r in rows])
+        steady = np.array([float(r["steady_rms_theta2"]) for r in rows])
+    except KeyError as exc:
+        raise ValueError(f"protocol_score: episode metrics lack {exc.args[0]!r}") from None
+    if np.all(fell > 0):
+        tracking = math.inf
+    else:
+        finite = track[(fell == 0) & np.isfinite(track)]
+        tracking = float(np.mean(finite)) if finite.size else 0.0
+    finite_steady = steady[np.isfinite(steady)]
+    return (
+        float(np.mean(fell)),
+        float(np.mean(1.0 - held)),
+        tracking,
+        float(np.mean(finite_steady)) if finite_steady.size else math.inf,
+    )

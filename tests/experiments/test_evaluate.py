@@ -19,6 +19,7 @@ def single_env_episode(scenario, options, episode, policy_name):
     recorder = TraceRecorder.for_env(env)
     observer = DisturbanceObserver.for_env(env)
     obs, info = env.reset(seed=int(scenario.seed + episode))
+    recorder.begin(info)
     policy.reset()
     observer.update(obs, 0.0)
     estimates = []

@@ -5,7 +5,18 @@ import numpy as np
 import pytest
 
 import furuta_gym  # noqa: F401
-from furuta_gym.metrics import METRICS, EpisodeTrace, TraceRecorder, episode_metrics
+from furuta_gym.metrics import (
+    HELD_DEG,
+    METRICS,
+    RANGES,
+    SURVIVOR_METRICS,
+    EpisodeTrace,
+    TraceRecorder,
+    episode_metrics,
+    protocol_score,
+)
+
+LIMIT_DEG = math.degrees(0.35)
 
 
 def trace(theta2_deg, theta1=None, rate1=None, command=None, target=None, torque=None, **kw):
@@ -24,15 +35,103 @@ def trace(theta2_deg, theta1=None, rate1=None, command=None, target=None, torque
         terminated=kw.pop("terminated", False),
         torque_limit=kw.pop("torque_limit", 0.2),
         horizon=kw.pop("horizon", 0),
+        command0=kw.pop("command0", 0.0),
     )
 
 
 def test_upright_metrics_by_hand():
-    m = episode_metrics(trace([0.5, -2.0, 0.0, 1.5], horizon=8, terminated=True))
-    assert m["fell"] == 1.0
+    # Survived all 4 steps of its horizon: over its own steps.
+    m = episode_metrics(trace([0.5, -2.0, 0.0, 1.5], horizon=4))
+    assert m["fell"] == 0.0
     assert m["rms_theta2"] == pytest.approx(math.sqrt((0.25 + 4 + 0 + 2.25) / 4))
     assert m["max_theta2"] == pytest.approx(2.0)
+    assert m["uptime"] == pytest.approx(2 / 4)
+
+
+def test_a_fall_counts_its_missing_horizon_at_the_limit():
+    m = episode_metrics(trace([0.5, -2.0, 0.0, 21.0], horizon=8, terminated=True))
+    assert m["fell"] == 1.0 and m["held"] == 0.0
+    assert m["rms_theta2"] == pytest.approx(
+        math.sqrt((0.25 + 4 + 0 + 21.0**2 + 4 * LIMIT_DEG**2) / 8)
+    )
+    assert m["max_theta2"] == pytest.approx(21.0)
     assert m["uptime"] == pytest.approx(2 / 8)  # two steps under 1°, out of the nominal 8
+    # Survivor-only metrics are undefined after a fall.
+    assert all(math.isnan(m[name]) for name in SURVIVOR_METRICS)
+
+
+def test_steady_state_metrics_and_held_after_the_settling_time():
+    # dt = 0.1 s: the settling time of 1 s is the first 10 steps.
+    transient = [5.0] * 10
+    m = episode_metrics(trace([*transient, 0.5, -0.8, 0.2], horizon=13))
+    assert m["held"] == 1.0  # the initial 5° is the transient, not a failure to hold
+    assert m["steady_max_theta2"] == pytest.approx(0.8)
+    assert m["steady_rms_theta2"] == pytest.approx(math.sqrt((0.25 + 0.64 + 0.04) / 3))
+    # Not falling is not holding: a limit cycle at 2.6° survives but is not held.
+    cycle = episode_metrics(trace([*transient, 2.6, -2.6, 2.6], horizon=13))
+    assert cycle["fell"] == 0.0 and cycle["held"] == 0.0
+    assert episode_metrics(trace(transient + [HELD_DEG] * 3, horizon=13))["held"] == 0.0
+    # A fall before the settling time leaves only padded steps.
+    fell = episode_metrics(trace([1.0, 30.0], horizon=13, terminated=True))
+    assert fell["steady_max_theta2"] == pytest.approx(LIMIT_DEG)
+    assert fell["steady_rms_theta2"] == pytest.approx(LIMIT_DEG)
+    # No step after the settling time at all: undefined, and not held.
+    short = episode_metrics(trace([0.0] * 5))
+    assert math.isnan(short["steady_rms_theta2"]) and short["held"] == 0.0
+
+
+def test_a_fall_never_improves_a_metric():
+    # The same episode prefix, once continued upright and once ending in a fall at the
+    # same step, whatever comes after: the fallen one is never better on any metric.
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        T, H = int(rng.integers(2, 30)), 40
+        prefix = rng.uniform(-3, 3, T)
+        fallen = trace(
+            np.concatenate([prefix[:-1], [25.0]]),
+            theta1=rng.normal(0, 0.01, T),
+            target=np.zeros(T),
+            horizon=H,
+            terminated=True,
+        )
+        cont = rng.uniform(-19.0, 19.0, H - T)  # any continuation that stays up
+        survivor = trace(
+            np.concatenate([prefix, cont]),
+            theta1=rng.normal(0, 1.0, H),
+            target=np.zeros(H),
+            horizon=H,
+        )
+        mf, ms = episode_metrics(fallen), episode_metrics(survivor)
+        for name in ("rms_theta2", "max_theta2", "steady_rms_theta2", "steady_max_theta2"):
+            assert mf[name] >= ms[name], name
+        assert mf["uptime"] <= ms["uptime"] and mf["held"] <= ms["held"]
+        assert mf["fell"] > ms["fell"]
+        for name in ("rms_tracking", "agreement", "rms_torque"):
+            assert math.isnan(mf[name])  # no value, so no better value
+
+
+def test_ranges_hold_on_real_metrics():
+    m = episode_metrics(trace([0.1, 0.2, -0.3], rate1=[0.1, -0.1, 0.2], command=[1, 1, 0]))
+    for name, value in m.items():
+        low, high = RANGES[name]
+        assert math.isnan(value) or low <= value <= high, name
+
+
+def test_protocol_score_orders_falls_then_held_then_tracking():
+    up = {"fell": 0.0, "held": 1.0, "rms_tracking": 20.0, "steady_rms_theta2": 0.2}
+    cycle = {"fell": 0.0, "held": 0.0, "rms_tracking": 5.0, "steady_rms_theta2": 2.0}
+    fall = {"fell": 1.0, "held": 0.0, "rms_tracking": math.nan, "steady_rms_theta2": 20.0}
+    assert protocol_score([up, up]) == (0.0, 0.0, 20.0, 0.2)
+    assert protocol_score([up, up]) < protocol_score([up, cycle]) < protocol_score([up, fall])
+    assert protocol_score([fall]) == (1.0, 1.0, math.inf, 20.0)
+    assert protocol_score([fall, fall]) > protocol_score([cycle])  # however well it tracks
+    # Without a target (FurutaHold-v0) the tracking criterion is neutral.
+    hold = {**up, "rms_tracking": math.nan}
+    assert protocol_score([hold])[2] == 0.0
+    with pytest.raises(ValueError, match="at least one"):
+        protocol_score([])
+    with pytest.raises(ValueError, match="held"):
+        protocol_score([{"fell": 0.0}])
 
 
 def test_tracking_metrics_by_hand():
@@ -45,15 +144,21 @@ def test_tracking_metrics_by_hand():
 
 def test_agreement_and_response_delay_by_hand():
     # Press +1 for 4 steps (disk responds at the 3rd), release, press -1 for 2 (never responds).
-    command = np.array([1, 1, 1, 1, 0, -1, -1, 0], dtype=float)
+    # info["command"] after step k is the command of step k + 1: the recorded column is the
+    # acting one shifted by a step, the first acting command being the one at reset.
+    acting = np.array([1, 1, 1, 1, 0, -1, -1, 0], dtype=float)
+    recorded = np.concatenate([acting[1:], [0.0]])
     rate = np.array([-0.1, 0.01, 0.2, 0.3, 0.3, 0.2, 0.1, 0.0])
-    m = episode_metrics(trace(np.zeros(8), rate1=rate, command=command, dt=0.1))
+    m = episode_metrics(trace(np.zeros(8), rate1=rate, command=recorded, dt=0.1, command0=1.0))
     # Pressed steps: 6; sign agrees at steps 1 (no: -0.1), 2 (yes: 0.01>0), 3, 4 (yes), 6, 7 (no).
     assert m["agreement"] == pytest.approx(3 / 6)
     # First press: responds (c·rate > 0.05) at its 3rd step -> 0.2 s; second: never -> 0.2 s.
     assert m["response_delay"] == pytest.approx((0.2 + 0.2) / 2)
     none = episode_metrics(trace(np.zeros(3)))
     assert math.isnan(none["agreement"]) and math.isnan(none["response_delay"])
+    # Compared with the recorded (next-step) column instead, the first step would be lost.
+    off = episode_metrics(trace(np.zeros(8), rate1=rate, command=recorded, dt=0.1))
+    assert off["agreement"] != m["agreement"]
 
 
 def test_effort_metrics_by_hand():
@@ -74,7 +179,9 @@ def test_recorder_collects_an_env_episode():
     env = gym.make("FurutaNav-v0", max_episode_steps=50)
     rec = TraceRecorder.for_env(env)
     assert rec.horizon == 50 and rec.dt == 0.01 and rec.torque_limit == 0.2
-    env.reset(seed=0)
+    assert rec.theta2_limit == 0.35
+    _, info = env.reset(seed=0)
+    rec.begin(info)
     for _ in range(50):
         _, _, terminated, truncated, info = env.step(np.array([0.05], dtype=np.float32))
         rec.record(info)
@@ -96,3 +203,22 @@ def test_bad_traces():
         )
     with pytest.raises(ValueError, match="dt"):
         trace([0.0], dt=0.0)
+
+
+def test_the_command_after_a_step_acts_during_the_next_one():
+    # The off-by-one that protocol v1 had: info["command"] after step k is already the
+    # command of step k + 1. The coils' current starts with the acting command, so w is
+    # still 0 after the step whose info first shows the press, and nonzero one step later.
+    env = gym.make("FurutaNav-v0", commands="pulses", init_tilt=0.0)
+    _, info = env.reset(seed=0)
+    rec = TraceRecorder.for_env(env)
+    rec.begin(info)
+    for _ in range(600):
+        _, _, terminated, _, info = env.step(np.zeros(1, dtype=np.float32))
+        rec.record(info)
+        if terminated:  # zero torque: the press that is looked for topples it
+            break
+    tr = rec.trace(terminated)
+    k = int(np.flatnonzero(tr.command != 0)[0])  # first step whose info shows a press
+    assert tr.w[k] == 0.0 and tr.w[k + 1] != 0.0
+    assert tr.acting_command[k] == 0.0 and tr.acting_command[k + 1] == tr.command[k]
