@@ -32,8 +32,9 @@ class TrainConfig:
 
     Parameters
     ----------
-    algo : {"ppo", "sac", "td3", "a2c", "ddpg"}
-        The Stable-Baselines3 algorithm.
+    algo : {"ppo", "sac", "td3", "a2c", "ddpg", "tqc", "crossq", "ppo_lstm"}
+        The Stable-Baselines3 algorithm (the last three from sb3-contrib;
+        ``ppo_lstm`` is RecurrentPPO, rl_zoo3's name).
     env_id : str
         A Furuta env id (``furuta_gym.ENV_IDS``).
     timesteps : int, optional

@@ -37,7 +37,8 @@ def evaluate(
     Parameters
     ----------
     policy : object
-        ``predict(obs (N, 5), episode_start=...) -> (actions (N, 1), state)`` and ``reset()``.
+        ``predict(obs (N, 5), state=..., episode_start=...) -> (actions (N, 1), state)``
+        and ``reset()``; the returned state is passed back in (recurrent policies).
     env_id, env_kwargs
         The environment (registered id and options).
     n_episodes : int
@@ -69,10 +70,13 @@ def evaluate(
         obs = env.reset()
         policy.reset()
         starts = np.ones(n_episodes, dtype=bool)
+        state = None  # a recurrent policy's memory, passed back in (SB3's convention)
         while any(r is None for r in results):
-            action, _ = policy.predict(obs, episode_start=starts, deterministic=deterministic)
-            starts = np.zeros(n_episodes, dtype=bool)
+            action, state = policy.predict(
+                obs, state=state, episode_start=starts, deterministic=deterministic
+            )
             obs, rewards, dones, infos = env.step(action)
+            starts = np.asarray(dones, dtype=bool)  # a finished row restarts (auto-reset)
             for i in range(n_episodes):
                 if results[i] is not None:
                     continue

@@ -50,18 +50,33 @@ from agents.errors import HyperparamError
 
 __all__ = [
     "ALGOS",
+    "CONTRIB",
     "DEFAULT_DIR",
     "HyperparamError",
     "Hyperparams",
+    "algo_class",
     "default_file",
     "read_entry",
     "resolve",
     "safe_eval",
 ]
 
-#: algorithm name -> Stable-Baselines3 class name
-ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "a2c": "A2C", "ddpg": "DDPG"}
-OFF_POLICY = ("sac", "td3", "ddpg")
+#: algorithm name (rl_zoo3's) -> class name, in stable_baselines3 or sb3_contrib
+ALGOS = {
+    "ppo": "PPO",
+    "sac": "SAC",
+    "td3": "TD3",
+    "a2c": "A2C",
+    "ddpg": "DDPG",
+    "tqc": "TQC",
+    "crossq": "CrossQ",
+    "ppo_lstm": "RecurrentPPO",
+}
+#: the algorithms of sb3_contrib
+CONTRIB = ("tqc", "crossq", "ppo_lstm")
+OFF_POLICY = ("sac", "td3", "ddpg", "tqc", "crossq")
+#: algorithms whose policy has a memory (an LSTM state passed through ``predict``)
+RECURRENT = ("ppo_lstm",)
 DEFAULT_DIR = Path(__file__).resolve().parent / "hyperparams"
 
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
@@ -249,12 +264,21 @@ class Hyperparams:
     source: str = ""
 
 
-def _algo_class(algo: str) -> type:
-    import stable_baselines3
+def algo_class(algo: str) -> type:
+    """The model class of ``algo``: from stable_baselines3, or sb3_contrib (:data:`CONTRIB`).
 
+    Raises
+    ------
+    HyperparamError
+        ``algo`` is not a key of :data:`ALGOS`.
+    """
     if algo not in ALGOS:
         raise HyperparamError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
-    return getattr(stable_baselines3, ALGOS[algo])
+    if algo in CONTRIB:
+        import sb3_contrib as package
+    else:
+        import stable_baselines3 as package
+    return getattr(package, ALGOS[algo])
 
 
 def _positive_int(value: Any, what: str) -> int:
@@ -350,7 +374,7 @@ def resolve(
     HyperparamError
         Anything that makes the entry unusable (see the module docstring).
     """
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     path = Path(path) if path is not None else default_file(algo)
     entry, key = read_entry(path, env_id)
     entry.update(overrides or {})

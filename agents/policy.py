@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.hyperparams import ALGOS
+from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import MODEL, VECNORMALIZE, RunError, read_metadata
 
@@ -75,11 +75,15 @@ class LoadedPolicy:
         self.metadata = dict(metadata or {})
         self.path = path
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
+        #: the network has a memory (RecurrentPPO's LSTM)
+        self.recurrent = any(isinstance(model, algo_class(a)) for a in RECURRENT)
+        self._memory: Any = None  # the LSTM state after the last call, one row per episode
 
     def reset(self) -> None:
-        """Forget the residual controller's memory (the network itself has none)."""
+        """Forget the residual controller's memory and the network's (LSTM) state."""
         if self.residual is not None:
             self.residual.reset()
+        self._memory = None
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """What the network sees: the observation(s) under the frozen statistics."""
@@ -96,7 +100,13 @@ class LoadedPolicy:
         """Normalized torque actions for one observation (5,) or a batch (N, 5).
 
         Returns ``(action, state)``: action of shape (1,) or (N, 1), float32 in
-        [-1, 1]; ``state`` is passed through (the networks are memoryless).
+        [-1, 1]. A memoryless network passes ``state`` through. A recurrent one
+        (``ppo_lstm``) returns its LSTM state, and keeps it like the baselines'
+        controllers keep theirs: called with ``state=None``, it continues from
+        its own last state (cleared by :meth:`reset`, per row by
+        ``episode_start``, and when the batch size changes), so callers that
+        only call ``reset()`` between episodes run it correctly; an explicit
+        ``state`` (SB3's convention) is used as given.
         """
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
@@ -109,12 +119,36 @@ class LoadedPolicy:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        if self.recurrent:
+            action, state = self._predict_recurrent(obs, state, episode_start, deterministic)
+        else:
+            action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
         return (action[0] if single else action), state
+
+    def _predict_recurrent(
+        self, obs: np.ndarray, state: Any, episode_start: Any, deterministic: bool
+    ) -> tuple[np.ndarray, Any]:
+        n = len(obs)
+        if state is None:
+            state = self._memory
+            if state is not None and np.shape(state[0])[1] != n:
+                state = None  # another batch: new episodes
+        if episode_start is None:
+            starts = np.full(n, state is None)
+        else:
+            starts = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
+        action, state = self.model.predict(
+            self.normalize(obs),
+            state=state,
+            episode_start=np.array(starts, dtype=np.float32),
+            deterministic=deterministic,
+        )
+        self._memory = state
+        return action, state
 
     def __repr__(self) -> str:
         algo = self.metadata.get("algorithm", "?")
@@ -124,9 +158,7 @@ class LoadedPolicy:
 
 
 def _load_model(algo: str, path: Path) -> Any:
-    import stable_baselines3
-
-    cls = getattr(stable_baselines3, ALGOS[algo])
+    cls = algo_class(algo)
     if not path.is_file():
         raise RunError(f"{path.parent} has no {MODEL}")
     try:

@@ -48,7 +48,7 @@ from agents import rundir
 from agents.config import TrainConfig
 from agents.errors import ConfigError, RunError, TrainingInterrupted
 from agents.evaluation import evaluate, summarize
-from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
+from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
 from agents.policy import LoadedPolicy
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
@@ -199,9 +199,7 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
 
 # --------------------------------------------------------------------------- 3. model
 def _make_model(plan: _Plan, env: Any) -> Any:
-    import stable_baselines3
-
-    cls = getattr(stable_baselines3, ALGOS[plan.config.algo])
+    cls = algo_class(plan.config.algo)
     tb = str(plan.run_dir / "tb") if plan.config.tensorboard else None
     if plan.checkpoint is None:
         try:

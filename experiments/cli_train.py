@@ -25,9 +25,10 @@ import math
 
 from experiments.cli_common import add_env_arguments, parse_env_kwargs
 
-HELP = "train an SB3 agent (PPO, SAC, TD3, A2C, DDPG) on a Furuta env"
+HELP = "train an SB3 agent (PPO, SAC, TD3, A2C, DDPG, TQC, CrossQ, RecurrentPPO) on a Furuta env"
 
-ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg")  # agents.ALGOS, without importing SB3 for --help
+# agents.ALGOS, without importing SB3 for --help (rl_zoo3's names: ppo_lstm is RecurrentPPO)
+ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg", "tqc", "crossq", "ppo_lstm")
 
 
 def _count(minimum: int):
@@ -49,7 +50,12 @@ def _count(minimum: int):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--algo", choices=ALGOS, help="algorithm (required unless --resume)")
+    parser.add_argument(
+        "--algo",
+        choices=ALGOS,
+        help="algorithm (required unless --resume); tqc, crossq and ppo_lstm (RecurrentPPO) "
+        "are sb3-contrib's",
+    )
     add_env_arguments(parser, default_env="FurutaHold-v0")
     parser.add_argument(
         "--timesteps",

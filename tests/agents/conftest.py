@@ -26,6 +26,9 @@ TINY = {
     "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
     "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
     "ddpg": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
+    "tqc": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
+    "crossq": {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000},
+    "ppo_lstm": {"n_steps": 32, "batch_size": 32, "n_epochs": 2},
 }
 
 

@@ -21,7 +21,7 @@ from agents import (
     saved_config,
     train,
 )
-from agents.hyperparams import default_file, read_entry
+from agents.hyperparams import RECURRENT, default_file, read_entry
 from agents.rundir import METADATA_KEYS, SCHEMA
 from agents.vec_env import FurutaSB3VecEnv
 from furuta_gym.runinfo import provenance
@@ -51,7 +51,7 @@ def test_each_algorithm_trains_saves_and_loads_the_same_actions(algo, tmp_path, 
     # ...and the loaded policy agree exactly.
     policy = load_policy(run_dir)
     actions, state = policy.predict(obs, deterministic=True)
-    assert state is None
+    assert (state is None) == (algo not in RECURRENT)  # an LSTM returns its state
     assert actions.shape == (len(obs), 1) and actions.dtype == np.float32
     np.testing.assert_array_equal(actions, expected)
     single, _ = policy.predict(obs[0])
