@@ -18,6 +18,7 @@ __all__ = ["COMMANDS", "UsageError", "main"]
 #: subcommand -> module that implements it
 COMMANDS = {
     "train": "experiments.cli_train",
+    "tune": "experiments.cli_tune",
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
     "play": "experiments.cli_play",

@@ -1,0 +1,223 @@
+"""Search hyperparameters with Optuna; write the best as a file `furuta train` reads.
+
+Each trial samples hyperparameters (rl_zoo3's search spaces, agents.tune.SAMPLERS),
+lays them over the entry of agents/hyperparams/<algo>.yml (or --hyperparams), trains
+--timesteps steps with the trial seed --seed, and is scored --evaluations times on the
+validation episodes; Optuna's median pruner stops trials that fall behind. The
+validation episodes are the env's main scenarios (hold; or pulses and operator)
+with their own seeds (500000 onwards), disjoint from the training seeds, from
+training's periodic evaluation and from every `furuta evaluate` scenario: that is
+checked before any trial.
+
+The score (maximized) is -(falls + cost): falls over all validation episodes, and the
+mean per-episode cost in [0, 1) (1 for a fall, else the mean of x/(x + x_ref) over RMS
+θ2 (x_ref 0.15°), RMS tracking (15°), the fraction of pressed time the disk turns the
+wrong way (0.05) and RMS torque (0.005 N·m)). One more fall always scores worse; a
+cost of 0.5 is about the H∞ baseline's level.
+
+The study lives in an Optuna storage: a journal file (default
+runs/tune/<study>.journal) or an RDB URL (e.g. sqlite:///tune.db). A killed tune
+continues with --resume; more workers join with the same command and --resume (on
+any machine that sees the storage), or start together with --n-jobs. The study stops
+at --trials finished trials between all workers. The best hyperparameters go to --out
+(default runs/tune/<study>.yml), ready for `furuta train --hyperparams`.
+
+Examples:
+  furuta tune --algo ppo --trials 20 --timesteps 30000
+  furuta tune --algo ppo --resume                    # after Ctrl-C or a kill
+  furuta tune --algo sac --env FurutaNav-v0 --storage sqlite:///sac.db --n-jobs 2
+  furuta train --algo ppo --hyperparams runs/tune/ppo-FurutaHold-v0.yml
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from experiments.cli_common import add_env_arguments, parse_env_kwargs
+from experiments.cli_train import ALGOS, _count
+
+HELP = "search hyperparameters with Optuna (pruning, resumable shared storage)"
+
+#: validation episodes per main scenario (hold; pulses, operator)
+DEFAULT_EPISODES = {"hold": 10, "pulses": 4, "operator": 6}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--algo", choices=ALGOS, required=True, help="algorithm to tune")
+    add_env_arguments(parser, default_env="FurutaHold-v0")
+    parser.add_argument(
+        "--trials",
+        type=_count(1),
+        default=20,
+        metavar="N",
+        help="finished (complete or pruned) trials the study stops at, all workers "
+        "together (default 20)",
+    )
+    parser.add_argument(
+        "--timesteps",
+        type=_count(1),
+        metavar="T",
+        help="training steps per trial (default: a fifth of the file's n_timesteps)",
+    )
+    parser.add_argument(
+        "--evaluations",
+        type=_count(1),
+        default=4,
+        metavar="K",
+        help="validation scores per trial, evenly over its budget; the pruner acts on "
+        "them (default 4)",
+    )
+    parser.add_argument(
+        "--validation-episodes",
+        type=_count(1),
+        metavar="E",
+        help="episodes per validation scenario (default: hold 10; pulses 4, operator 6)",
+    )
+    parser.add_argument(
+        "--storage",
+        metavar="URL",
+        help="a journal file path, or an RDB URL such as sqlite:///tune.db "
+        "(default runs/tune/<study>.journal)",
+    )
+    parser.add_argument(
+        "--study-name", metavar="S", help="study name in the storage (default <algo>-<env>)"
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the study (it must exist, with the same options); also how another "
+        "worker joins",
+    )
+    parser.add_argument(
+        "--seed",
+        type=_count(0),
+        default=0,
+        help="training seed of every trial, and the sampler's seed (default 0)",
+    )
+    parser.add_argument(
+        "--out",
+        metavar="FILE.yml",
+        help="where the best hyperparameters go, in zoo format (default runs/tune/<study>.yml)",
+    )
+    parser.add_argument(
+        "--n-jobs",
+        type=_count(1),
+        default=1,
+        metavar="K",
+        help="worker processes sharing the study (default 1; each trains on one core)",
+    )
+    parser.add_argument(
+        "--hyperparams",
+        metavar="FILE",
+        help="the base file whose entry the samples replace parts of "
+        "(default agents/hyperparams/<algo>.yml)",
+    )
+    parser.add_argument(
+        "--sampler",
+        choices=("tpe", "random"),
+        default="tpe",
+        help="Optuna's TPE (after --startup-trials random ones) or random search (default tpe)",
+    )
+    parser.add_argument(
+        "--pruner",
+        choices=("median", "none"),
+        default="median",
+        help="stop trials below the median of earlier ones at the same step (default median)",
+    )
+    parser.add_argument(
+        "--startup-trials",
+        type=_count(0),
+        default=5,
+        metavar="N",
+        help="trials before TPE models and the pruner prunes (default 5)",
+    )
+    parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+
+
+def validation_sets(env_id: str, episodes: int | None = None) -> list:
+    """The validation episodes of ``env_id``: its main scenarios with validation seeds.
+
+    The options are the scenarios' own (:mod:`experiments.scenarios`); scenario k of the
+    env gets seeds ``VALIDATION_SEED + 10000·k`` onwards.
+    """
+    from agents.tune import VALIDATION_SEED, ValidationSet
+    from experiments.scenarios import MAIN
+
+    out = []
+    for k, s in enumerate(x for x in MAIN if x.env_id == env_id):
+        out.append(
+            ValidationSet(
+                name=f"{s.name}-validation",
+                env_id=s.env_id,
+                options=dict(s.options),
+                episodes=episodes or DEFAULT_EPISODES.get(s.name, 5),
+                seed=VALIDATION_SEED + 10_000 * k,
+            )
+        )
+    return out
+
+
+def evaluation_seeds() -> list[range]:
+    """The seeds of every evaluation scenario (what validation must not use)."""
+    from experiments.scenarios import SCENARIOS
+
+    return [range(s.seed, s.seed + s.episodes) for s in SCENARIOS.values()]
+
+
+def _config(args: argparse.Namespace):
+    from pathlib import Path
+
+    from agents.tune import TuneConfig
+
+    return TuneConfig(
+        algo=args.algo,
+        env_id=args.env,
+        validation=validation_sets(args.env, args.validation_episodes),
+        n_trials=args.trials,
+        timesteps=args.timesteps,
+        n_evaluations=args.evaluations,
+        storage=args.storage,
+        study_name=args.study_name,
+        resume=args.resume,
+        seed=args.seed,
+        n_jobs=args.n_jobs,
+        out=Path(args.out) if args.out else None,
+        hyperparams=Path(args.hyperparams) if args.hyperparams else None,
+        env_kwargs=parse_env_kwargs(args.env_kwargs),
+        sampler=args.sampler,
+        pruner=args.pruner,
+        n_startup_trials=args.startup_trials,
+        forbidden_seeds=evaluation_seeds(),
+        progress_bar=not args.no_progress_bar,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents import ConfigError
+    from agents.tune import tune
+    from experiments.cli import UsageError
+
+    if args.out and not args.out.endswith((".yml", ".yaml")):
+        raise UsageError(f"--out must be a .yml file, got {args.out!r}")
+    config = _config(args)
+    try:
+        result = tune(config)
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
+    print(
+        f"study {result.study_name} ({result.storage}): {result.finished} trials finished "
+        f"({result.pruned} pruned), {result.failed} failed, in {result.wall_time_s:.0f} s"
+    )
+    if result.best_number is None:
+        print("no trial completed: nothing written")
+        return 1
+    v = result.best_values
+    print(
+        f"best: trial {result.best_number}, score {result.best_score:.4f} "
+        f"(falls {v['falls']:.0f}, cost {v['cost']:.4f}, trained in {v['wall_time_s']:.0f} s)"
+    )
+    print(f"wrote {result.out}")
+    print(
+        f"train it with: furuta train --algo {args.algo} --env {args.env} --hyperparams", result.out
+    )
+    return 0
