@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.loop import DiscreteController
 from baselines.paper import PAPER_COMPENSATOR_A, PAPER_COMPENSATOR_B, PAPER_K, PAPER_SCALE
 
 __all__ = [
@@ -123,6 +124,14 @@ class Controller:
         action = np.clip(torque / self.torque_limit, -1.0, 1.0).astype(np.float32)[:, None]
         return (action[0] if single else action), None
 
+    def discrete_realization(self) -> DiscreteController:
+        """This controller as a discrete state-space from ``obs[:4]`` to T1 (N·m), at ``dt``.
+
+        What :mod:`baselines.loop` closes around the env's plant (``furuta certify``).
+        Every controller here is linear (before the torque limit's clipping).
+        """
+        raise NotImplementedError
+
     def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
         """Initialize the memory of ``rows`` from their first observation."""
 
@@ -189,6 +198,17 @@ class HInfObserverController(Controller):
             self.p = np.zeros((obs.shape[0], 2))
         self.p[rows] = -(self.b / self.a) * obs[rows, :2]
 
+    def discrete_realization(self) -> DiscreteController:
+        """States p = [p1, p2]: ``p_{k+1} = e^{aΔt} p + (e^{aΔt} − 1)/a · b θ``,
+        ``u = s (K1 (a p1 + b θ1) + K2 θ2 + K3 (a p2 + b θ2))``."""
+        K1, K2, K3 = self.K
+        s, a, b = self.scale, self.a, self.b
+        Bc = np.zeros((2, 4))
+        Bc[0, 0] = Bc[1, 1] = self._gamma
+        Cc = s * a * np.array([[K1, K3]])
+        Dc = s * np.array([[K1 * b, K2 + K3 * b, 0.0, 0.0]])
+        return DiscreteController(self._phi * np.eye(2), Bc, Cc, Dc, self.dt, self.name)
+
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         theta = obs[:, :2]
         p_dot = self.a * self.p + self.b * theta
@@ -212,6 +232,11 @@ class HInfStateFeedback(Controller):
     def __init__(self, K: Any = PAPER_K, *, torque_limit: float = 0.2, dt: float = 0.01):
         super().__init__(torque_limit=torque_limit, dt=dt)
         self.K = _gain(K)
+
+    def discrete_realization(self) -> DiscreteController:
+        """A static gain: ``u = K2 θ2 + K1 θ̇1 + K3 θ̇2`` on the observation."""
+        K1, K2, K3 = self.K
+        return DiscreteController.static([[0.0, K2, K1, K3]], self.dt, self.name)
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         K1, K2, K3 = self.K
@@ -253,6 +278,10 @@ class ZeroController(Controller):
     """No torque at all (the open-loop reference)."""
 
     name = "zero"
+
+    def discrete_realization(self) -> DiscreteController:
+        """The zero gain."""
+        return DiscreteController.static(np.zeros((1, 4)), self.dt, self.name)
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         return np.zeros(obs.shape[0])

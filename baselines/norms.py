@@ -11,6 +11,10 @@ over the imaginary axis. Two independent ways to compute it are given:
 * :func:`hinf_norm_sweep` -- a dense log-frequency sweep of σ̄(G(jω)). A lower bound, used as
   a cross-check.
 
+:func:`hinf_norm_discrete` gives the norm of a discrete-time system (``sup`` over the unit
+circle) through the bilinear map ``z = (1 + s)/(1 − s)``, which preserves it, and
+:func:`hinf_norm`.
+
 :func:`closed_loop` forms the closed loop ω → z of the plant (10)-(11) under ``u = K x``.
 """
 
@@ -22,7 +26,7 @@ import numpy as np
 
 from baselines._checks import as_matrix, check_positive, check_state_space, check_synthesis_data
 
-__all__ = ["closed_loop", "hinf_norm", "hinf_norm_sweep"]
+__all__ = ["closed_loop", "hinf_norm", "hinf_norm_discrete", "hinf_norm_sweep"]
 
 _MAX_ITER = 200
 
@@ -183,6 +187,54 @@ def hinf_norm(
         test = np.abs(np.concatenate([0.5 * (both[:-1] + both[1:]), omega]))
         gamma_lb = max(gamma_lb, float(np.max(_sigma_max(A, B, C, D, test))))
     raise RuntimeError(f"hinf_norm did not converge in {_MAX_ITER} iterations (rtol={rtol})")
+
+
+def hinf_norm_discrete(
+    A: np.ndarray,
+    B: np.ndarray,
+    C: np.ndarray,
+    D: np.ndarray | None = None,
+    *,
+    rtol: float = 1e-6,
+) -> float:
+    """H∞ norm of the discrete-time system ``G(z) = C (zI − A)⁻¹ B + D``: ``sup_θ σ̄(G(e^{jθ}))``.
+
+    The bilinear map ``z = (1 + s)/(1 − s)`` takes the unit circle onto the imaginary axis
+    and the unit disk onto the left half-plane, so ``G(z)`` and the continuous-time system
+
+        ``Ac = (A + I)⁻¹ (A − I)``,  ``Bc = √2 (A + I)⁻¹ B``,
+        ``Cc = √2 C (A + I)⁻¹``,     ``Dc = D − C (A + I)⁻¹ B``
+
+    have the same peak gain; :func:`hinf_norm` then computes it.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        The system, shapes (n, n), (n, q), (p, n), (p, q); D zero when omitted.
+    rtol : float, optional
+        Relative accuracy, as in :func:`hinf_norm`.
+
+    Returns
+    -------
+    float
+        ``‖G‖∞``; ``math.inf`` when A has an eigenvalue on or outside the unit circle.
+
+    Raises
+    ------
+    ValueError
+        On inconsistent shapes or non-finite entries.
+    """
+    A, B, C, D = check_state_space(A, B, C, D)
+    n = A.shape[0]
+    if n == 0:
+        return float(np.linalg.norm(D, 2))
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
+        return math.inf
+    eye = np.eye(n)
+    inv_B = np.linalg.solve(A + eye, B)
+    Ac = np.linalg.solve(A + eye, A - eye)
+    Cc = math.sqrt(2.0) * np.linalg.solve((A + eye).T, C.T).T
+    return hinf_norm(Ac, math.sqrt(2.0) * inv_B, Cc, D - C @ inv_B, rtol=rtol)
 
 
 def hinf_norm_sweep(
