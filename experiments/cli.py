@@ -20,6 +20,7 @@ COMMANDS = {
     "train": "experiments.cli_train",
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
+    "certify": "experiments.cli_certify",
     "play": "experiments.cli_play",
     "evaluate": "experiments.cli_evaluate",
     "reproduce": "experiments.cli_reproduce",

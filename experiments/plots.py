@@ -8,6 +8,7 @@
   CI and the CVaR of the worst 10 % of episodes.
 * :func:`plot_robustness`: a metric against the level of each robustness
   family, one line per policy.
+* :func:`plot_roa`: the sampled region of attraction, one map per policy.
 * :func:`write_gif`: frames from render_mode "rgb_array" as a GIF (Pillow).
 """
 
@@ -24,7 +25,14 @@ import numpy as np
 from furuta_gym.metrics import EpisodeTrace
 from furuta_gym.runinfo import atomic_write
 
-__all__ = ["plot_metric_bars", "plot_robustness", "plot_trace", "save_figure", "write_gif"]
+__all__ = [
+    "plot_metric_bars",
+    "plot_roa",
+    "plot_robustness",
+    "plot_trace",
+    "save_figure",
+    "write_gif",
+]
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
@@ -327,3 +335,52 @@ def write_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0)
             optimize=False,
         )
     return Path(path)
+
+
+def plot_roa(maps: Mapping[str, Any], path: str | Path, title: str = "") -> Path:
+    """One map per policy of the sampled region of attraction (:mod:`experiments.roa`).
+
+    ``maps`` maps a label to an :class:`experiments.roa.ROAResult`; each initial (θ2, θ̇2)
+    is drawn settled (green), oscillating (orange) or fell (red).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    names = list(maps)
+    cols = min(3, max(1, len(names)))
+    rows = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    colours = ["tab:green", "tab:orange", "tab:red"]
+    codes = {"settled": 0, "oscillating": 1, "fell": 2}
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        roa = maps[name]
+        grid = np.vectorize(codes.__getitem__)(roa.labels)
+        th, om = roa.theta2_deg, roa.dtheta2_deg_s
+        dx, dy = (th[1] - th[0]) / 2, (om[1] - om[0]) / 2
+        ax.imshow(
+            grid,
+            origin="lower",
+            aspect="auto",
+            cmap=ListedColormap(colours),
+            vmin=0,
+            vmax=2,
+            extent=(th[0] - dx, th[-1] + dx, om[0] - dy, om[-1] + dy),
+            interpolation="nearest",
+        )
+        ax.set_title(f"{name}: {100 * roa.fraction:.0f} % settled", fontsize=10)
+        ax.set_xlabel("initial θ2 (deg)")
+        ax.set_ylabel("initial θ̇2 (deg/s)")
+    for ax in axes.ravel()[len(names) :]:
+        ax.axis("off")
+    fig.legend(
+        handles=[Patch(color=c, label=k) for k, c in zip(codes, colours, strict=True)],
+        loc="lower center",
+        ncol=3,
+    )
+    fig.suptitle(title or "region of attraction, sampled (5 s from each initial state)")
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    return save_figure(fig, path)
