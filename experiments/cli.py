@@ -21,6 +21,7 @@ COMMANDS = {
     "tune": "experiments.cli_tune",
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
+    "certify": "experiments.cli_certify",
     "play": "experiments.cli_play",
     "evaluate": "experiments.cli_evaluate",
     "reproduce": "experiments.cli_reproduce",
