@@ -33,13 +33,14 @@ which converts a run the user trusts.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from agents import rundir
-from agents.hyperparams import ALGOS
+from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import RunError, read_metadata
@@ -80,11 +81,17 @@ class LoadedPolicy:
         self.metadata = dict(metadata or {})
         self.path = path
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
+        #: the network has a memory (RecurrentPPO's LSTM)
+        self.recurrent = bool(getattr(model, "recurrent", False)) or any(
+            isinstance(model, algo_class(a)) for a in RECURRENT
+        )
+        self._memory: Any = None  # the LSTM state after the last call, one row per episode
 
     def reset(self) -> None:
-        """Forget the residual controller's memory (the network itself has none)."""
+        """Forget the residual controller's memory and the network's (LSTM) state."""
         if self.residual is not None:
             self.residual.reset()
+        self._memory = None
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """What the network sees: the observation(s) under the frozen statistics."""
@@ -101,8 +108,13 @@ class LoadedPolicy:
         """Normalized torque actions for one observation (5,) or a batch (N, 5).
 
         Returns ``(action, state)``: action of shape (1,) or (N, 1), float32 in
-        [-1, 1]; ``state`` is passed through (the networks are memoryless), or,
-        for a recurrent policy, is its LSTM state (None to start).
+        [-1, 1]. A memoryless network passes ``state`` through. A recurrent one
+        (``ppo_lstm``) returns its LSTM state, and keeps it like the baselines'
+        controllers keep theirs: called with ``state=None``, it continues from
+        its own last state (cleared by :meth:`reset`, per row by
+        ``episode_start``, and when the batch size changes), so callers that
+        only call ``reset()`` between episodes run it correctly; an explicit
+        ``state`` (SB3's convention) is used as given.
         """
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
@@ -115,10 +127,8 @@ class LoadedPolicy:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
-        if getattr(self.model, "recurrent", False):
-            action, state = self.model.predict(
-                self.normalize(obs), state, episode_start, deterministic=deterministic
-            )
+        if self.recurrent:
+            action, state = self._predict_recurrent(obs, state, episode_start, deterministic)
         else:
             action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
@@ -126,6 +136,27 @@ class LoadedPolicy:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
         return (action[0] if single else action), state
+
+    def _predict_recurrent(
+        self, obs: np.ndarray, state: Any, episode_start: Any, deterministic: bool
+    ) -> tuple[np.ndarray, Any]:
+        n = len(obs)
+        if state is None:
+            state = self._memory
+            if state is not None and np.shape(state[0])[1] != n:
+                state = None  # another batch: new episodes
+        if episode_start is None:
+            starts = np.full(n, state is None)
+        else:
+            starts = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
+        action, state = self.model.predict(
+            self.normalize(obs),
+            state=state,
+            episode_start=np.array(starts, dtype=np.float32),
+            deterministic=deterministic,
+        )
+        self._memory = state
+        return action, state
 
     def torch_module(self, network_only: bool = False) -> Any:
         """The policy as a ``torch.nn.Module``: raw observations (N, 5) -> actions (N, 1).
@@ -141,12 +172,19 @@ class LoadedPolicy:
             For a residual run, accept a module without the base controller's
             action (which :meth:`predict` adds, with its own memory, outside
             torch). Without it a residual run raises ValueError.
+
+        Raises
+        ------
+        NotImplementedError
+            For a recurrent policy (its action depends on its LSTM state).
         """
         if self.residual is not None and not network_only:
             raise ValueError(
                 "a residual policy adds the base controller's action outside torch; "
                 "pass network_only=True for the network's part alone"
             )
+        if self.recurrent:
+            raise NotImplementedError("a recurrent policy has no stateless torch module")
         if hasattr(self.model, "torch_module"):
             return self.model.torch_module()
         return ActorModule(self.model.policy, self.normalizer)
@@ -192,8 +230,8 @@ def _load_safe(directory: Path, meta: dict[str, Any]) -> Any:
     return safe
 
 
-def load_policy(path: str | Path) -> LoadedPolicy:
-    """Load a trained run (its directory, a snapshot in it, or its model.zip) as a policy.
+def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
+    """Load a trained run (its directory or a snapshot in it) as a policy, without unpickling.
 
     Parameters
     ----------
@@ -201,6 +239,13 @@ def load_policy(path: str | Path) -> LoadedPolicy:
         A directory written by :func:`agents.train` (the run, ``best/`` or a
         checkpoint), or the ``policy.json`` (or ``model.zip``, which is not
         read) inside one.
+    env : optional
+        The env the policy will act in, as for the baselines' ``for_env``: a
+        Furuta env or wrapper, or a Gymnasium vector env of them in any mode
+        (``gymnasium.make_vec``; ``predict`` takes its batched observations).
+        A residual run's base controller then uses this env's control period
+        and torque limit; a warning names any setting that differs from
+        training. Without it, the training env's settings are used.
 
     Returns
     -------
@@ -214,6 +259,8 @@ def load_policy(path: str | Path) -> LoadedPolicy:
         (a ValueError) for a missing directory, missing or malformed metadata,
         missing, corrupt or foreign policy files, files of two saves, or a run
         saved before the safe format (convert it with ``furuta export-policy``).
+    TypeError
+        ``env`` is not a Furuta environment.
     """
     path = Path(path)
     named_file = path.is_file() and path.name in (rundir.MODEL, POLICY_JSON)
@@ -227,7 +274,7 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
             raise RunError(f"{directory}: unknown residual base {meta['residual']!r}")
-        control = meta["control"]
+        control = meta["control"] if env is None else _control_of(env, meta)
         try:
             residual = make_residual(
                 meta["residual"],
@@ -236,4 +283,33 @@ def load_policy(path: str | Path) -> LoadedPolicy:
             )
         except (TypeError, KeyError, ValueError):
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
+    elif env is not None:
+        _control_of(env, meta)  # checks the env and warns about a change of settings
     return LoadedPolicy(safe, safe.normalization, residual, meta, directory)
+
+
+def _control_of(env: Any, meta: dict[str, Any]) -> dict[str, float]:
+    """``{"dt", "torque_limit"}`` of ``env`` (single or vector, any mode), checked against
+    the spaces of a Furuta agent; warns when they differ from the run's training env."""
+    from furuta_gym.envinfo import config_of, single_spaces
+
+    config = config_of(env)
+    observation, action = single_spaces(env)
+    if getattr(observation, "shape", None) != (OBS_SIZE,) or getattr(action, "shape", None) != (1,):
+        raise TypeError(
+            f"{env!r} does not have the Furuta spaces: observation {observation}, action {action}"
+        )
+    control = {"dt": config.dt, "torque_limit": config.torque_limit}
+    trained = meta.get("control") or {}
+    changed = [
+        f"{name} {trained[name]} in training, {value} here"
+        for name, value in control.items()
+        if isinstance(trained.get(name), (int, float)) and abs(trained[name] - value) > 1e-12
+    ]
+    if changed:
+        warnings.warn(
+            f"{meta.get('algorithm', 'the agent')} acts in an env unlike its training env: "
+            + "; ".join(changed),
+            stacklevel=3,
+        )
+    return control

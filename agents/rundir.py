@@ -257,16 +257,14 @@ def export_policy(directory: Path) -> Path:
     """
     import warnings
 
-    import stable_baselines3
-
-    from agents.hyperparams import ALGOS
+    from agents.hyperparams import ALGOS, algo_class
 
     directory = Path(directory)
     meta = read_metadata(directory)
     algo = meta["algorithm"]
     if algo not in ALGOS:
         raise RunError(f"{directory / METADATA}: unknown algorithm {algo!r}")
-    cls = getattr(stable_baselines3, ALGOS[algo])
+    cls = algo_class(algo)
     if not (directory / MODEL).is_file():
         raise RunError(f"{directory} has no {MODEL}")
     try:
