@@ -18,7 +18,13 @@ VecEnv over the compiled batch).
 """
 
 from agents.config import TrainConfig
-from agents.errors import ConfigError, HyperparamError, RunError, TrainingInterrupted
+from agents.errors import (
+    ConfigError,
+    HyperparamError,
+    RunError,
+    TrainingDiverged,
+    TrainingInterrupted,
+)
 from agents.hyperparams import ALGOS
 from agents.policy import LoadedPolicy, load_policy
 from agents.residual import RESIDUALS
@@ -32,6 +38,7 @@ __all__ = [
     "LoadedPolicy",
     "RunError",
     "TrainConfig",
+    "TrainingDiverged",
     "TrainingInterrupted",
     "load_policy",
     "saved_config",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,8 @@ __all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig"]
 
 #: Where runs go unless ``out`` says otherwise.
 RUNS_DIR = Path("runs")
+#: Wall-clock seconds between checkpoints by default (besides checkpoint_freq): 5 minutes.
+CHECKPOINT_SECONDS = 300.0
 #: VecEnv implementations: the compiled batch (default) or SB3's DummyVecEnv of single envs.
 VEC_ENVS = ("native", "dummy")
 
@@ -77,6 +80,10 @@ class TrainConfig:
     checkpoint_freq : int, optional
         Env steps between checkpoints; None: a fifth of the budget; 0: only
         at the end or on an interrupt.
+    checkpoint_seconds : float
+        Also checkpoint when this much wall-clock time (s) passed since the
+        last one (default 300: a SIGKILL loses at most 5 minutes); 0: never
+        on time. Taken between rollouts, once the collected steps are trained.
     tensorboard : bool
         Write TensorBoard logs to ``out/tb``.
     vec_env : {"native", "dummy"}
@@ -106,6 +113,7 @@ class TrainConfig:
     n_eval_episodes: int = 5
     eval_seed: int = 10_000
     checkpoint_freq: int | None = None
+    checkpoint_seconds: float = CHECKPOINT_SECONDS
     tensorboard: bool = True
     vec_env: str = "native"
     torch_threads: int = 1
@@ -129,6 +137,11 @@ class TrainConfig:
         _check_int("n_eval_episodes", self.n_eval_episodes, minimum=1)
         _check_int("eval_seed", self.eval_seed, minimum=0)
         _check_int("checkpoint_freq", self.checkpoint_freq, minimum=0, optional=True)
+        seconds = self.checkpoint_seconds
+        if isinstance(seconds, bool) or not isinstance(seconds, numbers.Real):
+            raise ConfigError(f"checkpoint_seconds must be a number, got {seconds!r}")
+        if not math.isfinite(seconds) or seconds < 0:
+            raise ConfigError(f"checkpoint_seconds must be finite and >= 0, got {seconds!r}")
         _check_int("torch_threads", self.torch_threads, minimum=1)
         _check_int("verbose", self.verbose, minimum=0)
         if self.residual is not None and self.residual not in RESIDUALS:

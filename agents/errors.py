@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["ConfigError", "HyperparamError", "RunError", "TrainingInterrupted"]
+__all__ = [
+    "ConfigError",
+    "HyperparamError",
+    "RunError",
+    "TrainingDiverged",
+    "TrainingInterrupted",
+]
 
 
 class ConfigError(ValueError):
@@ -18,7 +24,7 @@ class RunError(ValueError):
 
 
 class TrainingInterrupted(KeyboardInterrupt):
-    """Training was interrupted (Ctrl-C) after its checkpoint was saved.
+    """Training was interrupted (Ctrl-C or SIGTERM) after its checkpoint was saved.
 
     Attributes
     ----------
@@ -28,10 +34,41 @@ class TrainingInterrupted(KeyboardInterrupt):
         The checkpoint just written.
     timesteps_done : int
         Env steps trained so far.
+    terminated : bool
+        SIGTERM, not Ctrl-C, interrupted it (the CLI exits 143, not 130).
+    """
+
+    def __init__(self, run_dir, checkpoint, timesteps_done: int, terminated: bool = False) -> None:
+        super().__init__(f"interrupted after {timesteps_done} steps; checkpoint in {checkpoint}")
+        self.run_dir = run_dir
+        self.checkpoint = checkpoint
+        self.timesteps_done = timesteps_done
+        self.terminated = terminated
+
+
+class TrainingDiverged(RuntimeError):
+    """The network diverged (non-finite weights, invalid action distribution); nothing saved.
+
+    Attributes
+    ----------
+    run_dir : Path
+    checkpoint : Path or None
+        The last good checkpoint (kept), or None if none was written.
+    timesteps_done : int
+        Env steps when the divergence was found.
     """
 
     def __init__(self, run_dir, checkpoint, timesteps_done: int) -> None:
-        super().__init__(f"interrupted after {timesteps_done} steps; checkpoint in {checkpoint}")
+        kept = (
+            f"the last good checkpoint is {checkpoint} ({int(checkpoint.name)} steps)"
+            if checkpoint is not None
+            else "no checkpoint was saved before it"
+        )
+        super().__init__(
+            f"training diverged (non-finite weights or an invalid action distribution) by "
+            f"{timesteps_done} steps; "
+            f"nothing of it was saved, {kept}; lower the learning rate"
+        )
         self.run_dir = run_dir
         self.checkpoint = checkpoint
         self.timesteps_done = timesteps_done

@@ -36,8 +36,9 @@ directory holds, beside its ``metadata.json``:
           "weights_sha256": "..."                  # checked before torch.load
         }
 
-``policy_kwargs`` is SB3's own ``_get_constructor_parameters()`` minus the
-spaces and the learning-rate schedule (the optimizer is irrelevant to
+``policy_kwargs`` is SB3's own ``_get_constructor_parameters()`` (over the
+algorithm's ``policy_kwargs``, for what a class leaves out) minus the spaces
+and the learning-rate schedule (the optimizer is irrelevant to
 inference and gets a zero rate). Classes in it (activation, optimizer,
 features extractor) are written as dotted names and resolved only inside
 :data:`CLASS_NAMESPACES` (``torch.nn``, ``torch.optim``, SB3's
@@ -454,7 +455,11 @@ def sha256(path: Path) -> str:
 
 
 def write_policy(
-    directory: Path, algorithm: str, policy: Any, vecnormalize: Any = None
+    directory: Path,
+    algorithm: str,
+    policy: Any,
+    vecnormalize: Any = None,
+    policy_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, str]:
     """Write policy.pt and policy.json for an SB3 policy (and its VecNormalize) into ``directory``.
 
@@ -467,6 +472,10 @@ def write_policy(
     policy : stable_baselines3.common.policies.BasePolicy
         ``model.policy`` of a trained algorithm; its class must be registered.
     vecnormalize : VecNormalize or ObsNormalization, optional
+    policy_kwargs : dict, optional
+        The algorithm's ``policy_kwargs`` (``model.policy_kwargs``): they fill in
+        constructor arguments the class does not report (RecurrentPPO's LSTM
+        sizes); the class's own ``_get_constructor_parameters()`` wins.
 
     Returns
     -------
@@ -477,11 +486,9 @@ def write_policy(
     name = _dotted(type(policy))
     if name not in POLICY_CLASSES:
         raise ValueError(f"policy class {name} is not registered in agents.policy_format")
-    kwargs = {
-        k: v
-        for k, v in policy._get_constructor_parameters().items()
-        if k not in ("observation_space", "action_space", "lr_schedule")
-    }
+    kwargs = {**(policy_kwargs or {}), **policy._get_constructor_parameters()}
+    for k in ("observation_space", "action_space", "lr_schedule"):
+        kwargs.pop(k, None)
     if vecnormalize is not None and not isinstance(vecnormalize, ObsNormalization):
         vecnormalize = ObsNormalization.from_vecnormalize(vecnormalize)
     state = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}

@@ -115,7 +115,9 @@ def save_snapshot(
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    hashes = write_policy(directory, metadata["algorithm"], model.policy, vecnormalize)
+    hashes = write_policy(
+        directory, metadata["algorithm"], model.policy, vecnormalize, model.policy_kwargs
+    )
     with atomic_open(directory / MODEL, "wb") as f:
         model.save(f)
     if vecnormalize is not None:
@@ -278,7 +280,7 @@ def export_policy(directory: Path) -> Path:
     except Exception as exc:  # a damaged or foreign archive
         detail = str(exc).splitlines()[0] if str(exc) else ""
         raise RunError(f"cannot convert {directory}: {type(exc).__name__}: {detail}") from None
-    hashes = write_policy(directory, algo, model.policy, normalizer)
+    hashes = write_policy(directory, algo, model.policy, normalizer, model.policy_kwargs)
     files = {**meta.get("files", {}), "policy": POLICY_JSON, "weights": POLICY_WEIGHTS}
     for name in (MODEL, files.get("vecnormalize"), files.get("replay_buffer")):
         if name and (directory / name).is_file():

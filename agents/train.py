@@ -15,11 +15,18 @@ The set-up, top to bottom (each step is a function below):
    seeds with the project's metrics (:mod:`agents.evaluation`), logged to
    TensorBoard and ``evaluations.json``, the best model (highest mean return)
    kept in ``best/``; periodic checkpoints in ``checkpoints/<steps>/``.
-5. The end, or Ctrl-C: a checkpoint, then ``model.zip``,
-   ``vecnormalize.pkl`` and ``metadata.json`` in the run directory (see
-   :mod:`agents.rundir`), all written atomically. After Ctrl-C,
-   :class:`~agents.errors.TrainingInterrupted` is raised; ``resume`` continues
-   from the checkpoint, with the learning-rate schedules where they were.
+5. The end, Ctrl-C or SIGTERM: a checkpoint, then the snapshot (the safe
+   policy files, ``model.zip``, ``vecnormalize.pkl``, ``metadata.json``) in
+   the run directory (see :mod:`agents.rundir`), all written atomically.
+   After an interrupt, :class:`~agents.errors.TrainingInterrupted` is
+   raised; ``resume`` continues from the checkpoint, with the learning-rate
+   schedules where they were. The steps of an on-policy rollout that was not
+   yet trained on are not counted: the resumed run collects them again.
+   Checkpoints also come every ``checkpoint_seconds`` of wall-clock time
+   (default 5 min), between rollouts.
+6. A training whose network weights become non-finite (a diverging loss)
+   stops at once with :class:`~agents.errors.TrainingDiverged`: nothing of
+   it is saved, the last good checkpoint is kept and named.
 
 A resumed run is reproducible given its checkpoint (the RNGs are reseeded
 with ``seed + timesteps_done``), but not bit-equal to an uninterrupted run:
@@ -45,13 +52,19 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from agents import rundir
 from agents.config import TrainConfig
-from agents.errors import ConfigError, RunError, TrainingInterrupted
+from agents.errors import ConfigError, RunError, TrainingDiverged, TrainingInterrupted
 from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
 from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
-from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
+from furuta_gym.runinfo import (
+    Terminated,
+    atomic_write,
+    atomic_write_json,
+    provenance,
+    sigterm_interrupts,
+)
 
 __all__ = ["saved_config", "train"]
 
@@ -303,6 +316,7 @@ class _Run:
         return ObsNormalization.from_vecnormalize(self.normalizer)
 
     def snapshot(self, directory: Path, model: Any, status: str, replay: bool = False) -> Path:
+        _check_finite(model)  # never save a diverged network
         with _deferred_interrupts():
             return rundir.save_snapshot(
                 directory,
@@ -348,6 +362,7 @@ class _EvalCallback(_Periodic):
     def evaluate(self) -> dict[str, Any]:
         run, cfg = self.run, self.run.plan.config
         self.last = self.num_timesteps
+        _check_finite(self.model)
         residual = _residual(run.plan) if cfg.residual else None
         policy = LoadedPolicy(self.model, run.frozen_normalizer(), residual, {})
         episodes = evaluate(
@@ -372,10 +387,61 @@ class _EvalCallback(_Periodic):
 
 
 class _CheckpointCallback(_Periodic):
-    """Periodically: a resumable checkpoint."""
+    """Periodically (every ``freq`` steps, and every ``seconds`` of wall time): a checkpoint.
+
+    An on-policy algorithm's step-based checkpoint waits for the start of the
+    next rollout, when the steps collected are trained on; the wall-clock one
+    is always taken there (for off-policy algorithms, every ``train_freq``).
+    """
+
+    def __init__(self, run: _Run, freq: int, seconds: float) -> None:
+        super().__init__(run, freq)
+        self.seconds = float(seconds)
+        self.last_time = time.monotonic()
+        self.on_policy = run.plan.config.algo not in OFF_POLICY
+        self.due = False
+
+    def _on_step(self) -> bool:
+        if _crossed(self.last, self.num_timesteps, self.freq):
+            self.last = self.num_timesteps
+            if self.on_policy:
+                self.due = True
+            else:
+                self.act()
+        return True
+
+    def _on_rollout_start(self) -> None:
+        late = self.seconds > 0 and time.monotonic() - self.last_time >= self.seconds
+        if (self.due or late) and self.num_timesteps > self.run.steps_at_start:
+            self.due = False
+            self.act()
 
     def act(self) -> None:
         self.run.checkpoint(self.model)
+        self.last_time = time.monotonic()
+
+
+class _Diverged(Exception):
+    """The network's weights are no longer finite."""
+
+
+class _Progress(BaseCallback):
+    """The steps trained on so far, and the divergence check between rollouts.
+
+    At the start of each rollout the previous update is complete: its steps
+    count as trained, and the weights must be finite.
+    """
+
+    def __init__(self, run: _Run) -> None:
+        super().__init__()
+        self.trained = run.steps_at_start
+
+    def _on_rollout_start(self) -> None:
+        _check_finite(self.model)
+        self.trained = int(self.num_timesteps)
+
+    def _on_step(self) -> bool:
+        return True
 
 
 # --------------------------------------------------------------------------- train
@@ -404,32 +470,86 @@ def train(config: TrainConfig) -> Path:
         _write_hyperparams(plan)
         run = _Run(plan, normalizer)
         evaluator = _EvalCallback(run, plan.eval_freq)
-        callbacks = [evaluator, _CheckpointCallback(run, plan.checkpoint_freq), *cfg.callbacks]
+        progress = _Progress(run)
+        checkpointer = _CheckpointCallback(run, plan.checkpoint_freq, cfg.checkpoint_seconds)
+        callbacks = [progress, evaluator, checkpointer, *cfg.callbacks]
         remaining = plan.timesteps - int(model.num_timesteps)
-        interrupted = False
+        interrupted: KeyboardInterrupt | None = None
         try:
-            model.learn(
-                remaining,
-                callback=callbacks,
-                progress_bar=cfg.progress_bar,
-                reset_num_timesteps=plan.checkpoint is None,
-                tb_log_name="run",
+            with sigterm_interrupts():
+                try:
+                    model.learn(
+                        remaining,
+                        callback=callbacks,
+                        progress_bar=cfg.progress_bar,
+                        reset_num_timesteps=plan.checkpoint is None,
+                        tb_log_name="run",
+                    )
+                except KeyboardInterrupt as exc:
+                    interrupted = exc
+                    if cfg.algo not in OFF_POLICY:
+                        # an unfinished rollout was not trained on: the resume collects it again
+                        model.num_timesteps = min(int(model.num_timesteps), progress.trained)
+                except _Diverged:
+                    raise
+                except Exception as exc:
+                    if _weights_finite(model) and not _invalid_distribution(exc):
+                        raise
+                    raise _Diverged from None
+                with _deferred_interrupts():
+                    if interrupted is None and plan.eval_freq > 0:
+                        if evaluator.last < model.num_timesteps:
+                            evaluator.evaluate()
+                    checkpoint = run.checkpoint(model)
+                    status = "complete" if interrupted is None else "interrupted"
+                    run.snapshot(plan.run_dir, model, status)
+        except _Diverged:
+            raise TrainingDiverged(
+                plan.run_dir, rundir.latest_checkpoint(plan.run_dir), int(model.num_timesteps)
+            ) from None
+        if interrupted is not None:
+            raise TrainingInterrupted(
+                plan.run_dir,
+                checkpoint,
+                int(model.num_timesteps),
+                terminated=isinstance(interrupted, Terminated),
             )
-        except KeyboardInterrupt:
-            interrupted = True
-        if not interrupted and plan.eval_freq > 0 and evaluator.last < model.num_timesteps:
-            evaluator.evaluate()
-        checkpoint = run.checkpoint(model)
-        status = "interrupted" if interrupted else "complete"
-        run.snapshot(plan.run_dir, model, status)
-        if interrupted:
-            raise TrainingInterrupted(plan.run_dir, checkpoint, int(model.num_timesteps))
     finally:
         env.close()
     return plan.run_dir
 
 
 # --------------------------------------------------------------------------- helpers
+def _weights_finite(model: Any) -> bool:
+    """Whether every floating-point tensor of the policy is finite."""
+    import torch
+
+    return all(
+        bool(torch.isfinite(t).all())
+        for t in model.policy.state_dict().values()
+        if t.is_floating_point()
+    )
+
+
+def _invalid_distribution(exc: BaseException) -> bool:
+    """Whether ``exc`` is torch.distributions refusing its parameters (NaN mean, zero scale...).
+
+    That is how a diverged update usually surfaces inside SB3 (e.g. PPO with a
+    learning rate of 1000 drives log_std to -1000: finite weights, zero scale).
+    """
+    if not isinstance(exc, ValueError):
+        return False
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and "distributions" in Path(tb.tb_frame.f_code.co_filename).parts
+
+
+def _check_finite(model: Any) -> None:
+    if not _weights_finite(model):
+        raise _Diverged
+
+
 def _crossed(last: int, now: int, freq: int) -> bool:
     """Whether a multiple of ``freq`` lies in (last, now]: the schedule survives a resume."""
     return freq > 0 and now // freq > last // freq
@@ -480,15 +600,21 @@ def _read_evaluations(run_dir: Path) -> list[dict[str, Any]]:
 
 @contextlib.contextmanager
 def _deferred_interrupts() -> Iterator[None]:
-    """Hold a Ctrl-C arriving while files are written until they are (main thread only)."""
+    """Hold a Ctrl-C or SIGTERM arriving while files are written until they are (main thread)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     received: list[Any] = []
-    previous = signal.signal(signal.SIGINT, lambda *args: received.append(args))
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda *args: received.append(args)) for s in signals}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-        if received and callable(previous):
-            previous(*received[0])
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if received:
+            handler = previous[received[0][0]]
+            if callable(handler):
+                handler(*received[0])
+            elif handler == signal.SIG_DFL and received[0][0] == signal.SIGINT:
+                raise KeyboardInterrupt

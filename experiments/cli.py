@@ -58,15 +58,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from furuta_gym.runinfo import Terminated, sigterm_interrupts
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args._module.run(args) or 0)
+        with sigterm_interrupts():  # SIGTERM saves and exits like Ctrl-C (status 143)
+            return int(args._module.run(args) or 0)
     except UsageError as exc:
         parser.exit(2, f"furuta {args.command}: error: {exc}\n")
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"furuta {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return Terminated.exit_code if isinstance(exc, Terminated) else 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -5,7 +5,11 @@ format, keyed by env id), or from --hyperparams FILE. Training runs the envs in
 the compiled batch, shows a progress bar, logs to TensorBoard (DIR/tb),
 evaluates every --eval-freq steps with the project's metrics (DIR/evaluations.json,
 the best model in DIR/best) and checkpoints every --checkpoint-freq steps.
-Ctrl-C saves a checkpoint and exits; --resume DIR continues from it.
+Ctrl-C or SIGTERM (timeout, Slurm, docker stop) saves a checkpoint and exits
+(status 130 or 143); a checkpoint also comes every --checkpoint-minutes of
+wall time. --resume DIR continues from the newest checkpoint. A training whose
+weights become non-finite (a diverging loss) stops with one message, keeping
+the last good checkpoint (status 1).
 
 The run directory (default runs/<algo>-<env>-<seed>) holds policy.json and
 policy.pt (the safe format every evaluation reads), model.zip and
@@ -48,6 +52,17 @@ def _count(minimum: int):
         return int(value)
 
     return parse
+
+
+def _minutes(text: str) -> float:
+    """argparse type: a finite number of minutes >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of minutes, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text}")
+    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -113,6 +128,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="env steps between checkpoints (default: a fifth of the budget; 0: at the end only)",
     )
     parser.add_argument(
+        "--checkpoint-minutes",
+        type=_minutes,
+        default=5.0,
+        metavar="M",
+        help="also checkpoint every M minutes of wall time, between rollouts (default 5; 0: never)",
+    )
+    parser.add_argument(
         "--vec-env",
         choices=("native", "dummy"),
         default="native",
@@ -149,6 +171,7 @@ def _config(args: argparse.Namespace):
             progress_bar=not args.no_progress_bar,
             verbose=int(args.verbose),
             torch_threads=args.threads,
+            checkpoint_seconds=60.0 * args.checkpoint_minutes,
         )
     if args.algo is None:
         raise UsageError("--algo is required (or --resume DIR)")
@@ -168,6 +191,7 @@ def _config(args: argparse.Namespace):
         eval_freq=args.eval_freq,
         n_eval_episodes=args.eval_episodes,
         checkpoint_freq=args.checkpoint_freq,
+        checkpoint_seconds=60.0 * args.checkpoint_minutes,
         tensorboard=not args.no_tensorboard,
         vec_env=args.vec_env,
         torch_threads=args.threads,
@@ -176,7 +200,9 @@ def _config(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents import ConfigError, TrainingInterrupted, load_policy, train
+    import sys
+
+    from agents import ConfigError, TrainingDiverged, TrainingInterrupted, load_policy, train
     from experiments.cli import UsageError
 
     config = _config(args)
@@ -190,7 +216,10 @@ def run(args: argparse.Namespace) -> int:
             f"checkpoint saved in {exc.checkpoint}\n"
             f"continue with: furuta train --resume {exc.run_dir}"
         )
-        return 130
+        return 143 if exc.terminated else 130
+    except TrainingDiverged as exc:
+        print(f"furuta train: error: {exc}", file=sys.stderr)
+        return 1
     meta = load_policy(run_dir).metadata
     print(
         f"trained {meta['algorithm']} on {meta['env_id']} for {meta['timesteps_done']} steps "

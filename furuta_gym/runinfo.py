@@ -8,6 +8,10 @@ file or the new one, never a truncated one.
 :func:`provenance` records what produced a result: package versions, the
 Python and platform, and the git commit of the working tree (with a flag if
 it has uncommitted changes).
+
+:func:`sigterm_interrupts` makes SIGTERM (sent by ``timeout``, Slurm, ``docker
+stop``, systemd) raise :class:`Terminated`, a KeyboardInterrupt, so that
+everything that saves its work on Ctrl-C saves it on SIGTERM too.
 """
 
 from __future__ import annotations
@@ -17,15 +21,24 @@ import json
 import math
 import os
 import platform
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_open", "atomic_write", "atomic_write_json", "provenance"]
+__all__ = [
+    "Terminated",
+    "atomic_open",
+    "atomic_write",
+    "atomic_write_json",
+    "provenance",
+    "sigterm_interrupts",
+]
 
 PACKAGES = (
     "furuta-gym",
@@ -121,3 +134,26 @@ def provenance() -> dict[str, Any]:
         "git_commit": commit,
         "git_dirty": None if status is None else bool(status),
     }
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (under :func:`sigterm_interrupts`): handled like Ctrl-C, exit 143."""
+
+    exit_code = 128 + signal.SIGTERM
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated(f"terminated by signal {signum}")
+
+
+@contextlib.contextmanager
+def sigterm_interrupts() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` (main thread only; else a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -52,17 +52,19 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tmp_path, capsys, monkey
     printed = capsys.readouterr().out
     assert "interrupted after" in printed and f"furuta train --resume {out}" in printed
     meta = json.loads((out / "metadata.json").read_text())
-    assert meta["status"] == "interrupted" and meta["timesteps_done"] == 198  # 99 steps of 2
+    # 99 steps of 2 were taken, but only three whole rollouts of 2 x 32 were trained on: the
+    # fourth, cut short, is not counted (the resume collects it again)
+    assert meta["status"] == "interrupted" and meta["timesteps_done"] == 192
     assert (out / "checkpoints" / str(meta["timesteps_done"]) / "model.zip").is_file()
 
     monkeypatch.setattr(FurutaSB3VecEnv, "step_wait", step_wait)
     assert main(["train", "--resume", str(out), "--no-progress-bar"]) == 0
     meta = json.loads((out / "metadata.json").read_text())
-    # PPO trains whole rollouts (of 64 steps from the checkpoint at 198): it ends at 518.
-    assert meta["status"] == "complete" and meta["timesteps_done"] == 518
-    # Evaluations every 128 steps, across the interrupt, then one of the final model.
+    # PPO trains whole rollouts (of 64 steps from the checkpoint at 192): it ends at 512.
+    assert meta["status"] == "complete" and meta["timesteps_done"] == 512
+    # Evaluations every 128 steps, across the interrupt (the last one is of the final model).
     evaluations = json.loads((out / "evaluations.json").read_text())
-    assert [e["timesteps"] for e in evaluations] == [128, 256, 384, 512, 518]
+    assert [e["timesteps"] for e in evaluations] == [128, 256, 384, 512]
 
 
 def _hp(tmp_path, text: str, name: str = "hp.yml") -> str:
@@ -135,3 +137,37 @@ def test_a_finished_run_is_not_overwritten_without_asking(tmp_path, capsys):
         main(argv)
     assert exc.value.code == 2 and "already holds a run" in capsys.readouterr().err
     assert main([*argv, "--overwrite"]) == 0
+
+
+def test_sigterm_saves_a_checkpoint_like_ctrl_c(tmp_path, capsys, monkeypatch):
+    """SIGTERM (timeout, Slurm, docker stop) checkpoints, and exits 143."""
+    calls = {"n": 0}
+    step_wait = FurutaSB3VecEnv.step_wait
+
+    def step_wait_then_sigterm(self):
+        calls["n"] += self.num_envs == 2
+        if calls["n"] == 40 and self.num_envs == 2:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return step_wait(self)
+
+    monkeypatch.setattr(FurutaSB3VecEnv, "step_wait", step_wait_then_sigterm)
+    out = tmp_path / "run"
+    before = signal.getsignal(signal.SIGTERM)
+    rc = main(["train", "--algo", "ppo", "--timesteps", "512", "--out", str(out), *TINY])
+    assert rc == 143
+    assert signal.getsignal(signal.SIGTERM) == before  # the handler is restored
+    assert f"furuta train --resume {out}" in capsys.readouterr().out
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["status"] == "interrupted" and meta["timesteps_done"] == 64  # one whole rollout
+    assert (out / "checkpoints" / "64" / "policy.json").is_file()
+
+
+def test_a_diverging_training_stops_with_one_message(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "ppo", "--timesteps", "512", "--out", str(out), *TINY]
+    argv.insert(argv.index("n_epochs=2") + 1, "learning_rate=1000")
+    rc = main([*argv, "--checkpoint-freq", "64"])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert "training diverged" in err and "Traceback" not in err and len(err.splitlines()) == 1
+    assert not (out / "metadata.json").exists()  # nothing of the diverged network is saved

@@ -49,8 +49,10 @@ def test_round_trip_equals_sb3(algo, venv, kit, tmp_path):
     cls = ALGOS[algo]
     policy_name = "MlpLstmPolicy" if algo == "recurrentppo" else "MlpPolicy"
     small = {"net_arch": [8]} if algo != "crossq" else {"net_arch": {"pi": [8], "qf": [8]}}
+    if algo == "recurrentppo":  # sizes the policy class does not report itself
+        small.update(lstm_hidden_size=6, enable_critic_lstm=False, shared_lstm=False)
     model = cls(policy_name, venv, device="cpu", seed=1, policy_kwargs=small)
-    write_policy(tmp_path, algo, model.policy, venv)
+    write_policy(tmp_path, algo, model.policy, venv, model.policy_kwargs)
     spec = json.loads((tmp_path / "policy.json").read_text())
     assert spec["format_version"] == FORMAT_VERSION and spec["algorithm"] == algo
     safe = read_policy(tmp_path)

@@ -17,6 +17,7 @@ from agents import (
     ALGOS,
     ConfigError,
     RunError,
+    TrainingDiverged,
     TrainingInterrupted,
     load_policy,
     saved_config,
@@ -300,3 +301,39 @@ def test_native_and_dummy_vec_envs_log_the_same_tensorboard_tags(tmp_path, kit):
         tags[vec_env] = _tensorboard_tags(train(config))
     assert {"rollout/ep_rew_mean", "rollout/ep_len_mean"} <= tags["native"]
     assert tags["native"] == tags["dummy"]
+
+
+class PoisonAt(BaseCallback):
+    """Makes one weight NaN once ``steps`` env steps are done (a diverged update)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = steps
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.steps:
+            with torch.no_grad():
+                next(iter(self.model.policy.parameters())).view(-1)[0] = float("nan")
+        return True
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_divergence_keeps_the_last_good_checkpoint(algo, tmp_path, kit):
+    out = tmp_path / algo
+    config = kit.tiny_config(algo, out, checkpoint_freq=64, callbacks=[PoisonAt(150)])
+    with pytest.raises(TrainingDiverged) as info:
+        train(config)
+    assert info.value.checkpoint == out / "checkpoints" / "128"
+    assert "last good checkpoint" in str(info.value) and "\n" not in str(info.value)
+    assert sorted(int(d.name) for d in (out / "checkpoints").iterdir()) == [64, 128]
+    assert not (out / "metadata.json").exists()
+    action = load_policy(info.value.checkpoint).predict(kit.sample_observations(4))[0]
+    assert np.all(np.isfinite(action))
+
+
+def test_wall_clock_checkpoints_come_between_rollouts(tmp_path, kit):
+    # every rollout start is "late" with a 1 ns period; on-policy: only trained steps
+    run = train(kit.tiny_config("ppo", tmp_path / "run", checkpoint_seconds=1e-9))
+    assert sorted(int(d.name) for d in (run / "checkpoints").iterdir()) == [64, 128, 192, 256]
+    with pytest.raises(ConfigError, match="checkpoint_seconds"):
+        train(kit.tiny_config("ppo", tmp_path / "x", checkpoint_seconds=-1.0))
