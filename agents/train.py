@@ -35,13 +35,9 @@ the envs restart their episodes at the checkpoint.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
-import signal
-import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -62,6 +58,7 @@ from furuta_gym.runinfo import (
     Terminated,
     atomic_write,
     atomic_write_json,
+    deferred_interrupts,
     provenance,
     sigterm_interrupts,
 )
@@ -317,7 +314,7 @@ class _Run:
 
     def snapshot(self, directory: Path, model: Any, status: str, replay: bool = False) -> Path:
         _check_finite(model)  # never save a diverged network
-        with _deferred_interrupts():
+        with deferred_interrupts():
             return rundir.save_snapshot(
                 directory,
                 model,
@@ -496,7 +493,7 @@ def train(config: TrainConfig) -> Path:
                     if _weights_finite(model) and not _invalid_distribution(exc):
                         raise
                     raise _Diverged from None
-                with _deferred_interrupts():
+                with deferred_interrupts():
                     if interrupted is None and plan.eval_freq > 0:
                         if evaluator.last < model.num_timesteps:
                             evaluator.evaluate()
@@ -596,25 +593,3 @@ def _read_evaluations(run_dir: Path) -> list[dict[str, Any]]:
         if isinstance(data, list)
         else []
     )
-
-
-@contextlib.contextmanager
-def _deferred_interrupts() -> Iterator[None]:
-    """Hold a Ctrl-C or SIGTERM arriving while files are written until they are (main thread)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    received: list[Any] = []
-    signals = (signal.SIGINT, signal.SIGTERM)
-    previous = {s: signal.signal(s, lambda *args: received.append(args)) for s in signals}
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        if received:
-            handler = previous[received[0][0]]
-            if callable(handler):
-                handler(*received[0])
-            elif handler == signal.SIG_DFL and received[0][0] == signal.SIGINT:
-                raise KeyboardInterrupt

@@ -167,9 +167,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"furuta play: {session.meta['env_id']}, policies {names}")
     try:
         stats = _play(args, session, source, script)
-    finally:
+    finally:  # also after Ctrl-C or SIGTERM (furuta's main turns it into an interrupt)
         if args.record:
-            path = session.recording().save(args.record)
+            from furuta_gym.runinfo import deferred_interrupts
+
+            with deferred_interrupts():
+                path = session.recording().save(args.record)
             print(f"recorded {session.steps} steps ({session.episodes} episodes) to {path}")
     print(
         f"{session.steps} steps, {session.time:.2f} s simulated"

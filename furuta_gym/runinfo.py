@@ -11,7 +11,8 @@ it has uncommitted changes).
 
 :func:`sigterm_interrupts` makes SIGTERM (sent by ``timeout``, Slurm, ``docker
 stop``, systemd) raise :class:`Terminated`, a KeyboardInterrupt, so that
-everything that saves its work on Ctrl-C saves it on SIGTERM too.
+everything that saves its work on Ctrl-C saves it on SIGTERM too;
+:func:`deferred_interrupts` holds both while files are written.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ __all__ = [
     "atomic_open",
     "atomic_write",
     "atomic_write_json",
+    "deferred_interrupts",
     "provenance",
     "sigterm_interrupts",
 ]
@@ -157,3 +159,29 @@ def sigterm_interrupts() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def deferred_interrupts() -> Iterator[None]:
+    """Hold a Ctrl-C or SIGTERM arriving while files are written until they are (main thread).
+
+    The signal is then delivered to the handler that was in place (so a
+    KeyboardInterrupt or :class:`Terminated` follows the save, not during it).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[Any] = []
+    signals = (signal.SIGINT, signal.SIGTERM)
+    previous = {s: signal.signal(s, lambda *args: received.append(args)) for s in signals}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if received:
+            handler = previous[received[0][0]]
+            if callable(handler):
+                handler(*received[0])
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(received[0][0])

@@ -406,3 +406,26 @@ def test_a_record_is_written_atomically(busy_session, tmp_path, monkeypatch):
         busy_session.recording().save(path)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     assert zipfile.is_zipfile(path)
+
+
+def test_sigterm_during_play_still_saves_the_recording(tmp_path, capsys, monkeypatch):
+    import os
+    import signal
+
+    from experiments.play import PlaySession
+
+    step = PlaySession.step
+    calls = {"n": 0}
+
+    def step_then_sigterm(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 50:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(PlaySession, "step", step_then_sigterm)
+    path = tmp_path / "cut.npz"
+    argv = ["play", "--headless", "--duration", "20", "--policy", "lqr", "--record", str(path)]
+    assert main(argv) == 143
+    assert "recorded" in capsys.readouterr().out
+    assert len(Recording.load(path)) == 49  # the steps completed before the signal
