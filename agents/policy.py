@@ -207,7 +207,13 @@ def _load_safe(directory: Path, meta: dict[str, Any]) -> Any:
     """The SafePolicy of a snapshot, its files checked against metadata.json's hashes."""
     if "sha256" not in meta or not (directory / POLICY_JSON).exists():
         raise RunError(OLD_RUN.format(dir=directory, files=f"{POLICY_JSON}, {POLICY_WEIGHTS}"))
-    rundir.check_files(directory, meta, (POLICY_JSON, POLICY_WEIGHTS))
+    try:
+        rundir.check_files(directory, meta, (POLICY_JSON, POLICY_WEIGHTS))
+    except RunError as exc:
+        latest = rundir.latest_checkpoint(directory)
+        if latest is None:
+            raise
+        raise RunError(f"{exc}; the newest checkpoint is {latest} ({latest.name} steps)") from None
     safe = read_policy(directory)
     if safe.spec.get("algorithm") != meta["algorithm"]:
         raise RunError(

@@ -62,7 +62,6 @@ normalized observations, plus :meth:`SafePolicy.torch_module`, a
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from collections.abc import Callable
@@ -74,7 +73,7 @@ import numpy as np
 import torch
 
 from agents.errors import RunError
-from furuta_gym.runinfo import atomic_open, atomic_write
+from furuta_gym.runinfo import atomic_open, atomic_write, sha256
 
 __all__ = [
     "CLASS_NAMESPACES",
@@ -445,15 +444,6 @@ class ActorModule(torch.nn.Module):
 
 
 # --------------------------------------------------------------------------- write / read
-def sha256(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def write_policy(
     directory: Path,
     algorithm: str,

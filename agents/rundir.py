@@ -13,7 +13,9 @@ A run directory (``furuta train --out DIR``) holds::
       evaluations.json     every periodic evaluation (the project's metrics)
       best/                the best evaluated model (model.zip, vecnormalize.pkl, metadata.json)
       checkpoints/<N>/     periodic checkpoints after N env steps, the newest with the
-                           replay buffer (off-policy algorithms); --resume starts there
+                           replay buffer (off-policy algorithms); --resume starts there.
+                           Each is written whole in checkpoints/.<N>.tmp-<pid>/, then renamed
+      .lock                while training: the writer's pid and host (furuta_gym.runinfo)
       tb/                  TensorBoard logs
 
 Every directory holding a ``metadata.json`` and the safe policy files loads
@@ -184,7 +186,7 @@ def read_metadata(directory: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise RunError(f"{directory} has no {METADATA}: not a furuta train run") from None
+        raise RunError(_no_metadata(directory)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise RunError(f"cannot read {path}: {exc}") from None
     try:
@@ -200,6 +202,32 @@ def read_metadata(directory: Path) -> dict[str, Any]:
     if meta["schema"] != SCHEMA:
         raise RunError(f"{path} has schema {meta['schema']!r}; this version reads {SCHEMA!r}")
     return meta
+
+
+def _no_metadata(directory: Path) -> str:
+    """Why a directory has no metadata.json: training now, killed, or not a run at all."""
+    from furuta_gym.runinfo import LOCK_FILE
+
+    latest = latest_checkpoint(directory)
+    lock = directory / LOCK_FILE
+    if lock.is_file():
+        try:
+            holder = json.loads(lock.read_text(encoding="utf-8"))
+            who = f" (pid {holder['pid']} on {holder['host']})"
+        except (OSError, ValueError, KeyError, TypeError):
+            who = ""
+        if latest is None:
+            return f"{directory} is still training{who}: no snapshot yet"
+        return (
+            f"{directory} is still training{who}: its newest checkpoint is {latest} "
+            f"({latest.name} steps)"
+        )
+    if latest is not None:
+        return (
+            f"{directory}: run interrupted, last checkpoint at {latest.name} steps: load {latest}, "
+            f"or continue with: furuta train --resume {directory}"
+        )
+    return f"{directory} has no {METADATA}: not a furuta train run"
 
 
 def checkpoints(run_dir: Path) -> list[Path]:

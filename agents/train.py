@@ -35,8 +35,11 @@ the envs restart their episodes at the checkpoint.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import shutil
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -55,11 +58,14 @@ from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym.runinfo import (
+    DirectoryLocked,
     Terminated,
     atomic_write,
     atomic_write_json,
     deferred_interrupts,
+    directory_lock,
     provenance,
+    remove_orphan_temp_files,
     sigterm_interrupts,
 )
 
@@ -324,11 +330,23 @@ class _Run:
             )
 
     def checkpoint(self, model: Any) -> Path:
-        directory = self.plan.run_dir / rundir.CHECKPOINT_DIR / str(int(model.num_timesteps))
+        """A checkpoint, written whole into a temporary directory, then renamed into place."""
+        steps = int(model.num_timesteps)
+        directory = self.plan.run_dir / rundir.CHECKPOINT_DIR / str(steps)
         replay = self.plan.config.algo in OFF_POLICY
-        path = self.snapshot(directory, model, "checkpoint", replay=replay)
+        with deferred_interrupts():
+            tmp = directory.with_name(f".{steps}.tmp-{os.getpid()}")
+            shutil.rmtree(tmp, ignore_errors=True)
+            self.snapshot(tmp, model, "checkpoint", replay=replay)
+            if directory.exists():  # a second checkpoint at the same step (the final one)
+                old = directory.with_name(f".{steps}.old.tmp-{os.getpid()}")
+                os.replace(directory, old)
+                os.replace(tmp, directory)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, directory)
         rundir.prune_checkpoints(self.plan.run_dir)
-        return path
+        return directory
 
 
 class _Periodic(BaseCallback):
@@ -451,8 +469,29 @@ def train(config: TrainConfig) -> Path:
         (a ValueError) for a bad configuration, hyperparameter file, env
         option or resume directory, before any training.
     TrainingInterrupted
-        (a KeyboardInterrupt) after Ctrl-C, once the checkpoint is saved.
+        (a KeyboardInterrupt) after Ctrl-C or SIGTERM, once the checkpoint is saved.
+    TrainingDiverged
+        (a RuntimeError) when the weights become non-finite.
+
+    The run directory is locked (:func:`furuta_gym.runinfo.directory_lock`)
+    for the whole run: a second writer gets a ConfigError naming the holder.
     """
+    run_dir = config.run_dir()
+    lock = contextlib.ExitStack()
+    try:
+        lock.enter_context(directory_lock(run_dir, "a furuta train run"))
+    except DirectoryLocked as exc:
+        raise ConfigError(str(exc)) from None
+    except OSError as exc:
+        raise ConfigError(
+            f"cannot write the run directory {run_dir}: {exc.strerror or exc}"
+        ) from None
+    with lock:
+        remove_orphan_temp_files(run_dir)  # of a writer that was killed
+        return _train(config)
+
+
+def _train(config: TrainConfig) -> Path:
     import torch
 
     plan = _plan(config)

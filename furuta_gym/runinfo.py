@@ -13,32 +13,44 @@ it has uncommitted changes).
 stop``, systemd) raise :class:`Terminated`, a KeyboardInterrupt, so that
 everything that saves its work on Ctrl-C saves it on SIGTERM too;
 :func:`deferred_interrupts` holds both while files are written.
+
+:func:`directory_lock` makes one process at a time the writer of a directory
+(a ``.lock`` file with its pid and host; a lock whose process is gone is
+taken over), and :func:`remove_orphan_temp_files` deletes the temporary files
+a killed writer left.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
 import platform
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
 
 __all__ = [
+    "DirectoryLocked",
     "Terminated",
     "atomic_open",
     "atomic_write",
     "atomic_write_json",
     "deferred_interrupts",
+    "directory_lock",
     "provenance",
+    "remove_orphan_temp_files",
+    "sha256",
     "sigterm_interrupts",
 ]
 
@@ -185,3 +197,131 @@ def deferred_interrupts() -> Iterator[None]:
                 handler(*received[0])
             elif handler == signal.SIG_DFL:
                 signal.raise_signal(received[0][0])
+
+
+def sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+LOCK_FILE = ".lock"
+
+
+class DirectoryLocked(RuntimeError):
+    """Another live process holds the directory's lock (the message names it)."""
+
+
+def _holder(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _alive(pid: Any) -> bool:
+    if not isinstance(pid, int) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, another user's
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def directory_lock(directory: str | os.PathLike, what: str = "directory") -> Iterator[Path]:
+    """Hold the exclusive writer's lock of ``directory`` (created if needed) within the block.
+
+    The lock is the file ``directory/.lock``, created exclusively, holding
+    ``{"pid", "host", "since", "command"}``. A lock left by a process that is
+    gone (same host, no such pid; or an unreadable file older than a minute)
+    is stale and taken over. On exit the lock is removed, and the directory
+    too if nothing else is in it.
+
+    Raises
+    ------
+    DirectoryLocked
+        A live process holds it; the message names its pid, host and start.
+    OSError
+        The directory cannot be created or written (e.g. it is a file).
+    """
+    from datetime import datetime, timezone
+
+    directory = Path(directory)
+    created = not directory.exists()
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / LOCK_FILE
+    me = {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "since": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "command": " ".join(sys.argv),
+    }
+    for _attempt in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _holder(path)
+            if holder is None:
+                age = time.time() - path.stat().st_mtime if path.exists() else 0.0
+                stale = age > 60.0
+            else:
+                stale = holder.get("host") == me["host"] and not _alive(holder.get("pid"))
+            if not stale:
+                who = (
+                    f"pid {holder.get('pid')} on {holder.get('host')} since {holder.get('since')}"
+                    if holder
+                    else "a process that is still writing its lock"
+                )
+                raise DirectoryLocked(
+                    f"{directory} is in use: {what} held by {who} ({path}); wait for it to "
+                    f"finish, or delete {path} if that process is gone"
+                ) from None
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+            continue
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(me, f)
+        break
+    else:  # pragma: no cover (another process took the stale lock between our attempts)
+        raise DirectoryLocked(f"{directory} is in use: its lock {path} was just taken")
+    try:
+        yield path
+    finally:
+        holder = _holder(path)
+        if holder is not None and holder.get("pid") == me["pid"]:
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                directory.rmdir()  # only if empty: a run that failed before writing
+
+
+def remove_orphan_temp_files(directory: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files of :func:`atomic_open` (and temporary snapshot directories)
+    that an interrupted writer left under ``directory``; returns what was removed.
+
+    Call it only while holding the directory's lock: a live writer's
+    temporary files look the same.
+    """
+    import shutil
+
+    removed = []
+    root = Path(directory)
+    if not root.is_dir():
+        return removed
+    for p in sorted(root.rglob(".*.tmp*"), key=lambda p: len(p.parts), reverse=True):
+        if (p.is_dir() and p.name.endswith(".tmp")) or (p.is_dir() and ".tmp-" in p.name):
+            shutil.rmtree(p, ignore_errors=True)
+            removed.append(p)
+        elif p.is_file() and p.name.endswith(".tmp"):
+            p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed

@@ -171,3 +171,63 @@ def test_a_diverging_training_stops_with_one_message(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "training diverged" in err and "Traceback" not in err and len(err.splitlines()) == 1
     assert not (out / "metadata.json").exists()  # nothing of the diverged network is saved
+
+
+def test_a_second_writer_exits_2_naming_the_holder(tmp_path, capsys):
+    import socket
+    import subprocess
+
+    out = tmp_path / "run"
+    out.mkdir()
+    holder = subprocess.Popen(["sleep", "30"])
+    try:
+        lock = {"pid": holder.pid, "host": socket.gethostname(), "since": "now"}
+        (out / ".lock").write_text(json.dumps(lock))
+        argv = ["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), *TINY]
+        with pytest.raises(SystemExit) as code:
+            main(argv)
+        assert code.value.code == 2
+        err = capsys.readouterr().err
+        assert f"is in use: a furuta train run held by pid {holder.pid}" in err
+        # a reader is told that it is training
+        with pytest.raises(SystemExit):
+            main(["rollout", "--env", "FurutaHold-v0", "--policy", str(out), "--steps", "5"])
+        assert f"is still training (pid {holder.pid}" in capsys.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
+    # The holder is gone: the lock is stale, the run goes ahead, and cleans a killed
+    # writer's temporary files.
+    (out / ".model.zip.x1y2.tmp").write_bytes(b"half")
+    argv = ["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), *TINY]
+    assert main([*argv, "--checkpoint-freq", "0"]) == 0
+    assert not (out / ".lock").exists() and not list(out.rglob("*.tmp"))
+    capsys.readouterr()
+    # Killed before its final save: readers name the last checkpoint, not "not a run".
+    (out / "metadata.json").unlink()
+    with pytest.raises(SystemExit) as code:
+        main(["rollout", "--env", "FurutaHold-v0", "--policy", str(out), "--steps", "5"])
+    assert code.value.code == 2
+    assert "run interrupted, last checkpoint at 64 steps" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad", ["file", "unwritable"])
+def test_an_out_that_cannot_be_a_run_directory_exits_2(bad, tmp_path, capsys):
+    if bad == "file":
+        out = tmp_path / "afile"
+        out.write_text("x")
+    else:
+        if os.geteuid() == 0:
+            out = tmp_path / "x"
+            (tmp_path / "x").write_text("a file")
+            out = out / "sub"  # a path under a file: not creatable, even as root
+        else:
+            locked = tmp_path / "ro"
+            locked.mkdir(mode=0o500)
+            out = locked / "run"
+    argv = ["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), *TINY]
+    with pytest.raises(SystemExit) as code:
+        main(argv)
+    assert code.value.code == 2
+    err = capsys.readouterr().err
+    assert "cannot write the run directory" in err and "Traceback" not in err

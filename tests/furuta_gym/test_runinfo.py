@@ -37,3 +37,60 @@ def test_json_has_no_nan_and_provenance_names_versions(tmp_path):
     with pytest.raises(ValueError):
         with atomic_open(tmp_path / "c", "a"):
             pass
+
+
+def _fake_lock(directory, pid, host=None):
+    import json
+    import socket
+
+    directory.mkdir(parents=True, exist_ok=True)
+    holder = {"pid": pid, "host": host or socket.gethostname(), "since": "then"}
+    (directory / ".lock").write_text(json.dumps(holder))
+
+
+def test_directory_lock_excludes_a_live_writer_and_takes_over_a_dead_ones(tmp_path):
+    import subprocess
+
+    from furuta_gym.runinfo import DirectoryLocked, directory_lock
+
+    run = tmp_path / "run"
+    with directory_lock(run) as lock:
+        assert lock.is_file() and str(os.getpid()) in lock.read_text()
+        (run / "file").write_text("x")
+    assert not lock.exists() and (run / "file").exists()
+    with directory_lock(tmp_path / "empty"):
+        pass
+    assert not (tmp_path / "empty").exists()  # created for nothing: removed again
+
+    other = subprocess.Popen(["sleep", "30"])
+    try:
+        _fake_lock(run, other.pid)
+        with pytest.raises(DirectoryLocked, match=f"pid {other.pid} on "):
+            with directory_lock(run):
+                pass
+        _fake_lock(run, other.pid, host="elsewhere")  # cannot tell: held
+        with pytest.raises(DirectoryLocked, match="elsewhere"):
+            with directory_lock(run):
+                pass
+    finally:
+        other.kill()
+        other.wait()
+    _fake_lock(run, other.pid)  # the process is gone: a stale lock
+    with directory_lock(run) as lock:
+        assert str(os.getpid()) in lock.read_text()
+    with pytest.raises(OSError):
+        with directory_lock(run / "file"):  # a file, not a directory
+            pass
+
+
+def test_orphan_temp_files_are_removed(tmp_path):
+    from furuta_gym.runinfo import remove_orphan_temp_files
+
+    (tmp_path / "checkpoints" / ".64.tmp-123").mkdir(parents=True)
+    (tmp_path / "checkpoints" / ".64.tmp-123" / "model.zip").write_text("x")
+    (tmp_path / ".model.zip.abc123.tmp").write_text("x")
+    (tmp_path / "model.zip").write_text("keep")
+    (tmp_path / "checkpoints" / "64").mkdir()
+    removed = remove_orphan_temp_files(tmp_path)
+    assert len(removed) == 2
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["64", "checkpoints", "model.zip"]
