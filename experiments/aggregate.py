@@ -17,6 +17,11 @@ policy's training seeds are pooled). :func:`write_results` writes, atomically:
 ``results.md``
     A Markdown table per scenario (rows: policy × metric).
 
+A set is one generation: written by one process at a time (the directory's
+lock, :func:`furuta_gym.runinfo.directory_lock`), the three side files first,
+then results.json with their SHA-256 (``sha256``); :func:`check_result_set`
+refuses a set whose files come from different writes.
+
 results.json schema (``"schema": "furuta-gym/results/1"``)::
 
     {
@@ -80,6 +85,7 @@ __all__ = [
     "FAIRNESS",
     "SCHEMA",
     "SUMMARY_COLUMNS",
+    "check_result_set",
     "format_value",
     "markdown_tables",
     "summarize_sets",
@@ -288,7 +294,15 @@ def write_results(
         ``json``, ``csv``, ``episodes``, ``markdown``.
     """
     from experiments.scenarios import jsonable
-    from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
+    from furuta_gym.runinfo import (
+        atomic_write,
+        atomic_write_json,
+        deferred_interrupts,
+        directory_lock,
+        provenance,
+        remove_orphan_temp_files,
+        sha256,
+    )
 
     out = Path(out_dir)
     rows = summarize_sets(sets, specs, scenarios) if rows is None else rows
@@ -328,11 +342,11 @@ def write_results(
             "table": "results.md",
         },
     }
-    paths = {
-        "json": atomic_write_json(out / "results.json", doc),
-        "csv": atomic_write(out / "results.csv", _csv(rows, SUMMARY_COLUMNS)),
-        "episodes": atomic_write(
-            out / "episodes.csv",
+    out.mkdir(parents=True, exist_ok=True)
+    texts = {
+        "csv": ("results.csv", _csv(rows, SUMMARY_COLUMNS)),
+        "episodes": (
+            "episodes.csv",
             _csv(
                 _episode_rows(sets),
                 (
@@ -347,11 +361,50 @@ def write_results(
                 ),
             ),
         ),
-        "markdown": atomic_write(
-            out / "results.md",
+        "markdown": (
+            "results.md",
             f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
             "mean of the worst 10 % of episodes; ×hinf: mean over the baseline's.\n\n"
             + markdown_tables(rows, scenarios),
         ),
     }
+    # One generation: one writer at a time (a lock), the side files first, then
+    # results.json with their SHA-256 (check_result_set finds a mixed set).
+    with directory_lock(out, "a result set"), deferred_interrupts():
+        remove_orphan_temp_files(out)
+        paths = {key: atomic_write(out / name, text) for key, (name, text) in texts.items()}
+        doc["sha256"] = {name: sha256(out / name) for name, _ in texts.values()}
+        paths = {"json": atomic_write_json(out / "results.json", doc), **paths}
     return paths
+
+
+def check_result_set(out_dir: str | Path) -> dict[str, Any]:
+    """Read a result set's results.json and check the files it lists are of the same write.
+
+    Raises
+    ------
+    ValueError
+        results.json is missing or malformed, or a side file (results.csv,
+        episodes.csv, results.md) is missing or differs from the SHA-256
+        results.json records: the set mixes two writes (interrupted, or edited).
+    """
+    import json
+
+    from furuta_gym.runinfo import sha256
+
+    out = Path(out_dir)
+    try:
+        doc = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{out / 'results.json'}: cannot read it ({exc})") from None
+    hashes = doc.get("sha256") if isinstance(doc, dict) else None
+    if not isinstance(hashes, dict):
+        raise ValueError(f"{out / 'results.json'} records no SHA-256 of its files")
+    for name, digest in hashes.items():
+        path = out / name
+        if not path.is_file() or sha256(path) != digest:
+            raise ValueError(
+                f"{path} is not the file {out / 'results.json'} describes: the result set "
+                "mixes two writes (an interrupted one, or an edit)"
+            )
+    return doc

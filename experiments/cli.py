@@ -58,14 +58,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from furuta_gym.runinfo import Terminated, sigterm_interrupts
+    from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         with sigterm_interrupts():  # SIGTERM saves and exits like Ctrl-C (status 143)
             return int(args._module.run(args) or 0)
-    except UsageError as exc:
+    except (UsageError, DirectoryLocked) as exc:
         parser.exit(2, f"furuta {args.command}: error: {exc}\n")
     except KeyboardInterrupt as exc:
         print(f"furuta {args.command}: interrupted", file=sys.stderr)

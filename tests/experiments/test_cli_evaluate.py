@@ -127,3 +127,20 @@ def test_agents_evaluated_off_their_training_setup_are_flagged(tmp_path, tiny_ru
     assert "warning:" in capsys.readouterr().err
     warnings = json.loads((out / "results.json").read_text())["warnings"]
     assert warnings == [f"{run} on hold: torque limit 0.3 N·m, evaluated at 0.2"]
+
+
+def test_a_result_set_is_one_generation(tmp_path, capsys):
+    from experiments.aggregate import check_result_set
+
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "2"]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    (out / ".results.csv.abc.tmp").write_text("a killed writer's")
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    assert not list(out.glob("*.tmp")) and not (out / ".lock").exists()
+    doc = check_result_set(out)
+    assert set(doc["sha256"]) == {"results.csv", "episodes.csv", "results.md"}
+    # A side file of another write (as an interrupted save would leave) is found out.
+    (out / "episodes.csv").write_text((out / "episodes.csv").read_text() + "\n")
+    with pytest.raises(ValueError, match="mixes two writes"):
+        check_result_set(out)
