@@ -312,6 +312,9 @@ def _control_of(env: Any, meta: dict[str, Any]) -> dict[str, float]:
         for name, value in control.items()
         if isinstance(trained.get(name), (int, float)) and abs(trained[name] - value) > 1e-12
     ]
+    privileged = bool((meta.get("env_kwargs") or {}).get("privileged", False))
+    if privileged != bool(config.privileged):
+        changed.append(f"privileged={privileged} in training, {bool(config.privileged)} here")
     if changed:
         warnings.warn(
             f"{meta.get('algorithm', 'the agent')} acts in an env unlike its training env: "

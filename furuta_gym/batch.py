@@ -343,7 +343,9 @@ def _step_kernel(cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, action, o
         if target == target:  # not NaN: the source has a target
             track = (th1 - target) / cfg[G_TRACK_SCALE]
             r -= cfg[G_W_TRACK] * min(1.0, track * track)
-        fs[i, F_REWARD] = max(r, 0.0)  # never negative: a fall must not pay
+        # never negative: a fall must not pay; a diverged step (the state rolled back) is a
+        # fall too, and pays what a fall pays: nothing
+        fs[i, F_REWARD] = 0.0 if diverged else max(r, 0.0)
         fs[i, F_TERMINATED] = 1.0 if diverged or abs(th2) > th2_lim else 0.0
         _write_obs(i, cfg, x, fs, obs)
     return exhausted

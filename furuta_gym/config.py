@@ -18,7 +18,7 @@ import numpy as np
 
 from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
-from furuta_gym.sensors import SensorConfig
+from furuta_gym.sensors import MAX_DELAY, SensorConfig
 
 __all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights"]
 
@@ -207,6 +207,10 @@ class FurutaConfig:
         set_(self, "torque_noise_std", _non_negative("torque_noise_std", self.torque_noise_std))
         set_(self, "init_tilt", _non_negative("init_tilt", self.init_tilt))
         set_(self, "theta2_limit", _positive("theta2_limit", self.theta2_limit))
+        if self.theta2_limit > math.pi:
+            # The observed θ2 is wrapped to [-π, π]: a larger limit would let the true angle
+            # run on past it while the observation saturates. Rejected, not wrapped.
+            raise ValueError(f"theta2_limit must be at most π rad, got {self.theta2_limit}")
         if self.init_tilt >= self.theta2_limit:
             raise ValueError(
                 f"init_tilt ({self.init_tilt}) must be below theta2_limit ({self.theta2_limit})"
@@ -256,6 +260,11 @@ class FurutaConfig:
             if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
                 raise ValueError(
                     f"sensor_ranges[{name!r}] must be finite with 0 <= low <= high, "
+                    f"got ({low}, {high})"
+                )
+            if name == "measurement_delay" and high > MAX_DELAY:
+                raise ValueError(
+                    f"sensor_ranges['measurement_delay'] must stay within {MAX_DELAY} steps, "
                     f"got ({low}, {high})"
                 )
             if name == "measurement_delay" and not (low.is_integer() and high.is_integer()):

@@ -54,13 +54,16 @@ def render_fps(config: FurutaConfig) -> float:
 
 def as_torque_fraction(action: Any) -> float:
     """Validate one action and return it as a float (not yet clipped)."""
-    if type(action) is np.ndarray and action.shape == (1,):
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
         u = float(action[0])
     else:
-        a = np.asarray(action)
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action must be a real array of shape (1,): {exc}") from None
         if a.shape != (1,):
             raise ValueError(f"action must have shape (1,), got shape {a.shape}: {action!r}")
-        if not np.issubdtype(a.dtype, np.number) or np.issubdtype(a.dtype, np.complexfloating):
+        if a.dtype.kind not in "fiu":  # real numbers: not bool, complex, string or object
             raise ValueError(f"action must be real, got dtype {a.dtype}")
         u = float(a[0])
     if not math.isfinite(u):

@@ -29,7 +29,11 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-__all__ = ["SensorConfig", "quantize"]
+__all__ = ["MAX_DELAY", "SensorConfig", "quantize"]
+
+#: The longest measurement delay, control steps (10 s at 100 Hz): each step of delay is a
+#: row of the readings' ring buffer in every env, so 10**9 would allocate gigabytes.
+MAX_DELAY = 1000
 
 
 @dataclass(frozen=True)
@@ -77,8 +81,10 @@ class SensorConfig:
             raise ValueError(
                 f"measurement_delay must be a whole number of steps, got {self.delay!r}"
             )
-        if self.delay < 0:
-            raise ValueError(f"measurement_delay must be >= 0 steps, got {self.delay}")
+        if not 0 <= self.delay <= MAX_DELAY:
+            raise ValueError(
+                f"measurement_delay must be 0 to {MAX_DELAY} control steps, got {self.delay}"
+            )
         if not (math.isfinite(self.velocity_cutoff) and self.velocity_cutoff > 0.0):
             raise ValueError(
                 f"velocity_cutoff must be positive (rad/s), got {self.velocity_cutoff!r}"

@@ -27,6 +27,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -117,6 +118,7 @@ class FurutaVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs: list[np.random.Generator] = []
+        self._was_reset = False
         self._actions = np.zeros(self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._present = np.ones((len(INFO_KEYS), self.num_envs), dtype=bool)  # info masks
@@ -130,9 +132,18 @@ class FurutaVectorEnv(VectorEnv):
         elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
             seeds = [int(seed) + i for i in range(n)]
         else:
+            if not isinstance(seed, (list, tuple, np.ndarray)):
+                raise ValueError(
+                    f"reset(seed=...) takes an int, a list of {n} ints (or None), or None; "
+                    f"got {seed!r}"
+                )
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"reset(seed=...) needs {n} seeds, got {len(seeds)}")
+        for s in seeds:
+            ok = s is None or (isinstance(s, (int, np.integer)) and not isinstance(s, bool))
+            if not ok or (s is not None and s < 0):
+                raise ValueError(f"seeds must be integers >= 0 or None, got {s!r}")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         else:
@@ -183,6 +194,7 @@ class FurutaVectorEnv(VectorEnv):
             rows, [self._rngs[i] for i in rows], None if states is None else states[rows]
         )
         self._autoreset[mask] = False
+        self._was_reset = True
         if self._agent is not None:
             self._agent.reset(rows, self._batch.obs[rows])
             return self._agent.obs.copy(), self._infos()
@@ -214,6 +226,8 @@ class FurutaVectorEnv(VectorEnv):
         observations, their last per-env info dicts), else None.
         """
         batch = self._batch
+        if not self._was_reset:
+            raise ResetNeeded("Cannot call step() before calling reset()")
         a = np.asarray(actions)
         if a.shape != (self.num_envs, 1):
             raise ValueError(f"actions must have shape ({self.num_envs}, 1), got {a.shape}")

@@ -268,3 +268,20 @@ def test_load_policy_refuses_other_envs_and_warns_about_other_settings(run_dir):
     slower = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="sync", control_hz=50.0)
     with pytest.warns(UserWarning, match=r"dt 0\.01 in training, 0\.02 here"):
         load_policy(run_dir, slower)
+
+
+@pytest.mark.parametrize(
+    ("command", "extra"),
+    [
+        ("rollout", ["--steps", "3"]),
+        ("play", ["--headless", "--duration", "0.05"]),
+    ],
+)
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("control_hz=50", "dt 0.01 in training, 0.02 here"), ("privileged=True", "privileged=False")],
+)
+def test_rollout_and_play_warn_about_other_settings(run_dir, command, extra, option, message):
+    argv = [command, "--env", "FurutaHold-v0", "--policy", str(run_dir), *extra]
+    with pytest.warns(UserWarning, match=message):
+        assert main([*argv, "--env-kwargs", option]) == 0

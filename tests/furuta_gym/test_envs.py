@@ -286,3 +286,44 @@ def test_rgb_array_draws_the_coil_that_is_on_and_the_pendulum_where_it_is():
     assert tuple(frame[mid[1], mid[0]]) == PENDULUM
     upright = (px, round(py - 0.6 * g.pendulum_length))  # where an upright rod would be
     assert tuple(frame[upright[1], upright[0]]) != PENDULUM
+
+
+# ---------------------------------------------------------------- silent wrong semantics
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"theta2_limit": 4.0}, "theta2_limit must be at most π"),
+        ({"measurement_delay": 10**9}, "measurement_delay must be 0 to 1000"),
+        ({"sensor_ranges": {"measurement_delay": (0, 10**6)}}, "within 1000 steps"),
+    ],
+)
+def test_options_that_would_misbehave_are_rejected(options, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make("FurutaHold-v0", **options)
+
+
+@pytest.mark.parametrize(
+    "action",
+    [
+        np.array([0.1 + 0j]),
+        np.array(["0.1"]),
+        np.array([True]),
+        np.array([0.1], dtype=object),
+        [None],
+    ],
+)
+def test_non_real_actions_are_value_errors(action):
+    env = gym.make("FurutaHold-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be real"):
+        env.step(action)
+
+
+def test_a_diverged_step_pays_what_a_fall_pays():
+    env = gym.make("FurutaHold-v0")
+    env.reset(seed=0, options={"state": [0.0, 0.0, 0.0, 1e300]})
+    _, reward, terminated, _, info = env.step(np.zeros(1, np.float32))
+    assert info["diverged"] and terminated and reward == 0.0
+    env.reset(seed=0, options={"state": [0.0, 0.0, 0.34, 5.0]})
+    _, fall, terminated, _, info = env.step(np.zeros(1, np.float32))
+    assert terminated and not info["diverged"] and fall == reward

@@ -157,3 +157,16 @@ def test_seed_list_and_rgb_array_render():
     frames = envs.render()
     assert len(frames) == 2 and frames[0].shape == (400, 640, 3)
     envs.close()
+
+
+def test_stepping_before_reset_and_bad_seeds_are_clear_errors():
+    from gymnasium.error import ResetNeeded
+
+    envs = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="vector_entry_point")
+    with pytest.raises(ResetNeeded, match="before calling reset"):
+        envs.step(np.zeros((2, 1), np.float32))
+    for seed, message in [(1.5, "takes an int"), ([-1, 2], ">= 0"), ([0], "needs 2 seeds")]:
+        with pytest.raises(ValueError, match=message):
+            envs.reset(seed=seed)
+    envs.reset(seed=[3, None])
+    envs.step(np.zeros((2, 1), np.float32))
