@@ -49,7 +49,11 @@ def _set(key, value):
     ("damage", "message"),
     [
         (lambda d: shutil.rmtree(d), "does not exist"),
-        (lambda d: (d / "metadata.json").unlink(), "has no metadata.json: not a furuta train run"),
+        (lambda d: (d / "metadata.json").unlink(), "run interrupted, last checkpoint at 256 steps"),
+        (
+            lambda d: [(d / "metadata.json").unlink(), shutil.rmtree(d / "checkpoints")],
+            "has no metadata.json: not a furuta train run",
+        ),
         (lambda d: (d / "metadata.json").write_text("{not json"), "not valid JSON"),
         (lambda d: (d / "metadata.json").write_text("[1, 2]"), "expected a JSON object"),
         (lambda d: (d / "metadata.json").write_text('{"schema": 1}'), "missing algorithm"),

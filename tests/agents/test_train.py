@@ -202,12 +202,15 @@ def test_resume_keeps_the_learning_rate_schedule(tmp_path, kit):
     config = kit.tiny_config("ppo", out, overrides=overrides, callbacks=[kit.InterruptAt(128)])
     with pytest.raises(TrainingInterrupted):
         train(config)  # rollouts of 2 x 32 steps: one update (at 64 steps), cut at 128
+    # The second rollout was cut before its update: the checkpoint counts 64 trained steps.
+    assert saved_config(out) and (out / "checkpoints" / "64").is_dir()
     probe = RecordLR()
     train(dataclasses.replace(saved_config(out), resume=out, callbacks=[probe]))
     assert probe.model._total_timesteps == 256 and probe.model.num_timesteps == 256
     # lr = 1e-3 x the remaining fraction of the whole run's budget at each update:
-    # restored from the update at 64 steps, then the update at 192 steps.
-    assert probe.lrs == pytest.approx([1e-3 * (1 - 64 / 256), 1e-3 * (1 - 192 / 256)])
+    # restored from the update at 64 steps, then the updates at 128 and 192 steps.
+    expected = [1e-3 * (1 - 64 / 256), 1e-3 * (1 - 128 / 256), 1e-3 * (1 - 192 / 256)]
+    assert probe.lrs == pytest.approx(expected)
 
 
 def test_snapshot_is_atomic_when_saving_fails(tmp_path, kit):
