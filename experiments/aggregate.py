@@ -69,11 +69,13 @@ from experiments.stats import (
     BOOTSTRAP_SEED,
     CI_LEVEL,
     CVAR_FRACTION,
+    TIE_TOLERANCE,
+    paired,
     ratio,
     summarize,
     worse_direction,
 )
-from furuta_gym.metrics import METRICS
+from furuta_gym.metrics import HELD_DEG, METRICS, RANGES, SETTLING_TIME, SURVIVOR_METRICS
 
 __all__ = [
     "BASELINE",
@@ -86,9 +88,13 @@ __all__ = [
     "write_results",
 ]
 
-SCHEMA = "furuta-gym/results/1"
+SCHEMA = "furuta-gym/results/2"
+#: the version of the results.json layout (bumped on any incompatible change)
+SCHEMA_VERSION = 2
 #: the policy every ratio is taken against
 BASELINE = "hinf"
+#: the baselines every policy is compared with, episode by episode
+PAIRED_BASELINES = ("hinf", "lqr")
 FAIRNESS = (
     "Every policy, classical or learned, is evaluated on the same environments: the same "
     "observation (encoder angles, filtered velocity estimates and the command), control "
@@ -98,8 +104,10 @@ FAIRNESS = (
     "sequences."
 )
 CI_TEXT = (
-    "95 % percentile bootstrap of the mean (2000 resamples, numpy default_rng(0)), "
-    "stratified by training seed for learned policies (episodes pooled over seeds)"
+    "95 % run-level percentile bootstrap of the mean (2000 resamples: training seeds with "
+    "replacement, then the episode indices they share; seeded, see experiments.stats); "
+    "for fall and held rates, the Wilson score interval (joined with the run-level "
+    "bootstrap interval for learned policies)"
 )
 SUMMARY_COLUMNS = (
     "policy",
@@ -115,14 +123,48 @@ SUMMARY_COLUMNS = (
     "mean",
     "ci_low",
     "ci_high",
+    "ci_method",
     "cvar10",
     "ratio",
+    "ratio_low",
+    "ratio_high",
     "ratio_cvar10",
     "seed_means",
     "seed_ci_low",
     "seed_ci_high",
     "sources",
+    *(
+        f"vs_{b}_{k}"
+        for b in PAIRED_BASELINES
+        for k in (
+            "n_pairs",
+            "diff",
+            "diff_low",
+            "diff_high",
+            "ratio",
+            "ratio_low",
+            "ratio_high",
+            "wins",
+            "ties",
+            "losses",
+            "p_value",
+        )
+    ),
 )
+
+
+def _matrices(
+    sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec]
+) -> dict[tuple[str, str], list[EpisodeSet]]:
+    """(policy label, scenario) -> its EpisodeSets, in the order of the spec's sources."""
+    by_key: dict[tuple[str, str], list[EpisodeSet]] = {}
+    for s in sets:
+        by_key.setdefault((s.policy, s.scenario), []).append(s)
+    order = {spec.label: list(spec.sources) for spec in specs}
+    for (label, _), group in by_key.items():
+        sources = order.get(label, [])
+        group.sort(key=lambda g: sources.index(g.source) if g.source in sources else len(sources))
+    return by_key
 
 
 def summarize_sets(
@@ -130,13 +172,15 @@ def summarize_sets(
 ) -> list[dict[str, Any]]:
     """One summary row per policy × scenario × metric (see the module docstring).
 
-    The episodes of a policy's sources (training seeds) in a scenario are one
-    stratum each. ``ratio`` is the row's mean over the same scenario's and
-    metric's mean for :data:`BASELINE` (None if it was not evaluated).
+    The episodes of a policy's sources (training seeds) in a scenario form the
+    S × n matrix of :mod:`experiments.stats`. ``paired`` holds the paired
+    comparison (:func:`experiments.stats.paired`) with each of
+    :data:`PAIRED_BASELINES` that was evaluated on the scenario; ``ratio``,
+    ``ratio_low`` and ``ratio_high`` repeat the paired ratio to
+    :data:`BASELINE` (None where either has no valid episode, e.g. where one
+    of them fell in every episode of a survivor-only metric).
     """
-    by_key: dict[tuple[str, str], list[EpisodeSet]] = {}
-    for s in sets:
-        by_key.setdefault((s.policy, s.scenario), []).append(s)
+    by_key = _matrices(sets, specs)
     rows: list[dict[str, Any]] = []
     for spec in specs:
         for scenario in scenarios:
@@ -144,7 +188,15 @@ def summarize_sets(
             if not group:
                 continue
             for metric in METRICS:
-                stats = summarize([g.metrics[metric] for g in group], metric)
+                values = [g.metrics[metric] for g in group]
+                stats = summarize(values, metric)
+                comparisons = {}
+                for base in PAIRED_BASELINES:
+                    other = by_key.get((base, scenario.name))
+                    if base == spec.label or not other:
+                        continue
+                    comparisons[base] = paired(values, [g.metrics[metric] for g in other], metric)
+                to_base = comparisons.get(BASELINE, {})
                 rows.append(
                     {
                         "policy": spec.label,
@@ -160,20 +212,23 @@ def summarize_sets(
                         "mean": stats["mean"],
                         "ci_low": stats["ci_low"],
                         "ci_high": stats["ci_high"],
+                        "ci_method": stats["ci_method"],
                         "cvar10": stats["cvar10"],
-                        "ratio": None,
+                        "ratio": to_base.get("ratio"),
+                        "ratio_low": to_base.get("ratio_low"),
+                        "ratio_high": to_base.get("ratio_high"),
                         "ratio_cvar10": None,
                         "seed_means": stats.get("seed_means"),
                         "seed_ci_low": stats.get("seed_ci_low"),
                         "seed_ci_high": stats.get("seed_ci_high"),
                         "sources": len(group),
+                        "paired": comparisons,
                     }
                 )
     base = {(r["scenario"], r["metric"]): r for r in rows if r["policy"] == BASELINE}
     for r in rows:
         b = base.get((r["scenario"], r["metric"]))
-        if b is not None:
-            r["ratio"] = ratio(r["mean"], b["mean"])
+        if b is not None and r["policy"] != BASELINE:
             r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
     return rows
 
@@ -201,6 +256,15 @@ def _csv_cell(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def _flat(row: dict[str, Any]) -> dict[str, Any]:
+    """A summary row with its paired comparisons as ``vs_<baseline>_<field>`` columns."""
+    out = {k: v for k, v in row.items() if k != "paired"}
+    for base, comparison in (row.get("paired") or {}).items():
+        for key, value in comparison.items():
+            out[f"vs_{base}_{key}"] = value
+    return out
 
 
 def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
@@ -263,6 +327,7 @@ def write_results(
     started: float,
     rows: list[dict[str, Any]] | None = None,
     warnings: Sequence[str] = (),
+    board: list[dict[str, Any]] | None = None,
 ) -> dict[str, Path]:
     """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``.
 
@@ -281,22 +346,27 @@ def write_results(
         Precomputed :func:`summarize_sets` rows.
     warnings : sequence of str
         Recorded as ``warnings`` (e.g. agents evaluated off their training settings).
+    board : list of dict, optional
+        Precomputed :func:`experiments.ranking.rank_policies` entries.
 
     Returns
     -------
     dict of str -> Path
         ``json``, ``csv``, ``episodes``, ``markdown``.
     """
+    from experiments.ranking import RANKING_RULE, distinct_conditions, rank_policies
     from experiments.scenarios import jsonable
     from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
 
     out = Path(out_dir)
     rows = summarize_sets(sets, specs, scenarios) if rows is None else rows
+    board = rank_policies(sets, specs, scenarios) if board is None else board
     run_counts: dict[str, int] = {}
     for s in sets:
         run_counts.setdefault(s.scenario, len(s.episode))
     doc = {
         "schema": SCHEMA,
+        "schema_version": SCHEMA_VERSION,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": command,
         "wall_time_s": time.perf_counter() - started,
@@ -307,14 +377,32 @@ def write_results(
             "bootstrap_resamples": BOOTSTRAP_RESAMPLES,
             "bootstrap_seed": BOOTSTRAP_SEED,
             "cvar_fraction": CVAR_FRACTION,
-            "seed_ci": "Student-t 95 % interval over the per-training-seed means",
+            "seed_ci": "Student-t 95 % interval over the per-training-seed means, clipped to "
+            "the metric's range",
             "baseline": BASELINE,
+            "paired_baselines": list(PAIRED_BASELINES),
+            "paired": "per episode, policy minus baseline over the pairs where both are valid; "
+            "run-level bootstrap CI of the mean difference and of the ratio of means; "
+            "win/tie/loss in the metric's better direction (ties within "
+            f"{TIE_TOLERANCE:g}), two-sided sign test",
+            "falls": "holding metrics count a fall's missing horizon at |θ2| = θ2_limit; "
+            "tracking and effort metrics are over surviving episodes only (n_valid)",
+            "settling_time_s": SETTLING_TIME,
+            "held_bound_deg": HELD_DEG,
         },
         "fairness": FAIRNESS,
         "warnings": list(warnings),
         "provenance": provenance(),
         "metrics": {
-            name: {"unit": unit, "description": text, "worse": worse_direction(name)}
+            name: {
+                "unit": unit,
+                "description": text,
+                "worse": worse_direction(name),
+                "range": list(RANGES[name])
+                if math.isfinite(RANGES[name][1])
+                else [RANGES[name][0], None],
+                "survivors_only": name in SURVIVOR_METRICS,
+            }
             for name, (unit, text) in METRICS.items()
         },
         "scenarios": {
@@ -322,6 +410,11 @@ def write_results(
         },
         "policies": {spec.label: spec.describe() for spec in specs},
         "summary": rows,
+        "leaderboard": {
+            "rule": RANKING_RULE,
+            "conditions": [c.name for c in distinct_conditions(scenarios)],
+            "entries": board,
+        },
         "files": {
             "summary_csv": "results.csv",
             "episodes_csv": "episodes.csv",
@@ -330,7 +423,7 @@ def write_results(
     }
     paths = {
         "json": atomic_write_json(out / "results.json", doc),
-        "csv": atomic_write(out / "results.csv", _csv(rows, SUMMARY_COLUMNS)),
+        "csv": atomic_write(out / "results.csv", _csv([_flat(r) for r in rows], SUMMARY_COLUMNS)),
         "episodes": atomic_write(
             out / "episodes.csv",
             _csv(

@@ -448,11 +448,12 @@ def run(args: argparse.Namespace) -> int:
         progress=progress,
         warnings=warnings,
     )
-    print("leaderboard (fall rate over all scenarios):")
-    for e in leaderboard(rows, specs):
-        rate = e["fall_rate"]
-        text = f"{rate:.3f}" if math.isfinite(rate) else "-"
-        print(f"  {e['rank']:2d}. {e['policy']:12s} {text}")
+    print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
+    for e in leaderboard(rows, specs, sets=sets, scenarios=scenarios):
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        fall, held = e["fall_rate"], e["held_rate"]
+        text = f"fell {fall:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        print(f"  {rank:>3s}. {e['policy']:12s} {text}")
     print(f"wrote {paths['report']} and {len(paths) - 1} more files")
     print(f"wall time {time.perf_counter() - started:.0f} s")
     return 0

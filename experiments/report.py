@@ -12,14 +12,15 @@
     bars.png                  main metrics per policy: mean, 95 % CI, CVaR 10 %
     robustness_<metric>.png   metric against each family's level, one line per policy
     episode_<policy>.gif      one operator episode (episode 0) per policy, rendered
-                              from render_mode "rgb_array" (an agent: its best seed)
+                              from render_mode "rgb_array" (an agent: its median seed)
 
-Leaderboard order (:func:`leaderboard`): policies are sorted by their fall
-rate averaged over every evaluated scenario (each scenario weighs the same),
-then by the RMS tracking error on ``operator``, then by the RMS pendulum
-angle on ``hold`` (lower is better for all three). The best agent is the
-first learned policy in that order; its training seed shown in the plots
-and GIF is the one with the lowest (fall rate, RMS tracking) on ``operator``.
+Leaderboard order (:func:`leaderboard`): the ranking rule of
+:mod:`experiments.ranking` (falls, then held, then tracking, then steady
+θ2, each distinct condition once, ties where the run-level bootstrap does
+not separate neighbours). The best agent is the first learned policy in
+that order. An agent's figures and GIF show its *median* training seed
+(:func:`median_source`: the middle of its seeds sorted by
+:func:`furuta_gym.metrics.protocol_score` on ``operator``), not its best.
 """
 
 from __future__ import annotations
@@ -36,22 +37,30 @@ from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, format_value
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
 from experiments.scenarios import FAMILIES, Scenario
 
-__all__ = ["best_source", "leaderboard", "render_gif", "write_report"]
+__all__ = ["leaderboard", "median_source", "render_gif", "write_report"]
 
 #: (scenario, metric) columns of the leaderboard, when evaluated
 LEADERBOARD_COLUMNS = (
-    ("hold", "fell"),
-    ("hold", "rms_theta2"),
-    ("pulses", "max_theta2"),
+    ("hold", "held"),
+    ("hold", "steady_rms_theta2"),
+    ("pulses", "steady_max_theta2"),
     ("pulses", "agreement"),
     ("operator", "fell"),
+    ("operator", "held"),
     ("operator", "rms_tracking"),
     ("operator", "rms_torque"),
     ("montecarlo", "fell"),
-    ("montecarlo", "rms_theta2"),
+    ("montecarlo", "held"),
 )
 #: metrics of the bar chart and the per-scenario tables
-MAIN_METRICS = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+MAIN_METRICS = (
+    "fell",
+    "held",
+    "steady_max_theta2",
+    "rms_tracking",
+    "agreement",
+    "rms_torque",
+)
 #: metrics with a robustness figure
 ROBUSTNESS_METRICS = ("fell", "rms_theta2", "rms_tracking")
 
@@ -67,72 +76,52 @@ def _mean(cells: Mapping, policy: str, scenario: str, metric: str) -> float:
     return float(r["mean"])
 
 
-def _key(value: float) -> float:
-    """Sort key: NaN last."""
-    return math.inf if not math.isfinite(value) else value
-
-
 def leaderboard(
-    rows: Sequence[Mapping[str, Any]], specs: Sequence[PolicySpec]
+    rows: Sequence[Mapping[str, Any]],
+    specs: Sequence[PolicySpec],
+    *,
+    sets: Sequence[EpisodeSet],
+    scenarios: Sequence[Scenario],
 ) -> list[dict[str, Any]]:
-    """The policies in leaderboard order (see the module docstring).
+    """The policies in leaderboard order (:func:`experiments.ranking.rank_policies`).
 
-    Returns one dict per policy: ``rank``, ``policy``, ``kind``, ``seeds``,
-    ``fall_rate`` (mean over scenarios), and ``columns``: the summary row of
-    each evaluated (scenario, metric) of :data:`LEADERBOARD_COLUMNS`.
+    Each entry of the ranking also gets ``columns``: the summary row of each
+    evaluated (scenario, metric) of :data:`LEADERBOARD_COLUMNS`.
     """
+    from experiments.ranking import rank_policies
+
     cells = _cells(rows)
-    entries = []
-    for spec in specs:
-        falls = [
-            float(r["mean"])
-            for r in rows
-            if r["policy"] == spec.label and r["metric"] == "fell" and r["mean"] is not None
-        ]
-        fall_rate = float(np.mean(falls)) if falls else math.nan
-        entries.append(
-            {
-                "policy": spec.label,
-                "kind": spec.kind,
-                "seeds": len(spec.sources) if spec.kind == "agent" else None,
-                "fall_rate": fall_rate,
-                "columns": {
-                    (s, m): cells[(spec.label, s, m)]
-                    for s, m in LEADERBOARD_COLUMNS
-                    if (spec.label, s, m) in cells
-                },
-                "_key": (
-                    _key(fall_rate),
-                    _key(_mean(cells, spec.label, "operator", "rms_tracking")),
-                    _key(_mean(cells, spec.label, "hold", "rms_theta2")),
-                ),
-            }
-        )
-    entries.sort(key=lambda e: e["_key"])
-    for i, e in enumerate(entries, 1):
-        e["rank"] = i
-        del e["_key"]
-    return entries
+    board = rank_policies(sets, specs, scenarios)
+    for e in board:
+        e["columns"] = {
+            (s, m): cells[(e["policy"], s, m)]
+            for s, m in LEADERBOARD_COLUMNS
+            if (e["policy"], s, m) in cells
+        }
+    return board
 
 
-def best_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
-    """The source (training seed's run) of ``spec`` with the lowest (fall rate, RMS tracking)
-    on ``operator`` (or on the first scenario it played, if operator was not evaluated)."""
+def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
+    """The median training seed's source of ``spec`` on ``operator`` (or its first scenario).
+
+    The sources are sorted by :func:`furuta_gym.metrics.protocol_score` of
+    their episodes, and the middle one (the lower middle for an even count)
+    is returned: the figures show a typical seed, not the best one.
+    """
+    from furuta_gym.metrics import protocol_score
+
     own = [s for s in sets if s.policy == spec.label]
     if not own:
         raise ValueError(f"policy {spec.label!r} was not evaluated")
     scenario = "operator" if any(s.scenario == "operator" for s in own) else own[0].scenario
     chosen = [s for s in own if s.scenario == scenario]
 
-    def score(s: EpisodeSet) -> tuple[float, float]:
-        track = s.metrics["rms_tracking"]
-        track = track[np.isfinite(track)]
-        return (
-            float(np.mean(s.metrics["fell"])),
-            float(np.mean(track)) if track.size else math.inf,
-        )
+    def score(s: EpisodeSet) -> tuple[float, ...]:
+        episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
+        return protocol_score(episodes)
 
-    return min(chosen, key=score).source
+    ordered = sorted(chosen, key=score)
+    return ordered[(len(ordered) - 1) // 2].source
 
 
 def render_gif(
@@ -196,16 +185,20 @@ def _md_table(header: Sequence[str], lines: Sequence[Sequence[str]], align: str 
 
 
 def _cell(r: Mapping[str, Any] | None, ci: bool = True, ratio: bool = False) -> str:
+    """``mean [CI]``, ``×ratio [CI]`` to hinf (paired), and ``(valid/n)`` when some are missing."""
     if r is None:
         return ""
+    counts = f" ({r['n_valid']}/{r['n']})" if r.get("n_valid", r.get("n")) != r.get("n") else ""
     if r["mean"] is None or not math.isfinite(r["mean"]):
-        return "n/a"
+        return "n/a" + counts
     text = format_value(r["mean"])
     if ci and r["ci_low"] is not None and r["mean"] is not None:
         text += f" [{format_value(r['ci_low'])}, {format_value(r['ci_high'])}]"
     if ratio and r["policy"] != BASELINE and r.get("ratio") is not None:
         text += f" ×{format_value(r['ratio'], 2)}"
-    return text
+        if r.get("ratio_low") is not None:
+            text += f" [{format_value(r['ratio_low'], 2)}, {format_value(r['ratio_high'], 2)}]"
+    return text + counts
 
 
 def _metric_label(metric: str) -> str:
@@ -266,10 +259,10 @@ def write_report(
     out = Path(out_dir)
     names = {s.name for s in scenarios}
     by_name = {s.name: s for s in scenarios}
-    board = leaderboard(rows, specs)
+    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
     agents = [e for e in board if e["kind"] == "agent"]
     best = next((s for s in specs if agents and s.label == agents[0]["policy"]), None)
-    best_src = best_source(sets, best) if best is not None else None
+    best_src = median_source(sets, best) if best is not None else None
     baseline = next((s for s in specs if s.label == BASELINE), None)
 
     tasks: list[tuple[str, Any]] = []
@@ -321,7 +314,7 @@ def write_report(
             paths[name] = plot_robustness(rows, families, arg, target)
         elif kind == "gif":
             spec = arg
-            index = spec.sources.index(best_source(sets, spec)) if spec.kind == "agent" else 0
+            index = spec.sources.index(median_source(sets, spec)) if spec.kind == "agent" else 0
             paths[name] = render_gif(PolicySource(spec, index), gif_scenario, target)
 
     wall = time.perf_counter() - started
@@ -335,6 +328,7 @@ def write_report(
         started=started,
         rows=rows,
         warnings=warnings,
+        board=[{k: v for k, v in e.items() if k != "columns"} for e in board],
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
     text = _report_text(
@@ -409,29 +403,7 @@ def _report_text(
         md += ["**Agents evaluated off their training set-up:**", ""]
         md += [f"* {w}" for w in warnings] + [""]
 
-    md += ["## Leaderboard", ""]
-    header = ["rank", "policy", "fall rate (all scenarios)"]
-    present = [(s, m) for s, m in LEADERBOARD_COLUMNS if s in names]
-    header += [f"{s}: {_metric_label(m)}" for s, m in present]
-    lines = []
-    for e in board:
-        seeds = e["seeds"]
-        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
-        line = [str(e["rank"]), policy, format_value(e["fall_rate"])]
-        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
-        lines.append(line)
-    md += [_md_table(header, lines), ""]
-    md += [
-        "Cells: mean over episodes (×: ratio to the hinf baseline's mean, omitted when the "
-        "baseline's is 0). Order: fall rate averaged over every evaluated scenario, then "
-        "RMS tracking error on operator, then RMS θ2 on hold. Confidence intervals and the "
-        "CVaR are in the tables below and in results.md. Every metric of an episode that "
-        "ends in a fall covers the steps before the fall only: a policy that falls at once "
-        "has a small RMS tracking error because the operator's target has not moved yet, so "
-        "read the tracking and effort columns together with the fall rate. n/a: the metric "
-        "is undefined there (no target, no press).",
-        "",
-    ]
+    md += _leaderboard_section(board, names)
 
     md += ["## Policies", ""]
     from experiments.policies import BASELINES
@@ -566,6 +538,55 @@ def _report_text(
         "",
     ]
     return "\n".join(md)
+
+
+def _interval_text(c: Mapping[str, Any]) -> str:
+    text = format_value(c["value"])
+    if c.get("ci_low") is not None:
+        text += f" [{format_value(c['ci_low'])}, {format_value(c['ci_high'])}]"
+    return text
+
+
+def _leaderboard_section(board: Sequence[Mapping[str, Any]], names: Sequence[str]) -> list[str]:
+    """The leaderboard table and its two sentences (columns, ranking rule)."""
+    from experiments.ranking import RANKING_RULE
+
+    md = ["## Leaderboard", ""]
+    header = ["rank", "policy", "fall rate", "held rate", "P(better than next)"]
+    present = [(s, m) for s, m in LEADERBOARD_COLUMNS if s in names]
+    header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
+    lines = []
+    for e in board:
+        seeds = e["seeds"]
+        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
+        held = dict(e["criteria"]["not_held_rate"])
+        held["value"] = 1.0 - held["value"]
+        if held.get("ci_low") is not None:
+            held["ci_low"], held["ci_high"] = 1.0 - held["ci_high"], 1.0 - held["ci_low"]
+        p = e["p_better_than_next"]
+        line = [rank, policy, _interval_text(e["criteria"]["fall_rate"]), _interval_text(held)]
+        line.append("" if p is None else f"{p:.2f}")
+        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
+        lines.append(line)
+    conditions = board[0]["conditions"] if board else 0
+    md += [_md_table(header, lines), ""]
+    md += [
+        f"Columns: fall and held rates over the {conditions} distinct conditions (each set of "
+        "episodes once) with 95 % intervals (Wilson, joined with the run-level bootstrap for "
+        "learned policies); then per scenario the mean, ×: the paired ratio to hinf's mean "
+        "over the episodes both have valid [run-level bootstrap 95 % CI] (↓: lower is better, "
+        "↑: higher), and (k/n): only k of n episodes are valid, e.g. survivors for tracking "
+        f"and effort, which are undefined after a fall. {RANKING_RULE}",
+        "",
+    ]
+    return md
+
+
+def _arrow(metric: str) -> str:
+    from experiments.stats import better_direction
+
+    return "↓" if better_direction(metric) == "lower" else "↑"
 
 
 def _episodes(rows: Sequence[Mapping[str, Any]], scenario: str) -> str:

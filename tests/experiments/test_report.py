@@ -4,9 +4,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from experiments.evaluate import PolicySpec
 from experiments.plots import plot_metric_bars, plot_robustness, write_gif
-from experiments.report import leaderboard
 from experiments.scenarios import FAMILIES
 
 
@@ -21,24 +19,6 @@ def row(policy, scenario, metric, mean, low=None, high=None):
         "cvar10": mean,
         "ratio": None,
     }
-
-
-def test_leaderboard_orders_by_fall_rate_then_tracking_then_hold():
-    specs = [PolicySpec(p, "baseline", (p,)) for p in ("a", "b", "c", "d")]
-    rows = []
-    for p, falls, track, hold in (
-        ("a", (0.5, 0.0), 10.0, 0.1),  # mean fall rate 0.25
-        ("b", (0.0, 0.0), 20.0, 0.1),
-        ("c", (0.0, 0.0), 15.0, 0.3),
-        ("d", (0.0, 0.0), 15.0, 0.2),
-    ):
-        rows += [row(p, "hold", "fell", falls[0]), row(p, "operator", "fell", falls[1])]
-        rows += [row(p, "operator", "rms_tracking", track), row(p, "hold", "rms_theta2", hold)]
-    board = leaderboard(rows, specs)
-    assert [e["policy"] for e in board] == ["d", "c", "b", "a"]
-    assert [e["rank"] for e in board] == [1, 2, 3, 4]
-    assert board[-1]["fall_rate"] == pytest.approx(0.25)
-    assert board[0]["columns"][("operator", "rms_tracking")]["mean"] == 15.0
 
 
 def test_bars_and_robustness_figures(tmp_path):

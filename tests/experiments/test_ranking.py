@@ -1,0 +1,118 @@
+import math
+
+import numpy as np
+import pytest
+
+from experiments.aggregate import summarize_sets
+from experiments.evaluate import EpisodeSet, PolicySpec, evaluate, parse_policy
+from experiments.ranking import distinct_conditions, rank_policies
+from experiments.report import leaderboard
+from experiments.scenarios import get_scenario
+from experiments.stats import better_direction
+from furuta_gym.metrics import METRICS, SURVIVOR_METRICS
+
+
+def episode_set(policy, scenario, source=None, **values):
+    n = len(next(iter(values.values())))
+    metrics = {m: np.full(n, math.nan) for m in METRICS}
+    defaults = {"fell": 0.0, "held": 1.0, "steady_rms_theta2": 0.2, "rms_tracking": 15.0}
+    for m, v in defaults.items():
+        metrics[m] = np.full(n, v)
+    for m, v in values.items():
+        metrics[m] = np.asarray(v, dtype=float)
+    return EpisodeSet(
+        scenario=scenario,
+        policy=policy,
+        source=source or policy,
+        train_seed=None,
+        episode=np.arange(n),
+        seed=np.arange(n),
+        steps=np.full(n, 100),
+        metrics=metrics,
+    )
+
+
+def test_order_is_falls_then_held_then_tracking_and_ties_are_reported():
+    scenarios = [get_scenario("operator"), get_scenario("hold")]
+    n = 40
+    rng = np.random.default_rng(0)
+    sets, specs = [], []
+    plans = {
+        "falls": {"fell": (rng.random(n) < 0.5).astype(float)},
+        "cycle": {"held": np.zeros(n), "rms_tracking": np.full(n, 5.0)},  # tracks well, not held
+        "good": {"rms_tracking": 15.0 + rng.normal(0, 1, n)},
+        "twin": {"rms_tracking": 15.0 + rng.normal(0, 1, n)},  # indistinguishable from good
+        "slow": {"rms_tracking": 25.0 + rng.normal(0, 1, n)},
+    }
+    for name, values in plans.items():
+        specs.append(PolicySpec(name, "baseline", (name,)))
+        for s in scenarios:
+            v = dict(values)
+            if "fell" in v:
+                v["held"] = 1.0 - v["fell"]
+            sets.append(episode_set(name, s.name, **v))
+    board = rank_policies(sets, specs, scenarios)
+    order = [e["policy"] for e in board]
+    assert set(order[:2]) == {"good", "twin"}
+    assert order[2:] == ["slow", "cycle", "falls"]
+    assert board[1]["tied_with_above"] and board[1]["rank"] == board[0]["rank"] == 1
+    assert not board[2]["tied_with_above"] and board[2]["rank"] == 3
+    assert board[0]["p_better_than_next"] < 0.95 <= board[2]["p_better_than_next"]
+    assert board[-1]["p_better_than_next"] is None
+    falls = board[-1]["criteria"]["fall_rate"]
+    assert falls["ci_low"] < falls["value"] < falls["ci_high"]
+    # A zero fall rate still has a nonzero upper bound (Wilson).
+    assert board[0]["criteria"]["fall_rate"]["ci_high"] > 0
+
+
+def test_each_distinct_condition_counts_once():
+    # operator and every family's nominal level are the same episodes: one condition.
+    scenarios = [get_scenario(n) for n in ("operator", "m_w@0%", "w0@0%", "m_w@+25%")]
+    assert [c.name for c in distinct_conditions(scenarios)] == ["operator", "m_w@+25%"]
+    sets = []
+    for s in scenarios:
+        fell = np.ones(10) if s.name == "m_w@+25%" else np.zeros(10)
+        sets.append(episode_set("p", s.name, fell=fell, held=1 - fell))
+    board = rank_policies(sets, [PolicySpec("p", "baseline", ("p",))], scenarios)
+    assert board[0]["conditions"] == 2
+    assert board[0]["fall_rate"] == pytest.approx(0.5)  # not 1/4 as when rows are averaged
+
+
+@pytest.fixture(scope="module")
+def evaluated():
+    specs = [parse_policy(p) for p in ("hinf", "lqr", "zero")]
+    scenarios = [get_scenario(n) for n in ("hold", "pulses", "operator")]
+    sets = evaluate(specs, scenarios, 3, progress=False)
+    return specs, scenarios, sets
+
+
+def test_zero_ranks_last_on_every_scenario(evaluated):
+    specs, scenarios, sets = evaluated
+    for s in scenarios:
+        board = rank_policies([x for x in sets if x.scenario == s.name], specs, [s])
+        assert board[-1]["policy"] == "zero", s.name
+        assert not board[-1]["tied_with_above"], s.name
+    rows = summarize_sets(sets, specs, scenarios)
+    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+    assert board[-1]["policy"] == "zero" and board[-1]["rank"] == 3
+
+
+def test_no_falling_policy_has_a_better_cell_than_a_surviving_one(evaluated):
+    specs, scenarios, sets = evaluated
+    rows = summarize_sets(sets, specs, scenarios)
+    cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
+    for s in scenarios:
+        assert cells[("zero", s.name, "fell")]["mean"] == 1.0
+        for survivor in ("hinf", "lqr"):
+            assert cells[(survivor, s.name, "fell")]["mean"] == 0.0
+            for m in METRICS:
+                z, h = cells[("zero", s.name, m)]["mean"], cells[(survivor, s.name, m)]["mean"]
+                if m in SURVIVOR_METRICS:
+                    assert math.isnan(z), (s.name, m)  # no value, never a better one
+                    assert cells[("zero", s.name, m)]["n_valid"] == 0
+                    assert cells[("zero", s.name, m)]["ratio"] is None
+                elif math.isfinite(h):
+                    worse = z >= h if better_direction(m) == "lower" else z <= h
+                    assert worse, (s.name, m, z, h)
+        paired = cells[("zero", s.name, "fell")]["paired"]["hinf"]
+        assert paired["losses"] == 3 and paired["wins"] == 0 and paired["diff"] == 1.0
