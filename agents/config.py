@@ -127,6 +127,12 @@ class TrainConfig:
         _check_int("eval_freq", self.eval_freq, minimum=0, optional=True)
         _check_int("n_eval_episodes", self.n_eval_episodes, minimum=1)
         _check_int("eval_seed", self.eval_seed, minimum=0)
+        from furuta_gym.seeds import check_evaluation_seeds
+
+        try:
+            check_evaluation_seeds(self.eval_seed, self.n_eval_episodes, "eval_seed: validation")
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
         _check_int("checkpoint_freq", self.checkpoint_freq, minimum=0, optional=True)
         _check_int("torch_threads", self.torch_threads, minimum=1)
         _check_int("verbose", self.verbose, minimum=0)

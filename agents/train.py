@@ -22,8 +22,10 @@ The set-up, top to bottom (each step is a function below):
    from the checkpoint, with the learning-rate schedules where they were.
 
 A resumed run is reproducible given its checkpoint (the RNGs are reseeded
-with ``seed + timesteps_done``), but not bit-equal to an uninterrupted run:
-the envs restart their episodes at the checkpoint.
+with ``furuta_gym.seeds.training_seed(seed, timesteps_done)``), but not
+bit-equal to an uninterrupted run: the envs restart their episodes at the
+checkpoint. Every training seed, resumed or not, comes from the reserved
+training range, disjoint from every evaluation and validation seed (checked).
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
 from agents.policy import LoadedPolicy
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
+from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
 
 __all__ = ["saved_config", "train"]
 
@@ -169,14 +172,15 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
     from agents.vec_env import FurutaSB3VecEnv
 
     cfg = plan.config
+    seed = _training_seed(plan, 0)  # reseeded by the model (and on resume) anyway
     try:
         if cfg.vec_env == "native":
             env = FurutaSB3VecEnv(
-                cfg.env_id, plan.n_envs, env_kwargs=plan.env_kwargs, seed=cfg.seed, info_keys=()
+                cfg.env_id, plan.n_envs, env_kwargs=plan.env_kwargs, seed=seed, info_keys=()
             )
         else:
             env = make_vec_env(
-                cfg.env_id, n_envs=plan.n_envs, seed=cfg.seed, env_kwargs=plan.env_kwargs
+                cfg.env_id, n_envs=plan.n_envs, seed=seed, env_kwargs=plan.env_kwargs
             )
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
@@ -207,7 +211,7 @@ def _make_model(plan: _Plan, env: Any) -> Any:
         try:
             return cls(
                 env=env,
-                seed=plan.config.seed,
+                seed=_training_seed(plan, 0),
                 device="cpu",
                 verbose=plan.config.verbose,
                 tensorboard_log=tb,
@@ -231,8 +235,21 @@ def _make_model(plan: _Plan, env: Any) -> Any:
         raise ConfigError(
             f"cannot resume from {plan.checkpoint}: {type(exc).__name__}: {exc}"
         ) from None
-    model.set_random_seed(plan.config.seed + model.num_timesteps)
+    model.set_random_seed(_training_seed(plan, model.num_timesteps))
     return model
+
+
+def _training_seed(plan: _Plan, steps_done: int) -> int:
+    """The seed of the envs and RNGs, from the reserved training range (furuta_gym.seeds).
+
+    Training env i is reset with this seed + i (SB3's ``VecEnv.seed``); the
+    range is disjoint from every evaluation and validation seed (asserted),
+    also after a resume, which reseeds with the steps already done.
+    """
+    seed = training_seed(plan.config.seed, steps_done)
+    check_training_seeds(seed, plan.n_envs)
+    check_evaluation_seeds(plan.config.eval_seed, plan.config.n_eval_episodes, "validation")
+    return seed
 
 
 # --------------------------------------------------------------------------- 4. callbacks

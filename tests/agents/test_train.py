@@ -136,7 +136,19 @@ def test_metadata_schema(tmp_path, kit):
     assert again["env_kwargs"] == env_kwargs
 
 
-def test_interrupt_saves_a_checkpoint_and_resume_continues(tmp_path, kit):
+def test_interrupt_saves_a_checkpoint_and_resume_continues(tmp_path, kit, monkeypatch):
+    from agents.vec_env import FurutaSB3VecEnv
+    from furuta_gym.seeds import TRAINING_SEEDS, training_seed
+
+    seen: list[int] = []
+    original = FurutaSB3VecEnv.seed
+
+    def recording(self, seed=None):
+        if seed is not None:
+            seen.append(int(seed))
+        return original(self, seed)
+
+    monkeypatch.setattr(FurutaSB3VecEnv, "seed", recording)
     out = tmp_path / "run"
     config = kit.tiny_config("sac", out, timesteps=300, callbacks=[kit.InterruptAt(150)])
     with pytest.raises(TrainingInterrupted) as info:
@@ -172,6 +184,10 @@ def test_interrupt_saves_a_checkpoint_and_resume_continues(tmp_path, kit):
     # Nothing left to do: a second resume is an error.
     with pytest.raises(ConfigError, match="nothing to resume"):
         train(dataclasses.replace(saved_config(out), resume=out))
+    # Every training env seed, before and after the resume, is in the reserved training
+    # range (so never an evaluation episode's); the resume reseeds with the steps done.
+    assert seen and all(s in TRAINING_SEEDS and s + 1 in TRAINING_SEEDS for s in seen)
+    assert training_seed(3, 0) in seen and training_seed(3, stopped) in seen
 
 
 class RecordLR(BaseCallback):
