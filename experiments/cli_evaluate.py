@@ -10,12 +10,14 @@ A policy is a baseline (hinf, hinf-ideal, lqr, zero), a trained run's
 directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 (episodes pooled over the seeds). A scenario is a name (hold, pulses,
 operator, montecarlo, a family level such as m_w@+25%), a family name (all
-its levels), main, quick or all; --list shows them.
+its levels), main, quick or all; --list shows them. --scenario-file FILE.yaml
+adds your own (see the README).
 
 Examples:
   furuta evaluate --policy hinf --policy lqr --scenario operator --episodes 20 --out eval
   furuta evaluate --policy hinf --policy sac=runs/sac-FurutaNav-v0-seed0,runs/sac-FurutaNav-v0-seed1
   furuta evaluate --policy hinf --scenario delay --scenario montecarlo
+  furuta evaluate --policy hinf --policy lqr --scenario-file my_scenarios.yaml
 """
 
 from __future__ import annotations
@@ -43,6 +45,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help="a scenario, a family (all its levels), main, quick or all; repeat for more "
         "(default: main = hold, pulses, operator)",
+    )
+    parser.add_argument(
+        "--scenario-file",
+        action="append",
+        default=[],
+        metavar="FILE.yaml",
+        help="your own scenarios from a YAML file: a mapping or a list of mappings with the keys "
+        "name, env_id, options (env options; params: a set name or FurutaParams fields over "
+        "table2), episodes, seed and optional description; repeat for more files. Without "
+        "--scenario, only these are evaluated",
     )
     parser.add_argument(
         "--episodes",
@@ -141,10 +153,21 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give at least one --policy (a baseline such as hinf, or a run directory)")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    from experiments.scenarios import load_scenario_file
+
     try:
-        scenarios = resolve_scenarios(args.scenario or ["main"])
+        scenarios = resolve_scenarios(args.scenario) if args.scenario else []
+        for path in args.scenario_file:
+            scenarios += load_scenario_file(path)
+        if not scenarios:
+            scenarios = resolve_scenarios(["main"])
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        raise UsageError(
+            f"two scenarios share a name: {sorted(n for n in names if names.count(n) > 1)}"
+        )
     specs = parse_policies(args.policy)
 
     from experiments.aggregate import summarize_sets, write_results
@@ -164,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
         config={
             "policies": args.policy,
             "scenarios": [s.name for s in scenarios],
+            "scenario_files": args.scenario_file,
             "episodes": args.episodes,
         },
         command=command,

@@ -11,10 +11,13 @@ the actions, so the noise sequences are the same for every policy too
 (common random numbers).
 
 The seed bases (100 000 for hold, 200 000 pulses, 300 000 operator and its
-families, 400 000 Monte Carlo) keep the evaluation episodes away from the
-seeds agents train on (``seed + i`` for env i, small seeds) and from those of
-the agents' periodic evaluation during training (10 000 + i), which selects
-their ``best/`` model; the evaluation here uses each run's final model.zip.
+families, 400 000 Monte Carlo) keep the evaluation episodes away from those
+of the agents' periodic evaluation during training (10 000 + i), which
+selects their ``best/`` model; the evaluation here uses each run's final
+model.zip. Every scenario's seeds must lie in
+:data:`furuta_gym.seeds.EVALUATION_SEEDS` (checked), and agents train only
+on :data:`furuta_gym.seeds.TRAINING_SEEDS`, resumed or not, so no training
+episode is ever an evaluation episode.
 
 Main scenarios
 --------------
@@ -72,6 +75,7 @@ from typing import Any
 import numpy as np
 
 from furuta_gym.params import FurutaParams
+from furuta_gym.seeds import check_evaluation_seeds
 
 __all__ = [
     "FAMILIES",
@@ -81,8 +85,10 @@ __all__ = [
     "SCENARIOS",
     "Family",
     "Scenario",
+    "ScenarioFileError",
     "get_scenario",
     "jsonable",
+    "load_scenario_file",
     "resolve_scenarios",
 ]
 
@@ -138,6 +144,7 @@ class Scenario:
             raise ValueError(f"scenario {self.name!r}: unknown env id {self.env_id!r}")
         if self.episodes < 1:
             raise ValueError(f"scenario {self.name!r}: episodes must be >= 1")
+        check_evaluation_seeds(self.seed, self.episodes, f"scenario {self.name!r}:")
 
     @property
     def max_episode_steps(self) -> int:
@@ -156,6 +163,7 @@ class Scenario:
     def episode_seeds(self, episodes: int | None = None) -> np.ndarray:
         """Seeds ``seed + i`` of episodes ``i = 0..episodes-1`` (default ``self.episodes``)."""
         n = self.episodes if episodes is None else _check_episodes(episodes)
+        check_evaluation_seeds(self.seed, n, f"scenario {self.name!r}:")
         return self.seed + np.arange(n)
 
     def episode_groups(
@@ -496,3 +504,124 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
     if not out:
         raise ValueError("no scenario given")
     return list(out.values())
+
+
+# ----------------------------------------------------------------------- user files
+#: the keys of a scenario in a scenario file
+SCENARIO_FILE_KEYS = ("name", "env_id", "options", "episodes", "seed", "description")
+_REQUIRED_KEYS = ("name", "env_id", "episodes", "seed")
+
+
+class ScenarioFileError(ValueError):
+    """A scenario file that cannot be read; the message names the file, entry and key."""
+
+
+def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> Scenario:
+    """A :class:`Scenario` from the keys of a scenario file (see :func:`load_scenario_file`).
+
+    Raises
+    ------
+    ScenarioFileError
+        Naming the bad key: unknown, missing, of the wrong type, or an env
+        option the env rejects.
+    """
+    import furuta_gym
+    from furuta_gym.config import FurutaConfig
+
+    if not isinstance(entry, Mapping):
+        raise ScenarioFileError(f"{where}: must be a mapping of {', '.join(SCENARIO_FILE_KEYS)}")
+    unknown = [k for k in entry if k not in SCENARIO_FILE_KEYS]
+    if unknown:
+        raise ScenarioFileError(
+            f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(SCENARIO_FILE_KEYS)}"
+        )
+    for key in _REQUIRED_KEYS:
+        if key not in entry:
+            raise ScenarioFileError(f"{where}: missing key {key!r}")
+    name = entry["name"]
+    if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
+        raise ScenarioFileError(f"{where}: key 'name' must be a non-empty string without spaces")
+    where = f"{where} {name!r}"
+    if name in SCENARIOS or name in FAMILIES or name in ("main", "quick", "all"):
+        raise ScenarioFileError(f"{where}: key 'name' is a built-in scenario's name; pick another")
+    env_id = entry["env_id"]
+    if env_id not in furuta_gym.ENV_IDS:
+        raise ScenarioFileError(
+            f"{where}: key 'env_id' must be one of {', '.join(furuta_gym.ENV_IDS)}, got {env_id!r}"
+        )
+    for key in ("episodes", "seed"):
+        value = entry[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < (key == "episodes"):
+            low = 1 if key == "episodes" else 0
+            raise ScenarioFileError(
+                f"{where}: key {key!r} must be an integer >= {low}, got {value!r}"
+            )
+    description = entry.get("description", f"{env_id}, from a scenario file")
+    if not isinstance(description, str):
+        raise ScenarioFileError(f"{where}: key 'description' must be a string")
+    raw = entry.get("options") or {}
+    if not isinstance(raw, Mapping):
+        raise ScenarioFileError(f"{where}: key 'options' must be a mapping of env options")
+    options = dict(raw)
+    params = options.get("params")
+    if isinstance(params, Mapping):
+        try:
+            options["params"] = _NOMINAL.replace(**dict(params))
+        except (TypeError, ValueError) as exc:
+            raise ScenarioFileError(f"{where}: key 'options.params': {exc}") from None
+    try:
+        FurutaConfig.from_options(task=furuta_gym.ENV_IDS[env_id][0], **options)
+    except (TypeError, ValueError) as exc:
+        raise ScenarioFileError(f"{where}: key 'options': {exc}") from None
+    try:
+        return Scenario(
+            name=name,
+            description=description,
+            env_id=env_id,
+            options=options,
+            episodes=entry["episodes"],
+            seed=entry["seed"],
+        )
+    except ValueError as exc:
+        raise ScenarioFileError(f"{where}: key 'seed': {exc}") from None
+
+
+def load_scenario_file(path: str | Any) -> list[Scenario]:
+    """Read scenarios from a YAML file.
+
+    The file holds one scenario (a mapping) or a list of them, each with the
+    keys ``name`` (no spaces, not a built-in name), ``env_id``
+    (``FurutaHold-v0`` or ``FurutaNav-v0``), ``options`` (env options, the
+    fields of :class:`furuta_gym.config.FurutaConfig`; ``params`` may be a
+    parameter set's name, ``table2`` or ``paper_fit``, or a mapping of
+    :class:`furuta_gym.params.FurutaParams` fields applied over ``table2``),
+    ``episodes``, ``seed`` (episode i is reset with seed + i, below 2³¹) and
+    an optional ``description``.
+
+    Raises
+    ------
+    ScenarioFileError
+        When the file cannot be read or parsed, or an entry is bad (the
+        message names the key), or two entries share a name.
+    """
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioFileError(f"{path}: not valid YAML: {exc}") from None
+    entries = doc if isinstance(doc, list) else [doc]
+    if not entries or doc is None:
+        raise ScenarioFileError(f"{path}: no scenario in the file")
+    out: list[Scenario] = []
+    for i, entry in enumerate(entries):
+        scenario = scenario_from_mapping(entry, f"{path}: scenario {i + 1}")
+        if any(s.name == scenario.name for s in out):
+            raise ScenarioFileError(f"{path}: scenario {i + 1}: key 'name' {scenario.name!r} twice")
+        out.append(scenario)
+    return out

@@ -43,7 +43,8 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     assert "hold: FurutaHold-v0" in text and "wrote" in text
 
     doc = json.loads((out / "results.json").read_text())
-    assert doc["schema"] == "furuta-gym/results/1"
+    assert doc["schema"] == "furuta-gym/results/2" and doc["schema_version"] == 2
+    validate_against_the_schema(doc)
     assert doc["provenance"]["versions"]["numpy"] and "git_commit" in doc["provenance"]
     assert doc["statistics"]["baseline"] == "hinf" and "same episode seeds" in doc["fairness"]
     assert set(doc["scenarios"]) == {"hold", "m_w@+25%"}
@@ -56,10 +57,19 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     by = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
     zero_fell = by[("zero", "hold", "fell")]
     assert zero_fell["mean"] == 1.0 and zero_fell["cvar10"] == 1.0 and zero_fell["n"] == 3
-    assert by[("hinf", "hold", "rms_theta2")]["ratio"] == 1.0
+    assert by[("hinf", "hold", "rms_theta2")]["ratio"] is None  # no ratio to itself
     z = by[("zero", "hold", "rms_theta2")]
     assert z["ratio"] == pytest.approx(z["mean"] / by[("hinf", "hold", "rms_theta2")]["mean"])
+    assert z["ratio_low"] <= z["ratio"] <= z["ratio_high"] and z["ratio"] > 1  # worse
     assert z["ci_low"] <= z["mean"] <= z["ci_high"]
+    assert z["paired"]["hinf"]["losses"] == 3 and z["paired"]["hinf"]["better"] == "lower"
+    # zero falls at once: no tracking or effort value, and no ratio on those.
+    assert by[("zero", "hold", "rms_torque")]["n_valid"] == 0
+    assert by[("zero", "hold", "rms_torque")]["ratio"] is None
+    # The untrained ppo falls like zero: both rank below hinf, which is decidedly better.
+    entries = doc["leaderboard"]["entries"]
+    assert entries[0]["policy"] == "hinf" and not entries[1]["tied_with_above"]
+    assert entries[0]["p_better_than_next"] >= 0.95
     ppo = by[("ppo", "hold", "rms_theta2")]
     assert ppo["n"] == 6 and len(ppo["seed_means"]) == 2 and ppo["sources"] == 2
     assert by[("hinf", "hold", "rms_tracking")]["mean"] is None  # NaN -> null
@@ -67,6 +77,8 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     with open(out / "results.csv", newline="") as f:
         table = list(csv.DictReader(f))
     assert len(table) == len(rows) and table[0]["policy"] == "hinf"
+    zero_rms = next(t for t in table if t["policy"] == "zero" and t["metric"] == "rms_theta2")
+    assert zero_rms["vs_hinf_losses"] == "3" and zero_rms["vs_lqr_diff"] == ""
     with open(out / "episodes.csv", newline="") as f:
         episodes = list(csv.DictReader(f))
     assert len(episodes) == (1 + 1 + 2) * 2 * 3  # sources × scenarios × episodes
@@ -77,6 +89,100 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     assert ppo_seeds == {"100000", "100001", "100002"}
     assert "| zero | fell | 1 |" in (out / "results.md").read_text()
     assert doc["warnings"] == []
+
+
+def validate_against_the_schema(doc):
+    import jsonschema
+
+    schema_path = Path(__file__).parents[2] / "experiments" / "results.schema.json"
+    schema = json.loads(schema_path.read_text())
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.validate(doc, schema, cls=jsonschema.Draft202012Validator)
+    # The schema does constrain: a result without its version is rejected.
+    broken = {k: v for k, v in doc.items() if k != "schema_version"}
+    with pytest.raises(jsonschema.ValidationError, match="schema_version"):
+        jsonschema.validate(broken, schema, cls=jsonschema.Draft202012Validator)
+
+
+SCENARIO_FILE = """\
+- name: heavy-tip
+  description: the operator task with a 30 % heavier weight and 1 mrad encoder noise
+  env_id: FurutaNav-v0
+  options:
+    commands: operator
+    params: {m_w: 0.0234}
+    angle_noise_std: 0.001
+  episodes: 2
+  seed: 5000
+- name: fast-hold
+  env_id: FurutaHold-v0
+  options: {params: paper_fit, init_tilt: 0.02}
+  episodes: 2
+  seed: 6000
+"""
+
+
+def test_a_scenario_file_evaluates(tmp_path, capsys):
+    path = tmp_path / "mine.yaml"
+    path.write_text(SCENARIO_FILE)
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "hinf", "--policy", "zero", "--scenario-file", str(path)]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    validate_against_the_schema(doc)
+    assert list(doc["scenarios"]) == ["heavy-tip", "fast-hold"]
+    heavy = doc["scenarios"]["heavy-tip"]
+    assert heavy["options"]["params"]["m_w"] == pytest.approx(0.0234)
+    assert heavy["options"]["params"]["L_r"] == pytest.approx(0.47)  # the rest is table2
+    assert heavy["seed"] == 5000 and heavy["episodes_run"] == 2
+    with open(out / "episodes.csv", newline="") as f:
+        seeds = {e["seed"] for e in csv.DictReader(f) if e["scenario"] == "fast-hold"}
+    assert seeds == {"6000", "6001"}
+    assert "heavy-tip: the operator task" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "- {name: a, env_id: FurutaHold-v0, episodes: 2, seed: 1, speed: 3}",
+            "unknown key 'speed'",
+        ),
+        ("- {name: a, env_id: FurutaHold-v0, episodes: 2}", "missing key 'seed'"),
+        ("- {name: a, env_id: Cart-v1, episodes: 2, seed: 1}", "key 'env_id'"),
+        ("- {name: a, env_id: FurutaHold-v0, episodes: 0, seed: 1}", "key 'episodes'"),
+        ("- {name: a, env_id: FurutaHold-v0, episodes: 2, seed: 3000000000}", "key 'seed'"),
+        ("- {name: hold, env_id: FurutaHold-v0, episodes: 2, seed: 1}", "key 'name'"),
+        (
+            "- {name: a, env_id: FurutaHold-v0, episodes: 2, seed: 1, options: {wind: 1}}",
+            "key 'options'",
+        ),
+        (
+            "- {name: a, env_id: FurutaHold-v0, episodes: 2, seed: 1, options: {params: {m_x: 1}}}",
+            "key 'options.params'",
+        ),
+        ("- {name: a, env_id: FurutaHold-v0, episodes: 2, seed: 1}\n" * 2, "'a' twice"),
+        ("name: [unclosed", "not valid YAML"),
+    ],
+)
+def test_bad_scenario_files_exit_2_naming_the_key(text, message, tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(SystemExit) as exc:
+        main(
+            [
+                "evaluate",
+                "--policy",
+                "hinf",
+                "--scenario-file",
+                str(path),
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
 
 
 def test_list_shows_scenarios(capsys):
