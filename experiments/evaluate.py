@@ -44,6 +44,7 @@ __all__ = [
     "evaluate",
     "parse_policy",
     "run_episodes",
+    "run_lockstep",
     "sources_of",
     "training_mismatches",
 ]
@@ -298,80 +299,125 @@ def run_episodes(
     -------
     EpisodeSet
     """
+    return run_lockstep(make, [scenario], episodes, keep=keep, estimates=estimates, labels=labels)[
+        0
+    ]
+
+
+def run_lockstep(
+    make: Callable[[Any], Any],
+    scenarios: Sequence[Scenario],
+    episodes: int | None = None,
+    *,
+    keep: Sequence[int] = (),
+    estimates: bool = False,
+    labels: tuple[str, str, int | None] = ("", "", None),
+) -> list[EpisodeSet]:
+    """:func:`run_episodes` for several scenarios at once, stepped in lockstep.
+
+    The episode groups of every scenario (one vector env each) are stepped
+    together, with one batched ``predict`` per control step for all of them:
+    the levels of a robustness family cost little more than one scenario.
+    Each episode is still exactly the episode its scenario and seed define
+    (the policy is stateless across rows: baselines and loaded agents act on
+    each row's observation alone). The scenarios must share an env id, a
+    control period and a torque limit; ``episodes`` and ``keep`` apply to
+    each. Returns one EpisodeSet per scenario, in order.
+    """
     from gymnasium.vector import AutoresetMode
 
     from furuta_gym.vector import FurutaVectorEnv
 
-    groups = scenario.episode_groups(episodes)
-    n = sum(len(idx) for _, idx in groups)
-    keep = sorted({int(k) for k in keep})
-    if any(k < 0 or k >= n for k in keep):
-        raise ValueError(f"keep must list episode indices in [0, {n}), got {keep}")
-    horizon = scenario.max_episode_steps
-    seeds = scenario.episode_seeds(n)
-    envs = []
-    for options, idx in groups:
-        env = FurutaVectorEnv(
-            len(idx),
-            scenario.task,
-            max_episode_steps=horizon,
-            autoreset_mode=AutoresetMode.NEXT_STEP,
-            **options,
-        )
-        envs.append(env)
-    dts = {e.config.dt for e in envs}
-    limits = {e.config.torque_limit for e in envs}
-    if len(dts) != 1 or len(limits) != 1:  # pragma: no cover - scenarios never do this
-        raise ValueError("every episode group of a scenario needs one control rate and limit")
-    dt, limit = dts.pop(), limits.pop()
-    order = np.concatenate([idx for _, idx in groups])  # row r plays episode order[r]
-    slices = []
+    if not scenarios:
+        raise ValueError("run_lockstep needs at least one scenario")
+    if len({s.env_id for s in scenarios}) != 1:
+        raise ValueError("scenarios run in lockstep must share an env id")
+    horizon = scenarios[0].max_episode_steps
+    # Rows: every (scenario, group) in order; row r is episode order[r] of scenario owner[r].
+    per_scenario = []
+    envs, slices, owner, order = [], [], [], []
     start = 0
-    for _, idx in groups:
-        slices.append(slice(start, start + len(idx)))
-        start += len(idx)
+    for j, scenario in enumerate(scenarios):
+        groups = scenario.episode_groups(episodes)
+        n = sum(len(idx) for _, idx in groups)
+        per_scenario.append((n, scenario.episode_seeds(n)))
+        for options, idx in groups:
+            envs.append(
+                (
+                    FurutaVectorEnv(
+                        len(idx),
+                        scenario.task,
+                        max_episode_steps=horizon,
+                        autoreset_mode=AutoresetMode.NEXT_STEP,
+                        **options,
+                    ),
+                    j,
+                    idx,
+                )
+            )
+            slices.append(slice(start, start + len(idx)))
+            start += len(idx)
+            owner.append(np.full(len(idx), j))
+            order.append(idx)
+    owner_arr = np.concatenate(owner)
+    order_arr = np.concatenate(order)
+    N = start
+    keep = sorted({int(k) for k in keep})
+    for n, _ in per_scenario:
+        if any(k < 0 or k >= n for k in keep):
+            raise ValueError(f"keep must list episode indices in [0, {n}), got {keep}")
+    dts = {e.config.dt for e, _, _ in envs}
+    limits = {e.config.torque_limit for e, _, _ in envs}
+    theta2_limits = {e.config.theta2_limit for e, _, _ in envs}
+    if len(dts) != 1 or len(limits) != 1 or len(theta2_limits) != 1:
+        for e, _, _ in envs:
+            e.close()
+        raise ValueError(
+            "scenarios run together need one control rate, torque limit and theta2_limit"
+        )
+    dt, limit, theta2_limit = dts.pop(), limits.pop(), theta2_limits.pop()
 
-    state_rec = np.zeros((horizon, n, 4))
-    command_rec = np.zeros((horizon, n))
-    target_rec = np.zeros((horizon, n))
-    torque_rec = np.zeros((horizon, n))
-    w_rec = np.zeros((horizon, n))
-    keep_rows = np.array([int(np.flatnonzero(order == k)[0]) for k in keep], dtype=int)
+    state_rec = np.zeros((horizon, N, 4))
+    command_rec = np.zeros((horizon, N))
+    target_rec = np.zeros((horizon, N))
+    torque_rec = np.zeros((horizon, N))
+    w_rec = np.zeros((horizon, N))
+    keep_rows = np.array(
+        [r for r in range(N) if order_arr[r] in keep], dtype=int
+    )  # every scenario's kept episodes
     obs_rec = np.zeros((horizon, len(keep_rows), 5))
     est_rec = np.zeros((horizon, len(keep_rows), 3))
 
-    obs = np.zeros((n, 5), dtype=np.float32)
-    for env, sl, (_, idx) in zip(envs, slices, groups, strict=True):
-        o, _ = env.reset(seed=[int(s) for s in seeds[idx]])
+    obs = np.zeros((N, 5), dtype=np.float32)
+    for (env, j, idx), sl in zip(envs, slices, strict=True):
+        o, _ = env.reset(seed=[int(s) for s in per_scenario[j][1][idx]])
         obs[sl] = o
     command0 = obs[:, 4].astype(np.float64)  # the switches at reset: they act during step 1
-    theta2_limits = {e.config.theta2_limit for e in envs}
-    if len(theta2_limits) != 1:  # pragma: no cover - scenarios never do this
-        raise ValueError("every episode group of a scenario needs one theta2_limit")
-    theta2_limit = theta2_limits.pop()
-    policy = make(envs[0])
+    policy = make(envs[0][0])
     policy.reset()
     observer = None
     if estimates:
         from baselines.observer import DisturbanceObserver
 
         observer = DisturbanceObserver(dt=dt)
-        observer.update(obs, np.zeros(n))
-    steps = np.zeros(n, dtype=int)
-    terminated = np.zeros(n, dtype=bool)
-    active = np.ones(n, dtype=bool)
-    episode_start = np.ones(n, dtype=bool)
+        observer.update(obs, np.zeros(N))
+    steps = np.zeros(N, dtype=int)
+    terminated = np.zeros(N, dtype=bool)
+    active = np.ones(N, dtype=bool)
+    episode_start = np.ones(N, dtype=bool)
     state = None
-    actions = np.zeros((n, 1), dtype=np.float32)
+    actions = np.zeros((N, 1), dtype=np.float32)
     for k in range(horizon):
         action, state = policy.predict(
             obs, state=state, episode_start=episode_start, deterministic=True
         )
-        actions[:] = np.asarray(action, dtype=np.float32).reshape(n, 1)
+        actions[:] = np.asarray(action, dtype=np.float32).reshape(N, 1)
         episode_start[:] = False
-        term = np.zeros(n, dtype=bool)
-        trunc = np.zeros(n, dtype=bool)
-        for env, sl in zip(envs, slices, strict=True):
+        term = np.zeros(N, dtype=bool)
+        trunc = np.zeros(N, dtype=bool)
+        for (env, _, _), sl in zip(envs, slices, strict=True):
+            if not active[sl].any():
+                continue  # every episode of this group has ended: its rows are not read
             o, _, te, tr, info = env.step(actions[sl])
             obs[sl] = o
             term[sl], trunc[sl] = te, tr
@@ -391,45 +437,53 @@ def run_episodes(
         if not active.any():
             break
 
-    metrics = {name: np.full(n, math.nan) for name in METRICS}
-    traces: dict[int, EpisodeTrace] = {}
-    for r in range(n):
-        T = int(steps[r])
-        trace = EpisodeTrace(
-            dt=dt,
-            state=state_rec[:T, r],
-            command=command_rec[:T, r],
-            target=target_rec[:T, r],
-            torque=torque_rec[:T, r],
-            w=w_rec[:T, r],
-            terminated=bool(terminated[r]),
-            torque_limit=limit,
-            horizon=horizon,
-            command0=float(command0[r]),
-            theta2_limit=theta2_limit,
+    out = []
+    for j, scenario in enumerate(scenarios):
+        n, seeds = per_scenario[j]
+        rows = np.flatnonzero(owner_arr == j)
+        metrics = {name: np.full(n, math.nan) for name in METRICS}
+        traces: dict[int, EpisodeTrace] = {}
+        for r in rows:
+            T = int(steps[r])
+            trace = EpisodeTrace(
+                dt=dt,
+                state=state_rec[:T, r],
+                command=command_rec[:T, r],
+                target=target_rec[:T, r],
+                torque=torque_rec[:T, r],
+                w=w_rec[:T, r],
+                terminated=bool(terminated[r]),
+                torque_limit=limit,
+                horizon=horizon,
+                command0=float(command0[r]),
+                theta2_limit=theta2_limit,
+            )
+            i = int(order_arr[r])
+            for name, value in episode_metrics(trace).items():
+                metrics[name][i] = value
+            if i in keep:
+                traces[i] = trace
+        result = EpisodeSet(
+            scenario=scenario.name,
+            policy=labels[0],
+            source=labels[1],
+            train_seed=labels[2],
+            episode=np.arange(n),
+            seed=seeds,
+            steps=np.zeros(n, dtype=int),
+            metrics=metrics,
+            traces=traces,
         )
-        for name, value in episode_metrics(trace).items():
-            metrics[name][r] = value
-        if order[r] in keep:
-            traces[int(order[r])] = trace
-    rank = np.argsort(order)  # back to episode order
-    out = EpisodeSet(
-        scenario=scenario.name,
-        policy=labels[0],
-        source=labels[1],
-        train_seed=labels[2],
-        episode=order[rank],
-        seed=seeds[order[rank]],
-        steps=steps[rank],
-        metrics={name: v[rank] for name, v in metrics.items()},
-        traces=traces,
-    )
-    for j, r in enumerate(keep_rows):
-        T = int(steps[r])
-        out.observations[int(order[r])] = obs_rec[:T, j].copy()
-        if observer is not None:
-            out.estimates[int(order[r])] = est_rec[:T, j].copy()
-    for env in envs:
+        result.steps[order_arr[rows]] = steps[rows]
+        for jj, r in enumerate(keep_rows):
+            if owner_arr[r] != j:
+                continue
+            T = int(steps[r])
+            result.observations[int(order_arr[r])] = obs_rec[:T, jj].copy()
+            if observer is not None:
+                result.estimates[int(order_arr[r])] = est_rec[:T, jj].copy()
+        out.append(result)
+    for env, _, _ in envs:
         env.close()
     return out
 
@@ -477,24 +531,65 @@ def evaluate(
     try:
         for src in sources:
             done: dict[str, EpisodeSet] = {}
-            for scenario in scenarios:
-                n = scenario.episodes if episodes is None else episodes
-                bar.set_postfix_str(f"{src.spec.label} / {scenario.name}", refresh=False)
-                key = f"{scenario.key()}|{n}"
-                if key in done:
-                    result = dataclasses.replace(done[key], scenario=scenario.name)
-                else:
-                    result = run_episodes(
+            for chunk in _lockstep_chunks(scenarios, episodes):
+                todo = []
+                for scenario in chunk:
+                    n = scenario.episodes if episodes is None else episodes
+                    key = f"{scenario.key()}|{n}"
+                    if key not in done and all(f"{t.key()}|{n}" != key for t in todo):
+                        todo.append(scenario)
+                if todo:
+                    fewest = min(s.episodes if episodes is None else episodes for s in todo)
+                    bar.set_postfix_str(
+                        f"{src.spec.label} / {todo[0].family or todo[0].name}", refresh=False
+                    )
+                    results = run_lockstep(
                         src.for_env,
-                        scenario,
-                        n,
-                        keep=[k for k in keep if k < n],
+                        todo,
+                        episodes,
+                        keep=[k for k in keep if k < fewest],
                         estimates=estimates,
                         labels=(src.spec.label, src.source, src.train_seed),
                     )
-                    done[key] = result
-                out.append(result)
-                bar.update()
+                    for scenario, result in zip(todo, results, strict=True):
+                        n = scenario.episodes if episodes is None else episodes
+                        done[f"{scenario.key()}|{n}"] = result
+                for scenario in chunk:
+                    n = scenario.episodes if episodes is None else episodes
+                    result = done[f"{scenario.key()}|{n}"]
+                    if result.scenario != scenario.name:
+                        result = dataclasses.replace(result, scenario=scenario.name)
+                    out.append(result)
+                    bar.update()
     finally:
         bar.close()
+    order = {s.name: i for i, s in enumerate(scenarios)}
+    index = {src.source: i for i, src in enumerate(sources)}
+    out.sort(key=lambda r: (index[r.source], order[r.scenario]))
+    return out
+
+
+#: at most this many episodes are stepped in lockstep (memory: ~130 kB per Nav episode)
+LOCKSTEP_EPISODES = 1200
+
+
+def _lockstep_chunks(scenarios: Sequence[Scenario], episodes: int | None) -> list[list[Scenario]]:
+    """Scenarios to run together: the levels of one family (same env, control rate and torque
+    limit, same episode count), in chunks of at most :data:`LOCKSTEP_EPISODES` episodes; every
+    other scenario alone."""
+    chunks: list[list[Scenario]] = []
+    by_family: dict[str, list[Scenario]] = {}
+    for s in scenarios:
+        if s.family is None:
+            chunks.append([s])
+        else:
+            if s.family not in by_family:
+                by_family[s.family] = []
+                chunks.append(by_family[s.family])
+            by_family[s.family].append(s)
+    out = []
+    for chunk in chunks:
+        n = max(s.episodes for s in chunk) if episodes is None else episodes
+        size = max(1, LOCKSTEP_EPISODES // n)
+        out += [chunk[i : i + size] for i in range(0, len(chunk), size)]
     return out

@@ -9,6 +9,8 @@
 * :func:`plot_robustness`: a metric against the level of each robustness
   family, one line per policy.
 * :func:`plot_roa`: the sampled region of attraction, one map per policy.
+* :func:`plot_breaking_points`: where each policy breaks: the held rate of
+  every level of every family, one row per policy.
 * :func:`write_gif`: frames from render_mode "rgb_array" as a GIF (Pillow).
 """
 
@@ -199,7 +201,7 @@ def plot_metric_bars(
                 cells[(p, scenario, metric)]
                 for p in policies
                 if (p, scenario, metric) in cells
-                and (metric == "fell" or not _always_fell(cells, p, [scenario]))
+                and (metric in ("fell", "held") or not _always_fell(cells, p, [scenario]))
             ]
             x = np.arange(len(chosen))
             means = np.array([_num(r["mean"]) for r in chosen])
@@ -263,7 +265,9 @@ def plot_robustness(
     unit = METRICS[metric][0]
     for ax, family in zip(axes.flat, shown, strict=False):
         for p in policies:
-            if metric != "fell" and _always_fell(cells, p, [s.name for s in family.levels]):
+            if metric not in ("fell", "held") and _always_fell(
+                cells, p, [s.name for s in family.levels]
+            ):
                 continue
             pts = [
                 (s.level, cells[(p, s.name, metric)])
@@ -291,6 +295,80 @@ def plot_robustness(
     fig.legend(
         handles, labels, loc="lower center", fontsize=8, ncol=min(len(labels), 8), frameon=False
     )
+    return save_figure(fig, path)
+
+
+def plot_breaking_points(
+    scores: Mapping[str, Mapping[str, Any]], families: Sequence[Any], path: str | Path
+) -> Path:
+    """Where each policy breaks: per family, the held rate of each level, one row per policy.
+
+    ``scores`` is :func:`experiments.robustness.robustness_scores`. Green: held
+    (every episode held), red: none held; a black frame marks the levels that
+    count as held (at least 90 % of episodes), ▼ the nominal level. The title
+    of each panel gives the family; each row's label its score.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.robustness import LEVEL_HELD
+
+    policies = list(scores)
+    shown = [f for f in families if any(f.name in scores[p]["families"] for p in policies)]
+    if not shown:
+        raise ValueError("no family was evaluated")
+    cols = min(3, len(shown))
+    nrows = math.ceil(len(shown) / cols)
+    fig, axes = plt.subplots(
+        nrows, cols, figsize=(4.6 * cols, (0.32 * len(policies) + 1.1) * nrows + 0.6), squeeze=False
+    )
+    for ax, family in zip(axes.flat, shown, strict=False):
+        levels = next(
+            scores[p]["families"][family.name]["levels"]
+            for p in policies
+            if family.name in scores[p]["families"]
+        )
+        grid = np.full((len(policies), len(levels)), np.nan)
+        labels = []
+        for i, p in enumerate(policies):
+            entry = scores[p]["families"].get(family.name)
+            if entry is None:
+                labels.append(p)
+                continue
+            grid[i, : len(entry["held_rate"])] = entry["held_rate"]
+            labels.append(f"{p} ({entry['score']:.2f})")
+            for j, rate in enumerate(entry["held_rate"]):
+                if np.isfinite(rate) and rate >= LEVEL_HELD:
+                    ax.add_patch(
+                        plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=0.6, ec="k")
+                    )
+        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto", interpolation="nearest")
+        ax.set_yticks(range(len(policies)), labels, fontsize=7)
+        step = max(1, len(levels) // 6)
+        ticks = list(range(0, len(levels), step))
+        ax.set_xticks(ticks, [f"{levels[t]:g}" for t in ticks], fontsize=7)
+        ax.set_xlabel(f"level ({family.unit})", fontsize=8)
+        nominal = next(
+            (
+                scores[p]["families"][family.name]["nominal"]
+                for p in policies
+                if family.name in scores[p]["families"]
+            ),
+            None,
+        )
+        if nominal is not None and nominal in levels:
+            ax.plot(levels.index(nominal), -0.9, "kv", ms=4, clip_on=False)
+        ax.set_title(family.name, fontsize=9)
+    for ax in list(axes.flat)[len(shown) :]:
+        ax.axis("off")
+    fig.suptitle(
+        "where each policy breaks: held rate per level (green 1, red 0; framed: held, ≥ 90 % "
+        "of episodes; ▼ nominal; (score): fraction of levels held)",
+        fontsize=9,
+    )
+    fig.tight_layout()
     return save_figure(fig, path)
 
 

@@ -11,6 +11,7 @@
     timeseries_operator.png   the same on the operator scenario (θ1 with its target)
     bars.png                  main metrics per policy: mean, 95 % CI, CVaR 10 %
     robustness_<metric>.png   metric against each family's level, one line per policy
+    breaking_points.png       where each policy breaks: held rate per level and family
     episode_<policy>.gif      one operator episode (episode 0) per policy, rendered
                               from render_mode "rgb_array" (an agent: its median seed)
 
@@ -62,18 +63,11 @@ MAIN_METRICS = (
     "rms_torque",
 )
 #: metrics with a robustness figure
-ROBUSTNESS_METRICS = ("fell", "rms_theta2", "rms_tracking")
+ROBUSTNESS_METRICS = ("fell", "held", "steady_max_theta2", "rms_tracking")
 
 
 def _cells(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
     return {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
-
-
-def _mean(cells: Mapping, policy: str, scenario: str, metric: str) -> float:
-    r = cells.get((policy, scenario, metric))
-    if r is None or r["mean"] is None:
-        return math.nan
-    return float(r["mean"])
 
 
 def leaderboard(
@@ -276,6 +270,7 @@ def write_report(
     if families:
         for metric in ROBUSTNESS_METRICS:
             tasks.append((f"robustness_{metric}.png", ("robustness", metric)))
+        tasks.append(("breaking_points.png", ("breaking", None)))
     gif_scenario = by_name.get("operator") or scenarios[0]
     if gifs:
         for spec in specs:
@@ -312,6 +307,12 @@ def write_report(
             paths[name] = plot_metric_bars(rows, arg, MAIN_METRICS, target)
         elif kind == "robustness":
             paths[name] = plot_robustness(rows, families, arg, target)
+        elif kind == "breaking":
+            from experiments.plots import plot_breaking_points
+            from experiments.robustness import robustness_scores
+
+            scores = robustness_scores(rows, families, [s.label for s in specs])
+            paths[name] = plot_breaking_points(scores, families, target)
         elif kind == "gif":
             spec = arg
             index = spec.sources.index(median_source(sets, spec)) if spec.kind == "agent" else 0
@@ -475,31 +476,7 @@ def _report_text(
         md += [_md_table(header, lines), ""]
 
     if families:
-        md += ["## Robustness", ""]
-        md += [
-            "One change at a time from the operator scenario (same episode seeds at every "
-            "level). Worst fall rate over each family's evaluated levels:",
-            "",
-        ]
-        header = ["policy"] + [f.name for f in families]
-        lines = []
-        for spec in specs:
-            line = [spec.label]
-            for f in families:
-                vals = [_mean(cells, spec.label, lv.name, "fell") for lv in f.levels]
-                vals = [v for v in vals if math.isfinite(v)]
-                line.append(format_value(max(vals)) if vals else "")
-            lines.append(line)
-        md += [_md_table(header, lines), ""]
-        md += [
-            "Robustness curves (mean and 95 % CI per level; outside the fell panels, a policy "
-            "that fell in every episode of a family is left out of its panel):",
-            "",
-        ]
-        for metric in ROBUSTNESS_METRICS:
-            name = f"robustness_{metric}.png"
-            if name in figures:
-                md += [f"![robustness {metric}]({name})", ""]
+        md += _robustness_section(rows, specs, families, figures)
 
     md += ["## Figures", ""]
     if best:
@@ -538,6 +515,58 @@ def _report_text(
         "",
     ]
     return "\n".join(md)
+
+
+def _robustness_section(
+    rows: Sequence[Mapping[str, Any]],
+    specs: Sequence[PolicySpec],
+    families: Sequence[Any],
+    figures: Mapping[str, Path],
+) -> list[str]:
+    """Robustness scores per family and overall, held ranges, and the robustness figures."""
+    from experiments.robustness import LEVEL_HELD, robustness_scores
+
+    scores = robustness_scores(rows, families, [s.label for s in specs])
+    md = ["## Robustness", ""]
+    md += [
+        "One change at a time from the operator scenario (same episode seeds at every level), "
+        "swept until policies break. A level is held when at least "
+        f"{LEVEL_HELD:.0%} of its episodes are held (no fall, |θ2| < 1° after 1 s). Cells: "
+        "the fraction of the family's levels held, and the range of levels held around the "
+        "nominal one (the policy breaks beyond it; – : not even the nominal level). Overall: "
+        "the mean over families.",
+        "",
+    ]
+    header = ["policy", "overall"] + [f"{f.name} ({f.unit})" for f in families]
+    lines = []
+    for spec in specs:
+        entry = scores.get(spec.label)
+        if entry is None:
+            continue
+        line = [spec.label, f"{entry['overall']:.2f}"]
+        for f in families:
+            fam = entry["families"].get(f.name)
+            if fam is None:
+                line.append("")
+                continue
+            rng = fam["held_range"]
+            span = "–" if rng is None else f"[{rng[0]:g}, {rng[1]:g}]"
+            line.append(f"{fam['score']:.2f} {span}")
+        lines.append(line)
+    md += [_md_table(header, lines), ""]
+    if "breaking_points.png" in figures:
+        md += ["![where each policy breaks](breaking_points.png)", ""]
+    md += [
+        "Robustness curves (mean and 95 % CI per level; outside the fell and held panels, a "
+        "policy that fell in every episode of a family is left out of its panel; paired "
+        "differences to hinf and lqr per level are in results.json):",
+        "",
+    ]
+    for metric in ROBUSTNESS_METRICS:
+        name = f"robustness_{metric}.png"
+        if name in figures:
+            md += [f"![robustness {metric}]({name})", ""]
+    return md
 
 
 def _interval_text(c: Mapping[str, Any]) -> str:

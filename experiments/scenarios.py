@@ -34,33 +34,40 @@ Robustness families
 -------------------
 A :class:`Family` changes one thing at a time from the ``operator`` scenario
 (same seeds, so the levels are paired: the same operator targets, tilts and
-noise draws at every level); its nominal level is the ``operator`` scenario
-itself. Level scenarios are named ``"<family>@<level>"`` (no spaces, ASCII units), e.g.
-``"m_w@+25%"``, ``"delay@20ms"``, ``"c2@0.5mNm"``.
+noise draws at every level), over a range wide enough that policies break
+(breaking-point sweeps, as in RealAIGym's stress tests): 21 levels, 20
+episodes each (:data:`LEVEL_EPISODES`), stepped in lockstep. Its nominal
+level plays the ``operator`` scenario's episodes. Level scenarios are named
+``"<family>@<level>"`` (no spaces, ASCII units), e.g. ``"m_w@+20%"``,
+``"delay@20ms"``, ``"c2@0.5mNm"``.
 
 ===============  ====================================================  =====================
 family           what changes                                          levels
 ===============  ====================================================  =====================
-m_r, m_w         rod mass, weight mass (Table 2)                       -25 %, 0, +25 %
-L_r, y_m, R_h    rod length, pivot-weight distance, disk-pivot arm     -25 %, 0, +25 %
-J1, c1           disk inertia, disk viscous friction                   -25 %, 0, +25 %
-m_a              point mass added at y_a = 0.30 m (the MDC attachment) 0, 5, 10, 20 g
-c2               Coulomb friction on the pendulum joint                0, 0.2, 0.5, 1 mN·m
-w0               magnet strength (MDCParams.w0 = 5 mrad)               -50 %, 0, +50 %
-angle_noise      Gaussian noise on both encoder readings               0, 0.5, 1, 2 mrad
-delay            measurement delay (whole 10 ms control steps)         0, 10, 20 ms
-torque_noise     Gaussian noise on the motor torque, held per step     0, 5, 10, 20 mN·m
+m_r, m_w         rod mass, weight mass (Table 2)                       -50 % .. +150 %, 10 %
+L_r              rod length (kept longer than y_m)                     -15 % .. +85 %, 5 %
+y_m              pivot-weight distance (the weight stays on the rod)   -60 % .. +20 %, 4 %
+R_h              disk-pivot arm                                        -50 % .. +50 %, 5 %
+J1               disk inertia                                          -50 % .. +150 %, 10 %
+c1               disk viscous friction                                 -100 % .. +300 %, 20 %
+m_a              point mass added at y_a = 0.30 m (the MDC attachment) 0 .. 100 g, 5 g
+c2               Coulomb friction on the pendulum joint                0 .. 5 mN·m, 0.25
+w0               magnet strength (MDCParams.w0 = 5 mrad)               ×0 .. ×3, 0.15, and ×1
+angle_noise      Gaussian noise on both encoder readings               0 .. 10 mrad, 0.5
+delay            measurement delay (whole 10 ms control steps: 5)      0 .. 40 ms, 10 ms
+torque_noise     Gaussian noise on the motor torque, held per step     0 .. 100 mN·m, 5
 ===============  ====================================================  =====================
 
 Monte Carlo
 -----------
 ``montecarlo`` draws everything at once, per episode. Plant and magnet
-parameters are drawn by the env at reset (``param_ranges``: every ±25 %
-parameter above uniformly in its range, m_a ~ U(0, 20 g) at 0.30 m,
+parameters are drawn by the env at reset (``param_ranges``: every
+parameter of the first seven families uniformly within ±25 %, m_a ~ U(0, 20 g) at 0.30 m,
 c2 ~ U(0, 1 mN·m), w0 ~ U(2.5, 7.5 mrad)), from the episode seed. Sensor and
 actuator settings are options of a whole env, so they are drawn per episode
-from the levels of their families (angle noise, delay, torque noise, each
-uniformly among its levels) with ``numpy.random.default_rng([seed, i])`` for
+(angle noise, delay, torque noise, each
+uniformly among 0, 0.5, 1, 2 mrad; 0, 10, 20 ms; 0, 5, 10, 20 mN·m) with
+``numpy.random.default_rng([seed, i])`` for
 episode ``i``, and the episodes that drew the same settings are simulated
 together in one vector env (:meth:`Scenario.episode_groups`).
 """
@@ -290,7 +297,29 @@ OPERATOR = Scenario(
 MAIN: tuple[Scenario, ...] = (HOLD, PULSES, OPERATOR)
 
 _NOMINAL = FurutaParams.table2()
-_RELATIVE = (-25.0, 0.0, 25.0)
+#: episodes per robustness level (the levels of a family run in lockstep; see the README's
+#: budget: 8 policies over every scenario in about 15 min of CPU on 2 cores)
+LEVEL_EPISODES = 20
+#: levels per family (the delay family has 5: whole 10 ms control steps)
+LEVELS = 21
+
+
+def _levels(low: float, step: float, count: int = LEVELS) -> tuple[float, ...]:
+    """``count`` evenly spaced levels from ``low`` (rounded, so the nominal 0 is exact)."""
+    return tuple(round(low + i * step, 9) + 0.0 for i in range(count))
+
+
+#: relative levels (%) of each parameter family: as far as the physics allows (every
+#: parameter stays positive, the centre of mass above the pivot)
+_RELATIVE = {
+    "m_r": _levels(-50.0, 10.0),  # ×0.5 - ×2.5
+    "m_w": _levels(-50.0, 10.0),
+    "L_r": _levels(-15.0, 5.0),  # ×0.85 - ×1.85: the rod stays longer than y_m = 0.39 m
+    "y_m": _levels(-60.0, 4.0),  # ×0.4 - ×1.2: the weight stays on the rod (L_r = 0.47 m)
+    "R_h": _levels(-50.0, 5.0),
+    "J1": _levels(-50.0, 10.0),  # ×0.5 - ×2.5
+    "c1": _levels(-100.0, 20.0),  # ×0 - ×4
+}
 _PARAM_TEXT = {
     "m_r": "pendulum rod mass m_r",
     "m_w": "pendulum weight mass m_w",
@@ -324,7 +353,7 @@ def _family(
                 description=f"operator scenario, {description} {text}",
                 env_id=OPERATOR.env_id,
                 options=options,
-                episodes=OPERATOR.episodes,
+                episodes=LEVEL_EPISODES,
                 seed=OPERATOR.seed,
                 family=name,
                 level=float(value),
@@ -349,7 +378,7 @@ def _param_family(name: str) -> Family:
         name,
         _PARAM_TEXT[name],
         "%",
-        _RELATIVE,
+        _RELATIVE[name],
         _percent,
         lambda v: {"params": _NOMINAL.replace(**{name: nominal * (1 + v / 100)})} if v else {},
     )
@@ -361,7 +390,7 @@ _FAMILY_LIST = [
         "m_a",
         f"point mass added on the pendulum at {ATTACHMENT_HEIGHT} m",
         "g",
-        (0.0, 5.0, 10.0, 20.0),
+        _levels(0.0, 5.0),  # 0 - 100 g
         lambda v: f"{v:g} g",
         lambda v: {"params": _NOMINAL.replace(m_a=v / 1000, y_a=ATTACHMENT_HEIGHT)} if v else {},
     ),
@@ -369,7 +398,7 @@ _FAMILY_LIST = [
         "c2",
         "Coulomb friction on the pendulum joint",
         "mN·m",
-        (0.0, 0.2, 0.5, 1.0),
+        _levels(0.0, 0.25),  # 0 - 5 mN·m
         lambda v: f"{v:g} mN·m",
         lambda v: {"params": _NOMINAL.replace(c2=v / 1000)} if v else {},
     ),
@@ -377,7 +406,7 @@ _FAMILY_LIST = [
         "w0",
         "magnet strength w0 (5 mrad nominal)",
         "%",
-        (-50.0, 0.0, 50.0),
+        tuple(sorted({*_levels(-100.0, 15.0), 0.0})),  # ×0 - ×3 and the nominal ×1 (22)
         _percent,
         lambda v: {"mdc": {"w0": 5e-3 * (1 + v / 100)}} if v else {},
     ),
@@ -385,7 +414,7 @@ _FAMILY_LIST = [
         "angle_noise",
         "Gaussian noise on both encoder readings",
         "mrad",
-        (0.0, 0.5, 1.0, 2.0),
+        _levels(0.0, 0.5),  # 0 - 10 mrad
         lambda v: f"{v:g} mrad",
         lambda v: {"angle_noise_std": v / 1000} if v else {},
     ),
@@ -393,7 +422,7 @@ _FAMILY_LIST = [
         "delay",
         "measurement delay",
         "ms",
-        (0.0, 10.0, 20.0),
+        _levels(0.0, 10.0, 5),  # 0 - 40 ms: the env delays by whole 10 ms control steps
         lambda v: f"{v:g} ms",
         lambda v: {"measurement_delay": round(v / 10)} if v else {},
     ),
@@ -401,7 +430,7 @@ _FAMILY_LIST = [
         "torque_noise",
         "Gaussian noise on the motor torque",
         "mN·m",
-        (0.0, 5.0, 10.0, 20.0),
+        _levels(0.0, 5.0),  # 0 - 100 mN·m (the torque limit is 200 mN·m)
         lambda v: f"{v:g} mN·m",
         lambda v: {"torque_noise_std": v / 1000} if v else {},
     ),
@@ -447,23 +476,16 @@ for _f in _FAMILY_LIST:
         SCENARIOS[_s.name] = _s
 SCENARIOS[MONTECARLO.name] = MONTECARLO
 
-#: the subset ``furuta compare --quick`` runs: the main scenarios, the extreme levels of a
-#: few families (their nominal levels are the operator scenario, evaluated once), and the
-#: Monte Carlo draw
+#: the subset ``furuta compare --quick`` runs: the main scenarios, a coarse subset of the
+#: levels of a few families (every fifth level: 5 of 21), and the Monte Carlo draw
 QUICK_SCENARIOS: tuple[str, ...] = (
     "hold",
     "pulses",
     "operator",
-    "m_w@-25%",
-    "m_w@0%",
-    "m_w@+25%",
-    "w0@-50%",
-    "w0@0%",
-    "w0@+50%",
-    "delay@0ms",
-    "delay@20ms",
-    "angle_noise@0mrad",
-    "angle_noise@2mrad",
+    *(FAMILIES["m_w"].levels[i].name for i in (0, 5, 10, 15, 20)),
+    *(s.name for s in FAMILIES["w0"].levels if s.level in (-100.0, 0.0, 80.0, 200.0)),
+    *(s.name for s in FAMILIES["delay"].levels if s.level in (0.0, 20.0, 40.0)),
+    *(FAMILIES["angle_noise"].levels[i].name for i in (0, 5, 10, 20)),
     "montecarlo",
 )
 

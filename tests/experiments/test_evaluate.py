@@ -71,16 +71,16 @@ def test_evaluate_plays_scenarios_with_equal_episodes_once(monkeypatch):
     import experiments.evaluate as ev
 
     calls = []
-    real = ev.run_episodes
+    real = ev.run_lockstep
 
     def counting(*args, **kwargs):
-        calls.append(args[1].name)
+        calls.append([s.name for s in args[1]])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(ev, "run_episodes", counting)
+    monkeypatch.setattr(ev, "run_lockstep", counting)
     scenarios = [get_scenario("hold"), dataclasses.replace(get_scenario("hold"), name="hold-copy")]
     sets = evaluate([parse_policy("zero"), parse_policy("lqr")], scenarios, 2, progress=False)
-    assert calls == ["hold", "hold"]  # once per policy
+    assert calls == [["hold"], ["hold"]]  # once per policy
     assert [(s.policy, s.scenario) for s in sets] == [
         ("zero", "hold"),
         ("zero", "hold-copy"),
@@ -88,6 +88,13 @@ def test_evaluate_plays_scenarios_with_equal_episodes_once(monkeypatch):
         ("lqr", "hold-copy"),
     ]
     np.testing.assert_array_equal(sets[0].steps, sets[1].steps)
+    # A family's levels run together, in one lockstep call per policy; its nominal level
+    # plays the operator episodes (shared with operator at the same episode count).
+    calls.clear()
+    family = [get_scenario(n) for n in ("operator", "w0@-100%", "w0@0%", "w0@+200%")]
+    sets = evaluate([parse_policy("zero")], family, 1, progress=False)
+    assert calls == [["operator"], ["w0@-100%", "w0@+200%"]]
+    assert [s.scenario for s in sets] == [f.name for f in family]
 
 
 def test_parse_policy():
@@ -98,3 +105,21 @@ def test_parse_policy():
         parse_policy(" ")
     with pytest.raises(ValueError, match="no run directory"):
         parse_policy("label=")
+
+
+def test_family_levels_in_lockstep_equal_their_separate_runs():
+    from experiments.evaluate import run_lockstep
+
+    scenarios = [get_scenario(n) for n in ("m_w@-50%", "m_w@+150%", "delay@40ms")]
+    source = PolicySource(parse_policy("hinf"))
+    together = run_lockstep(source.for_env, scenarios, 3, keep=[1], estimates=True)
+    for s, a in zip(scenarios, together, strict=True):
+        b = run_episodes(source.for_env, s, 3, keep=[1], estimates=True)
+        assert a.scenario == s.name and a.seed.tolist() == b.seed.tolist()
+        np.testing.assert_array_equal(a.steps, b.steps)
+        for name in METRICS:
+            np.testing.assert_array_equal(a.metrics[name], b.metrics[name], err_msg=name)
+        np.testing.assert_array_equal(a.traces[1].state, b.traces[1].state)
+        np.testing.assert_array_equal(a.estimates[1], b.estimates[1])
+    with pytest.raises(ValueError, match="env id"):
+        run_lockstep(source.for_env, [get_scenario("hold"), get_scenario("operator")], 1)

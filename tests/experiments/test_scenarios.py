@@ -6,6 +6,7 @@ import pytest
 
 from experiments.scenarios import (
     FAMILIES,
+    LEVEL_EPISODES,
     MAIN,
     MONTECARLO,
     QUICK_SCENARIOS,
@@ -42,24 +43,38 @@ def test_families_change_one_thing_and_their_nominal_level_is_operator():
         keys = [s.key() for s in family.levels]
         assert keys.count(operator.key()) == 1, family.name  # exactly one nominal level
         assert family.values == sorted(family.values)
+        # Breaking-point sweeps: 21 levels (delay: 0-40 ms in whole 10 ms control steps).
+        assert len(family.levels) == (
+            5 if family.name == "delay" else 22 if family.name == "w0" else 21
+        )
         for s in family.levels:
-            assert s.seed == operator.seed and s.episodes == operator.episodes
+            assert s.seed == operator.seed and s.episodes == LEVEL_EPISODES
             changed = set(s.options) - set(operator.options)
             assert len(changed) <= 1, (s.name, changed)
-    for name in ("m_r", "m_w", "L_r", "y_m", "R_h", "J1", "c1"):
-        low, mid, high = FAMILIES[name].levels
+    ranges = {"m_r": (0.5, 2.5), "m_w": (0.5, 2.5), "L_r": (0.85, 1.85), "y_m": (0.4, 1.2)}
+    ranges |= {"R_h": (0.5, 1.5), "J1": (0.5, 2.5), "c1": (0.0, 4.0)}
+    for name, (low_factor, high_factor) in ranges.items():
+        levels = FAMILIES[name].levels
+        low, high = levels[0], levels[-1]
         assert low.options["params"].replace(**{name: getattr(nominal, name)}) == nominal
-        assert getattr(low.options["params"], name) == pytest.approx(0.75 * getattr(nominal, name))
-        assert getattr(high.options["params"], name) == pytest.approx(1.25 * getattr(nominal, name))
-        assert mid.key() == get_scenario("operator").key()
-    assert get_scenario("delay@20ms").options["measurement_delay"] == 2
+        assert getattr(low.options["params"], name) == pytest.approx(
+            low_factor * getattr(nominal, name)
+        )
+        assert getattr(high.options["params"], name) == pytest.approx(
+            high_factor * getattr(nominal, name)
+        )
+    # The physics stays meaningful: the weight on the rod, the rod longer than y_m.
+    assert max(s.options.get("params", nominal).y_m for s in FAMILIES["y_m"].levels) <= nominal.L_r
+    assert min(s.options.get("params", nominal).L_r for s in FAMILIES["L_r"].levels) >= nominal.y_m
+    assert get_scenario("delay@40ms").options["measurement_delay"] == 4
     assert get_scenario("delay@10ms").options["measurement_delay"] == 1
-    assert get_scenario("w0@-50%").options["mdc"] == {"w0": 2.5e-3}
-    added = get_scenario("m_a@10g").options["params"]
-    assert added.m_a == pytest.approx(0.010) and added.y_a == pytest.approx(0.30)
-    assert get_scenario("c2@0.5mNm").options["params"].c2 == pytest.approx(5e-4)
-    assert get_scenario("angle_noise@2mrad").options["angle_noise_std"] == pytest.approx(2e-3)
-    assert get_scenario("torque_noise@20mNm").options["torque_noise_std"] == pytest.approx(0.02)
+    assert get_scenario("w0@-100%").options["mdc"] == {"w0": 0.0}
+    assert get_scenario("w0@+200%").options["mdc"] == {"w0": pytest.approx(15e-3)}
+    added = get_scenario("m_a@100g").options["params"]
+    assert added.m_a == pytest.approx(0.100) and added.y_a == pytest.approx(0.30)
+    assert get_scenario("c2@5mNm").options["params"].c2 == pytest.approx(5e-3)
+    assert get_scenario("angle_noise@10mrad").options["angle_noise_std"] == pytest.approx(1e-2)
+    assert get_scenario("torque_noise@100mNm").options["torque_noise_std"] == pytest.approx(0.1)
 
 
 def test_montecarlo_draws_sensors_per_episode_from_its_seed():
@@ -95,7 +110,14 @@ def test_seeds_are_the_base_plus_the_episode_index():
 
 def test_resolve_expands_families_and_groups_without_duplicates():
     names = [s.name for s in resolve_scenarios(["delay", "operator", "delay@10ms"])]
-    assert names == ["delay@0ms", "delay@10ms", "delay@20ms", "operator"]
+    assert names == [
+        "delay@0ms",
+        "delay@10ms",
+        "delay@20ms",
+        "delay@30ms",
+        "delay@40ms",
+        "operator",
+    ]
     assert [s.name for s in resolve_scenarios(["main"])] == ["hold", "pulses", "operator"]
     assert [s.name for s in resolve_scenarios(["quick"])] == list(QUICK_SCENARIOS)
     assert len(resolve_scenarios(["all"])) == len(SCENARIOS)
@@ -112,3 +134,13 @@ def test_the_nominal_params_are_table2():
         for s in SCENARIOS.values()
     )  # a level that changes nothing uses no params option, so its key is operator's
     assert math.isclose(get_scenario("R_h@+25%").options["params"].R_h, 1.25 * 0.194)
+
+
+def test_scenario_seeds_must_stay_in_the_evaluation_range():
+    from experiments.scenarios import Scenario
+
+    with pytest.raises(ValueError, match="reserved for training"):
+        Scenario("x", "x", "FurutaHold-v0", {}, episodes=10, seed=2**31 - 5)
+    s = Scenario("x", "x", "FurutaHold-v0", {}, episodes=1, seed=2**31 - 5)
+    with pytest.raises(ValueError, match="reserved for training"):
+        s.episode_seeds(10)

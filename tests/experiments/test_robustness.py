@@ -1,0 +1,44 @@
+import math
+
+import pytest
+
+from experiments.plots import plot_breaking_points
+from experiments.robustness import LEVEL_HELD, robustness_scores
+from experiments.scenarios import FAMILIES
+
+
+def rows_for(policy, family, rates):
+    return [
+        {"policy": policy, "scenario": s.name, "metric": "held", "mean": r}
+        for s, r in zip(family.levels, rates, strict=True)
+    ]
+
+
+def test_scores_are_the_fraction_of_levels_held_and_the_range_around_nominal():
+    delay = FAMILIES["delay"]  # 0, 10, 20, 30, 40 ms; nominal 0 ms
+    mw = FAMILIES["m_w"]  # -50 % .. +150 %, nominal at index 5
+    rows = rows_for("a", delay, [1.0, 1.0, 0.95, 0.5, 1.0])  # breaks at 30 ms
+    rows += rows_for("a", mw, [0.0] * 3 + [1.0] * 10 + [0.2] * 8)
+    rows += rows_for("b", delay, [0.0] * 5) + rows_for("b", mw, [LEVEL_HELD - 0.01] * 21)
+    scores = robustness_scores(rows, [delay, mw], ["a", "b"])
+    a = scores["a"]["families"]
+    assert a["delay"]["score"] == pytest.approx(4 / 5)
+    assert a["delay"]["held_range"] == (0.0, 20.0)  # 40 ms is held again, but beyond the break
+    assert a["m_w"]["score"] == pytest.approx(10 / 21)
+    assert a["m_w"]["held_range"] == (-20.0, 70.0)
+    assert a["m_w"]["nominal"] == 0.0
+    assert scores["a"]["overall"] == pytest.approx((4 / 5 + 10 / 21) / 2)
+    b = scores["b"]
+    assert b["overall"] == 0.0 and b["families"]["delay"]["held_range"] is None
+
+
+def test_breaking_point_figure(tmp_path):
+    delay, mw = FAMILIES["delay"], FAMILIES["m_w"]
+    rows = rows_for("hinf", delay, [1.0, 0.0, 0.0, 0.0, 0.0])
+    rows += rows_for("lqr", delay, [1.0, 1.0, 0.4, 0.0, 0.0])
+    rows += rows_for("lqr", mw, [math.nan] + [1.0] * 20)
+    scores = robustness_scores(rows, [delay, mw], ["hinf", "lqr"])
+    path = plot_breaking_points(scores, [delay, mw], tmp_path / "b.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="no family"):
+        plot_breaking_points(scores, [FAMILIES["c2"]], tmp_path / "x.png")
