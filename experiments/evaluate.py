@@ -58,14 +58,34 @@ class PolicySpec:
     ----------
     label : str
         Its name in the results (``hinf``, ``ppo``...).
-    kind : {"baseline", "agent"}
+    kind : {"baseline", "agent", "custom"}
     sources : tuple of str
-        The baseline's name, or the run directories (one per training seed).
+        The baseline's name, or the run directories (one per training seed),
+        or names of the custom policy objects.
+    objects : tuple
+        A custom policy's objects, one per source (see :meth:`custom`).
     """
 
     label: str
     kind: str
     sources: tuple[str, ...]
+    objects: tuple[Any, ...] = field(default=(), compare=False, repr=False)
+
+    @classmethod
+    def custom(cls, label: str, *policies: Any) -> PolicySpec:
+        """Your own policy: any object with SB3's ``predict(obs, state, episode_start,
+        deterministic) -> (actions, state)`` on a batch of observations (N, 5), and
+        optionally ``reset()``. Several objects are several training seeds of one agent
+        (their episodes are pooled, with run-level intervals)."""
+        if not policies:
+            raise ValueError("PolicySpec.custom needs at least one policy object")
+        for p in policies:
+            if not callable(getattr(p, "predict", None)):
+                raise ValueError(f"policy {label!r}: {p!r} has no predict method")
+        names = (
+            (label,) if len(policies) == 1 else tuple(f"{label}[{i}]" for i in range(len(policies)))
+        )
+        return cls(label, "custom", names, tuple(policies))
 
     def describe(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -173,7 +193,12 @@ class PolicySource:
 
     def for_env(self, env: Any) -> Any:
         """The policy, built for ``env``'s control period and torque limit (baselines) or
-        the loaded agent (reset)."""
+        the loaded agent or custom object (reset)."""
+        if self.spec.kind == "custom":
+            policy = self.spec.objects[self.index]
+            if callable(getattr(policy, "reset", None)):
+                policy.reset()
+            return _Resettable(policy)
         if self.spec.kind == "baseline":
             from experiments.policies import make_policy
 
@@ -181,6 +206,20 @@ class PolicySource:
         policy = self.load()
         policy.reset()
         return policy
+
+
+class _Resettable:
+    """A custom policy with a ``reset`` (a no-op when the object has none)."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+
+    def predict(self, *args: Any, **kwargs: Any) -> Any:
+        return self.policy.predict(*args, **kwargs)
+
+    def reset(self) -> None:
+        if callable(getattr(self.policy, "reset", None)):
+            self.policy.reset()
 
 
 def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenario]) -> list[str]:

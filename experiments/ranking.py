@@ -200,7 +200,7 @@ def rank_policies(
             {
                 "policy": spec.label,
                 "kind": spec.kind,
-                "seeds": len(spec.sources) if spec.kind == "agent" else None,
+                "seeds": len(spec.sources) if spec.kind != "baseline" else None,
                 "conditions": sum(c.name in groups for c in conditions),
                 "episodes": episodes,
                 "criteria": criteria,
