@@ -23,11 +23,14 @@ Controllers
 * :class:`HInfStateFeedback`: (15), ``u = K [θ̇1, θ2, θ̇2]`` on the env's
   velocity estimates, for any gain K.
 * :class:`LQRController`: the LQR gain of the reduced model (10).
+* :class:`StateSpaceController`: any discrete linear controller
+  (:class:`baselines.loop.DiscreteController`), the form of the delay-robust designs.
 * :class:`ZeroController`: no torque.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -41,6 +44,7 @@ __all__ = [
     "HInfObserverController",
     "HInfStateFeedback",
     "LQRController",
+    "StateSpaceController",
     "ZeroController",
     "control_settings",
 ]
@@ -272,6 +276,59 @@ class LQRController(HInfStateFeedback):
         A = PUBLISHED_A if A is None else A
         B2 = PUBLISHED_B2 if B2 is None else B2
         super().__init__(lqr_gain(A, B2, Q, R), torque_limit=torque_limit, dt=dt)
+
+
+class StateSpaceController(Controller):
+    """A discrete linear controller ``u = Cc ξ + Dc o``, ``ξ⁺ = Ac ξ + Bc o``, per batch row.
+
+    ``o = obs[:4] = [θ1, θ2, θ̇1, θ̇2]`` measured; u is T1 in N·m. A row starts at the
+    controller's rest for its first observation, ``ξ = (I − Ac)⁻¹ Bc o`` (zeros if
+    ``I − Ac`` is singular). Subclasses design the realization; its ``dt`` must be the
+    env's control period.
+
+    Parameters
+    ----------
+    realization : DiscreteController
+        The controller at the control period.
+    """
+
+    name = "state-space"
+
+    def __init__(
+        self, realization: DiscreteController, *, torque_limit: float = 0.2, dt: float = 0.01
+    ) -> None:
+        super().__init__(torque_limit=torque_limit, dt=dt)
+        if not math.isclose(realization.dt, self.dt, rel_tol=1e-9):
+            raise ValueError(
+                f"the realization is for Δt = {realization.dt} s, the controller runs at {dt} s"
+            )
+        self.realization = realization
+        nc = realization.order
+        try:
+            self._rest = np.linalg.solve(np.eye(nc) - realization.Ac, realization.Bc)
+        except np.linalg.LinAlgError:
+            self._rest = np.zeros((nc, 4))
+        self.xi = np.zeros((0, nc))
+
+    def reset(self) -> None:
+        super().reset()
+        self.xi = np.zeros((0, self.realization.order))
+
+    def discrete_realization(self) -> DiscreteController:
+        """The realization it runs."""
+        return dataclasses.replace(self.realization, name=self.name)
+
+    def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
+        if self.xi.shape[0] != obs.shape[0]:
+            self.xi = np.zeros((obs.shape[0], self.realization.order))
+        self.xi[rows] = obs[rows, :4] @ self._rest.T
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        r = self.realization
+        o = obs[:, :4]
+        u = self.xi @ r.Cc.T + o @ r.Dc.T
+        self.xi = self.xi @ r.Ac.T + o @ r.Bc.T
+        return u[:, 0]
 
 
 class ZeroController(Controller):

@@ -18,6 +18,8 @@ from baselines.controllers import (
     LQRController,
     ZeroController,
 )
+from baselines.hinf_pole import HInfPoleController
+from baselines.lqg import LQGController
 
 __all__ = ["BASELINES", "make_policy"]
 
@@ -27,6 +29,8 @@ BASELINES: dict[str, tuple[type, str]] = {
     "hinf-ideal": (HInfStateFeedback, "the H∞ state feedback (15) on the env's velocity estimates"),
     "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),
     "zero": (ZeroController, "no torque"),
+    "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
+    "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
 }
 
 
