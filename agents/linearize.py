@@ -12,9 +12,13 @@ autograd, and the env's action scaling. ``u*`` is the equilibrium torque: a poli
 offset pushes the disk even at upright. A residual run adds its base controller's own
 discrete realization in parallel.
 
-Only observation layouts this module understands are certified: the env's five entries
-``[θ1, θ2, θ̇1, θ̇2, c]``, with no option of the training env that changes what the network
-sees. Anything else raises :class:`LayoutError` rather than certify the wrong loop.
+Observation layouts (:mod:`furuta_gym.observation`): the env's five entries
+``[θ1, θ2, θ̇1, θ̇2, c]``; with ``mask_theta1`` the network sees 0 for θ1, so its θ1 gain is
+0; with ``history = k`` the network also sees the last k − 1 observations and k actions,
+which become delay states of the controller (:func:`_history_controller`). Any other layout
+(an unknown training option, privileged observations, a recurrent network, an observation
+size that does not match the options) raises :class:`LayoutError` rather than certify the
+wrong loop.
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ __all__ = ["LayoutError", "Linearization", "linearize_policy"]
 
 OBS_SIZE = 5
 
-#: Probe step of the (affine) normalization, in observation units.
-_PROBE = 1e-2
+#: First probe step of the (affine) normalization, in observation units.
+_PROBE = 1e-6
 
 
 class LayoutError(ValueError):
@@ -60,16 +64,11 @@ class Linearization:
         self.saturated = saturated
 
 
-def _check_layout(policy: Any) -> None:
+def _layout(policy: Any) -> tuple[bool, int]:
+    """(mask_theta1, history) of the policy's observation; LayoutError if not understood."""
     from furuta_gym.config import FurutaConfig
+    from furuta_gym.observation import AgentObservation, observation_options
 
-    model = getattr(policy, "model", None)
-    shape = getattr(getattr(model, "observation_space", None), "shape", None)
-    if shape != (OBS_SIZE,):
-        raise LayoutError(
-            f"{policy!r} observes a vector of shape {shape}, not the env's {OBS_SIZE} entries "
-            "[θ1, θ2, θ̇1, θ̇2, c]: the certificate does not know this layout"
-        )
     meta = getattr(policy, "metadata", {}) or {}
     env_kwargs = meta.get("env_kwargs") or {}
     known = {f.name for f in fields(FurutaConfig)} | {"render_mode"}
@@ -82,6 +81,50 @@ def _check_layout(policy: Any) -> None:
         )
     if env_kwargs.get("privileged"):
         raise LayoutError(f"{policy!r} trained on privileged (true-state) observations")
+    if getattr(policy, "recurrent", False):
+        raise LayoutError(f"{policy!r} is recurrent: its memory is not modelled by the certificate")
+    try:
+        opts = observation_options(env_kwargs)
+        size = AgentObservation(1, **opts).size
+    except (TypeError, ValueError) as exc:
+        raise LayoutError(f"{policy!r}: bad observation options: {exc}") from None
+    model = getattr(policy, "model", None)
+    shape = getattr(getattr(model, "observation_space", None), "shape", None)
+    if shape != (size,):
+        raise LayoutError(
+            f"{policy!r} observes a vector of shape {shape}, but its options {opts} give "
+            f"{size} entries: the certificate does not know this layout"
+        )
+    return opts["mask_theta1"], opts["history"]
+
+
+def _history_controller(J: np.ndarray, k: int, dt: float, name: str) -> Any:
+    """``u_t = Σ_j J_o[j] o_{t−j} + Σ_j J_a[j] u_{t−1−j}`` as a DiscreteController.
+
+    ``J`` is the gain on the agent's observation (:mod:`furuta_gym.observation`'s layout,
+    torque units on the observation slots, dimensionless on the action slots: an action
+    slot holds ``u/torque_limit`` and the output is ``torque_limit·a``). States:
+    ``[o_{t−1}, …, o_{t−k+1}]`` (4 each: the command is not in the loop) and
+    ``[u_{t−1}, …, u_{t−k}]``.
+    """
+    from baselines.loop import DiscreteController
+
+    Jo = [J[OBS_SIZE * j : OBS_SIZE * j + 4] for j in range(k)]
+    Ja = J[OBS_SIZE * k :]
+    no, nu = 4 * (k - 1), k
+    n = no + nu
+    A, B = np.zeros((n, n)), np.zeros((n, 4))
+    Cc = np.concatenate([*Jo[1:], Ja])[None, :]
+    Dc = Jo[0][None, :]
+    if k > 1:
+        B[:4] = np.eye(4)  # o_{t-1} <- o_t
+        for j in range(1, k - 1):
+            A[4 * j : 4 * j + 4, 4 * (j - 1) : 4 * j] = np.eye(4)
+    A[no] = Cc[0]  # u_{t-1} <- u_t
+    B[no] = Dc[0]
+    for j in range(1, k):
+        A[no + j, no + j - 1] = 1.0
+    return DiscreteController(A, B, Cc, Dc, dt, name)
 
 
 def _actor(policy: Any):
@@ -113,16 +156,18 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
 
     from baselines.loop import DiscreteController
 
-    _check_layout(policy)
-    zero = np.zeros((1, OBS_SIZE), dtype=np.float32)
+    mask_theta1, history = _layout(policy)
+    k = max(history, 1)
+    size = OBS_SIZE * k + history
+    zero = np.zeros((1, size), dtype=np.float32)
     base = np.asarray(policy.normalize(zero), dtype=np.float64)[0]
-    scale = np.empty(OBS_SIZE)
-    for i in range(OBS_SIZE):
-        probe = zero.copy()
-        probe[0, i] = _PROBE
-        scale[i] = (np.asarray(policy.normalize(probe), dtype=np.float64)[0, i] - base[i]) / _PROBE
+    scale = np.array([_slope(policy, zero, base, i, _PROBE) for i in range(size)])
+    # Again with a step of half a standard deviation of each entry: exact for the affine
+    # map, far from the clipping of the normalized value, and well above float rounding.
+    steps = np.where(np.abs(scale) > 0, 0.5 / np.maximum(np.abs(scale), 1e-300), _PROBE)
+    scale = np.array([_slope(policy, zero, base, i, float(steps[i])) for i in range(size)])
     actor = _actor(policy)
-    x = torch.zeros((1, OBS_SIZE), dtype=torch.float32, requires_grad=True)
+    x = torch.zeros((1, size), dtype=torch.float32, requires_grad=True)
     with torch.enable_grad():
         n = torch.as_tensor(base, dtype=torch.float32)[None] + x * torch.as_tensor(
             scale, dtype=torch.float32
@@ -131,16 +176,47 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
         (grad,) = torch.autograd.grad(a, x)
     a_star = float(a.detach())
     saturated = abs(a_star) >= 1.0
-    gain = np.zeros(OBS_SIZE) if saturated else torque_limit * grad.numpy()[0].astype(np.float64)
+    J = np.zeros(size) if saturated else grad.numpy()[0].astype(np.float64)
+    if mask_theta1:  # the network is shown 0 in place of θ1
+        J[0 : OBS_SIZE * k : OBS_SIZE] = 0.0
+    J[: OBS_SIZE * k] *= torque_limit  # observation slots: N·m per unit
     u_star = torque_limit * float(np.clip(a_star, -1.0, 1.0))
-    if not math.isfinite(u_star) or not np.all(np.isfinite(gain)):
+    if not math.isfinite(u_star) or not np.all(np.isfinite(J)):
         raise ValueError(f"{policy!r}: non-finite linearization")
     name = getattr(policy, "name", "agent")
-    ctrl = DiscreteController.static(gain[None, :4], dt, name)
+    gain = J[:OBS_SIZE]
+    if history:
+        ctrl = _history_controller(J, history, dt, name)
+    else:
+        ctrl = DiscreteController.static(gain[None, :4], dt, name)
     residual = getattr(policy, "residual", None)
     if residual is not None:
         r = residual.discrete_realization()
         if not math.isclose(r.dt, dt, rel_tol=1e-9):
             raise ValueError(f"the residual base runs at Δt = {r.dt} s, the env at {dt} s")
-        ctrl = DiscreteController(r.Ac, r.Bc, r.Cc, r.Dc + ctrl.Dc, dt, name)
+        ctrl = _parallel(ctrl, r, name)
     return Linearization(ctrl, gain, u_star, saturated)
+
+
+def _slope(policy: Any, zero: np.ndarray, base: np.ndarray, i: int, h: float) -> float:
+    """∂ normalize(o)_i / ∂ o_i at 0, by one step of ``h`` (the normalization is affine)."""
+    probe = zero.copy()
+    probe[0, i] = h
+    h = float(probe[0, i])  # as float32 represents it
+    return (float(np.asarray(policy.normalize(probe), dtype=np.float64)[0, i]) - base[i]) / h
+
+
+def _parallel(a: Any, b: Any, name: str) -> Any:
+    """The sum of two controllers' torques on the same observation."""
+    from scipy.linalg import block_diag
+
+    from baselines.loop import DiscreteController
+
+    return DiscreteController(
+        block_diag(a.Ac, b.Ac),
+        np.vstack([a.Bc, b.Bc]),
+        np.hstack([a.Cc, b.Cc]),
+        a.Dc + b.Dc,
+        a.dt,
+        name,
+    )

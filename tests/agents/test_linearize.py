@@ -17,7 +17,8 @@ def policy(request, tmp_path_factory, kit):
     return load_policy(train(kit.tiny_config(request.param, out)))
 
 
-def _fd_gain(policy, h: float = 1e-3) -> np.ndarray:
+def _fd_gain(policy, h: float = 1e-4) -> np.ndarray:
+    # Small steps: the ReLU networks are piecewise linear, with kinks ~1e-3 away.
     out = np.zeros(4)
     for i in range(4):
         plus, minus = np.zeros(5, np.float32), np.zeros(5, np.float32)
@@ -29,7 +30,7 @@ def _fd_gain(policy, h: float = 1e-3) -> np.ndarray:
 def test_gain_matches_finite_differences(policy) -> None:
     lin = linearize_policy(policy, dt=DT, torque_limit=LIMIT)
     assert lin.controller.order == 0 and not lin.saturated
-    np.testing.assert_allclose(lin.controller.Dc[0], _fd_gain(policy), rtol=2e-2, atol=2e-4)
+    np.testing.assert_allclose(lin.controller.Dc[0], _fd_gain(policy), rtol=2e-2, atol=5e-4)
     u0 = LIMIT * float(policy.predict(np.zeros(5, np.float32))[0][0])
     assert lin.equilibrium_torque == pytest.approx(u0, abs=1e-6)
 
@@ -65,3 +66,58 @@ def test_residual_adds_the_base_controller(tmp_path, kit) -> None:
         u, xi = ctrl.torque(xi, o)
         got = LIMIT * float(policy.predict(o)[0][0])
         assert got - lin.equilibrium_torque == pytest.approx(float(u[0]), abs=2e-6)
+
+
+def test_history_controller_matches_its_formula() -> None:
+    from agents.linearize import _history_controller
+
+    k = 3
+    rng = np.random.default_rng(2)
+    J = rng.standard_normal(5 * k + k)
+    ctrl = _history_controller(J, k, DT, "h")
+    assert ctrl.order == 4 * (k - 1) + k
+    obs = rng.standard_normal((12, 5))
+    obs[:, 4] = 0.0
+    past_o = [np.zeros(5)] * k  # from rest
+    past_u = [0.0] * k
+    xi = np.zeros(ctrl.order)
+    for o in obs:
+        u, xi = ctrl.torque(xi, o)
+        window = [o, *past_o[: k - 1]]
+        want = sum(J[5 * j : 5 * j + 4] @ window[j][:4] for j in range(k))
+        want += sum(J[5 * k + j] * past_u[j] for j in range(k))
+        assert float(u[0]) == pytest.approx(want, rel=1e-12, abs=1e-12)
+        past_o = [o, *past_o[:-1]]
+        past_u = [want, *past_u[:-1]]
+
+
+def test_history_and_mask_runs(tmp_path, kit) -> None:
+    config = kit.tiny_config(
+        "ppo", tmp_path / "hist", env_kwargs={"history": 2, "mask_theta1": True}
+    )
+    run = train(config)
+    # load_policy does not take history runs yet (issue 10): assemble the policy directly.
+    import json
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    from agents.policy import LoadedPolicy
+
+    with open(run / "vecnormalize.pkl", "rb") as f:
+        normalizer = pickle.load(f)
+    meta = json.loads((run / "metadata.json").read_text())
+    policy = LoadedPolicy(PPO.load(run / "model.zip", device="cpu"), normalizer, None, meta, run)
+    lin = linearize_policy(policy, dt=DT, torque_limit=LIMIT)
+    assert lin.gain[0] == 0.0 and lin.controller.Dc[0, 0] == 0.0  # θ1 masked
+    assert lin.controller.order == 4 + 2
+
+    # The current-observation gain equals finite differences of the network on its input.
+    def act(v):
+        return float(policy.model.predict(policy.normalize(v[None]), deterministic=True)[0][0, 0])
+
+    for i in (1, 2, 3):
+        e = np.zeros(12, np.float32)
+        e[i] = 1e-4
+        fd = LIMIT * (act(e) - act(-e)) / (2 * float(e[i]))
+        assert lin.controller.Dc[0, i] == pytest.approx(fd, rel=2e-2, abs=5e-4)
