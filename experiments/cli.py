@@ -70,6 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(f"furuta {args.command}: interrupted", file=sys.stderr)
         return Terminated.exit_code if isinstance(exc, Terminated) else 130
+    except OSError as exc:  # a full disk, a vanished directory: files are written atomically
+        print(
+            f"furuta {args.command}: error: {exc} (files already written are intact)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

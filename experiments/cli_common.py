@@ -6,7 +6,43 @@ import argparse
 import ast
 from typing import Any
 
-__all__ = ["add_env_arguments", "make_env", "parse_env_kwargs"]
+__all__ = [
+    "add_env_arguments",
+    "check_out_dir",
+    "make_env",
+    "non_negative_int",
+    "parse_env_kwargs",
+]
+
+
+def non_negative_int(text: str) -> int:
+    """argparse type: an integer >= 0 (seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def check_out_dir(path: Any, option: str = "--out") -> None:
+    """Raise UsageError (exit 2) unless ``path`` is, or can be made, a writable directory."""
+    import os
+    from pathlib import Path
+
+    from experiments.cli import UsageError
+
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{option} {path}: it is a file, not a directory")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"{option} {path}: {existing} is a file, not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {path}: {existing} is not writable")
 
 
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:

@@ -365,6 +365,9 @@ def run(args: argparse.Namespace) -> int:
     episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
     extra = parse_policies(args.policy)
     out = Path(args.out or ("report/quick" if quick else "report"))
+    from experiments.cli_common import check_out_dir
+
+    check_out_dir(out)  # before the work, not after it
     runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     progress = not args.no_progress

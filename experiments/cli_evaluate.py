@@ -169,6 +169,9 @@ def run(args: argparse.Namespace) -> int:
             f"two scenarios share a name: {sorted(n for n in names if names.count(n) > 1)}"
         )
     specs = parse_policies(args.policy)
+    from experiments.cli_common import check_out_dir
+
+    check_out_dir(args.out)  # before the work, not after it
 
     from experiments.aggregate import summarize_sets, write_results
     from experiments.evaluate import evaluate, training_mismatches

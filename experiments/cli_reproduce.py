@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from experiments.cli_common import non_negative_int
+
 HELP = "reproduce the paper's experiment in simulation and check its claims"
 
 #: seconds after a release at which the disk displacement of a press is read
@@ -63,9 +65,9 @@ class Claim:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed",
-        type=int,
+        type=non_negative_int,
         default=None,
-        help="episode seed (default: the pulses scenario's, 200000)",
+        help="episode seed, >= 0 (default: the pulses scenario's, 200000)",
     )
     parser.add_argument(
         "--env-kwargs",

@@ -13,7 +13,12 @@ from __future__ import annotations
 import argparse
 import math
 
-from experiments.cli_common import add_env_arguments, make_env, parse_env_kwargs
+from experiments.cli_common import (
+    add_env_arguments,
+    make_env,
+    non_negative_int,
+    parse_env_kwargs,
+)
 
 HELP = "run one episode with a policy and print what happened"
 
@@ -27,7 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="hinf",
         help=f"a baseline ({', '.join(BASELINES)}) or a trained run's directory (default hinf)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, help="episode seed, >= 0 (default 0)"
+    )
     parser.add_argument(
         "--steps", type=int, default=None, help="steps to run (default: the env's time limit)"
     )

@@ -20,3 +20,49 @@ def test_no_command_is_a_usage_error(capsys):
         main([])
     assert exc.value.code == 2
     assert "COMMAND" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["rollout", "--seed", "-1"], "must be >= 0"),
+        (["reproduce", "--seed", "-1"], "must be >= 0"),
+    ],
+)
+def test_negative_seeds_are_usage_errors(argv, message, capsys):
+    with pytest.raises(SystemExit) as code:
+        main(argv)
+    assert code.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_an_out_that_is_a_file_is_a_usage_error(tmp_path, capsys):
+    (tmp_path / "afile").write_text("x")
+    for out in (tmp_path / "afile", tmp_path / "afile" / "sub"):
+        argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "1"]
+        with pytest.raises(SystemExit) as code:
+            main([*argv, "--out", str(out), "--no-progress"])
+        assert code.value.code == 2
+        err = capsys.readouterr().err
+        assert "is a file, not a directory" in err and "Traceback" not in err
+
+
+def test_a_full_disk_is_one_line_and_loses_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import furuta_gym.runinfo
+
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "1"]
+    argv += ["--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(furuta_gym.runinfo.os, "fsync", full)
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and len(err.strip().splitlines()) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no .tmp, no half file
