@@ -9,7 +9,7 @@ results.md (Markdown tables), and prints a short table.
 A policy is a baseline (hinf, hinf-ideal, lqr, zero), a trained run's
 directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 (episodes pooled over the seeds). A scenario is a name (hold, pulses,
-operator, montecarlo, a family level such as m_w@+25%), a family name (all
+operator, montecarlo, a family level such as m_w@+20%), a family name (all
 its levels), main, quick or all; --list shows them. --scenario-file FILE.yaml
 adds your own (see the README).
 
@@ -28,7 +28,7 @@ import sys
 HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf)"
 
 #: metrics printed by the command (all of them are in the files)
-SHOWN = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+SHOWN = ("fell", "held", "steady_max_theta2", "rms_tracking", "agreement", "rms_torque")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

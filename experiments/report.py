@@ -480,7 +480,12 @@ def _report_text(
 
     md += ["## Figures", ""]
     if best:
-        md += [f"Best agent: `{best[0]}`, shown with its run `{best[1]}`.", ""]
+        md += [
+            f"Best agent (the first agent of the leaderboard): `{best[0]}`, shown with its "
+            f"median training seed's run `{best[1]}` (the middle of its seeds by the protocol "
+            "score on operator, not the best seed).",
+            "",
+        ]
     for name, caption in (
         ("timeseries_pulses.png", "Pulse train (figs. 8-13 in simulation)"),
         ("timeseries_operator.png", "Operator scenario"),
@@ -494,7 +499,11 @@ def _report_text(
             md += [f"**{caption}**", "", f"![{caption}]({name})", ""]
     gif_names = [n for n in figures if n.endswith(".gif")]
     if gif_names:
-        md += [f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time):", ""]
+        md += [
+            f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time; an agent: "
+            "its median training seed):",
+            "",
+        ]
         md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
 
     md += ["## Files", ""]

@@ -110,7 +110,7 @@ class Scenario:
     Parameters
     ----------
     name : str
-        Unique name (``"operator"``, ``"m_w@+25%"``...).
+        Unique name (``"operator"``, ``"m_w@+20%"``...).
     description : str
         One line for the report.
     env_id : str
@@ -498,7 +498,7 @@ def get_scenario(name: str) -> Scenario:
         raise ValueError(
             f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
             f"a family ({', '.join(FAMILIES)}) for all its levels, a level such as "
-            f"'m_w@+25%' (see `furuta evaluate --list`), 'main', 'quick' or 'all'"
+            f"'m_w@+20%' (see `furuta evaluate --list`), 'main', 'quick' or 'all'"
         ) from None
 
 

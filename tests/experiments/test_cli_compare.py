@@ -6,7 +6,7 @@ from PIL import Image
 from experiments.cli import main
 
 SCENARIOS = ["--scenario", "hold", "--scenario", "pulses"]
-SCENARIOS += ["--scenario", "m_w@-25%", "--scenario", "m_w@0%"]
+SCENARIOS += ["--scenario", "m_w@-50%", "--scenario", "m_w@0%"]
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,8 @@ def test_compare_writes_the_report(compared, capsys):
     names = {p.name for p in report.iterdir()}
     expected = {"report.md", "results.json", "results.csv", "episodes.csv", "results.md"}
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
-    expected |= {"robustness_rms_theta2.png", "robustness_rms_tracking.png"}
+    expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
+    expected |= {"robustness_rms_tracking.png", "breaking_points.png"}
     expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
     assert expected <= names
     for name in names:
@@ -45,7 +46,7 @@ def test_compare_writes_the_report(compared, capsys):
     assert doc["config"]["design"]["gamma"] == pytest.approx(4.1608, abs=1e-3)
     assert [r["seed"] for r in doc["config"]["runs"]] == [0]
     assert doc["policies"]["ppo"]["kind"] == "agent"
-    assert {r["scenario"] for r in doc["summary"]} == {"hold", "pulses", "m_w@-25%", "m_w@0%"}
+    assert {r["scenario"] for r in doc["summary"]} == {"hold", "pulses", "m_w@-50%", "m_w@0%"}
     assert doc["wall_time_s"] > 0
 
 

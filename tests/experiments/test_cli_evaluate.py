@@ -37,7 +37,7 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     out = tmp_path / "eval"
     agent = "ppo=" + ",".join(str(d) for d in tiny_runs)
     argv = ["evaluate", "--policy", "hinf", "--policy", "zero", "--policy", agent]
-    argv += ["--scenario", "hold", "--scenario", "m_w@+25%", "--episodes", "3"]
+    argv += ["--scenario", "hold", "--scenario", "m_w@+20%", "--episodes", "3"]
     assert main([*argv, "--out", str(out), "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "hold: FurutaHold-v0" in text and "wrote" in text
@@ -47,8 +47,8 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     validate_against_the_schema(doc)
     assert doc["provenance"]["versions"]["numpy"] and "git_commit" in doc["provenance"]
     assert doc["statistics"]["baseline"] == "hinf" and "same episode seeds" in doc["fairness"]
-    assert set(doc["scenarios"]) == {"hold", "m_w@+25%"}
-    assert doc["scenarios"]["m_w@+25%"]["options"]["params"]["m_w"] == pytest.approx(0.0225)
+    assert set(doc["scenarios"]) == {"hold", "m_w@+20%"}
+    assert doc["scenarios"]["m_w@+20%"]["options"]["params"]["m_w"] == pytest.approx(0.0216)
     assert doc["scenarios"]["hold"]["episodes_run"] == 3
     runs = doc["policies"]["ppo"]["runs"]
     assert [r["metadata"]["seed"] for r in runs] == [0, 1]

@@ -67,11 +67,11 @@ def test_order_is_falls_then_held_then_tracking_and_ties_are_reported():
 
 def test_each_distinct_condition_counts_once():
     # operator and every family's nominal level are the same episodes: one condition.
-    scenarios = [get_scenario(n) for n in ("operator", "m_w@0%", "w0@0%", "m_w@+25%")]
-    assert [c.name for c in distinct_conditions(scenarios)] == ["operator", "m_w@+25%"]
+    scenarios = [get_scenario(n) for n in ("operator", "m_w@0%", "w0@0%", "m_w@+20%")]
+    assert [c.name for c in distinct_conditions(scenarios)] == ["operator", "m_w@+20%"]
     sets = []
     for s in scenarios:
-        fell = np.ones(10) if s.name == "m_w@+25%" else np.zeros(10)
+        fell = np.ones(10) if s.name == "m_w@+20%" else np.zeros(10)
         sets.append(episode_set("p", s.name, fell=fell, held=1 - fell))
     board = rank_policies(sets, [PolicySpec("p", "baseline", ("p",))], scenarios)
     assert board[0]["conditions"] == 2
