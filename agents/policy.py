@@ -10,8 +10,13 @@ returns a :class:`LoadedPolicy`::
 It takes the raw Furuta observation (5,) or a batch (N, 5), exactly like the
 controllers of :mod:`baselines.controllers`, and:
 
-1. normalizes it with the run's saved VecNormalize statistics, frozen (they are
-   never updated at evaluation);
+1. turns it into what the network trained on, with the run's observation
+   options (``mask_theta1``, ``history``, recorded in its metadata) through
+   the env's own :class:`furuta_gym.observation.AgentObservation`, which
+   keeps the last observations and this policy's own last actions per row
+   (cleared by ``episode_start`` and ``reset``); then normalizes it with the
+   run's saved VecNormalize statistics, frozen (they are never updated at
+   evaluation);
 2. asks the Stable-Baselines3 model for its action;
 3. for a residual run, adds the base controller's action on the raw observation
    (with its own per-row memory, cleared by ``episode_start`` and ``reset``)
@@ -35,10 +40,17 @@ import numpy as np
 from agents.hyperparams import ALGOS
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import MODEL, VECNORMALIZE, RunError, read_metadata
+from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_options
 
-__all__ = ["LoadedPolicy", "load_policy"]
+__all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
-OBS_SIZE = 5
+
+def run_observation(metadata: dict[str, Any]) -> dict[str, Any]:
+    """A run's observation options (``mask_theta1``, ``history``) from its metadata."""
+    recorded = metadata.get("observation")
+    if recorded is None:  # runs recorded before the option existed: their env options
+        recorded = metadata.get("env_kwargs") or {}
+    return observation_options(recorded)
 
 
 class LoadedPolicy:
@@ -56,6 +68,9 @@ class LoadedPolicy:
         The run's metadata.json.
     path : Path, optional
         Where it was loaded from.
+    observation : dict, optional
+        The observation options the network trained with (``mask_theta1``,
+        ``history``); default: the metadata's.
     """
 
     def __init__(
@@ -65,6 +80,7 @@ class LoadedPolicy:
         residual: Any = None,
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
+        observation: dict[str, Any] | None = None,
     ) -> None:
         self.model = model
         self.normalizer = normalizer
@@ -75,11 +91,43 @@ class LoadedPolicy:
         self.metadata = dict(metadata or {})
         self.path = path
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
+        options = observation if observation is not None else run_observation(self.metadata)
+        self.observation_options = observation_options(options)
+        self._agent: AgentObservation | None = None
+        self._last_action: np.ndarray | None = None
 
     def reset(self) -> None:
-        """Forget the residual controller's memory (the network itself has none)."""
+        """Forget the observation history and the residual controller's memory."""
+        self._agent = None
+        self._last_action = None
         if self.residual is not None:
             self.residual.reset()
+
+    def agent_observation(
+        self, observation: np.ndarray, episode_start: np.ndarray | None = None
+    ) -> np.ndarray:
+        """What the network is given for raw observations (N, 5), before normalization.
+
+        Advances the history (with the actions this policy returned last), so
+        call it once per step; rows with ``episode_start`` (all rows on the
+        first call, or when N changes) start a new history.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        opts = self.observation_options
+        if not opts["mask_theta1"] and opts["history"] == 0:
+            return obs
+        n = len(obs)
+        agent = self._agent
+        if agent is None or agent.num_envs != n or self._last_action is None:
+            agent = self._agent = AgentObservation(n, **opts)
+            agent.reset(None, obs)
+            return agent.obs.copy()
+        agent.push(obs, self._last_action)
+        if episode_start is not None:
+            starts = np.flatnonzero(np.asarray(episode_start, dtype=bool).reshape(-1))
+            if len(starts):
+                agent.reset(starts, obs[starts])
+        return agent.obs.copy()
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """What the network sees: the observation(s) under the frozen statistics."""
@@ -109,11 +157,13 @@ class LoadedPolicy:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        seen = self.agent_observation(obs, episode_start)
+        action, _ = self.model.predict(self.normalize(seen), deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
+        self._last_action = np.clip(action[:, 0], -1.0, 1.0)
         return (action[0] if single else action), state
 
     def __repr__(self) -> str:
@@ -123,7 +173,7 @@ class LoadedPolicy:
         return f"LoadedPolicy({algo}{extra} on {self.metadata.get('env_id', '?')}, {self.name})"
 
 
-def _load_model(algo: str, path: Path) -> Any:
+def _load_model(algo: str, path: Path, obs_size: int = OBS_SIZE) -> Any:
     import stable_baselines3
 
     cls = getattr(stable_baselines3, ALGOS[algo])
@@ -141,7 +191,7 @@ def _load_model(algo: str, path: Path) -> Any:
         ) from None
     obs_shape = getattr(model.observation_space, "shape", None)
     act_shape = getattr(model.action_space, "shape", None)
-    if obs_shape != (OBS_SIZE,) or act_shape != (1,):
+    if obs_shape != (obs_size,) or act_shape != (1,):
         raise RunError(
             f"{path} is not a Furuta agent: observation space {model.observation_space}, "
             f"action space {model.action_space}"
@@ -149,7 +199,7 @@ def _load_model(algo: str, path: Path) -> Any:
     return model
 
 
-def _load_normalizer(path: Path) -> Any:
+def _load_normalizer(path: Path, obs_size: int = OBS_SIZE) -> Any:
     from stable_baselines3.common.vec_env import VecNormalize
 
     try:
@@ -162,7 +212,7 @@ def _load_normalizer(path: Path) -> Any:
     except Exception as exc:  # a truncated or foreign pickle
         raise RunError(f"cannot load {path}: {type(exc).__name__}: {exc}") from None
     mean = getattr(getattr(normalizer, "obs_rms", None), "mean", None)
-    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != (OBS_SIZE,):
+    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != (obs_size,):
         raise RunError(f"{path} does not hold VecNormalize statistics of a Furuta env")
     return normalizer
 
@@ -194,8 +244,15 @@ def load_policy(path: str | Path) -> LoadedPolicy:
     algo = meta["algorithm"]
     if algo not in ALGOS:
         raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
-    model = _load_model(algo, directory / MODEL)
-    normalizer = _load_normalizer(directory / VECNORMALIZE) if meta["normalize"] else None
+    try:
+        observation = run_observation(meta)
+        size = AgentObservation(1, **observation).size
+    except (TypeError, ValueError):
+        raise RunError(
+            f"malformed {directory / 'metadata.json'}: bad observation options"
+        ) from None
+    model = _load_model(algo, directory / MODEL, size)
+    normalizer = _load_normalizer(directory / VECNORMALIZE, size) if meta["normalize"] else None
     residual = None
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
@@ -209,4 +266,4 @@ def load_policy(path: str | Path) -> LoadedPolicy:
             )
         except (TypeError, KeyError, ValueError):
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
-    return LoadedPolicy(model, normalizer, residual, meta, directory)
+    return LoadedPolicy(model, normalizer, residual, meta, directory, observation)

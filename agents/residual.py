@@ -6,7 +6,8 @@ With ``--residual hinf`` the environment the agent trains in applies::
 
 where ``a_hinf`` is the paper's observer-based H∞ controller (16)
 (:class:`baselines.controllers.HInfObserverController`) on the raw
-observation. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
+observation; ``--residual lqr`` adds :class:`baselines.controllers.LQRController`
+instead. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
 VecNormalize, so the controller sees unnormalized observations); it passes the
 done flags as ``episode_start`` so the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
@@ -23,7 +24,10 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 __all__ = ["RESIDUALS", "ResidualVecEnv", "make_residual"]
 
 #: name -> description of the base controllers a residual policy can learn on
-RESIDUALS = {"hinf": "the paper's observer-based H∞ controller (16)"}
+RESIDUALS = {
+    "hinf": "the paper's observer-based H∞ controller (16)",
+    "lqr": "LQR on the reduced model (10), on the velocity estimates",
+}
 
 
 def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
@@ -38,6 +42,10 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
         from baselines.controllers import HInfObserverController
 
         return HInfObserverController(dt=dt, torque_limit=torque_limit)
+    if name == "lqr":
+        from baselines.controllers import LQRController
+
+        return LQRController(dt=dt, torque_limit=torque_limit)
     raise ValueError(f"unknown residual base {name!r}; valid: {', '.join(RESIDUALS)}")
 
 
@@ -51,11 +59,17 @@ class ResidualVecEnv(VecEnvWrapper):
     controller : object
         Has ``predict(obs, episode_start=...) -> (action, None)`` and
         ``reset()`` (a :mod:`baselines.controllers` controller).
+    raw_observations : callable, optional
+        Returns the envs' raw observations (N, 5) now, for envs whose
+        observation is the agent's (``mask_theta1``, ``history``): the
+        controller reads the raw sensors, as at evaluation. Default: the
+        observations the envs return.
     """
 
-    def __init__(self, venv: VecEnv, controller: Any) -> None:
+    def __init__(self, venv: VecEnv, controller: Any, raw_observations: Any = None) -> None:
         super().__init__(venv)
         self.controller = controller
+        self._raw = raw_observations
         self._obs: np.ndarray | None = None
         self._starts = np.ones(self.num_envs, dtype=bool)
         self._low = np.asarray(self.action_space.low, dtype=np.float32)
@@ -64,7 +78,7 @@ class ResidualVecEnv(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.controller.reset()
-        self._obs = obs
+        self._obs = obs if self._raw is None else self._raw()
         self._starts = np.ones(self.num_envs, dtype=bool)
         return obs
 
@@ -83,6 +97,6 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def step_wait(self):
         obs, rewards, dones, infos = self.venv.step_wait()
-        self._obs = obs
+        self._obs = obs if self._raw is None else self._raw()
         self._starts = np.asarray(dones, dtype=bool).copy()
         return obs, rewards, dones, infos

@@ -13,8 +13,9 @@ The set-up, top to bottom (each step is a function below):
    replay buffer on resume.
 4. Learning, with callbacks: periodic evaluation on ``n_eval_episodes`` fixed
    seeds with the project's metrics (:mod:`agents.evaluation`), logged to
-   TensorBoard and ``evaluations.json``, the best model (highest mean return)
-   kept in ``best/``; periodic checkpoints in ``checkpoints/<steps>/``.
+   TensorBoard and ``evaluations.json``, the best model kept in ``best/``
+   (chosen by :func:`selection_key`: fewest falls, then the scenario
+   metrics, never the return); periodic checkpoints in ``checkpoints/<steps>/``.
 5. The end, or Ctrl-C: a checkpoint, then ``model.zip``,
    ``vecnormalize.pkl`` and ``metadata.json`` in the run directory (see
    :mod:`agents.rundir`), all written atomically. After Ctrl-C,
@@ -51,9 +52,10 @@ from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
 from agents.policy import LoadedPolicy
 from agents.residual import ResidualVecEnv, make_residual
+from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
 
-__all__ = ["saved_config", "train"]
+__all__ = ["saved_config", "selection_key", "train"]
 
 EVALUATIONS = "evaluations.json"
 
@@ -181,7 +183,15 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
     if cfg.residual is not None:
-        env = ResidualVecEnv(env, _residual(plan))
+        raw = None
+        if observation_options(plan.env_kwargs) != observation_options({}):
+            if cfg.vec_env != "native":
+                raise ConfigError(
+                    "a residual run with mask_theta1 or history needs the native vec_env"
+                )
+            batch = env.venv.batch  # the controller reads the raw sensors, as at evaluation
+            raw = batch.obs.copy
+        env = ResidualVecEnv(env, _residual(plan), raw)
     normalizer = None
     if plan.hp.normalize is not None:
         saved = plan.checkpoint / rundir.VECNORMALIZE if plan.checkpoint else None
@@ -247,7 +257,7 @@ class _Run:
         self.wall_before = float(prev.get("wall_time_s") or 0.0)
         self.started = time.perf_counter()
         self.steps_at_start = int(prev.get("timesteps_done") or 0)
-        self.best_return = -math.inf
+        self.best_key: tuple[float, ...] | None = None
         self.evaluations: list[dict[str, Any]] = []
         self.best: dict[str, Any] | None = None
         if plan.previous is not None:
@@ -257,8 +267,7 @@ class _Run:
                 self.best = rundir.read_metadata(best_dir)["best"]
             except RunError:
                 self.best = prev.get("best")
-            score = (self.best or {}).get("return")
-            self.best_return = -math.inf if score is None else float(score)
+            self.best_key = selection_key(self.best) if self.best else None
             self.evaluations = [
                 e for e in _read_evaluations(plan.run_dir) if e["timesteps"] <= self.steps_at_start
             ]
@@ -280,6 +289,7 @@ class _Run:
             "env_id": cfg.env_id,
             "env_kwargs": plan.env_kwargs,
             "control": {"dt": env_config.dt, "torque_limit": env_config.torque_limit},
+            "observation": observation_options(plan.env_kwargs),
             "residual": cfg.residual,
             "hyperparams": plan.hp.raw,
             "hyperparams_source": plan.hp.source,
@@ -351,11 +361,18 @@ class _EvalCallback(_Periodic):
         run, cfg = self.run, self.run.plan.config
         self.last = self.num_timesteps
         residual = _residual(run.plan) if cfg.residual else None
-        policy = LoadedPolicy(self.model, run.frozen_normalizer(), residual, {})
+        env_kwargs = run.plan.env_kwargs
+        observation = observation_options(env_kwargs)
+        policy = LoadedPolicy(
+            self.model, run.frozen_normalizer(), residual, {}, observation=observation
+        )
+        # The policy is given the raw observations, as at evaluation, and builds what the
+        # network sees itself (furuta_gym.observation).
+        raw_kwargs = {k: v for k, v in env_kwargs.items() if k not in OBSERVATION_OPTIONS}
         episodes = evaluate(
             policy,
             cfg.env_id,
-            run.plan.env_kwargs,
+            raw_kwargs,
             n_episodes=cfg.n_eval_episodes,
             seed=cfg.eval_seed,
         )
@@ -366,8 +383,9 @@ class _EvalCallback(_Periodic):
         run.last_eval = summary
         run.evaluations.append(summary)
         atomic_write_json(run.plan.run_dir / EVALUATIONS, run.evaluations)
-        if summary["return"] > run.best_return:
-            run.best_return = summary["return"]
+        key = selection_key(summary)
+        if run.best_key is None or key < run.best_key:
+            run.best_key = key
             run.best = summary
             run.snapshot(run.plan.run_dir / rundir.BEST_DIR, self.model, "best")
         return summary
@@ -432,6 +450,29 @@ def train(config: TrainConfig) -> Path:
 
 
 # --------------------------------------------------------------------------- helpers
+def selection_key(summary: dict[str, Any]) -> tuple[float, ...]:
+    """How ``best/`` is chosen among the periodic evaluations: the smallest key wins.
+
+    Lexicographic: the fall rate first, then the RMS tracking error to the
+    operator's target (deg; the RMS pendulum angle where there is no target),
+    then the RMS torque (N·m). The return is not used: its +1 per step alive
+    term dwarfs the differences that matter. (A stand-in until the protocol
+    score of :mod:`furuta_gym.metrics` exists.)
+    """
+
+    def value(name: str) -> float:
+        v = summary.get(name)
+        return math.inf if v is None or math.isnan(float(v)) else float(v)
+
+    episodes = value("episodes")
+    falls = value("falls")
+    rate = falls / episodes if math.isfinite(episodes) and episodes > 0 else falls
+    tracking = value("rms_tracking")
+    if not math.isfinite(tracking):
+        tracking = value("rms_theta2")
+    return (rate, tracking, value("rms_torque"))
+
+
 def _crossed(last: int, now: int, freq: int) -> bool:
     """Whether a multiple of ``freq`` lies in (last, now]: the schedule survives a resume."""
     return freq > 0 and now // freq > last // freq

@@ -76,8 +76,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--residual",
-        choices=("hinf",),
-        help="learn a residual added to the H∞ observer controller's action",
+        choices=("hinf", "lqr"),
+        help="learn a residual added to this controller's action: hinf (the paper's H∞ "
+        "observer controller, 16) or lqr",
     )
     parser.add_argument(
         "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-<seed>)"

@@ -22,18 +22,47 @@ FurutaHold-v0:
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
 
-# Not tuned: the Hold settings with a larger budget.
+# The robust recipe (issue 10), ~5 min per seed on 2 cores:
+# * mask_theta1: the network never sees the absolute disk angle (the physics does not depend
+#   on it; a network that sees it learns a false home at θ1 = 0 and fights the commands).
+# * history 3: the last 3 observations and actions, so delays and noise can be filtered.
+# * domain randomization per episode over the Monte Carlo scenario's ranges (every ±25 %
+#   parameter, up to 20 g at the MDC attachment, Coulomb friction, magnet strength), plus the
+#   sensors and the actuator: encoder noise 0-2 mrad, delay 0-3 steps, torque noise 0-20 mN·m.
+# * the env's reward (effort and disk-rate weights 1, every step's reward in [0, 1]).
+# * gamma 0.995 (a 2 s horizon at 100 Hz: the disk-pendulum mode is slower than 1 s).
+# * 12 envs x 512 steps per update and minibatches of 1024: fewer, larger gradient steps
+#   keep PPO's update cost (its bottleneck on a CPU) in the 5-minute budget.
 FurutaNav-v0:
-  n_timesteps: 1000000
+  n_timesteps: 1500000
   policy: MlpPolicy
-  n_envs: 8
+  n_envs: 12
   normalize: "dict(norm_obs=True, norm_reward=True)"
-  n_steps: 256
-  batch_size: 256
+  env_kwargs: &robust
+    mask_theta1: true
+    history: 3
+    param_ranges:
+      m_r: [0.02925, 0.04875]
+      m_w: [0.0135, 0.0225]
+      L_r: [0.3525, 0.5875]
+      y_m: [0.2925, 0.4875]
+      R_h: [0.1455, 0.2425]
+      J1: [0.00225, 0.00375]
+      c1: [0.002625, 0.004375]
+      m_a: [0.0, 0.02]
+      y_a: [0.30, 0.30]
+      c2: [0.0, 0.001]
+      w0: [0.0025, 0.0075]
+    sensor_ranges:
+      angle_noise_std: [0.0, 0.002]
+      measurement_delay: [0, 3]
+      torque_noise_std: [0.0, 0.02]
+  n_steps: 512
+  batch_size: 1024
   n_epochs: 10
-  gamma: 0.99
+  gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: lin_3e-4
+  learning_rate: lin_5e-4
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"

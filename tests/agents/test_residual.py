@@ -94,3 +94,27 @@ def test_residual_run_loads_as_hinf_plus_residual(tmp_path, kit):
     assert not np.array_equal(continued, fresh)
     policy.predict(obs_a)
     np.testing.assert_array_equal(policy.predict(obs_b, episode_start=np.ones(N, bool))[0], fresh)
+
+
+def test_lqr_residual_base_and_raw_observations_under_a_history(tmp_path, kit):
+    """--residual lqr adds LQR; with history and θ1 masked the base still reads raw sensors."""
+    from baselines.controllers import LQRController
+
+    assert isinstance(make_residual("lqr", dt=0.01, torque_limit=0.2), LQRController)
+    options = {"mask_theta1": True, "history": 2}
+    run_dir = train(kit.tiny_config("ppo", tmp_path / "lqr", residual="lqr", env_kwargs=options))
+    policy = load_policy(run_dir)
+    assert policy.metadata["residual"] == "lqr" and policy.metadata["observation"] == options
+    raw = FurutaSB3VecEnv("FurutaHold-v0", N, seed=5, info_keys=())
+    seen = FurutaSB3VecEnv("FurutaHold-v0", N, env_kwargs=options, seed=5, info_keys=())
+    wrapped = ResidualVecEnv(
+        seen, make_residual("lqr", dt=0.01, torque_limit=0.2), seen.venv.batch.obs.copy
+    )
+    controller = make_residual("lqr", dt=0.01, torque_limit=0.2)
+    obs_r, _ = raw.reset(), wrapped.reset()
+    zero = np.zeros((N, 1), dtype=np.float32)
+    for _ in range(30):
+        action, _ = controller.predict(obs_r)
+        obs_r, *_ = raw.step(action)
+        obs_s, *_ = wrapped.step(zero)
+        np.testing.assert_array_equal(obs_s[:, 1:5], obs_r[:, 1:5])

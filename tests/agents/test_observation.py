@@ -1,0 +1,87 @@
+"""load_policy applies the run's observation options (θ1 masking, history) as training did."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import furuta_gym  # noqa: F401
+from agents import load_policy, train
+from agents.train import selection_key
+
+OPTIONS = {"mask_theta1": True, "history": 2}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory, kit):
+    out = tmp_path_factory.mktemp("obs") / "run"
+    return train(kit.tiny_config("ppo", out, env_kwargs=dict(OPTIONS)))
+
+
+def test_metadata_records_the_observation_options(run):
+    policy = load_policy(run)
+    assert policy.metadata["observation"] == OPTIONS
+    assert policy.model.observation_space.shape == (12,)
+
+
+def test_loaded_policy_on_raw_observations_equals_the_model_on_the_training_env(run):
+    policy = load_policy(run)
+    raw = gym.make("FurutaHold-v0")
+    seen = gym.make("FurutaHold-v0", **OPTIONS)
+    obs, _ = raw.reset(seed=21)
+    agent_obs, _ = seen.reset(seed=21)
+    policy.reset()
+    start = np.ones(1, dtype=bool)
+    for _ in range(60):
+        action, _ = policy.predict(obs[None], episode_start=start)
+        start[:] = False
+        direct, _ = policy.model.predict(
+            policy.normalizer.normalize_obs(agent_obs[None]), deterministic=True
+        )
+        np.testing.assert_array_equal(action, np.clip(direct, -1, 1))
+        obs, _, term, _, _ = raw.step(action[0])
+        agent_obs, _, term2, _, _ = seen.step(action[0])
+        assert term == term2
+        if term:
+            break
+
+
+def test_a_masked_policy_is_blind_to_a_full_disk_turn(run):
+    """The issue's offset experiment, on the loaded policy: one turn away, the same actions."""
+    policy = load_policy(run)
+    thetas = []
+    for offset in (0.0, 2 * math.pi):
+        env = gym.make("FurutaHold-v0")
+        obs, _ = env.reset(seed=2, options={"state": [offset, 0.0, 0.01, 0.0]})
+        policy.reset()
+        actions = []
+        for _ in range(100):
+            action, _ = policy.predict(obs)
+            actions.append(action)
+            obs, _, term, _, _info = env.step(action)
+            if term:
+                break
+        thetas.append(np.array(actions))
+    np.testing.assert_array_equal(thetas[0], thetas[1])
+
+
+def test_episode_start_restarts_the_history_of_its_rows_only(run):
+    policy = load_policy(run)
+    obs = np.zeros((2, 5), dtype=np.float32)
+    policy.predict(obs, episode_start=np.ones(2, dtype=bool))
+    moved = obs + np.float32(0.01)
+    policy.predict(moved, episode_start=np.array([False, True]))
+    seen = policy._agent.obs
+    np.testing.assert_array_equal(seen[1, :5], seen[1, 5:10])  # restarted
+    assert not np.array_equal(seen[0, :5], seen[0, 5:10])  # continued
+
+
+def test_best_is_chosen_by_falls_then_tracking_not_by_return():
+    fell = {"falls": 1.0, "episodes": 10.0, "rms_tracking": 5.0, "rms_torque": 0.01, "return": 2e3}
+    held = {"falls": 0.0, "episodes": 10.0, "rms_tracking": 9.0, "rms_torque": 0.01, "return": 1e3}
+    better = {**held, "rms_tracking": 8.0}
+    assert selection_key(held) < selection_key(fell)
+    assert selection_key(better) < selection_key(held)
+    hold = {"falls": 0.0, "episodes": 5.0, "rms_tracking": math.nan, "rms_theta2": 0.2}
+    assert selection_key(hold)[1] == 0.2
