@@ -49,9 +49,10 @@ from agents import rundir
 from agents.config import TrainConfig
 from agents.errors import ConfigError, RunError, TrainingInterrupted
 from agents.evaluation import evaluate, summarize
-from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, resolve
+from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
 from agents.policy import LoadedPolicy
 from agents.residual import ResidualVecEnv, make_residual
+from furuta_gym.metrics import protocol_score
 from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import atomic_write, atomic_write_json, provenance
 
@@ -209,9 +210,7 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
 
 # --------------------------------------------------------------------------- 3. model
 def _make_model(plan: _Plan, env: Any) -> Any:
-    import stable_baselines3
-
-    cls = getattr(stable_baselines3, ALGOS[plan.config.algo])
+    cls = algo_class(plan.config.algo)
     tb = str(plan.run_dir / "tb") if plan.config.tensorboard else None
     if plan.checkpoint is None:
         try:
@@ -376,9 +375,17 @@ class _EvalCallback(_Periodic):
             n_episodes=cfg.n_eval_episodes,
             seed=cfg.eval_seed,
         )
-        summary = {"timesteps": int(self.num_timesteps), **summarize(episodes)}
+        summary = {
+            "timesteps": int(self.num_timesteps),
+            "wall_time_s": round(run.wall_time(), 3),
+            **summarize(episodes),
+        }
+        # (inf, where every episode fell, is recorded as null: JSON has no inf)
+        summary["protocol_score"] = [
+            v if math.isfinite(v) else None for v in protocol_score(episodes)
+        ]
         for name, value in summary.items():
-            if name != "timesteps" and not math.isnan(value):
+            if name not in ("timesteps", "wall_time_s", "protocol_score") and not math.isnan(value):
                 self.logger.record(f"eval/{name}", value)
         run.last_eval = summary
         run.evaluations.append(summary)
@@ -453,24 +460,17 @@ def train(config: TrainConfig) -> Path:
 def selection_key(summary: dict[str, Any]) -> tuple[float, ...]:
     """How ``best/`` is chosen among the periodic evaluations: the smallest key wins.
 
-    Lexicographic: the fall rate first, then the RMS tracking error to the
-    operator's target (deg; the RMS pendulum angle where there is no target),
-    then the RMS torque (N·m). The return is not used: its +1 per step alive
-    term dwarfs the differences that matter. (A stand-in until the protocol
-    score of :mod:`furuta_gym.metrics` exists.)
+    The protocol's score of the evaluation's episodes
+    (:func:`furuta_gym.metrics.protocol_score`, recorded in the summary as
+    ``protocol_score``): fall rate, then the rate of episodes not held, then
+    the RMS tracking error, then the steady RMS θ2. Never the return, whose
+    +1 per step alive term dwarfs the differences that matter. A summary
+    without a score (an older run) ranks last.
     """
-
-    def value(name: str) -> float:
-        v = summary.get(name)
-        return math.inf if v is None or math.isnan(float(v)) else float(v)
-
-    episodes = value("episodes")
-    falls = value("falls")
-    rate = falls / episodes if math.isfinite(episodes) and episodes > 0 else falls
-    tracking = value("rms_tracking")
-    if not math.isfinite(tracking):
-        tracking = value("rms_theta2")
-    return (rate, tracking, value("rms_torque"))
+    score = summary.get("protocol_score")
+    if not isinstance(score, (list, tuple)) or not score:
+        return (math.inf,)
+    return tuple(math.inf if v is None else float(v) for v in score)
 
 
 def _crossed(last: int, now: int, freq: int) -> bool:

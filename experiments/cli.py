@@ -18,8 +18,10 @@ __all__ = ["COMMANDS", "UsageError", "main"]
 #: subcommand -> module that implements it
 COMMANDS = {
     "train": "experiments.cli_train",
+    "tune": "experiments.cli_tune",
     "rollout": "experiments.cli_rollout",
     "design": "experiments.cli_design",
+    "certify": "experiments.cli_certify",
     "play": "experiments.cli_play",
     "evaluate": "experiments.cli_evaluate",
     "reproduce": "experiments.cli_reproduce",

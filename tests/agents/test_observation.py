@@ -77,11 +77,10 @@ def test_episode_start_restarts_the_history_of_its_rows_only(run):
     assert not np.array_equal(seen[0, :5], seen[0, 5:10])  # continued
 
 
-def test_best_is_chosen_by_falls_then_tracking_not_by_return():
-    fell = {"falls": 1.0, "episodes": 10.0, "rms_tracking": 5.0, "rms_torque": 0.01, "return": 2e3}
-    held = {"falls": 0.0, "episodes": 10.0, "rms_tracking": 9.0, "rms_torque": 0.01, "return": 1e3}
-    better = {**held, "rms_tracking": 8.0}
+def test_best_is_chosen_by_the_protocol_score_not_by_return():
+    fell = {"protocol_score": [0.1, 0.1, 5.0, 0.1], "return": 2e3}
+    held = {"protocol_score": [0.0, 0.0, 9.0, 0.2], "return": 1e3}
+    better = {"protocol_score": [0.0, 0.0, 8.0, 0.3], "return": 1e3}
     assert selection_key(held) < selection_key(fell)
     assert selection_key(better) < selection_key(held)
-    hold = {"falls": 0.0, "episodes": 5.0, "rms_tracking": math.nan, "rms_theta2": 0.2}
-    assert selection_key(hold)[1] == 0.2
+    assert selection_key({"return": 5e3}) > selection_key(fell)  # no score: last

@@ -1,0 +1,59 @@
+"""The shipped pretrained agents: the registry, shipping, and that each one holds."""
+
+import json
+
+import pytest
+
+from agents.errors import RunError
+from agents.pretrained import SAFE_FILES, describe, ship, shipped
+
+
+def _snapshot(path, seed, safe=True):
+    path.mkdir(parents=True)
+    meta = {
+        "algorithm": "ppo",
+        "env_id": "FurutaNav-v0",
+        "seed": seed,
+        "timesteps_done": 1000,
+        "wall_time_s": 60.0,
+        "observation": {"mask_theta1": True, "history": 3},
+        "residual": None,
+    }
+    (path / "metadata.json").write_text(json.dumps(meta))
+    (path / "model.zip").write_bytes(b"pickle")
+    if safe:
+        (path / "policy.json").write_text("{}")
+        (path / "policy.pt").write_bytes(b"weights")
+    (path.parent / "evaluations.json").write_text("[]")
+    return path
+
+
+def test_ship_copies_the_safe_files_only_and_the_registry_finds_them(tmp_path):
+    snaps = [_snapshot(tmp_path / f"run{s}" / "best", s) for s in (2, 0)]
+    target = tmp_path / "pretrained"
+    made = ship("ppo", snaps, target)
+    assert [p.name for p in made] == ["ppo-seed2", "ppo-seed0"]
+    found = shipped(target)
+    assert list(found) == ["ppo"] and [p.name for p in found["ppo"]] == ["ppo-seed0", "ppo-seed2"]
+    for p in made:
+        assert sorted(f.name for f in p.iterdir()) == sorted([*SAFE_FILES, "evaluations.json"])
+    text = describe(found["ppo"])
+    assert "ppo on FurutaNav-v0, 2 seeds" in text and "history 3" in text and "θ1 masked" in text
+
+
+def test_ship_refuses_pickle_only_snapshots_and_bad_names(tmp_path):
+    snap = _snapshot(tmp_path / "run" / "best", 0, safe=False)
+    with pytest.raises(RunError, match="export-policy"):
+        ship("ppo", [snap], tmp_path / "pretrained")
+    with pytest.raises(ValueError, match="bad shipped agent name"):
+        ship("PPO seed", [snap], tmp_path / "pretrained")
+    twice = [_snapshot(tmp_path / f"r{k}" / "best", 1) for k in range(2)]
+    with pytest.raises(RunError, match="two snapshots of seed 1"):
+        ship("sac", twice, tmp_path / "pretrained")
+
+
+def test_incomplete_directories_are_not_agents(tmp_path):
+    (tmp_path / "ppo-seed0").mkdir()
+    (tmp_path / "notes").mkdir()
+    assert shipped(tmp_path) == {}
+    assert shipped(tmp_path / "missing") == {}
