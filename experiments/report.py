@@ -583,13 +583,23 @@ def _episodes(rows: Sequence[Mapping[str, Any]], scenario: str) -> str:
 CURVE_METRIC = "rms_tracking"
 
 
+def _run_metadata(run_dir: Path) -> dict[str, Any]:
+    """metadata.json of a run (or of its ``best/`` while the run is still training)."""
+    import json
+
+    for path in (run_dir / "metadata.json", run_dir / "best" / "metadata.json"):
+        if path.is_file():
+            return json.loads(path.read_text(encoding="utf-8"))
+    raise FileNotFoundError(f"{run_dir} has no metadata.json")
+
+
 def _evaluations(run_dir: Path) -> list[dict[str, Any]]:
     """A run's periodic evaluations, each with ``wall_time_s`` (older runs: interpolated)."""
     import json
 
     try:
         evals = json.loads((run_dir / "evaluations.json").read_text(encoding="utf-8"))
-        meta = json.loads((run_dir / "metadata.json").read_text(encoding="utf-8"))
+        meta = _run_metadata(run_dir)
     except (OSError, ValueError):
         return []
     done = float(meta.get("timesteps_done") or 0) or 1.0
@@ -621,7 +631,6 @@ def baseline_curve_levels(
 ) -> dict[str, float]:
     """The baselines' mean ``metric`` on the very episodes of a run's training evaluations
     (its env id and options, its evaluation seeds and episode count)."""
-    import json
 
     import gymnasium as gym
 
@@ -629,7 +638,7 @@ def baseline_curve_levels(
     from experiments.policies import make_policy
     from furuta_gym.observation import OBSERVATION_OPTIONS
 
-    meta = json.loads((run_dir / "metadata.json").read_text(encoding="utf-8"))
+    meta = _run_metadata(Path(run_dir))
     config = meta.get("config") or {}
     kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items()}
     kwargs = {k: v for k, v in kwargs.items() if k not in OBSERVATION_OPTIONS}
@@ -757,7 +766,7 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
         dirs = tuple(d for d in spec.sources if (Path(d) / "evaluations.json").is_file())
         if not dirs:
             continue
-        meta = json.loads((Path(dirs[0]) / "metadata.json").read_text(encoding="utf-8"))
+        meta = _run_metadata(Path(dirs[0]))
         this = (meta.get("env_id"), json.dumps(meta.get("env_kwargs"), sort_keys=True))
         setting = setting or this
         if this == setting:

@@ -57,3 +57,31 @@ def test_incomplete_directories_are_not_agents(tmp_path):
     (tmp_path / "notes").mkdir()
     assert shipped(tmp_path) == {}
     assert shipped(tmp_path / "missing") == {}
+
+
+SHIPPED = shipped()
+
+
+def test_the_recipes_ship():
+    assert "ppo" in SHIPPED and len(SHIPPED["ppo"]) == 3
+
+
+@pytest.mark.parametrize(
+    "path", [p for paths in SHIPPED.values() for p in paths], ids=lambda p: p.name
+)
+def test_each_shipped_agent_loads_safely_and_holds_the_nominal_plant(path):
+    """No pickle in the package; each seed holds FurutaHold-v0 on fixed episodes."""
+    import torch
+
+    from agents import load_policy
+    from agents.evaluation import evaluate
+
+    torch.set_num_threads(1)
+    assert not any(path.glob("*.pkl")) and not any(path.glob("*.zip"))
+    policy = load_policy(path)
+    meta = policy.metadata
+    for key in ("hyperparams", "timesteps_done", "wall_time_s", "seed", "provenance"):
+        assert meta.get(key) is not None, key
+    episodes = evaluate(policy, "FurutaHold-v0", n_episodes=4, seed=1000)
+    assert all(e["fell"] == 0 for e in episodes)
+    assert max(e["max_theta2"] for e in episodes) < 3.0  # degrees, from tilts up to 2.9°
