@@ -13,8 +13,13 @@ crafted model.zip or vecnormalize.pkl in the folder is not opened. It takes
 the raw Furuta observation (5,) or a batch (N, 5), exactly like the
 controllers of :mod:`baselines.controllers`, and:
 
-1. normalizes it with the run's saved VecNormalize statistics, frozen (they are
-   never updated at evaluation);
+1. turns it into what the network trained on, with the run's observation
+   options (``mask_theta1``, ``history``, recorded in its metadata) through
+   the env's own :class:`furuta_gym.observation.AgentObservation`, which
+   keeps the last observations and this policy's own last actions per row
+   (cleared by ``episode_start`` and ``reset``); then normalizes it with the
+   run's saved VecNormalize statistics, frozen (they are never updated at
+   evaluation);
 2. asks the Stable-Baselines3 policy network for its action;
 3. for a residual run, adds the base controller's action on the raw observation
    (with its own per-row memory, cleared by ``episode_start`` and ``reset``)
@@ -44,10 +49,17 @@ from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import RunError, read_metadata
+from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_options
 
-__all__ = ["LoadedPolicy", "load_policy"]
+__all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
-OBS_SIZE = 5
+
+def run_observation(metadata: dict[str, Any]) -> dict[str, Any]:
+    """A run's observation options (``mask_theta1``, ``history``) from its metadata."""
+    recorded = metadata.get("observation")
+    if recorded is None:  # runs recorded before the option existed: their env options
+        recorded = metadata.get("env_kwargs") or {}
+    return observation_options(recorded)
 
 
 class LoadedPolicy:
@@ -65,6 +77,9 @@ class LoadedPolicy:
         The run's metadata.json.
     path : Path, optional
         Where it was loaded from.
+    observation : dict, optional
+        The observation options the network trained with (``mask_theta1``,
+        ``history``); default: the metadata's.
     """
 
     def __init__(
@@ -74,6 +89,7 @@ class LoadedPolicy:
         residual: Any = None,
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
+        observation: dict[str, Any] | None = None,
     ) -> None:
         self.model = model
         self.normalizer = normalizer
@@ -81,6 +97,11 @@ class LoadedPolicy:
         self.metadata = dict(metadata or {})
         self.path = path
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
+        options = observation if observation is not None else run_observation(self.metadata)
+        self.observation_options = observation_options(options)
+        self._agent: AgentObservation | None = None
+        self._last_action: np.ndarray | None = None
+
         #: the network has a memory (RecurrentPPO's LSTM)
         self.recurrent = bool(getattr(model, "recurrent", False)) or any(
             isinstance(model, algo_class(a)) for a in RECURRENT
@@ -88,10 +109,39 @@ class LoadedPolicy:
         self._memory: Any = None  # the LSTM state after the last call, one row per episode
 
     def reset(self) -> None:
-        """Forget the residual controller's memory and the network's (LSTM) state."""
+        """Forget the observation history, the residual controller's memory and the
+        network's (LSTM) state."""
+        self._agent = None
+        self._last_action = None
         if self.residual is not None:
             self.residual.reset()
         self._memory = None
+
+    def agent_observation(
+        self, observation: np.ndarray, episode_start: np.ndarray | None = None
+    ) -> np.ndarray:
+        """What the network is given for raw observations (N, 5), before normalization.
+
+        Advances the history (with the actions this policy returned last), so
+        call it once per step; rows with ``episode_start`` (all rows on the
+        first call, or when N changes) start a new history.
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        opts = self.observation_options
+        if not opts["mask_theta1"] and opts["history"] == 0:
+            return obs
+        n = len(obs)
+        agent = self._agent
+        if agent is None or agent.num_envs != n or self._last_action is None:
+            agent = self._agent = AgentObservation(n, **opts)
+            agent.reset(None, obs)
+            return agent.obs.copy()
+        agent.push(obs, self._last_action)
+        if episode_start is not None:
+            starts = np.flatnonzero(np.asarray(episode_start, dtype=bool).reshape(-1))
+            if len(starts):
+                agent.reset(starts, obs[starts])
+        return agent.obs.copy()
 
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """What the network sees: the observation(s) under the frozen statistics."""
@@ -127,14 +177,16 @@ class LoadedPolicy:
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
+        seen = self.agent_observation(obs, episode_start)
         if self.recurrent:
-            action, state = self._predict_recurrent(obs, state, episode_start, deterministic)
+            action, state = self._predict_recurrent(seen, state, episode_start, deterministic)
         else:
-            action, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+            action, _ = self.model.predict(self.normalize(seen), deterministic=deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
+        self._last_action = np.clip(action[:, 0], -1.0, 1.0)
         return (action[0] if single else action), state
 
     def _predict_recurrent(
@@ -203,7 +255,7 @@ OLD_RUN = (
 )
 
 
-def _load_safe(directory: Path, meta: dict[str, Any]) -> Any:
+def _load_safe(directory: Path, meta: dict[str, Any], obs_size: int = OBS_SIZE) -> Any:
     """The SafePolicy of a snapshot, its files checked against metadata.json's hashes."""
     if "sha256" not in meta or not (directory / POLICY_JSON).exists():
         raise RunError(OLD_RUN.format(dir=directory, files=f"{POLICY_JSON}, {POLICY_WEIGHTS}"))
@@ -222,7 +274,7 @@ def _load_safe(directory: Path, meta: dict[str, Any]) -> Any:
         )
     obs_shape = getattr(safe.observation_space, "shape", None)
     act_shape = getattr(safe.action_space, "shape", None)
-    if obs_shape != (OBS_SIZE,) or act_shape != (1,):
+    if obs_shape != (obs_size,) or act_shape != (1,):
         raise RunError(
             f"{directory} is not a Furuta agent: observation space {safe.observation_space}, "
             f"action space {safe.action_space}"
@@ -275,7 +327,14 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     algo = meta["algorithm"]
     if algo not in ALGOS:
         raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
-    safe = _load_safe(directory, meta)
+    try:
+        observation = run_observation(meta)
+        size = AgentObservation(1, **observation).size
+    except (TypeError, ValueError):
+        raise RunError(
+            f"malformed {directory / 'metadata.json'}: bad observation options"
+        ) from None
+    safe = _load_safe(directory, meta, size)
     residual = None
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
@@ -291,7 +350,7 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
     elif env is not None:
         _control_of(env, meta)  # checks the env and warns about a change of settings
-    return LoadedPolicy(safe, safe.normalization, residual, meta, directory)
+    return LoadedPolicy(safe, safe.normalization, residual, meta, directory, observation)
 
 
 def _control_of(env: Any, meta: dict[str, Any]) -> dict[str, float]:

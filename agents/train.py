@@ -13,8 +13,9 @@ The set-up, top to bottom (each step is a function below):
    replay buffer on resume.
 4. Learning, with callbacks: periodic evaluation on ``n_eval_episodes`` fixed
    seeds with the project's metrics (:mod:`agents.evaluation`), logged to
-   TensorBoard and ``evaluations.json``, the best model (highest mean return)
-   kept in ``best/``; periodic checkpoints in ``checkpoints/<steps>/``.
+   TensorBoard and ``evaluations.json``, the best model kept in ``best/``
+   (chosen by :func:`selection_key`: the protocol's score, fewest falls
+   first, never the return); periodic checkpoints in ``checkpoints/<steps>/``.
 5. The end, Ctrl-C or SIGTERM: a checkpoint, then the snapshot (the safe
    policy files, ``model.zip``, ``vecnormalize.pkl``, ``metadata.json``) in
    the run directory (see :mod:`agents.rundir`), all written atomically.
@@ -59,6 +60,8 @@ from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resol
 from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
+from furuta_gym.metrics import protocol_score
+from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import (
     DirectoryLocked,
     Terminated,
@@ -72,7 +75,7 @@ from furuta_gym.runinfo import (
 )
 from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
 
-__all__ = ["saved_config", "train"]
+__all__ = ["saved_config", "selection_key", "train"]
 
 EVALUATIONS = "evaluations.json"
 
@@ -201,7 +204,15 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
     if cfg.residual is not None:
-        env = ResidualVecEnv(env, _residual(plan))
+        raw = None
+        if observation_options(plan.env_kwargs) != observation_options({}):
+            if cfg.vec_env != "native":
+                raise ConfigError(
+                    "a residual run with mask_theta1 or history needs the native vec_env"
+                )
+            batch = env.venv.batch  # the controller reads the raw sensors, as at evaluation
+            raw = batch.obs.copy
+        env = ResidualVecEnv(env, _residual(plan), raw)
     normalizer = None
     if plan.hp.normalize is not None:
         saved = plan.checkpoint / rundir.VECNORMALIZE if plan.checkpoint else None
@@ -278,7 +289,7 @@ class _Run:
         self.wall_before = float(prev.get("wall_time_s") or 0.0)
         self.started = time.perf_counter()
         self.steps_at_start = int(prev.get("timesteps_done") or 0)
-        self.best_return = -math.inf
+        self.best_key: tuple[float, ...] | None = None
         self.evaluations: list[dict[str, Any]] = []
         self.best: dict[str, Any] | None = None
         if plan.previous is not None:
@@ -288,8 +299,7 @@ class _Run:
                 self.best = rundir.read_metadata(best_dir)["best"]
             except RunError:
                 self.best = prev.get("best")
-            score = (self.best or {}).get("return")
-            self.best_return = -math.inf if score is None else float(score)
+            self.best_key = selection_key(self.best) if self.best else None
             self.evaluations = [
                 e for e in _read_evaluations(plan.run_dir) if e["timesteps"] <= self.steps_at_start
             ]
@@ -311,6 +321,7 @@ class _Run:
             "env_id": cfg.env_id,
             "env_kwargs": plan.env_kwargs,
             "control": {"dt": env_config.dt, "torque_limit": env_config.torque_limit},
+            "observation": observation_options(plan.env_kwargs),
             "residual": cfg.residual,
             "hyperparams": plan.hp.raw,
             "hyperparams_source": plan.hp.source,
@@ -396,23 +407,39 @@ class _EvalCallback(_Periodic):
         self.last = self.num_timesteps
         _check_finite(self.model)
         residual = _residual(run.plan) if cfg.residual else None
-        policy = LoadedPolicy(self.model, run.frozen_normalizer(), residual, {})
+        env_kwargs = run.plan.env_kwargs
+        observation = observation_options(env_kwargs)
+        policy = LoadedPolicy(
+            self.model, run.frozen_normalizer(), residual, {}, observation=observation
+        )
+        # The policy is given the raw observations, as at evaluation, and builds what the
+        # network sees itself (furuta_gym.observation).
+        raw_kwargs = {k: v for k, v in env_kwargs.items() if k not in OBSERVATION_OPTIONS}
         episodes = evaluate(
             policy,
             cfg.env_id,
-            run.plan.env_kwargs,
+            raw_kwargs,
             n_episodes=cfg.n_eval_episodes,
             seed=cfg.eval_seed,
         )
-        summary = {"timesteps": int(self.num_timesteps), **summarize(episodes)}
+        summary = {
+            "timesteps": int(self.num_timesteps),
+            "wall_time_s": round(run.wall_time(), 3),
+            **summarize(episodes),
+        }
+        # (inf, where every episode fell, is recorded as null: JSON has no inf)
+        summary["protocol_score"] = [
+            v if math.isfinite(v) else None for v in protocol_score(episodes)
+        ]
         for name, value in summary.items():
-            if name != "timesteps" and not math.isnan(value):
+            if name not in ("timesteps", "wall_time_s", "protocol_score") and not math.isnan(value):
                 self.logger.record(f"eval/{name}", value)
         run.last_eval = summary
         run.evaluations.append(summary)
         atomic_write_json(run.plan.run_dir / EVALUATIONS, run.evaluations)
-        if summary["return"] > run.best_return:
-            run.best_return = summary["return"]
+        key = selection_key(summary)
+        if run.best_key is None or key < run.best_key:
+            run.best_key = key
             run.best = summary
             run.snapshot(run.plan.run_dir / rundir.BEST_DIR, self.model, "best")
         return summary
@@ -573,6 +600,22 @@ def _train(config: TrainConfig) -> Path:
 
 
 # --------------------------------------------------------------------------- helpers
+def selection_key(summary: dict[str, Any]) -> tuple[float, ...]:
+    """How ``best/`` is chosen among the periodic evaluations: the smallest key wins.
+
+    The protocol's score of the evaluation's episodes
+    (:func:`furuta_gym.metrics.protocol_score`, recorded in the summary as
+    ``protocol_score``): fall rate, then the rate of episodes not held, then
+    the RMS tracking error, then the steady RMS θ2. Never the return, whose
+    +1 per step alive term dwarfs the differences that matter. A summary
+    without a score (an older run) ranks last.
+    """
+    score = summary.get("protocol_score")
+    if not isinstance(score, (list, tuple)) or not score:
+        return (math.inf,)
+    return tuple(math.inf if v is None else float(v) for v in score)
+
+
 def _weights_finite(model: Any) -> bool:
     """Whether every floating-point tensor of the policy is finite."""
     import torch

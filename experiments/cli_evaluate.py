@@ -36,8 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--policy",
         action="append",
         metavar="POLICY",
-        help="a baseline (hinf, hinf-ideal, lqr, zero), a run directory, or "
-        "LABEL=DIR1,DIR2,... (one agent, several training seeds); repeat for more",
+        help="a baseline (hinf, hinf-ideal, lqr, zero), a shipped agent (ppo, ...: "
+        "--list-policies), a run directory, or LABEL=DIR1,DIR2,... (one agent, several "
+        "training seeds); repeat for more",
     )
     parser.add_argument(
         "--scenario",
@@ -66,6 +67,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default="results", metavar="DIR", help="output directory (default results/)"
     )
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument(
+        "--list-policies",
+        action="store_true",
+        help="list the policies known by name (baselines, shipped pretrained agents) and exit",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -148,6 +154,11 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     if args.list:
         print(list_scenarios())
+        return 0
+    if args.list_policies:
+        from experiments.policies import list_policies
+
+        print(list_policies())
         return 0
     if not args.policy:
         raise UsageError("give at least one --policy (a baseline such as hinf, or a run directory)")

@@ -1,4 +1,6 @@
-"""Policies by name: the classical baselines, or a trained run's directory.
+"""Policies by name: the classical baselines, the shipped pretrained agents
+(:mod:`agents.pretrained`; a name stands for its first training seed here, for
+all its seeds in ``furuta evaluate``), or a trained run's directory.
 
 Every policy has the same interface (``predict``/``reset``, see
 :mod:`baselines.controllers`) and is built for a given env, so it uses that
@@ -21,7 +23,7 @@ from baselines.controllers import (
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
 
-__all__ = ["BASELINES", "make_policy"]
+__all__ = ["BASELINES", "list_policies", "make_policy"]
 
 #: name -> (class, description)
 BASELINES: dict[str, tuple[type, str]] = {
@@ -41,11 +43,33 @@ def make_policy(name: str, env: Any) -> Any:
     """
     if name in BASELINES:
         return BASELINES[name][0].for_env(env)
+    from agents.pretrained import shipped
+
+    agents = shipped()
+    if name in agents:
+        from agents import load_policy
+
+        return load_policy(agents[name][0], env)
     path = Path(name)
     if path.exists():
         from agents import load_policy
 
         return load_policy(path, env)
     raise ValueError(
-        f"unknown policy {name!r}: not a baseline ({', '.join(BASELINES)}) nor an existing run"
+        f"unknown policy {name!r}: not a baseline ({', '.join(BASELINES)}), "
+        f"a shipped agent ({', '.join(agents) or 'none'}) nor an existing run"
     )
+
+
+def list_policies() -> str:
+    """The baselines and the shipped agents, one per line (``furuta evaluate --list-policies``)."""
+    from agents.pretrained import describe, shipped
+
+    lines = ["baselines:"]
+    lines += [f"  {name:18s} {text}" for name, (_, text) in BASELINES.items()]
+    agents = shipped()
+    lines.append(
+        "shipped pretrained agents (training seeds pooled):" if agents else "no shipped agents"
+    )
+    lines += [f"  {name:18s} {describe(paths)}" for name, paths in agents.items()]
+    return "\n".join(lines)
