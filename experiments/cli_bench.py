@@ -88,6 +88,61 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of envs and actions (default 0)")
     parser.add_argument("--out", metavar="FILE.json", help="also write the results as JSON")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress lines on stderr")
+    parser.add_argument(
+        "--soak",
+        type=_steps,
+        metavar="N",
+        help="instead: a soak test, N env steps of the vector env (FurutaNav-v0, randomized, "
+        "noisy) with random maximal and uniform actions; prints the non-finite count and the "
+        "RSS growth (e.g. --soak 1e7)",
+    )
+    parser.add_argument(
+        "--soak-envs",
+        type=_steps,
+        default=1024,
+        metavar="K",
+        help="parallel envs of the soak test (default 1024)",
+    )
+
+
+def _steps(text: str) -> int:
+    """argparse type: a positive whole number, 1e7-style accepted."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of steps, got {text!r}") from None
+    if not value.is_integer() or value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, got {text}")
+    return int(value)
+
+
+def _run_soak(args: argparse.Namespace, progress) -> int:
+    from benchmarks.soak import soak
+
+    result = soak(args.soak, num_envs=args.soak_envs, seed=args.seed, progress=progress)
+    growth = result["rss_growth_mb"]
+    memory = (
+        f"RSS {result['rss_start_mb']:.1f} MB after warm-up, {result['rss_end_mb']:.1f} MB at "
+        f"the end: growth {growth:+.2f} MB"
+        if growth is not None
+        else "RSS: not measurable on this platform"
+    )
+    print(
+        f"furuta bench --soak: {result['steps']:,} steps of {result['env_id']} "
+        f"({result['num_envs']} envs) in {result['wall_s']:.0f} s "
+        f"({result['steps_per_s']:,.0f} steps/s)\n"
+        f"  non-finite observations {result['nonfinite_obs']}, rewards "
+        f"{result['nonfinite_rewards']}; diverged steps {result['diverged']}; "
+        f"episodes {result['episodes']:,}\n  {memory}"
+    )
+    if args.out:
+        from furuta_gym.runinfo import atomic_write_json, provenance
+
+        path = atomic_write_json(
+            args.out, {"soak": result, "seed": args.seed, "provenance": provenance()}
+        )
+        print(f"wrote {path}")
+    return 0
 
 
 def _import_benchmarks() -> None:
@@ -399,6 +454,8 @@ def run(args: argparse.Namespace) -> int:
     from benchmarks.timing import Progress
 
     progress = Progress(enabled=not args.quiet)
+    if args.soak is not None:
+        return _run_soak(args, progress)
     start = time.perf_counter()
     load_start = os.getloadavg() if hasattr(os, "getloadavg") else None
     results: dict[str, Any] = {}

@@ -66,3 +66,16 @@ def test_bad_arguments_exit_2(argv, capsys):
         main(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_soak_counts_non_finite_steps_and_memory(tmp_path, capsys):
+    out = tmp_path / "soak.json"
+    assert main(["bench", "--soak", "2e3", "--soak-envs", "64", "-q", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "2,048 steps of FurutaNav-v0 (64 envs)" in printed and "growth" in printed
+    result = json.loads(out.read_text())["soak"]
+    assert result["steps"] == 2048 and result["nonfinite_obs"] == 0
+    assert result["nonfinite_rewards"] == 0 and result["episodes"] >= 0
+    with pytest.raises(SystemExit) as code:
+        main(["bench", "--soak", "1.5"])
+    assert code.value.code == 2
