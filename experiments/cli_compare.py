@@ -123,7 +123,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--episodes", type=int, default=None, help="episodes per scenario (default: each's own)"
     )
-    parser.add_argument("--no-gif", action="store_true", help="skip the episode GIFs")
+    parser.add_argument(
+        "--no-gif", action="store_true", help="skip the episode GIFs and MP4 videos"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 

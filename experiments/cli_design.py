@@ -21,19 +21,42 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 HELP = "synthesize and certify the H∞ gain of Theorem 1 (or the bounded-real lemma)"
 
-PARAMS = ("paper-matrices", "table2", "paper-fit")
+#: the design models; spelled like the env's params option (paper_fit), "-" accepted with a note
+PARAMS = ("paper_matrices", "table2", "paper_fit")
+
+
+def _params(text: str) -> str:
+    """argparse type: one of PARAMS; a ``-`` spelling is accepted with a warning naming it."""
+    import warnings
+
+    from furuta_gym.config import params_name
+
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            name = params_name(text, PARAMS)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid choice: {text!r} (choose from {', '.join(PARAMS)})"
+        ) from None
+    for w in caught:
+        print(f"furuta design: {w.message}", file=sys.stderr)
+    return name
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--params",
-        choices=PARAMS,
-        default="paper-matrices",
-        help="design model: the matrices published in section 5.2 (default), or the linear "
-        "model of Table 2 as printed, or of FurutaParams.paper_fit()",
+        type=_params,
+        metavar="{" + ",".join(PARAMS) + "}",
+        default="paper_matrices",
+        help="design model: the matrices published in section 5.2 (paper_matrices, default), "
+        "or the linear model of Table 2 as printed (table2, the env's default plant), or of "
+        "FurutaParams.paper_fit() (paper_fit); spelled like the env's params option",
     )
     parser.add_argument(
         "--lmi",
@@ -62,7 +85,7 @@ def design_model(params: str):
     from furuta_gym.linear import published_model, reduced_model
     from furuta_gym.params import FurutaParams
 
-    if params == "paper-matrices":
+    if params == "paper_matrices":
         return published_model()
     if params == "table2":
         return reduced_model(FurutaParams.table2())

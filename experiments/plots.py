@@ -24,7 +24,14 @@ import numpy as np
 from furuta_gym.metrics import EpisodeTrace
 from furuta_gym.runinfo import atomic_write
 
-__all__ = ["plot_metric_bars", "plot_robustness", "plot_trace", "save_figure", "write_gif"]
+__all__ = [
+    "plot_metric_bars",
+    "plot_robustness",
+    "plot_trace",
+    "save_figure",
+    "write_gif",
+    "write_mp4",
+]
 
 
 def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
@@ -326,4 +333,51 @@ def write_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0)
             loop=0,
             optimize=False,
         )
+    return Path(path)
+
+
+def write_mp4(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0) -> Path:
+    """Write RGB frames (H, W, 3) uint8 as an H.264 MP4 at ``fps``, atomically.
+
+    Encoded by the ffmpeg that the ``imageio-ffmpeg`` package ships (yuv420p, which
+    every browser and player reads; an odd width or height loses its last pixel row
+    or column). Raises ValueError on no frames or frames of another shape.
+    """
+    import tempfile
+
+    import imageio_ffmpeg
+
+    from furuta_gym.runinfo import atomic_write
+
+    if len(frames) == 0:
+        raise ValueError("write_mp4 needs at least one frame")
+    if not (fps > 0 and math.isfinite(fps)):
+        raise ValueError(f"fps must be positive, got {fps!r}")
+    shape = np.asarray(frames[0]).shape
+    if len(shape) != 3 or shape[2] != 3 or shape[0] < 2 or shape[1] < 2:
+        raise ValueError(f"frames must be (H, W, 3) uint8, got {shape}")
+    height, width = shape[0] - shape[0] % 2, shape[1] - shape[1] % 2
+    with tempfile.TemporaryDirectory() as tmp:
+        # ffmpeg writes a file by name: encode beside, then put it in place atomically.
+        encoded = Path(tmp) / "video.mp4"
+        writer = imageio_ffmpeg.write_frames(
+            str(encoded),
+            (width, height),
+            fps=fps,
+            codec="libx264",
+            pix_fmt_out="yuv420p",
+            macro_block_size=1,
+            ffmpeg_log_level="error",
+            output_params=["-movflags", "+faststart"],
+        )
+        writer.send(None)  # start ffmpeg
+        try:
+            for frame in frames:
+                a = np.asarray(frame)
+                if a.shape != shape or a.dtype != np.uint8:
+                    raise ValueError(f"frames must all be (H, W, 3) uint8 like the first {shape}")
+                writer.send(np.ascontiguousarray(a[:height, :width]))
+        finally:
+            writer.close()
+        atomic_write(path, encoded.read_bytes())
     return Path(path)

@@ -13,6 +13,7 @@
     robustness_<metric>.png   metric against each family's level, one line per policy
     episode_<policy>.gif      one operator episode (episode 0) per policy, rendered
                               from render_mode "rgb_array" (an agent: its best seed)
+    episode_<policy>.mp4      the same frames as an H.264 video (linked from report.md)
 
 Leaderboard order (:func:`leaderboard`): policies are sorted by their fall
 rate averaged over every evaluated scenario (each scenario weighs the same),
@@ -36,7 +37,7 @@ from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, format_value
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
 from experiments.scenarios import FAMILIES, Scenario
 
-__all__ = ["best_source", "leaderboard", "render_gif", "write_report"]
+__all__ = ["best_source", "leaderboard", "render_episode", "render_gif", "write_report"]
 
 #: (scenario, metric) columns of the leaderboard, when evaluated
 LEADERBOARD_COLUMNS = (
@@ -135,28 +136,25 @@ def best_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
     return min(chosen, key=score).source
 
 
-def render_gif(
+def render_episode(
     source: PolicySource,
     scenario: Scenario,
-    path: str | Path,
     *,
     episode: int = 0,
     every: int = 10,
     scale: float = 1.0,
-    fps: float = 10.0,
-) -> Path:
-    """Render episode ``episode`` of ``scenario`` with one policy source as a GIF.
+) -> list[np.ndarray]:
+    """The frames of episode ``episode`` of ``scenario`` played by one policy source.
 
     The env is ``gymnasium.make(scenario.env_id, render_mode="rgb_array", **options)``
-    reset with the episode's seed, so it is the evaluated episode. Every
-    ``every``-th step is kept (10 fps at ``every=10`` is real time at 100 Hz)
-    and scaled by ``scale`` (full size compresses best: about 3 MB for 20 s).
+    reset with the episode's seed, so it is the evaluated episode. The first frame
+    and every ``every``-th step are kept (at 100 Hz, ``every=10`` is 10 frames per
+    simulated second), scaled by ``scale``.
     """
     import gymnasium as gym
     from PIL import Image
 
     import furuta_gym  # noqa: F401
-    from experiments.plots import write_gif
 
     options, idx = next((o, i) for o, i in scenario.episode_groups(episode + 1) if episode in i)
     del idx
@@ -185,6 +183,31 @@ def render_gif(
         if terminated or truncated:
             break
     env.close()
+    return frames
+
+
+def render_gif(
+    source: PolicySource,
+    scenario: Scenario,
+    path: str | Path,
+    *,
+    episode: int = 0,
+    every: int = 10,
+    scale: float = 1.0,
+    fps: float = 10.0,
+    mp4: str | Path | None = None,
+) -> Path:
+    """Render episode ``episode`` of ``scenario`` with one policy source as a GIF
+    (see :func:`render_episode`), and the same frames as an MP4 at ``mp4`` if given.
+
+    10 fps at ``every=10`` is real time at 100 Hz; full size compresses best
+    (about 3 MB of GIF for 20 s).
+    """
+    from experiments.plots import write_gif, write_mp4
+
+    frames = render_episode(source, scenario, episode=episode, every=every, scale=scale)
+    if mp4 is not None:
+        write_mp4(frames, mp4, fps=fps)
     return write_gif(frames, path, fps=fps)
 
 
@@ -322,7 +345,9 @@ def write_report(
         elif kind == "gif":
             spec = arg
             index = spec.sources.index(best_source(sets, spec)) if spec.kind == "agent" else 0
-            paths[name] = render_gif(PolicySource(spec, index), gif_scenario, target)
+            video = target.with_suffix(".mp4")
+            paths[name] = render_gif(PolicySource(spec, index), gif_scenario, target, mp4=video)
+            paths[video.name] = video
 
     wall = time.perf_counter() - started
     result_paths = write_results(
@@ -547,6 +572,12 @@ def _report_text(
     if gif_names:
         md += [f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time):", ""]
         md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
+    mp4_names = [n for n in figures if n.endswith(".mp4")]
+    if mp4_names:
+        links = ", ".join(
+            f"[{n.removeprefix('episode_').removesuffix('.mp4')}]({n})" for n in mp4_names
+        )
+        md += [f"The same episodes as MP4 videos (H.264, real time): {links}.", ""]
 
     md += ["## Files", ""]
     md += [

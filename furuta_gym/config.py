@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -18,11 +19,29 @@ from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
 from furuta_gym.sensors import SensorConfig
 
-__all__ = ["TASKS", "FurutaConfig", "RewardWeights"]
+__all__ = ["TASKS", "FurutaConfig", "RewardWeights", "params_name"]
 
 TASKS = ("hold", "nav")
 _DEFAULT_COMMANDS = {"hold": "none", "nav": "operator"}
 _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
+
+
+def params_name(name: str, names: tuple[str, ...] = tuple(_NAMED_PARAMS)) -> str:
+    """The spelling of a named parameter set: ``name``, or its ``-`` → ``_`` respelling.
+
+    One spelling everywhere (env option, ``furuta design --params``): ``paper_fit``,
+    after :meth:`FurutaParams.paper_fit`. ``"paper-fit"`` is accepted with a warning
+    naming the right one; anything else raises ValueError listing ``names``.
+    """
+    if name in names:
+        return name
+    respelled = name.replace("-", "_")
+    if respelled in names:
+        warnings.warn(
+            f"params {name!r} is spelled {respelled!r}; using {respelled!r}", stacklevel=3
+        )
+        return respelled
+    raise ValueError(f"unknown params={name!r}; valid: {', '.join(names)}")
 
 
 @dataclass(frozen=True)
@@ -148,9 +167,7 @@ class FurutaConfig:
             raise ValueError(f"unknown task={self.task!r}; valid tasks: {', '.join(TASKS)}")
         params = self.params
         if isinstance(params, str):
-            if params not in _NAMED_PARAMS:
-                raise ValueError(f"unknown params={params!r}; valid: {', '.join(_NAMED_PARAMS)}")
-            params = _NAMED_PARAMS[params]()
+            params = _NAMED_PARAMS[params_name(params)]()
         if not isinstance(params, FurutaParams):
             raise ValueError(f"params must be FurutaParams or a name, got {params!r}")
         set_(self, "params", params)

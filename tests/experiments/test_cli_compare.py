@@ -35,12 +35,20 @@ def test_compare_writes_the_report(compared, capsys):
     gif = Image.open(report / "episode_hinf.gif")
     assert gif.n_frames == 101  # hold: 1000 steps, every 10th, and the first frame
     assert gif.size == (640, 400)
+    # The same frames as MP4 videos, real time (10 fps), linked from report.md.
+    import imageio_ffmpeg
+
+    for name in ("hinf", "zero", "ppo"):
+        assert (report / f"episode_{name}.mp4").is_file(), name
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(report / "episode_hinf.mp4"))
+    assert frames == 101 and seconds == pytest.approx(10.1, abs=0.05)
 
     text = (report / "report.md").read_text()
     assert "## Leaderboard" in text and "| 1 | hinf |" in text
     assert "same episode seeds" in text and "Wall time:" in text and "Git commit:" in text
     assert "K = [0.1202, 2.4531, 0.4280]" in text and "| ppo (1 seed) |" in text
     assert "![Pulse train (figs. 8-13 in simulation)](timeseries_pulses.png)" in text
+    assert "[hinf](episode_hinf.mp4)" in text and "[ppo](episode_ppo.mp4)" in text
     doc = json.loads((report / "results.json").read_text())
     assert doc["config"]["design"]["gamma"] == pytest.approx(4.1608, abs=1e-3)
     assert [r["seed"] for r in doc["config"]["runs"]] == [0]
@@ -56,7 +64,7 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert text.count("reuse") == 1 and "trained" not in text
-    assert not any(p.suffix == ".gif" for p in out.iterdir())
+    assert not any(p.suffix in (".gif", ".mp4") for p in out.iterdir())
     changed = [a if a != "256" else "512" for a in argv]
     with pytest.raises(SystemExit) as exc:
         main(changed)

@@ -46,3 +46,14 @@ def test_bad_arguments_exit_2(argv, capsys):
         main(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_params_have_one_spelling_and_the_other_is_accepted_with_a_note(capsys):
+    assert main(["design", "--params", "paper_fit"]) == 0
+    right = capsys.readouterr()
+    assert "design model: paper_fit" in right.out and right.err == ""
+    assert "γ certified  = 4.168" in right.out  # FurutaParams.paper_fit()'s linear model
+    assert main(["design", "--params", "paper-fit"]) == 0
+    other = capsys.readouterr()
+    assert "'paper-fit' is spelled 'paper_fit'" in other.err
+    assert other.out.replace("solve time", "")[:400] == right.out.replace("solve time", "")[:400]

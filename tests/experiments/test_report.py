@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from experiments.evaluate import PolicySpec
-from experiments.plots import plot_metric_bars, plot_robustness, write_gif
+from experiments.plots import plot_metric_bars, plot_robustness, write_gif, write_mp4
 from experiments.report import leaderboard
 from experiments.scenarios import FAMILIES
 
@@ -74,3 +74,24 @@ def test_write_gif_round_trip_and_bad_frames(tmp_path):
     with pytest.raises(ValueError, match="uint8"):
         write_gif([frames[0], np.zeros((8, 12, 3))], tmp_path / "c.gif")
     assert not (tmp_path / "c.gif").exists()
+
+
+def test_write_mp4_round_trip_and_bad_frames(tmp_path):
+    import imageio_ffmpeg
+
+    frames = [np.full((9, 17, 3), 40 * k, dtype=np.uint8) for k in range(6)]
+    path = write_mp4(frames, tmp_path / "a.mp4", fps=10)
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    assert meta["size"] == (16, 8) and meta["fps"] == 10  # odd sizes lose a row, a column
+    decoded = [np.frombuffer(f, np.uint8).reshape(8, 16, 3) for f in reader]
+    assert len(decoded) == 6
+    assert [round(float(f.mean())) for f in decoded] == pytest.approx(
+        [40 * k for k in range(6)], abs=4
+    )
+    with pytest.raises(ValueError, match="at least one frame"):
+        write_mp4([], tmp_path / "b.mp4")
+    with pytest.raises(ValueError, match="like the first"):
+        write_mp4([frames[0], np.zeros((9, 17, 3))], tmp_path / "c.mp4")
+    assert not (tmp_path / "c.mp4").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["a.mp4"]  # no temporary file left

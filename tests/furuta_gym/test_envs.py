@@ -285,3 +285,16 @@ def test_rgb_array_draws_the_coil_that_is_on_and_the_pendulum_where_it_is():
     assert tuple(frame[mid[1], mid[0]]) == PENDULUM
     upright = (px, round(py - 0.6 * g.pendulum_length))  # where an upright rod would be
     assert tuple(frame[upright[1], upright[0]]) != PENDULUM
+
+
+def test_params_names_have_one_spelling_and_the_other_is_accepted_with_a_warning():
+    from furuta_gym.params import FurutaParams
+
+    assert gym.make("FurutaHold-v0", params="paper_fit").unwrapped.config.params == (
+        FurutaParams.paper_fit()
+    )
+    with pytest.warns(UserWarning, match="'paper-fit' is spelled 'paper_fit'"):
+        env = gym.make("FurutaHold-v0", params="paper-fit")
+    assert env.unwrapped.config.params == FurutaParams.paper_fit()
+    with pytest.raises(ValueError, match="valid: table2, paper_fit"):
+        gym.make("FurutaHold-v0", params="paperfit")
