@@ -18,10 +18,25 @@ from agents.errors import ConfigError
 from agents.hyperparams import ALGOS
 from agents.residual import RESIDUALS
 
-__all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig"]
+__all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig", "run_dir_name"]
 
 #: Where runs go unless ``out`` says otherwise.
 RUNS_DIR = Path("runs")
+
+
+def run_dir_name(
+    algo: str, env_id: str, seed: int, residual: str | None = None, runs_dir: Path = RUNS_DIR
+) -> Path:
+    """The one naming scheme of run directories: ``runs/<algo>-<env>-seed<k>[-residual-<base>]``.
+
+    ``furuta train`` writes there by default and ``furuta compare`` looks there.
+    """
+    name = f"{algo}-{env_id}-seed{seed}"
+    if residual:
+        name += f"-residual-{residual}"
+    return Path(runs_dir) / name
+
+
 #: VecEnv implementations: the compiled batch (default) or SB3's DummyVecEnv of single envs.
 VEC_ENVS = ("native", "dummy")
 
@@ -154,10 +169,7 @@ class TrainConfig:
             return Path(self.resume)
         if self.out is not None:
             return Path(self.out)
-        name = f"{self.algo}-{self.env_id}-{self.seed}"
-        if self.residual:
-            name += f"-residual-{self.residual}"
-        return RUNS_DIR / name
+        return run_dir_name(self.algo, self.env_id, self.seed, self.residual)
 
     def to_dict(self) -> dict[str, Any]:
         """The recorded fields (JSON values; callbacks left out)."""

@@ -3,7 +3,7 @@
 :func:`load_policy` reads a run directory written by :func:`agents.train` and
 returns a :class:`LoadedPolicy`::
 
-    policy = load_policy("runs/ppo-FurutaHold-v0-0")
+    policy = load_policy("runs/ppo-FurutaHold-v0-seed0")
     policy.reset()
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 

@@ -153,8 +153,10 @@ def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int
 
 
 def run_dir_for(runs_dir: Path, algo: str, env_id: str, seed: int) -> Path:
-    """``runs_dir/<algo>-<env_id>-seed<seed>``."""
-    return runs_dir / f"{algo}-{env_id}-seed{seed}"
+    """``runs_dir/<algo>-<env_id>-seed<seed>``, the scheme of ``furuta train``."""
+    from agents.config import run_dir_name
+
+    return run_dir_name(algo, env_id, seed, runs_dir=runs_dir)
 
 
 def check_run(

@@ -7,7 +7,7 @@ evaluates every --eval-freq steps with the project's metrics (DIR/evaluations.js
 the best model in DIR/best) and checkpoints every --checkpoint-freq steps.
 Ctrl-C saves a checkpoint and exits; --resume DIR continues from it.
 
-The run directory (default runs/<algo>-<env>-<seed>) holds model.zip,
+The run directory (default runs/<algo>-<env>-seed<seed>) holds model.zip,
 vecnormalize.pkl and metadata.json; score it with
 `furuta rollout --policy DIR`.
 
@@ -15,7 +15,7 @@ Examples:
   furuta train --algo ppo
   furuta train --algo sac --env FurutaNav-v0 --timesteps 300000 --seed 1
   furuta train --algo ppo --residual hinf --env-kwargs angle_noise_std=1e-3
-  furuta train --resume runs/ppo-FurutaHold-v0-0
+  furuta train --resume runs/ppo-FurutaHold-v0-seed0
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="learn a residual added to the H∞ observer controller's action",
     )
     parser.add_argument(
-        "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-<seed>)"
+        "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-seed<seed>)"
     )
     parser.add_argument("--resume", metavar="DIR", help="continue an interrupted run")
     parser.add_argument(

@@ -284,3 +284,16 @@ def test_native_and_dummy_vec_envs_log_the_same_tensorboard_tags(tmp_path, kit):
         tags[vec_env] = _tensorboard_tags(train(config))
     assert {"rollout/ep_rew_mean", "rollout/ep_len_mean"} <= tags["native"]
     assert tags["native"] == tags["dummy"]
+
+
+def test_one_run_directory_scheme_for_train_and_compare():
+    from pathlib import Path
+
+    from agents import TrainConfig
+    from experiments.cli_compare import run_dir_for
+
+    config = TrainConfig(algo="sac", env_id="FurutaNav-v0", seed=2)
+    assert config.run_dir() == Path("runs/sac-FurutaNav-v0-seed2")
+    assert run_dir_for(Path("runs"), "sac", "FurutaNav-v0", 2) == config.run_dir()
+    residual = TrainConfig(algo="ppo", seed=0, residual="hinf").run_dir()
+    assert residual == Path("runs/ppo-FurutaHold-v0-seed0-residual-hinf")
