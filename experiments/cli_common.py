@@ -27,15 +27,23 @@ def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
-def add_env_arguments(parser: argparse.ArgumentParser, default_env: str = "FurutaNav-v0") -> None:
-    """--env and --env-kwargs."""
+def add_env_arguments(
+    parser: argparse.ArgumentParser, default_env: str = "FurutaNav-v0", *, from_run: bool = False
+) -> None:
+    """--env and --env-kwargs. ``from_run``: --env defaults to None, for the command to
+    take the training env of its --policy run (experiments.policies.default_env)."""
     import furuta_gym
 
     parser.add_argument(
         "--env",
-        default=default_env,
+        default=None if from_run else default_env,
         choices=list(furuta_gym.ENV_IDS),
-        help=f"environment id (default {default_env})",
+        help=(
+            f"environment id (default: the env a trained --policy run trained on, else "
+            f"{default_env})"
+            if from_run
+            else f"environment id (default {default_env})"
+        ),
     )
     parser.add_argument(
         "--env-kwargs",

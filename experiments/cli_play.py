@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 
 from experiments.cli_common import add_env_arguments, parse_env_kwargs
@@ -37,14 +38,33 @@ HELP = "press the coils yourself and watch a controller navigate the disk, live"
 
 INSTALL = 'furuta play needs pygame: pip install "furuta-gym[render]" (or pip install pygame)'
 MAX_SPEED = 20.0
+NO_DISPLAY = (
+    "furuta play needs a display (no DISPLAY or WAYLAND_DISPLAY is set); without one, run "
+    'it with --headless --duration S, e.g. --headless --duration 10 --keys "right@1:3" '
+    "--screenshot frame.png"
+)
+#: frames per second of the window (at most; the env's render_fps if lower)
+WINDOW_FPS = 50.0
+
+
+def has_display() -> bool:
+    """Whether a window can be shown: a display on Linux/BSD, or SDL_VIDEODRIVER chosen.
+
+    Without a display SDL falls back to an off-screen driver and the window would
+    be invisible. Setting SDL_VIDEODRIVER (e.g. ``dummy``) says the user knows.
+    """
+    if os.environ.get("SDL_VIDEODRIVER"):
+        return True
+    if sys.platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from experiments.play import NUDGE_IMPULSE
     from experiments.policies import BASELINES
 
-    add_env_arguments(parser)
-    parser.set_defaults(env=None)  # to tell "not given" from the default (--replay)
+    add_env_arguments(parser, from_run=True)  # None when not given (--replay needs to know)
     parser.add_argument(
         "--policy",
         action="append",
@@ -124,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         Recording,
         ReplayInput,
     )
+    from experiments.policies import default_env
 
     _check(args)
     script = None
@@ -142,9 +163,13 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from None
         source = ReplayInput(rec, args.replay)
     else:
+        if args.env is None:
+            args.env, why = default_env(args.policy or [])
+            if why:
+                print(f"furuta play: env {args.env}: {why} (--env to choose another)")
         try:
             session = PlaySession(
-                args.env or "FurutaNav-v0",
+                args.env,
                 parse_env_kwargs(args.env_kwargs),
                 args.policy or ["hinf"],
                 seed=0 if args.seed is None else args.seed,
@@ -161,6 +186,9 @@ def run(args: argparse.Namespace) -> int:
         except ImportError:
             print(INSTALL, file=sys.stderr)
             return 1
+    if not args.headless and not has_display():
+        print(NO_DISPLAY, file=sys.stderr)
+        return 1
 
     if not args.replay:
         names = ", ".join(f"{k + 1} {n}" for k, n in enumerate(session.policy_names))
@@ -192,7 +220,7 @@ def _play(args: argparse.Namespace, session, source, script):
     """Set up the window (or not), run the loop, save the screenshot."""
     from experiments.play import FixedClock, run_loop, to_pygame, translate
 
-    fps = float(session.env.metadata.get("render_fps", 50))
+    fps = min(WINDOW_FPS, float(session.env.metadata.get("render_fps", WINDOW_FPS)))
     max_steps = None if args.duration is None else round(args.duration / session.dt)
     renderer = None
     if args.headless:

@@ -21,7 +21,7 @@ HELP = "run one episode with a policy and print what happened"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from experiments.policies import BASELINES
 
-    add_env_arguments(parser)
+    add_env_arguments(parser, from_run=True)
     parser.add_argument(
         "--policy",
         default="hinf",
@@ -38,11 +38,15 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from experiments.cli import UsageError
-    from experiments.policies import make_policy
+    from experiments.policies import default_env, make_policy
     from furuta_gym.metrics import METRICS, TraceRecorder, episode_metrics
 
     if args.steps is not None and args.steps < 1:
         raise UsageError(f"--steps must be positive, got {args.steps}")
+    if args.env is None:
+        args.env, why = default_env([args.policy])
+        if why:
+            print(f"env {args.env}: {why} (--env to choose another)")
     env = make_env(args.env, parse_env_kwargs(args.env_kwargs))
     try:
         policy = make_policy(args.policy, env)

@@ -19,7 +19,7 @@ from baselines.controllers import (
     ZeroController,
 )
 
-__all__ = ["BASELINES", "make_policy"]
+__all__ = ["BASELINES", "DEFAULT_ENV", "default_env", "make_policy"]
 
 #: name -> (class, description)
 BASELINES: dict[str, tuple[type, str]] = {
@@ -28,6 +28,34 @@ BASELINES: dict[str, tuple[type, str]] = {
     "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),
     "zero": (ZeroController, "no torque"),
 }
+
+
+#: the env of rollout and play when no policy is a trained run
+DEFAULT_ENV = "FurutaNav-v0"
+
+
+def default_env(names: list[str]) -> tuple[str, str | None]:
+    """The env to run ``names`` on when ``--env`` is not given: ``(env id, why)``.
+
+    The training env of the first policy that is a trained run (its metadata's
+    ``env_id``, with ``why`` naming the run), else :data:`DEFAULT_ENV` (``why`` None).
+    A run whose metadata cannot be read is left for :func:`make_policy` to report.
+    """
+    for name in names:
+        if name in BASELINES or not Path(name).is_dir():
+            continue
+        from agents import RunError
+        from agents.rundir import read_metadata
+
+        try:
+            env_id = read_metadata(Path(name))["env_id"]
+        except (RunError, KeyError, TypeError):
+            continue
+        import furuta_gym
+
+        if env_id in furuta_gym.ENV_IDS:
+            return env_id, f"the env {name} trained on"
+    return DEFAULT_ENV, None
 
 
 def make_policy(name: str, env: Any) -> Any:

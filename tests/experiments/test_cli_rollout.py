@@ -33,3 +33,33 @@ def test_bad_arguments_exit_2(argv, capsys):
         main(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_rollout_and_play_default_to_the_env_the_run_trained_on(tmp_path, capsys):
+    from agents import TrainConfig, train
+
+    run = train(
+        TrainConfig(
+            algo="ppo",
+            env_id="FurutaHold-v0",
+            timesteps=64,
+            n_envs=2,
+            overrides={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+            out=tmp_path / "run",
+            progress_bar=False,
+            eval_freq=0,
+            checkpoint_freq=0,
+            tensorboard=False,
+        )
+    )
+    assert main(["rollout", "--policy", str(run), "--steps", "20"]) == 0
+    out = capsys.readouterr().out
+    assert f"env FurutaHold-v0: the env {run} trained on" in out
+    assert "FurutaHold-v0 with 'none' commands" in out
+    assert main(["rollout", "--policy", str(run), "--steps", "20", "--env", "FurutaNav-v0"]) == 0
+    assert "FurutaNav-v0 with 'operator' commands" in capsys.readouterr().out  # as asked
+    assert main(["rollout", "--policy", "hinf", "--steps", "20"]) == 0
+    assert "FurutaNav-v0 with" in capsys.readouterr().out  # a baseline: the default env
+    argv = ["play", "--headless", "--duration", "0.2", "--policy", "hinf", "--policy", str(run)]
+    assert main(argv) == 0
+    assert "furuta play: FurutaHold-v0, policies 1 hinf" in capsys.readouterr().out

@@ -406,3 +406,12 @@ def test_a_record_is_written_atomically(busy_session, tmp_path, monkeypatch):
         busy_session.recording().save(path)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     assert zipfile.is_zipfile(path)
+
+
+def test_without_a_display_a_one_line_message_points_to_headless(monkeypatch, capsys):
+    for name in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert main(["play", "--duration", "1"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "needs a display" in err and "--headless" in err
