@@ -2,7 +2,7 @@
 
 Every function returns plain dicts of figures (JSON-ready) and prints nothing
 but optional progress lines; :mod:`experiments.cli_bench` runs them, prints the
-table with the targets of issue 6 and writes the JSON.
+table with the project's speed targets and writes the JSON.
 
 * :mod:`benchmarks.timing`: best-of-repeats timers, interleaved comparisons.
 * :mod:`benchmarks.kernels`: the bare RK4 kernel (the integration alone).

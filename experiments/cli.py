@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
@@ -34,6 +35,20 @@ class UsageError(Exception):
     """A bad argument found after parsing (exit status 2)."""
 
 
+def _version() -> str:
+    from furuta_gym import __version__
+
+    return __version__
+
+
+def plain(text: str | None) -> str | None:
+    """A module docstring as --help text: reStructuredText's ``x`` and :role:`x` become x."""
+    if text is None:
+        return None
+    text = re.sub(r":[a-z]+:`~?([^`]+)`", r"\1", text)
+    return text.replace("``", "")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="furuta",
@@ -42,13 +57,16 @@ def build_parser() -> argparse.ArgumentParser:
             "(Pujol-Vazquez et al., 2018), its H∞-LMI baseline and learned agents."
         ),
     )
+    parser.add_argument(
+        "--version", action="version", version=f"furuta-gym {_version()}", help="print the version"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(module_name)
         p = sub.add_parser(
             name,
             help=module.HELP,
-            description=module.__doc__,
+            description=plain(module.__doc__),
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         module.add_arguments(p)

@@ -1,4 +1,10 @@
-"""Benchmark the simulator and print the figures against the targets of issue 6.
+"""Benchmark the simulator and print the figures against the project's speed targets.
+
+The targets (MISS in the table when one is not met): a single env at least 1.5 x
+CartPole-v1's steps/s in the same run; the vector env at least 500,000
+env-steps/s and at least half the bare RK4's rate at N = 1024; SB3's rollout
+collection with the native VecEnv at least 2 x DummyVecEnv's; a cold start
+under 3 s; the whole run under 2 minutes.
 
 One run measures, side by side (the scripts are in benchmarks/):
 
@@ -184,7 +190,7 @@ def _ratio(a: dict[str, Any] | None, b: dict[str, Any] | None, key: str) -> floa
 
 
 def targets(results: dict[str, Any], elapsed: float | None) -> list[dict[str, Any]]:
-    """The targets of issue 6 that the run measured.
+    """The speed targets (see the module docstring) that the run measured.
 
     Each is ``{"target", "cpu", "wall", "basis", "bound", "unit", "passed"}``:
     the figure per CPU second and per wall-clock second, and which of them the

@@ -18,13 +18,13 @@
 
 --quick: tiny budgets (PPO 4096 and SAC 2000 steps per seed, 3 seeds), 8
 episodes per scenario, the scenario subset "quick"; it checks the pipeline
-in a few minutes on 2 cores and writes report/quick/ (so it never replaces a
+in about a minute on 2 cores and writes report/quick/ (so it never replaces a
 full report). Every budget, seed count, episode count and scenario list can
 be set by flags.
 
 Examples:
   furuta compare --quick
-  furuta compare                                   # the full comparison (hours on 2 cores)
+  furuta compare                                   # the full comparison (about 55 min on 2 cores)
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
 """
@@ -48,7 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from experiments.policies import BASELINES
 
     parser.add_argument(
-        "--quick", action="store_true", help="tiny budgets and a scenario subset (a few minutes)"
+        "--quick",
+        action="store_true",
+        help="tiny budgets and a scenario subset (about 1 min on 2 cores)",
     )
     parser.add_argument(
         "--out", default=None, help="report directory (default report/, quick: report/quick/)"

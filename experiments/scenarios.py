@@ -65,12 +65,14 @@ together in one vector env (:meth:`Scenario.episode_groups`).
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from furuta_gym.commands import PulsesConfig
 from furuta_gym.params import FurutaParams
 
 __all__ = [
@@ -263,9 +265,31 @@ HOLD = Scenario(
     episodes=50,
     seed=100_000,
 )
+
+
+def pulse_train_text(config: PulsesConfig, duration: float) -> str:
+    """The presses a pulse train makes in ``duration`` s, e.g. ``R R L L R R``, nominal times.
+
+    Press k starts at ``start + k·(press + pause)`` (before the seeded jitter) with
+    the direction ``pattern[k mod len]``: R for SW2 (+1), L for SW1 (-1).
+    """
+    period = config.press + config.pause
+    n = max(0, math.ceil((duration - config.start) / period))
+    letters = [
+        "R" if config.pattern[k % len(config.pattern)] > 0 else "L"
+        for k in range(n)
+        if config.start + k * period < duration
+    ]
+    return " ".join(letters)
+
+
 PULSES = Scenario(
     name="pulses",
-    description="FurutaNav-v0: fig. 11 pulse train (R, R, L, L, 2 s), tilt U(±0.005 rad), 20 s",
+    description=(
+        f"FurutaNav-v0: fig. 11 pulse train {pulse_train_text(PulsesConfig(), 20.0)} "
+        f"({PulsesConfig().press:g} s presses, {PulsesConfig().pause:g} s apart), "
+        "tilt U(±0.005 rad), 20 s"
+    ),
     env_id="FurutaNav-v0",
     options={"commands": "pulses", "init_tilt": 0.005},
     episodes=20,

@@ -11,7 +11,7 @@ from furuta_gym.envs import FurutaEnv
 from furuta_gym.params import FurutaParams
 
 __all__ = ["ENV_IDS", "FurutaConfig", "FurutaEnv", "FurutaParams", "MDCParams", "RewardWeights"]
-__version__ = "0.1.0"
+__version__ = "0.2.0"  # = pyproject.toml's version (tested); see CHANGELOG.md
 
 #: Registered environment ids and their episode lengths (steps at 100 Hz).
 ENV_IDS = {"FurutaHold-v0": ("hold", 1000), "FurutaNav-v0": ("nav", 2000)}

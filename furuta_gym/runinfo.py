@@ -112,6 +112,11 @@ def provenance() -> dict[str, Any]:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
+    if "furuta-gym" in versions:
+        from furuta_gym import __version__
+
+        # The code that ran (an editable install's metadata keeps the version it was made with).
+        versions["furuta-gym"] = __version__
     commit = _git("rev-parse", "HEAD")
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {

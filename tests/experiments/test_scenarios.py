@@ -112,3 +112,23 @@ def test_the_nominal_params_are_table2():
         for s in SCENARIOS.values()
     )  # a level that changes nothing uses no params option, so its key is operator's
     assert math.isclose(get_scenario("R_h@+25%").options["params"].R_h, 1.25 * 0.194)
+
+
+def test_the_pulses_description_lists_the_presses_the_env_plays():
+    import gymnasium as gym
+
+    from baselines.controllers import HInfObserverController
+    from experiments.scenarios import get_scenario
+
+    scenario = get_scenario("pulses")
+    assert "R R L L R R (2 s presses, 1.5 s apart)" in scenario.description
+    env = gym.make(scenario.env_id, **scenario.options)
+    policy = HInfObserverController.for_env(env)
+    obs, _ = env.reset(seed=scenario.seed)
+    presses, previous, done = [], 0.0, False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        if info["command"] != previous and info["command"] != 0.0:
+            presses.append("R" if info["command"] > 0 else "L")
+        previous, done = info["command"], terminated or truncated
+    assert not terminated and " ".join(presses) in scenario.description
