@@ -350,6 +350,33 @@ def _action_noise(noise_type: Any, noise_std: Any, where: str) -> Any:
     return cls(mean=np.zeros(1), sigma=float(noise_std) * np.ones(1))
 
 
+def _check_types(cls: type, entry: dict[str, Any], where: str) -> None:
+    """Check each value against the type of the constructor's default (bool, int, float).
+
+    So that a bad value (``--override n_epochs=abc``) is refused before training starts,
+    not by the first update. Integral floats (``buffer_size: 1e6``) become ints; keys
+    whose default is None or a string (SAC's ``ent_coef="auto"``), the schedules and
+    tuples (``train_freq: [4, step]``) are left to the algorithm.
+    """
+    params = inspect.signature(cls.__init__).parameters
+    for name, value in entry.items():
+        default = params[name].default if name in params else None
+        if name in SCHEDULE_KEYS or default is None or default is inspect.Parameter.empty:
+            continue
+        number = not isinstance(value, bool) and isinstance(value, (int, float))
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise HyperparamError(f"{where}: {name} must be true or false, got {value!r}")
+        elif isinstance(default, int):
+            if isinstance(value, (tuple, list)) and name == "train_freq":
+                continue
+            if not (number and math.isfinite(value) and value == int(value)):
+                raise HyperparamError(f"{where}: {name} must be an integer, got {value!r}")
+            entry[name] = int(value)
+        elif isinstance(default, float) and not (number and math.isfinite(value)):
+            raise HyperparamError(f"{where}: {name} must be a number, got {value!r}")
+
+
 def resolve(
     algo: str,
     env_id: str,
@@ -426,6 +453,7 @@ def resolve(
             f"{where}: unknown hyperparameter(s) {unknown} for {algo}; "
             f"valid: {', '.join(sorted(valid))}"
         )
+    _check_types(cls, entry, where)
     return Hyperparams(
         algo=algo,
         n_timesteps=n_timesteps,

@@ -279,7 +279,7 @@ class _Run:
             "env_kwargs": plan.env_kwargs,
             "control": {"dt": env_config.dt, "torque_limit": env_config.torque_limit},
             "residual": cfg.residual,
-            "hyperparams": plan.hp.raw,
+            "hyperparams": _entry_ran(plan),
             "hyperparams_source": plan.hp.source,
             "n_envs": plan.n_envs,
             "normalize": plan.hp.normalize,
@@ -457,12 +457,18 @@ def _residual(plan: _Plan) -> Any:
     )
 
 
-def _write_hyperparams(plan: _Plan) -> None:
-    """The entry used, in the zoo's format, so ``--hyperparams run/hyperparams.yml`` repeats it."""
+def _entry_ran(plan: _Plan) -> dict[str, Any]:
+    """The hyperparameter entry as it ran: the file's (with overrides) and the budget, envs
+    and env options actually used (hyperparams.yml and metadata.json record it)."""
     entry = {**plan.hp.raw, "n_timesteps": plan.timesteps, "n_envs": plan.n_envs}
     if plan.env_kwargs:
         entry["env_kwargs"] = plan.env_kwargs
-    text = yaml.safe_dump({plan.config.env_id: entry}, sort_keys=False)
+    return entry
+
+
+def _write_hyperparams(plan: _Plan) -> None:
+    """The entry used, in the zoo's format, so ``--hyperparams run/hyperparams.yml`` repeats it."""
+    text = yaml.safe_dump({plan.config.env_id: _entry_ran(plan)}, sort_keys=False)
     atomic_write(plan.run_dir / "hyperparams.yml", text)
 
 

@@ -199,14 +199,24 @@ def check_run(
         "seed": seed,
         "timesteps": budget,
         "residual": None,
-        "hyperparams": entry,
+        "n_envs": entry.get("n_envs", 1),
+        # The run records the entry as it ran (budget, envs, env options: compared above).
+        "hyperparams": _entry_settings(entry),
     }
     for key, value in wanted.items():
-        if meta.get(key) != value:
-            return "mismatch", f"{key} is {meta.get(key)!r}, wanted {value!r}"
+        found = meta.get(key)
+        if key == "hyperparams" and isinstance(found, dict):
+            found = _entry_settings(found)
+        if found != value:
+            return "mismatch", f"{key} is {found!r}, wanted {value!r}"
     if meta.get("status") == "complete" and meta.get("timesteps_done", 0) >= budget:
         return "reuse", "matching complete run"
     return "resume", f"matching run stopped at {meta.get('timesteps_done')} steps"
+
+
+def _entry_settings(entry: dict[str, Any]) -> dict[str, Any]:
+    """A hyperparameter entry without the budget, env count and env options."""
+    return {k: v for k, v in entry.items() if k not in ("n_timesteps", "n_envs", "env_kwargs")}
 
 
 def train_or_reuse(

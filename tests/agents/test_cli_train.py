@@ -111,6 +111,11 @@ def bad(text: str) -> list[str]:
         (bad(GOOD + '  normalize: "dict(norm_ob=True)"\n'), "unknown normalize option"),
         (bad(GOOD + "  env_wrapper: x.Y\n"), "'env_wrapper' is not supported"),
         (bad(GOOD + "  noise_type: normal\n  noise_std: 0.1\n"), "action noise applies to"),
+        # Overrides are checked before training starts (no half-written run).
+        (["--algo", "ppo", "--override", "n_epochs=abc"], "n_epochs must be an integer, got 'abc'"),
+        (["--algo", "ppo", "--override", "n_steps=2.5"], "n_steps must be an integer, got 2.5"),
+        (["--algo", "sac", "--override", "tau=fast"], "tau must be a number, got 'fast'"),
+        (["--algo", "ppo", "--override", "use_sde=1"], "use_sde must be true or false, got 1"),
     ],
 )
 def test_usage_errors_exit_2_with_a_clear_message(argv, message, tmp_path, capsys):

@@ -105,9 +105,20 @@ def test_metadata_schema(tmp_path, kit):
     assert meta["wall_time_s"] > 0
     assert meta["steps_per_s"] == pytest.approx(256 / meta["wall_time_s"], rel=0.01)
     assert meta["control"] == {"dt": 0.01, "torque_limit": 0.2}
-    # The hyperparameters are the file's entry with the overrides.
+    # The hyperparameters are the file's entry with the overrides, and what ran: the budget,
+    # the envs and the env options (not the file's n_timesteps), as in hyperparams.yml.
     entry, _ = read_entry(default_file("ppo"), "FurutaHold-v0")
-    assert meta["hyperparams"] == {**entry, "n_steps": 32, "batch_size": 32, "n_epochs": 2}
+    assert meta["hyperparams"] == {
+        **entry,
+        "n_steps": 32,
+        "batch_size": 32,
+        "n_epochs": 2,
+        "n_timesteps": 256,
+        "n_envs": 2,
+        "env_kwargs": env_kwargs,
+    }
+    assert entry["n_timesteps"] != 256
+    assert meta["hyperparams"] == read_entry(run_dir / "hyperparams.yml", "FurutaHold-v0")[0]
     assert meta["hyperparams_source"].endswith("ppo.yml#FurutaHold-v0")
     assert meta["normalize"]["norm_obs"] is True and meta["normalize"]["gamma"] == entry["gamma"]
     versions = meta["provenance"]["versions"]
