@@ -199,10 +199,10 @@ class SynthesisResult:
     V : ndarray or None
         The slack variable of (13); None for the BRL.
     gamma_min : float or None
-        With ``backoff``: the minimized γ of phase 1 (possibly from an inaccurate solve; only
-        the final ``gamma`` is certified).
+        With ``backoff``: the minimized γ of phase 1 (for Theorem 1, the LMI's; for the BRL,
+        the exact infimum by Riccati bisection). Only the final ``gamma`` is certified.
     phase1_status : str or None
-        With ``backoff``: the solver status of phase 1.
+        With ``backoff``: the solver status of phase 1 (:data:`RICCATI_STATUS` for the BRL).
     """
 
     K: np.ndarray
@@ -591,6 +591,10 @@ def synthesize(
     )
 
 
+#: ``phase1_status`` of a BRL design whose γ_min is the Riccati bisection's (no LMI solve)
+RICCATI_STATUS = "riccati_bisection"
+
+
 def synthesize_brl(
     A: np.ndarray,
     B1: np.ndarray,
@@ -609,8 +613,10 @@ def synthesize_brl(
     The LMI (see :func:`_brl_rows`) is necessary and sufficient for a state-feedback gain of
     level γ, so its infimum is the optimal state-feedback level
     (:func:`optimal_state_feedback_gamma`). That infimum is often reached only as ‖K‖ → ∞
-    (it is for the Furuta model): minimizing γ then ends ``optimal_inaccurate`` and raises,
-    unless ``backoff`` is given. Same interface and result as :func:`synthesize`, with
+    (it is for the Furuta model): minimizing γ over the LMI then ends ``optimal_inaccurate``
+    and raises. With ``backoff``, γ_min is instead the exact infimum from
+    :func:`optimal_state_feedback_gamma` and the LMI is solved once, at
+    ``(1 + backoff)·γ_min``. Same interface and result as :func:`synthesize`, with
     ``lmi="brl"``, ``V=None`` and ``cond_V=None``.
 
     Raises
@@ -635,9 +641,22 @@ def synthesize_brl(
         obj = cp.Minimize(g) if g_fixed is None else cp.Minimize(0)
         return cp.Problem(obj, cons), (Y, N), g
 
+    riccati_min = riccati_time = None
+    if gamma is None and backoff is not None:
+        # The BRL's infimum is reached only as ‖K‖ → ∞, so minimizing γ over the LMI ends
+        # optimal_inaccurate (its γ ≈ 1.153 on the published model, vs. 1.1411). The
+        # infimum itself is exact from the Riccati bisection; the LMI then solves (status
+        # optimal) at the backed-off level, where a finite gain exists.
+        start = time.perf_counter()
+        riccati_min = optimal_state_feedback_gamma(A, B1, B2, C1, D12)
+        riccati_time = time.perf_counter() - start
+        gamma = (1.0 + backoff) * riccati_min
     (Y, N), g_val, status, elapsed, gamma_min, phase1 = _run(
-        build, gamma, backoff, solver, solver_options, "brl"
+        build, gamma, None if riccati_min is not None else backoff, solver, solver_options, "brl"
     )
+    if riccati_min is not None:
+        gamma_min, phase1 = riccati_min, RICCATI_STATUS
+        elapsed += riccati_time
     Yv = 0.5 * (Y.value + Y.value.T)
     Nv = np.array(N.value)
     cond_Y = float(np.linalg.cond(Yv))

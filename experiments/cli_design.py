@@ -95,7 +95,13 @@ def design_model(params: str):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from baselines.hinf import SynthesisError, certify, synthesize, synthesize_brl
+    from baselines.hinf import (
+        RICCATI_STATUS,
+        SynthesisError,
+        certify,
+        synthesize,
+        synthesize_brl,
+    )
     from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
     from experiments.cli import UsageError
 
@@ -122,7 +128,13 @@ def run(args: argparse.Namespace) -> int:
     K = result.K.ravel()
     print(f"K = [{', '.join(f'{k:.4f}' for k in K)}]   (u = K·[θ̇1, θ2, θ̇2], N·m)")
     if result.gamma_min is not None:
-        print(f"γ minimized  = {result.gamma_min:.5f} (solver status {result.phase1_status})")
+        how = (
+            "the exact infimum, by Riccati bisection: the LMI reaches it only as ‖K‖ → ∞"
+            if result.phase1_status == RICCATI_STATUS
+            else f"solver status {result.phase1_status}"
+        )
+        print(f"γ minimized  = {result.gamma_min:.5f} ({how})")
+    print(f"LMI solve    = status {result.status} at γ = {result.gamma:.5f}")
     print(f"γ certified  = {result.gamma:.5f}   (paper: {PAPER_GAMMA}, K = {PAPER_K.ravel()})")
     print(f"‖T_zω‖∞      = {result.hinf_norm:.5f}   (measured independently, Hamiltonian)")
     poles = ", ".join(

@@ -188,7 +188,9 @@ def test_brl_is_exact_around_the_riccati_optimum(gamma_opt, name: str) -> None:
         f"{b.solve_time * 1e3:.0f} ms"
     )
     assert b.gamma >= g_opt * (1 - 1e-6)
-    assert b.gamma_min == pytest.approx(g_opt, rel=0.03)
+    assert b.gamma_min == pytest.approx(g_opt, rel=1e-5)  # the Riccati infimum itself
+    assert b.phase1_status == "riccati_bisection" and b.status == "optimal"
+    assert b.gamma == pytest.approx(1.02 * b.gamma_min)
     assert g_opt * (1 - 1e-6) <= b.hinf_norm <= b.gamma
     with pytest.raises(SynthesisError) as info:
         synthesize_brl(*plant(name), gamma=0.95 * g_opt)

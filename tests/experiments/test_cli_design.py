@@ -22,7 +22,9 @@ def test_design_writes_json(tmp_path):
 
 def test_design_brl_backs_off_by_default(capsys):
     assert main(["design", "--lmi", "brl"]) == 0
-    assert "γ minimized  = 1.15" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "γ minimized  = 1.14112 (the exact infimum, by Riccati bisection" in out
+    assert "LMI solve    = status optimal at γ = 1.16394" in out  # 1.02 γ_min, no inaccuracy
 
 
 def test_infeasible_gamma_exits_1_naming_the_status(capsys):
