@@ -23,7 +23,7 @@ the policy cannot be certified (an observation layout it does not model), 2 bad 
 Examples:
   furuta certify --policy hinf --json
   furuta certify --policy lqr --env-kwargs measurement_delay=2
-  furuta certify --policy runs/ppo-FurutaHold-v0-0 --roa 21 --roa-plot roa.png
+  furuta certify --policy runs/ppo-FurutaHold-v0-seed0 --roa 21 --roa-plot roa.png
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ UNPICKLES them, running any code they hold: use it only on runs you trust --
 and writes the safe files beside them, for the run, its best/ and every
 checkpoint.
 
-Example: furuta export-policy runs/ppo-FurutaHold-v0-0
+Example: furuta export-policy runs/ppo-FurutaHold-v0-seed0
 """
 
 from __future__ import annotations
