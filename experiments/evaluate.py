@@ -129,6 +129,11 @@ def parse_policy(text: str) -> PolicySpec:
         raise ValueError("empty policy")
     if text in BASELINES:
         return PolicySpec(text, "baseline", (text,))
+    from agents.pretrained import shipped
+
+    agents = shipped()
+    if text in agents:  # a shipped agent: all its training seeds
+        return PolicySpec(text, "agent", tuple(str(p) for p in agents[text]))
     label, sep, rest = text.partition("=")
     if not sep:
         label, rest = "", text
