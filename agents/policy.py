@@ -3,7 +3,7 @@
 :func:`load_policy` reads a run directory written by :func:`agents.train` and
 returns a :class:`LoadedPolicy`::
 
-    policy = load_policy("runs/ppo-FurutaHold-v0-0")
+    policy = load_policy("runs/ppo-FurutaHold-v0-seed0")
     policy.reset()
     action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
 
@@ -339,7 +339,7 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
             raise RunError(f"{directory}: unknown residual base {meta['residual']!r}")
-        control = meta["control"] if env is None else _control_of(env, meta)
+        control = meta["control"] if env is None else _control_of(env, meta, safe)
         try:
             residual = make_residual(
                 meta["residual"],
@@ -349,20 +349,22 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
         except (TypeError, KeyError, ValueError):
             raise RunError(f"malformed {directory / 'metadata.json'}: bad 'control'") from None
     elif env is not None:
-        _control_of(env, meta)  # checks the env and warns about a change of settings
+        _control_of(env, meta, safe)  # checks the env, warns about a change of settings
     return LoadedPolicy(safe, safe.normalization, residual, meta, directory, observation)
 
 
-def _control_of(env: Any, meta: dict[str, Any]) -> dict[str, float]:
-    """``{"dt", "torque_limit"}`` of ``env`` (single or vector, any mode), checked against
-    the spaces of a Furuta agent; warns when they differ from the run's training env."""
+def _control_of(env: Any, meta: dict[str, Any], model: Any) -> dict[str, float]:
+    """``{"dt", "torque_limit"}`` of ``env`` (single or vector, any mode), whose spaces must
+    be the model's; warns when the settings differ from the run's training env."""
     from furuta_gym.envinfo import config_of, single_spaces
 
     config = config_of(env)
     observation, action = single_spaces(env)
-    if getattr(observation, "shape", None) != (OBS_SIZE,) or getattr(action, "shape", None) != (1,):
+    expected = (model.observation_space.shape, model.action_space.shape)
+    if (getattr(observation, "shape", None), getattr(action, "shape", None)) != expected:
         raise TypeError(
-            f"{env!r} does not have the Furuta spaces: observation {observation}, action {action}"
+            f"{env!r} does not have the agent's spaces: observation {observation}, action "
+            f"{action}; the agent takes {model.observation_space} and acts in {model.action_space}"
         )
     control = {"dt": config.dt, "torque_limit": config.torque_limit}
     trained = meta.get("control") or {}

@@ -33,7 +33,7 @@ scenario list can be set by flags.
 Examples:
   furuta compare --quick
   furuta compare --pretrained                      # the shipped agents, every scenario
-  furuta compare                                   # the full comparison (hours on 2 cores)
+  furuta compare                                   # the full comparison (about 55 min on 2 cores)
   furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
@@ -62,7 +62,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from experiments.policies import BASELINES
 
     parser.add_argument(
-        "--quick", action="store_true", help="tiny budgets and a scenario subset (a few minutes)"
+        "--quick",
+        action="store_true",
+        help="the shipped agents, a scenario subset and one short training run "
+        "(under 2 minutes on 2 cores)",
     )
     parser.add_argument(
         "--pretrained",
@@ -157,7 +160,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--episodes", type=int, default=None, help="episodes per scenario (default: each's own)"
     )
-    parser.add_argument("--no-gif", action="store_true", help="skip the episode GIFs")
+    parser.add_argument(
+        "--no-gif", action="store_true", help="skip the episode GIFs and MP4 videos"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -184,9 +189,13 @@ def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int
     return out
 
 
-def run_dir_for(runs_dir: Path, algo: str, env_id: str, seed: int) -> Path:
-    """``runs_dir/<algo>-<env_id>-seed<seed>``."""
-    return runs_dir / f"{algo}-{env_id}-seed{seed}"
+def run_dir_for(
+    runs_dir: Path, algo: str, env_id: str, seed: int, residual: str | None = None
+) -> Path:
+    """``runs_dir/<algo>-<env_id>-seed<seed>[-residual-<base>]``, the scheme of ``furuta train``."""
+    from agents.config import run_dir_name
+
+    return run_dir_name(algo, env_id, seed, residual, runs_dir=runs_dir)
 
 
 def check_run(
@@ -228,14 +237,24 @@ def check_run(
         "seed": seed,
         "timesteps": budget,
         "residual": residual,
-        "hyperparams": entry,
+        "n_envs": entry.get("n_envs", 1),
+        # The run records the entry as it ran (budget, envs, env options: compared above).
+        "hyperparams": _entry_settings(entry),
     }
     for key, value in wanted.items():
-        if meta.get(key) != value:
-            return "mismatch", f"{key} is {meta.get(key)!r}, wanted {value!r}"
+        found = meta.get(key)
+        if key == "hyperparams" and isinstance(found, dict):
+            found = _entry_settings(found)
+        if found != value:
+            return "mismatch", f"{key} is {found!r}, wanted {value!r}"
     if meta.get("status") == "complete" and meta.get("timesteps_done", 0) >= budget:
         return "reuse", "matching complete run"
     return "resume", f"matching run stopped at {meta.get('timesteps_done')} steps"
+
+
+def _entry_settings(entry: dict[str, Any]) -> dict[str, Any]:
+    """A hyperparameter entry without the budget, env count and env options."""
+    return {k: v for k, v in entry.items() if k not in ("n_timesteps", "n_envs", "env_kwargs")}
 
 
 def train_or_reuse(
@@ -268,7 +287,7 @@ def train_or_reuse(
     agents = [(algo, residual) for algo in algos for residual in residuals]
     for algo, residual in agents:
         for seed in seeds:
-            path = run_dir_for(runs_dir, _agent_name(algo, residual), env_id, seed)
+            path = run_dir_for(runs_dir, algo, env_id, seed, residual)
             action, why = check_run(
                 path,
                 algo=algo,
@@ -320,7 +339,7 @@ def train_or_reuse(
         )
     for algo, residual in agents:
         name = _agent_name(algo, residual)
-        sources = tuple(str(run_dir_for(runs_dir, name, env_id, s)) for s in seeds)
+        sources = tuple(str(run_dir_for(runs_dir, algo, env_id, s, residual)) for s in seeds)
         specs.append(PolicySpec(name + label_suffix, "agent", sources))
     return specs, records
 

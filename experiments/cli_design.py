@@ -21,19 +21,42 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 HELP = "synthesize and certify the H∞ gain of Theorem 1 (or the bounded-real lemma)"
 
-PARAMS = ("paper-matrices", "table2", "paper-fit")
+#: the design models; spelled like the env's params option (paper_fit), "-" accepted with a note
+PARAMS = ("paper_matrices", "table2", "paper_fit")
+
+
+def _params(text: str) -> str:
+    """argparse type: one of PARAMS; a ``-`` spelling is accepted with a warning naming it."""
+    import warnings
+
+    from furuta_gym.config import params_name
+
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            name = params_name(text, PARAMS)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"invalid choice: {text!r} (choose from {', '.join(PARAMS)})"
+        ) from None
+    for w in caught:
+        print(f"furuta design: {w.message}", file=sys.stderr)
+    return name
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--params",
-        choices=PARAMS,
-        default="paper-matrices",
-        help="design model: the matrices published in section 5.2 (default), or the linear "
-        "model of Table 2 as printed, or of FurutaParams.paper_fit()",
+        type=_params,
+        metavar="{" + ",".join(PARAMS) + "}",
+        default="paper_matrices",
+        help="design model: the matrices published in section 5.2 (paper_matrices, default), "
+        "or the linear model of Table 2 as printed (table2, the env's default plant), or of "
+        "FurutaParams.paper_fit() (paper_fit); spelled like the env's params option",
     )
     parser.add_argument(
         "--lmi",
@@ -62,7 +85,7 @@ def design_model(params: str):
     from furuta_gym.linear import published_model, reduced_model
     from furuta_gym.params import FurutaParams
 
-    if params == "paper-matrices":
+    if params == "paper_matrices":
         return published_model()
     if params == "table2":
         return reduced_model(FurutaParams.table2())
@@ -72,7 +95,13 @@ def design_model(params: str):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from baselines.hinf import SynthesisError, certify, synthesize, synthesize_brl
+    from baselines.hinf import (
+        RICCATI_STATUS,
+        SynthesisError,
+        certify,
+        synthesize,
+        synthesize_brl,
+    )
     from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
     from experiments.cli import UsageError
 
@@ -99,7 +128,13 @@ def run(args: argparse.Namespace) -> int:
     K = result.K.ravel()
     print(f"K = [{', '.join(f'{k:.4f}' for k in K)}]   (u = K·[θ̇1, θ2, θ̇2], N·m)")
     if result.gamma_min is not None:
-        print(f"γ minimized  = {result.gamma_min:.5f} (solver status {result.phase1_status})")
+        how = (
+            "the exact infimum, by Riccati bisection: the LMI reaches it only as ‖K‖ → ∞"
+            if result.phase1_status == RICCATI_STATUS
+            else f"solver status {result.phase1_status}"
+        )
+        print(f"γ minimized  = {result.gamma_min:.5f} ({how})")
+    print(f"LMI solve    = status {result.status} at γ = {result.gamma:.5f}")
     print(f"γ certified  = {result.gamma:.5f}   (paper: {PAPER_GAMMA}, K = {PAPER_K.ravel()})")
     print(f"‖T_zω‖∞      = {result.hinf_norm:.5f}   (measured independently, Hamiltonian)")
     poles = ", ".join(

@@ -11,7 +11,7 @@ wall time. --resume DIR continues from the newest checkpoint. A training whose
 weights become non-finite (a diverging loss) stops with one message, keeping
 the last good checkpoint (status 1).
 
-The run directory (default runs/<algo>-<env>-<seed>) holds policy.json and
+The run directory (default runs/<algo>-<env>-seed<seed>) holds policy.json and
 policy.pt (the safe format every evaluation reads), model.zip and
 vecnormalize.pkl (pickles, read only by --resume) and metadata.json; score it
 with `furuta rollout --policy DIR`.
@@ -20,7 +20,7 @@ Examples:
   furuta train --algo ppo
   furuta train --algo sac --env FurutaNav-v0 --timesteps 300000 --seed 1
   furuta train --algo ppo --residual hinf --env-kwargs angle_noise_std=1e-3
-  furuta train --resume runs/ppo-FurutaHold-v0-0
+  furuta train --resume runs/ppo-FurutaHold-v0-seed0
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "observer controller, 16) or lqr",
     )
     parser.add_argument(
-        "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-<seed>)"
+        "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-seed<seed>)"
     )
     parser.add_argument("--resume", metavar="DIR", help="continue an interrupted run")
     parser.add_argument(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -20,7 +21,7 @@ from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
 from furuta_gym.sensors import MAX_DELAY, SensorConfig
 
-__all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights"]
+__all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights", "params_name"]
 
 TASKS = ("hold", "nav")
 _DEFAULT_COMMANDS = {"hold": "none", "nav": "operator"}
@@ -28,6 +29,24 @@ _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_
 #: The sensor and actuator settings ``sensor_ranges`` can draw per episode (units: rad, steps,
 #: N·m); ``measurement_delay`` is drawn as a whole number of steps, low and high included.
 SENSOR_RANGE_NAMES = ("angle_noise_std", "measurement_delay", "torque_noise_std")
+
+
+def params_name(name: str, names: tuple[str, ...] = tuple(_NAMED_PARAMS)) -> str:
+    """The spelling of a named parameter set: ``name``, or its ``-`` → ``_`` respelling.
+
+    One spelling everywhere (env option, ``furuta design --params``): ``paper_fit``,
+    after :meth:`FurutaParams.paper_fit`. ``"paper-fit"`` is accepted with a warning
+    naming the right one; anything else raises ValueError listing ``names``.
+    """
+    if name in names:
+        return name
+    respelled = name.replace("-", "_")
+    if respelled in names:
+        warnings.warn(
+            f"params {name!r} is spelled {respelled!r}; using {respelled!r}", stacklevel=3
+        )
+        return respelled
+    raise ValueError(f"unknown params={name!r}; valid: {', '.join(names)}")
 
 
 @dataclass(frozen=True)
@@ -179,9 +198,7 @@ class FurutaConfig:
             raise ValueError(f"unknown task={self.task!r}; valid tasks: {', '.join(TASKS)}")
         params = self.params
         if isinstance(params, str):
-            if params not in _NAMED_PARAMS:
-                raise ValueError(f"unknown params={params!r}; valid: {', '.join(_NAMED_PARAMS)}")
-            params = _NAMED_PARAMS[params]()
+            params = _NAMED_PARAMS[params_name(params)]()
         if not isinstance(params, FurutaParams):
             raise ValueError(f"params must be FurutaParams or a name, got {params!r}")
         set_(self, "params", params)

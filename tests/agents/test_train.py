@@ -107,9 +107,20 @@ def test_metadata_schema(tmp_path, kit):
     assert meta["wall_time_s"] > 0
     assert meta["steps_per_s"] == pytest.approx(256 / meta["wall_time_s"], rel=0.01)
     assert meta["control"] == {"dt": 0.01, "torque_limit": 0.2}
-    # The hyperparameters are the file's entry with the overrides.
+    # The hyperparameters are the file's entry with the overrides, and what ran: the budget,
+    # the envs and the env options (not the file's n_timesteps), as in hyperparams.yml.
     entry, _ = read_entry(default_file("ppo"), "FurutaHold-v0")
-    assert meta["hyperparams"] == {**entry, "n_steps": 32, "batch_size": 32, "n_epochs": 2}
+    assert meta["hyperparams"] == {
+        **entry,
+        "n_steps": 32,
+        "batch_size": 32,
+        "n_epochs": 2,
+        "n_timesteps": 256,
+        "n_envs": 2,
+        "env_kwargs": env_kwargs,
+    }
+    assert entry["n_timesteps"] != 256
+    assert meta["hyperparams"] == read_entry(run_dir / "hyperparams.yml", "FurutaHold-v0")[0]
     assert meta["hyperparams_source"].endswith("ppo.yml#FurutaHold-v0")
     assert meta["normalize"]["norm_obs"] is True and meta["normalize"]["gamma"] == entry["gamma"]
     versions = meta["provenance"]["versions"]
@@ -320,6 +331,20 @@ def test_native_and_dummy_vec_envs_log_the_same_tensorboard_tags(tmp_path, kit):
         tags[vec_env] = _tensorboard_tags(train(config))
     assert {"rollout/ep_rew_mean", "rollout/ep_len_mean"} <= tags["native"]
     assert tags["native"] == tags["dummy"]
+
+
+def test_one_run_directory_scheme_for_train_and_compare():
+    from pathlib import Path
+
+    from agents import TrainConfig
+    from experiments.cli_compare import run_dir_for
+
+    config = TrainConfig(algo="sac", env_id="FurutaNav-v0", seed=2)
+    assert config.run_dir() == Path("runs/sac-FurutaNav-v0-seed2")
+    assert run_dir_for(Path("runs"), "sac", "FurutaNav-v0", 2) == config.run_dir()
+    residual = TrainConfig(algo="ppo", seed=0, residual="hinf").run_dir()
+    assert residual == Path("runs/ppo-FurutaHold-v0-seed0-residual-hinf")
+    assert run_dir_for(Path("runs"), "ppo", "FurutaHold-v0", 0, "hinf") == residual
 
 
 class PoisonAt(BaseCallback):

@@ -22,7 +22,9 @@ def test_design_writes_json(tmp_path):
 
 def test_design_brl_backs_off_by_default(capsys):
     assert main(["design", "--lmi", "brl"]) == 0
-    assert "γ minimized  = 1.15" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "γ minimized  = 1.14112 (the exact infimum, by Riccati bisection" in out
+    assert "LMI solve    = status optimal at γ = 1.16394" in out  # 1.02 γ_min, no inaccuracy
 
 
 def test_infeasible_gamma_exits_1_naming_the_status(capsys):
@@ -46,3 +48,14 @@ def test_bad_arguments_exit_2(argv, capsys):
         main(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_params_have_one_spelling_and_the_other_is_accepted_with_a_note(capsys):
+    assert main(["design", "--params", "paper_fit"]) == 0
+    right = capsys.readouterr()
+    assert "design model: paper_fit" in right.out and right.err == ""
+    assert "γ certified  = 4.168" in right.out  # FurutaParams.paper_fit()'s linear model
+    assert main(["design", "--params", "paper-fit"]) == 0
+    other = capsys.readouterr()
+    assert "'paper-fit' is spelled 'paper_fit'" in other.err
+    assert other.out.replace("solve time", "")[:400] == right.out.replace("solve time", "")[:400]

@@ -408,6 +408,15 @@ def test_a_record_is_written_atomically(busy_session, tmp_path, monkeypatch):
     assert zipfile.is_zipfile(path)
 
 
+def test_without_a_display_a_one_line_message_points_to_headless(monkeypatch, capsys):
+    for name in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert main(["play", "--duration", "1"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "needs a display" in err and "--headless" in err
+
+
 def test_sigterm_during_play_still_saves_the_recording(tmp_path, capsys, monkeypatch):
     import os
     import signal
