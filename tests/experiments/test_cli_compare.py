@@ -92,3 +92,16 @@ def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_compare_pretrained_evaluates_the_shipped_agents_with_learning_curves(tmp_path, capsys):
+    out = tmp_path / "report"
+    argv = ["compare", "--pretrained", "--baselines", "hinf", "--scenario", "hold"]
+    argv += ["--episodes", "1", "--no-gif", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    assert "shipped pretrained agents: ppo (3 seeds)" in capsys.readouterr().out
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["policies"]["ppo"]["kind"] == "agent"
+    assert len(doc["policies"]["ppo"]["sources"]) == 3
+    text = (out / "report.md").read_text()
+    assert "## Training" in text and (out / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
