@@ -236,13 +236,17 @@ def plot_robustness(
     families: Sequence[Any],
     metric: str,
     path: str | Path,
+    paired: str | None = None,
 ) -> Path:
     """Robustness curves: ``metric`` against each family's level, one line per policy.
 
     One panel per :class:`experiments.scenarios.Family` (levels that were not
     evaluated are skipped); the band is the 95 % CI of the mean. For metrics
-    other than ``fell``, a policy that fell in every episode at every level of
-    a family is left out of that panel (as in :func:`plot_metric_bars`).
+    other than ``fell`` and ``held``, a policy that fell in every episode at
+    every level of a family is left out of that panel (as in
+    :func:`plot_metric_bars`). With ``paired="hinf"`` (or ``"lqr"``), the
+    curves are the paired differences policy − that baseline per level, with
+    their run-level bootstrap 95 % CI (the rows' ``paired`` entries).
     """
     import matplotlib
 
@@ -276,6 +280,17 @@ def plot_robustness(
             ]
             if not pts:
                 continue
+            if paired is not None:
+                if p == paired:
+                    continue
+                pts = [(lv, (r.get("paired") or {}).get(paired)) for lv, r in pts]
+                pts = [
+                    (lv, {"mean": c["diff"], "ci_low": c["diff_low"], "ci_high": c["diff_high"]})
+                    for lv, c in pts
+                    if c is not None
+                ]
+                if not pts:
+                    continue
             x = np.array([lv for lv, _ in pts], dtype=float)
             m = np.array([_num(r["mean"]) for _, r in pts])
             lo = np.array([_num(r["ci_low"]) for _, r in pts])
@@ -288,9 +303,16 @@ def plot_robustness(
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(shown) :]:
         ax.axis("off")
-    axes[0, 0].set_ylabel(metric + (f" ({unit})" if unit else ""), fontsize=8)
+    what = metric if paired is None else f"{metric} − {paired}'s"
+    axes[0, 0].set_ylabel(what + (f" ({unit})" if unit else ""), fontsize=8)
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.suptitle(f"robustness: {metric} against the perturbation level (mean, 95 % CI)")
+    if paired is None:
+        fig.suptitle(f"robustness: {metric} against the perturbation level (mean, 95 % CI)")
+    else:
+        fig.suptitle(
+            f"robustness, paired: {metric} of each policy minus {paired}'s on the same episodes "
+            "(mean difference, run-level bootstrap 95 % CI)"
+        )
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.legend(
         handles, labels, loc="lower center", fontsize=8, ncol=min(len(labels), 8), frameon=False

@@ -271,6 +271,8 @@ def write_report(
         for metric in ROBUSTNESS_METRICS:
             tasks.append((f"robustness_{metric}.png", ("robustness", metric)))
         tasks.append(("breaking_points.png", ("breaking", None)))
+        if BASELINE in {s.label for s in specs}:
+            tasks.append((f"robustness_held_vs_{BASELINE}.png", ("paired", "held")))
     gif_scenario = by_name.get("operator") or scenarios[0]
     if gifs:
         for spec in specs:
@@ -307,6 +309,8 @@ def write_report(
             paths[name] = plot_metric_bars(rows, arg, MAIN_METRICS, target)
         elif kind == "robustness":
             paths[name] = plot_robustness(rows, families, arg, target)
+        elif kind == "paired":
+            paths[name] = plot_robustness(rows, families, arg, target, paired=BASELINE)
         elif kind == "breaking":
             from experiments.plots import plot_breaking_points
             from experiments.robustness import robustness_scores
@@ -578,6 +582,15 @@ def _robustness_section(
         name = f"robustness_{metric}.png"
         if name in figures:
             md += [f"![robustness {metric}]({name})", ""]
+    name = f"robustness_held_vs_{BASELINE}.png"
+    if name in figures:
+        md += [
+            f"Paired per level: held rate minus {BASELINE}'s on the same episodes, with the "
+            "run-level bootstrap 95 % CI:",
+            "",
+            f"![held rate minus {BASELINE}'s]({name})",
+            "",
+        ]
     return md
 
 

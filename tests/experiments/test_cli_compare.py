@@ -27,7 +27,11 @@ def test_compare_writes_the_report(compared, capsys):
     expected = {"report.md", "results.json", "results.csv", "episodes.csv", "results.md"}
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
     expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
-    expected |= {"robustness_rms_tracking.png", "breaking_points.png"}
+    expected |= {
+        "robustness_rms_tracking.png",
+        "breaking_points.png",
+        "robustness_held_vs_hinf.png",
+    }
     expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
     assert expected <= names
     for name in names:

@@ -42,3 +42,17 @@ def test_breaking_point_figure(tmp_path):
     assert path.read_bytes()[:4] == b"\x89PNG"
     with pytest.raises(ValueError, match="no family"):
         plot_breaking_points(scores, [FAMILIES["c2"]], tmp_path / "x.png")
+
+
+def test_paired_robustness_curves(tmp_path):
+    from experiments.plots import plot_robustness
+
+    delay = FAMILIES["delay"]
+    rows = rows_for("hinf", delay, [1.0, 0.0, 0.0, 0.0, 0.0])
+    for r, d in zip(
+        rows_for("lqr", delay, [1.0, 1.0, 0.4, 0.0, 0.0]), [0, 1, 0.4, 0, 0], strict=True
+    ):
+        r["paired"] = {"hinf": {"diff": d, "diff_low": d - 0.1, "diff_high": d + 0.1}}
+        rows.append(r)
+    path = plot_robustness(rows, [delay], "held", tmp_path / "p.png", paired="hinf")
+    assert path.read_bytes()[:4] == b"\x89PNG"
