@@ -76,9 +76,9 @@ class DelayDesign:
     """
 
     nominal: int = 2
-    delays: tuple[int, int] = (0, 4)
-    noise_std: float = 2e-3
-    rho: float = 1.0
+    delays: tuple[int, int] = (0, 2)
+    noise_std: float = 0.05
+    rho: float = 10.0
     backoff: float = 0.3
 
     def __post_init__(self) -> None:

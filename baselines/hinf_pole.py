@@ -108,9 +108,10 @@ class PoleRegion:
         return ", ".join(parts) or "the left half-plane"
 
 
-#: The shipped region: decay ≥ 1/s, |s| ≤ 9.5 rad/s, ζ ≥ 0.7. The pendulum's own unstable
-#: pole is at 7.1 rad/s, so the disk cannot shrink much further (r = 9 is infeasible); a
-#: slow loop is what tolerates delay (``furuta certify``: stable up to 4 steps, 40 ms).
+#: The shipped region: decay ≥ 1/s, |s| ≤ 9.5 rad/s, ζ ≥ 0.7. A slow, damped loop is what
+#: tolerates delay (``furuta certify``: stable up to 4 steps, 40 ms; delay margin 5 steps).
+#: Smaller disks trade γ for delay margin (r = 3: γ = 19.9, margin 7 steps); some
+#: neighbouring regions (r = 9 with ζ ≥ 0.7) end "optimal_inaccurate" in Clarabel.
 DEFAULT_REGION = PoleRegion(alpha=1.0, radius=9.5, zeta=0.7)
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["certify_policy", "linear_controller"]
+__all__ = ["certify_policy", "certify_specs", "linear_controller"]
 
 
 def linear_controller(policy: Any, env: Any) -> tuple[Any, float, list[str]]:
@@ -56,3 +56,62 @@ def certify_policy(name: str, env: Any, policy: Any = None) -> Any:
     config = env.unwrapped.config
     cert = certify_loop(config, ctrl, equilibrium_torque=u_star)
     return dataclasses.replace(cert, notes=[*cert.notes, *notes])
+
+
+def certify_specs(
+    specs: Any,
+    *,
+    env_id: str = "FurutaHold-v0",
+    roa_n: int = 11,
+    progress: bool = True,
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """The certificate and the sampled ROA of every source of every policy spec.
+
+    Returns ``(records, roa_maps)``: one record per source (label ``policy`` or
+    ``policy (run)`` for the seeds of an agent), with the certificate's figures and
+    ``roa_fraction``; ``roa_maps`` maps the same labels to
+    :class:`experiments.roa.ROAResult`. A source that cannot be certified (an observation
+    layout the certificate does not model) gets ``error`` instead. ``roa_n = 0`` skips the
+    ROA.
+    """
+    import functools
+    from pathlib import Path
+
+    import gymnasium as gym
+    from tqdm.auto import tqdm
+
+    import furuta_gym
+    from agents.linearize import LayoutError
+    from experiments.policies import make_policy
+    from experiments.roa import region_of_attraction
+
+    pairs = [(spec, src) for spec in specs for src in spec.sources]
+    records: list[dict[str, Any]] = []
+    maps: dict[str, Any] = {}
+    task = furuta_gym.ENV_IDS[env_id][0]
+    env = gym.make(env_id)
+    try:
+        for spec, src in tqdm(pairs, desc="certify", unit="policy", disable=not progress):
+            label = spec.label if len(spec.sources) == 1 else f"{spec.label} ({Path(src).name})"
+            rec: dict[str, Any] = {"policy": spec.label, "label": label, "source": src}
+            try:
+                cert = certify_policy(src, env)
+            except LayoutError as exc:
+                rec["error"] = str(exc)
+                records.append(rec)
+                continue
+            d = cert.as_dict()
+            keys = ("stable", "spectral_radius", "hinf_norm", "gain_margin_db")
+            keys += ("phase_margin_deg", "disk_margin", "delay_margin_steps", "delay_margin_s")
+            keys += ("equilibrium_torque", "spectral_radius_by_delay")
+            rec.update({k: d[k] for k in keys})
+            if roa_n:
+                roa = region_of_attraction(
+                    functools.partial(make_policy, src), env_options={"task": task}, n=roa_n
+                )
+                maps[label] = roa
+                rec["roa_fraction"] = roa.fraction
+            records.append(rec)
+    finally:
+        env.close()
+    return records, maps

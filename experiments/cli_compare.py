@@ -124,6 +124,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--episodes", type=int, default=None, help="episodes per scenario (default: each's own)"
     )
     parser.add_argument("--no-gif", action="store_true", help="skip the episode GIFs")
+    parser.add_argument(
+        "--roa-grid",
+        type=int,
+        default=None,
+        metavar="N",
+        help="the linear certificate of every policy (furuta certify) and its sampled region "
+        "of attraction on an N×N grid, in the report (default 11, --quick 5; 0 skips both)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -333,6 +341,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
     if args.first_seed < 0:
         raise UsageError(f"--first-seed must be >= 0, got {args.first_seed}")
+    if args.roa_grid is not None and (args.roa_grid < 0 or args.roa_grid == 1):
+        raise UsageError(f"--roa-grid must be 0 or at least 2, got {args.roa_grid}")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     if args.train_eval_freq is not None and args.train_eval_freq < 0:
@@ -417,6 +427,13 @@ def run(args: argparse.Namespace) -> int:
     from experiments.report import leaderboard, write_report
 
     rows = summarize_sets(sets, specs, scenarios)
+    certificates = None
+    roa_grid = args.roa_grid if args.roa_grid is not None else (5 if quick else 11)
+    if roa_grid:
+        from experiments.certificates import certify_specs
+
+        print(f"   linear certificates and regions of attraction ({roa_grid}×{roa_grid} grid)")
+        certificates = certify_specs(specs, roa_n=roa_grid, progress=progress)
     print(f"4. report: {out}/")
     config = {
         "quick": quick,
@@ -447,6 +464,7 @@ def run(args: argparse.Namespace) -> int:
         gifs=not args.no_gif,
         progress=progress,
         warnings=warnings,
+        certificates=certificates,
     )
     print("leaderboard (fall rate over all scenarios):")
     for e in leaderboard(rows, specs):

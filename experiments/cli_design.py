@@ -8,6 +8,12 @@ poles, the certified γ and the independently measured H∞ norm (Hamiltonian
 bisection), and the solve time. ``--gamma`` checks feasibility at a given
 level instead of minimizing it.
 
+``--lmi dstab`` adds a D-stability region (``--alpha``, ``--radius``, ``--center``,
+``--zeta``; baselines.hinf_pole); ``--lmi delay`` synthesizes the discrete H∞ output
+feedback for a measurement delay (``--nominal-delay``, certified over ``--delays LO HI``;
+baselines.hinf_delay). Both print their certificate in the env's loop (furuta certify's
+figures: stability at 0-4 steps of delay, ‖T_zω‖∞, delay margin).
+
 Exit status: 0 certified, 1 infeasible or not certified (the solver status is
 named), 2 bad arguments.
 
@@ -15,6 +21,8 @@ Examples:
   furuta design                                   # the paper's matrices, Theorem 1
   furuta design --params table2 --lmi brl
   furuta design --gamma 4.9139 --out gain.json
+  furuta design --lmi dstab --alpha 1 --radius 9.5 --zeta 0.7
+  furuta design --lmi delay --nominal-delay 2 --delays 2 2
 """
 
 from __future__ import annotations
@@ -37,10 +45,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--lmi",
-        choices=("theorem1", "brl"),
+        choices=("theorem1", "brl", "dstab", "delay"),
         default="theorem1",
-        help="LMI (13) of Theorem 1 (default) or the standard bounded-real lemma",
+        help="LMI (13) of Theorem 1 (default), the standard bounded-real lemma, the H∞ LMI "
+        "with a D-stability region (hinf-pole), or the discrete H∞ output feedback for a "
+        "measurement delay (hinf-delay); the last two design on the published matrices",
     )
+    region = parser.add_argument_group("--lmi dstab: the pole region (defaults: hinf-pole's)")
+    region.add_argument("--alpha", type=float, help="minimum decay rate, 1/s (default 1)")
+    region.add_argument("--radius", type=float, help="disk radius, rad/s (default 9.5)")
+    region.add_argument("--center", type=float, help="the disk is centred at −CENTER (0)")
+    region.add_argument("--zeta", type=float, help="minimum damping ratio (default 0.7)")
+    delay = parser.add_argument_group("--lmi delay: the delays (defaults: hinf-delay's)")
+    delay.add_argument("--nominal-delay", type=int, help="synthesis delay, control steps")
+    delay.add_argument(
+        "--delays", type=int, nargs=2, metavar=("LO", "HI"), help="range to certify, steps"
+    )
+    delay.add_argument("--noise-std", type=float, help="reading-noise weight, rad")
+    delay.add_argument("--rho", type=float, help="torque weight in z")
     parser.add_argument(
         "--gamma",
         type=float,
@@ -83,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--backoff must be >= 0, got {args.backoff}")
         if args.gamma is not None:
             raise UsageError("--backoff applies only when γ is minimized (no --gamma)")
+    if args.lmi in ("dstab", "delay"):
+        return _run_future_work(args)
     backoff = args.backoff
     if backoff is None and args.gamma is None and args.lmi == "brl":
         backoff = 0.02
@@ -129,4 +153,78 @@ def run(args: argparse.Namespace) -> int:
             },
         )
         print(f"wrote {path}")
+    return 0
+
+
+def _run_future_work(args: argparse.Namespace) -> int:
+    """--lmi dstab / delay: design, certify, and print the loop certificate."""
+    import dataclasses
+
+    from baselines.hinf import SynthesisError
+    from baselines.loop import certify_loop
+    from experiments.cli import UsageError
+    from furuta_gym.config import FurutaConfig
+
+    if args.gamma is not None or args.backoff is not None or args.params != "paper-matrices":
+        raise UsageError(f"--lmi {args.lmi} designs on the published matrices, γ minimized")
+    config = FurutaConfig()
+    try:
+        if args.lmi == "dstab":
+            from baselines.hinf_pole import DEFAULT_REGION, synthesize_pole
+
+            changes = {
+                k: getattr(args, k)
+                for k in ("alpha", "radius", "center", "zeta")
+                if getattr(args, k) is not None
+            }
+            region = dataclasses.replace(DEFAULT_REGION, **changes)
+            print(f"H∞ LMI with the D-stability region {region.describe()}; solver: Clarabel")
+            result, _ = synthesize_pole(region)
+            K = result.K.ravel()
+            print(f"K = [{', '.join(f'{k:.4f}' for k in K)}]   (u = K·[θ̇1, θ2, θ̇2], N·m)")
+            print(f"γ certified  = {result.gamma:.5f}   ‖T_zω‖∞ = {result.hinf_norm:.5f}")
+            poles = ", ".join(f"{p:.3f}" for p in result.closed_loop_poles)
+            print(f"poles        = {poles}   (1/s, inside the region)")
+            from baselines.loop import DiscreteController
+
+            ctrl = DiscreteController.static([[0.0, K[1], K[0], K[2]]], config.dt, "hinf-pole")
+        else:
+            from baselines.hinf_delay import DEFAULT_DESIGN, synthesize_delay
+
+            changes = {}
+            if args.nominal_delay is not None:
+                changes["nominal"] = args.nominal_delay
+            if args.delays is not None:
+                changes["delays"] = tuple(args.delays)
+            if args.noise_std is not None:
+                changes["noise_std"] = args.noise_std
+            if args.rho is not None:
+                changes["rho"] = args.rho
+            design = dataclasses.replace(DEFAULT_DESIGN, **changes)
+            print(
+                f"discrete H∞ output feedback at {design.nominal} steps of delay, certified "
+                f"over {design.delays[0]}-{design.delays[1]} steps; solver: Clarabel"
+            )
+            result = synthesize_delay(design, dt=config.dt)
+            print(f"γ certified  = {result.gamma:.5f} at {result.nominal} steps")
+            print(f"‖T_zω‖∞      = {result.hinf_norm:.5f}   (measured independently)")
+            for d, g in result.vertex_gamma.items():
+                lmi = result.vertex_lmi.get(d)
+                text = "unstable" if g is None else f"‖T‖∞ = {g:.4f}"
+                print(f"  delay {d}: {text}" + ("" if lmi is None else f", LMI certified {lmi}"))
+            print(f"certified delays (design plant): {result.feasible_delays}")
+            ctrl = result.controller
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    except SynthesisError as exc:
+        print(f"furuta design: not certified: status {exc.status!r}: {exc}")
+        return 1
+    cert = certify_loop(config, ctrl)
+    radii = ", ".join(f"{r:.4f}" for r in cert.spectral_radius_by_delay)
+    print(f"in FurutaHold-v0's loop (Table 2 plant, 100 Hz, filter): stable {cert.stable}")
+    print(f"  spectral radius at 0-4 steps of delay: {radii}")
+    print(f"  delay margin {cert.delay_margin_steps} steps", end="")
+    if cert.delay_margin_s is not None:
+        print(f" ({1e3 * cert.delay_margin_s:.1f} ms)", end="")
+    print(f"; ‖T_zω‖∞ = {cert.hinf_norm if cert.hinf_norm is None else round(cert.hinf_norm, 4)}")
     return 0

@@ -36,7 +36,7 @@ from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, format_value
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
 from experiments.scenarios import FAMILIES, Scenario
 
-__all__ = ["best_source", "leaderboard", "render_gif", "write_report"]
+__all__ = ["best_source", "certificate_section", "leaderboard", "render_gif", "write_report"]
 
 #: (scenario, metric) columns of the leaderboard, when evaluated
 LEADERBOARD_COLUMNS = (
@@ -230,6 +230,7 @@ def write_report(
     gifs: bool = True,
     progress: bool = True,
     warnings: Sequence[str] = (),
+    certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
 
@@ -256,6 +257,9 @@ def write_report(
         Progress bar over the figures and GIFs.
     warnings : sequence of str
         Listed in the report and results.json (agents evaluated off their training set-up).
+    certificates : (records, roa_maps), optional
+        :func:`experiments.certificates.certify_specs`'s output: the "Linear certificate"
+        section, certificates.json and roa.png.
     """
     from tqdm.auto import tqdm
 
@@ -337,6 +341,19 @@ def write_report(
         warnings=warnings,
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
+    cert_md: list[str] = []
+    if certificates is not None:
+        from experiments.plots import plot_roa
+        from furuta_gym.runinfo import atomic_write_json
+
+        records, roa_maps = certificates
+        if roa_maps:
+            paths["roa.png"] = plot_roa(roa_maps, out / "roa.png")
+        paths["certificates"] = atomic_write_json(
+            out / "certificates.json",
+            {"certificates": list(records), "roa": {k: v.as_dict() for k, v in roa_maps.items()}},
+        )
+        cert_md = certificate_section(records, rows, "roa.png" if roa_maps else None)
     text = _report_text(
         board=board,
         rows=rows,
@@ -354,6 +371,8 @@ def write_report(
         gif_scenario=gif_scenario,
         warnings=warnings,
     )
+    if cert_md:
+        text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
     paths["report"] = atomic_write(out / "report.md", text)
     return paths
 
@@ -573,3 +592,95 @@ def _episodes(rows: Sequence[Mapping[str, Any]], scenario: str) -> str:
         if r["scenario"] == scenario:
             return str(r["n"] // max(1, r["sources"]))
     return "?"
+
+
+def certificate_section(
+    records: Sequence[Mapping[str, Any]],
+    rows: Sequence[Mapping[str, Any]],
+    roa_figure: str | None = None,
+) -> list[str]:
+    """The report's "Linear certificate" section: one row per policy (``furuta certify``)
+    beside the simulated delay robustness, and where the two agree and where they don't."""
+    cells = _cells(rows)
+    delay_levels = sorted(
+        {(r["level"], r["scenario"]) for r in rows if r.get("family") == "delay"},
+        key=lambda t: t[0],
+    )
+    md = ["## Linear certificate", ""]
+    md += [
+        "`furuta certify` on FurutaHold-v0's nominal loop: the plant linearized at upright and "
+        "discretized exactly at 100 Hz, with the velocity filter, the measurement delay and "
+        "each controller's own states; a learned policy enters as its Jacobian at the upright "
+        "observation. Quantization, noise, saturation and parameter ranges are left out. "
+        "The delay margin counts whole 10 ms steps of measurement delay that make the linear "
+        "loop unstable; the ROA is the share of a grid of initial (θ2 ≤ 15°, θ̇2 ≤ 60°/s) "
+        "from which the nonlinear env settles below 0.1° within 5 s.",
+        "",
+    ]
+    header = ["policy", "stable", "spectral radius", "‖T_zω‖∞", "delay margin", "disk margin"]
+    header += ["u* (N·m)", "ROA"]
+    header += [f"sim {s}: fell / held" for _, s in delay_levels]
+    lines, agree, disagree = [], [], []
+    for rec in records:
+        if "error" in rec:
+            lines.append(
+                [rec["label"], "–", "–", "–", "–", "–", "–", "–"] + ["–"] * len(delay_levels)
+            )
+            disagree.append(f"{rec['label']}: not certified ({rec['error']})")
+            continue
+        norm = "–" if rec["hinf_norm"] is None else f"{rec['hinf_norm']:.3g}"
+        dm = rec["delay_margin_steps"]
+        dms = rec["delay_margin_s"]
+        dm_text = (
+            "0" if dm == 0 else f"{dm} steps" + ("" if dms is None else f" ({1e3 * dms:.1f} ms)")
+        )
+        disk = "–" if rec["disk_margin"] is None else f"{rec['disk_margin']:.3f}"
+        roa = rec.get("roa_fraction")
+        line = [
+            rec["label"],
+            "yes" if rec["stable"] else "**no**",
+            f"{rec['spectral_radius']:.4f}",
+            norm,
+            dm_text,
+            disk,
+            f"{rec['equilibrium_torque']:.2g}",
+            "–" if roa is None else f"{roa:.2f}",
+        ]
+        radii = rec["spectral_radius_by_delay"]
+        for level, scenario in delay_levels:
+            fell = cells.get((rec["policy"], scenario, "fell"), {}).get("mean")
+            held = cells.get((rec["policy"], scenario, "held"), {}).get("mean")
+            text = "–" if fell is None else f"{fell:.2f}"
+            text += "" if held is None else f" / {held:.2f}"
+            line.append(text)
+            steps = round(level / 10)
+            if fell is None or steps >= len(radii):
+                continue
+            stable = radii[steps] < 1.0
+            holds = held >= 0.5 if held is not None else fell < 0.5
+            what = f"{rec['label']} at {level:g} ms"
+            if stable and holds:
+                agree.append(f"{what}: stable, and it holds")
+            elif not stable and fell >= 0.5:
+                agree.append(f"{what}: unstable, and it falls")
+            elif not stable:
+                disagree.append(
+                    f"{what}: linearly **unstable** (ρ = {radii[steps]:.3f}) but it falls in only "
+                    f'{100 * fell:.0f} % of episodes: the robustness table\'s "no fall" hides an '
+                    "instability held in a limit cycle by the torque limit"
+                )
+            else:
+                disagree.append(
+                    f"{what}: linearly stable (ρ = {radii[steps]:.3f}) but held in only "
+                    f"{100 * (held if held is not None else 1 - fell):.0f} % of episodes "
+                    "(quantization, saturation or the nonlinearity beyond the linear region)"
+                )
+        lines.append(line)
+    md += [_md_table(header, lines), ""]
+    if agree:
+        md += ["Where the certificate and the simulation agree: " + "; ".join(agree) + ".", ""]
+    if disagree:
+        md += ["Where they do not:", ""] + [f"* {d}" for d in disagree] + [""]
+    if roa_figure:
+        md += [f"![sampled regions of attraction]({roa_figure})", ""]
+    return md

@@ -68,11 +68,11 @@ def test_hinf_pole_is_certified_in_its_region() -> None:
     assert max(radii) < 1.0
 
 
-def test_infeasible_region_raises() -> None:
-    # The pendulum's unstable pole is at 7.1 rad/s: no stabilizing gain keeps |s| ≤ 3.
+def test_infeasible_level_raises() -> None:
+    # Below the best state-feedback level (1.14, README) no gain exists, region or not.
     with pytest.raises(SynthesisError) as exc:
-        synthesize_pole(PoleRegion(radius=3.0, zeta=0.7))
-    assert exc.value.status in {"infeasible", "infeasible_inaccurate", "optimal_inaccurate"}
+        synthesize_pole(DEFAULT_REGION, gamma=1.0)
+    assert exc.value.status in {"infeasible", "infeasible_inaccurate"}
 
 
 def test_region_validation() -> None:

@@ -15,6 +15,7 @@ def compared(tmp_path_factory):
     argv = ["compare", "--algos", "ppo", "--seeds", "1", "--timesteps", "256"]
     argv += ["--train-eval-freq", "0"]
     argv += ["--baselines", "hinf", "zero", *SCENARIOS, "--episodes", "2", "--no-progress"]
+    argv += ["--scenario", "delay@10ms", "--roa-grid", "2"]
     argv += ["--runs-dir", str(root / "runs"), "--out", str(root / "report")]
     assert main(argv) == 0
     return root, argv
@@ -28,6 +29,7 @@ def test_compare_writes_the_report(compared, capsys):
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
     expected |= {"robustness_rms_theta2.png", "robustness_rms_tracking.png"}
     expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
+    expected |= {"roa.png", "certificates.json"}
     assert expected <= names
     for name in names:
         if name.endswith(".png"):
@@ -41,11 +43,24 @@ def test_compare_writes_the_report(compared, capsys):
     assert "same episode seeds" in text and "Wall time:" in text and "Git commit:" in text
     assert "K = [0.1202, 2.4531, 0.4280]" in text and "| ppo (1 seed) |" in text
     assert "![Pulse train (figs. 8-13 in simulation)](timeseries_pulses.png)" in text
+    # The linear certificate beside the simulated delay robustness (furuta certify).
+    assert "## Linear certificate" in text and "![sampled regions of attraction](roa.png)" in text
+    assert "hinf at 10 ms: unstable, and it falls" in text
+    certs = json.loads((report / "certificates.json").read_text())["certificates"]
+    by_label = {c["label"]: c for c in certs}
+    assert by_label["hinf"]["stable"] is True and by_label["hinf"]["delay_margin_steps"] == 1
+    assert by_label["zero"]["stable"] is False and by_label["zero"]["roa_fraction"] == 0.0
     doc = json.loads((report / "results.json").read_text())
     assert doc["config"]["design"]["gamma"] == pytest.approx(4.1608, abs=1e-3)
     assert [r["seed"] for r in doc["config"]["runs"]] == [0]
     assert doc["policies"]["ppo"]["kind"] == "agent"
-    assert {r["scenario"] for r in doc["summary"]} == {"hold", "pulses", "m_w@-25%", "m_w@0%"}
+    assert {r["scenario"] for r in doc["summary"]} == {
+        "hold",
+        "pulses",
+        "m_w@-25%",
+        "m_w@0%",
+        "delay@10ms",
+    }
     assert doc["wall_time_s"] > 0
 
 
