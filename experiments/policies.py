@@ -18,6 +18,7 @@ from baselines.controllers import (
     LQRController,
     ZeroController,
 )
+from baselines.hinf_delay import HInfDelayController
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
 
@@ -31,6 +32,7 @@ BASELINES: dict[str, tuple[type, str]] = {
     "zero": (ZeroController, "no torque"),
     "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
+    "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
 }
 
 

@@ -82,3 +82,41 @@ def test_region_validation() -> None:
         PoleRegion(alpha=5.0, radius=2.0)
     assert PoleRegion(alpha=1.0).contains(np.array([-1.5 + 3j]))
     assert not PoleRegion(zeta=0.7).contains(np.array([-1.0 + 3j]))
+
+
+@pytest.fixture(scope="module")
+def hinf_delay():
+    from baselines.hinf_delay import DEFAULT_DESIGN, synthesize_delay
+
+    return synthesize_delay(DEFAULT_DESIGN)  # about a minute: one output-feedback SDP
+
+
+def test_hinf_delay_is_certified_over_its_range(hinf_delay) -> None:
+    r = hinf_delay
+    assert r.status == "optimal" and r.lmi_max_eig > 0
+    assert r.hinf_norm <= r.gamma
+    assert r.feasible_delays == [0, 1, 2]  # the design plant's vertices
+    # In the env's loop (Table 2 plant, velocity filter): stable from 0 to 40 ms.
+    cert = certify_loop(FurutaConfig(), r.controller, delays_listed=4)
+    assert cert.free_disk_mode and cert.stable
+    assert max(cert.spectral_radius_by_delay) < 1.0
+    assert cert.delay_margin_steps >= 5
+
+
+def test_hinf_delay_failure_names_the_status() -> None:
+    from baselines.hinf_delay import DelayDesign, synthesize_delay
+
+    # A range larger than the design's chain cannot be certified at the missing vertices,
+    # or the solver fails on this small instance: either way a SynthesisError with a status.
+    with pytest.raises(SynthesisError) as exc:
+        synthesize_delay(DelayDesign(nominal=1, delays=(1, 1)))
+    assert exc.value.status
+
+
+def test_delay_design_validation() -> None:
+    from baselines.hinf_delay import DelayDesign
+
+    with pytest.raises(ValueError, match="low <= high"):
+        DelayDesign(delays=(3, 1))
+    with pytest.raises(ValueError, match="noise_std"):
+        DelayDesign(noise_std=0.0)
