@@ -5,10 +5,11 @@ no command) the policy is the static gain
 
     ``u ≈ u* + J o``,   ``J = torque_limit · ∂a/∂o (o*)``  (N·m per rad, rad/s),
 
-with ``a(o) = clip(π(normalize(o)), −1, 1)``: the frozen observation normalization
-(:meth:`agents.policy.LoadedPolicy.normalize`, an affine map, probed exactly), the
-deterministic action of the network (its mean; SAC's and TD3's tanh included), by torch
-autograd, and the env's action scaling. ``u*`` is the equilibrium torque: a policy with an
+with ``a(o) = clip(π(normalize(o)), −1, 1)``: the frozen observation normalization, the
+deterministic action of the network (its mean; SAC's and TD3's tanh included) and the
+action scaling, differentiated by torch autograd through
+:meth:`agents.policy.LoadedPolicy.torch_module` (the very computation ``predict`` does),
+times the env's torque limit. ``u*`` is the equilibrium torque: a policy with an
 offset pushes the disk even at upright. A residual run adds its base controller's own
 discrete realization in parallel.
 
@@ -127,6 +128,17 @@ def _history_controller(J: np.ndarray, k: int, dt: float, name: str) -> Any:
     return DiscreteController(A, B, Cc, Dc, dt, name)
 
 
+def _module(policy: Any) -> Any:
+    """The policy's torch module (normalization, network, action scaling), if it has one."""
+    make = getattr(policy, "torch_module", None)
+    if make is None:
+        return None
+    try:
+        return make(network_only=True)
+    except (AttributeError, TypeError):
+        return None
+
+
 def _actor(policy: Any):
     """normalized observation tensor (1, 5) -> deterministic action tensor (1, 1)."""
     sb3 = getattr(getattr(policy, "model", None), "policy", None)
@@ -159,21 +171,26 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
     mask_theta1, history = _layout(policy)
     k = max(history, 1)
     size = OBS_SIZE * k + history
-    zero = np.zeros((1, size), dtype=np.float32)
-    base = np.asarray(policy.normalize(zero), dtype=np.float64)[0]
-    scale = np.array([_slope(policy, zero, base, i, _PROBE) for i in range(size)])
-    # Again with a step of half a standard deviation of each entry: exact for the affine
-    # map, far from the clipping of the normalized value, and well above float rounding.
-    steps = np.where(np.abs(scale) > 0, 0.5 / np.maximum(np.abs(scale), 1e-300), _PROBE)
-    scale = np.array([_slope(policy, zero, base, i, float(steps[i])) for i in range(size)])
-    actor = _actor(policy)
-    x = torch.zeros((1, size), dtype=torch.float32, requires_grad=True)
-    with torch.enable_grad():
-        n = torch.as_tensor(base, dtype=torch.float32)[None] + x * torch.as_tensor(
-            scale, dtype=torch.float32
-        )
-        a = actor(n).reshape(-1)[0]
-        (grad,) = torch.autograd.grad(a, x)
+    module = _module(policy)
+    if module is not None:  # raw observation -> action, all in torch (agents.policy)
+        x = torch.zeros((1, size), dtype=torch.float32, requires_grad=True)
+        with torch.enable_grad():
+            a = module(x).reshape(-1)[0]
+            (grad,) = torch.autograd.grad(a, x)
+    else:  # an older policy object: probe its (affine) normalization, then the network
+        zero = np.zeros((1, size), dtype=np.float32)
+        base = np.asarray(policy.normalize(zero), dtype=np.float64)[0]
+        scale = np.array([_slope(policy, zero, base, i, _PROBE) for i in range(size)])
+        steps = np.where(np.abs(scale) > 0, 0.5 / np.maximum(np.abs(scale), 1e-300), _PROBE)
+        scale = np.array([_slope(policy, zero, base, i, float(steps[i])) for i in range(size)])
+        actor = _actor(policy)
+        x = torch.zeros((1, size), dtype=torch.float32, requires_grad=True)
+        with torch.enable_grad():
+            n = torch.as_tensor(base, dtype=torch.float32)[None] + x * torch.as_tensor(
+                scale, dtype=torch.float32
+            )
+            a = torch.clamp(actor(n).reshape(-1)[0], -1.0, 1.0)
+            (grad,) = torch.autograd.grad(a, x)
     a_star = float(a.detach())
     saturated = abs(a_star) >= 1.0
     J = np.zeros(size) if saturated else grad.numpy()[0].astype(np.float64)
