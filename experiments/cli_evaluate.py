@@ -9,7 +9,7 @@ results.md (Markdown tables), and prints a short table.
 A policy is a baseline (hinf, hinf-ideal, lqr, zero), a trained run's
 directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 (episodes pooled over the seeds). A scenario is a name (hold, pulses,
-operator, montecarlo, a family level such as m_w@+25%), a family name (all
+operator, montecarlo, a family level such as m_w@+20%), a family name (all
 its levels), main, quick or all; --list shows them. --scenario-file FILE.yaml
 adds your own (see the README).
 
@@ -28,7 +28,7 @@ import sys
 HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf)"
 
 #: metrics printed by the command (all of them are in the files)
-SHOWN = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+SHOWN = ("fell", "held", "steady_max_theta2", "rms_tracking", "agreement", "rms_torque")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -36,8 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--policy",
         action="append",
         metavar="POLICY",
-        help="a baseline (hinf, hinf-ideal, lqr, zero), a run directory, or "
-        "LABEL=DIR1,DIR2,... (one agent, several training seeds); repeat for more",
+        help="a baseline (hinf, hinf-ideal, lqr, zero), a shipped agent (ppo, ...: "
+        "--list-policies), a run directory, or LABEL=DIR1,DIR2,... (one agent, several "
+        "training seeds); repeat for more",
     )
     parser.add_argument(
         "--scenario",
@@ -66,6 +67,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default="results", metavar="DIR", help="output directory (default results/)"
     )
     parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    parser.add_argument(
+        "--list-policies",
+        action="store_true",
+        help="list the policies known by name (baselines, shipped pretrained agents) and exit",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -149,6 +155,11 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         print(list_scenarios())
         return 0
+    if args.list_policies:
+        from experiments.policies import list_policies
+
+        print(list_policies())
+        return 0
     if not args.policy:
         raise UsageError("give at least one --policy (a baseline such as hinf, or a run directory)")
     if args.episodes is not None and args.episodes < 1:
@@ -169,6 +180,9 @@ def run(args: argparse.Namespace) -> int:
             f"two scenarios share a name: {sorted(n for n in names if names.count(n) > 1)}"
         )
     specs = parse_policies(args.policy)
+    from experiments.cli_common import check_out_dir
+
+    check_out_dir(args.out)  # before the work, not after it
 
     from experiments.aggregate import summarize_sets, write_results
     from experiments.evaluate import evaluate, training_mismatches

@@ -368,7 +368,10 @@ def write_report(
     )
     if cert_md:
         text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
-    paths["report"] = atomic_write(out / "report.md", text)
+    training, curves = training_section(specs, out)
+    if curves is not None:
+        paths["learning_curves"] = curves
+    paths["report"] = atomic_write(out / "report.md", text + training)
     return paths
 
 
@@ -499,7 +502,12 @@ def _report_text(
 
     md += ["## Figures", ""]
     if best:
-        md += [f"Best agent: `{best[0]}`, shown with its run `{best[1]}`.", ""]
+        md += [
+            f"Best agent (the first agent of the leaderboard): `{best[0]}`, shown with its "
+            f"median training seed's run `{best[1]}` (the middle of its seeds by the protocol "
+            "score on operator, not the best seed).",
+            "",
+        ]
     for name, caption in (
         ("timeseries_pulses.png", "Pulse train (figs. 8-13 in simulation)"),
         ("timeseries_operator.png", "Operator scenario"),
@@ -513,7 +521,11 @@ def _report_text(
             md += [f"**{caption}**", "", f"![{caption}]({name})", ""]
     gif_names = [n for n in figures if n.endswith(".gif")]
     if gif_names:
-        md += [f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time):", ""]
+        md += [
+            f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time; an agent: "
+            "its median training seed):",
+            "",
+        ]
         md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
 
     md += ["## Files", ""]
@@ -734,3 +746,216 @@ def certificate_section(
     if roa_figure:
         md += [f"![sampled regions of attraction]({roa_figure})", ""]
     return md
+
+
+# ----------------------------------------------------------------- training: curves, ablation
+#: what the learning curves plot by default (the training evaluations' tracking error)
+CURVE_METRIC = "rms_tracking"
+
+
+def _run_metadata(run_dir: Path) -> dict[str, Any]:
+    """metadata.json of a run (or of its ``best/`` while the run is still training)."""
+    import json
+
+    for path in (run_dir / "metadata.json", run_dir / "best" / "metadata.json"):
+        if path.is_file():
+            return json.loads(path.read_text(encoding="utf-8"))
+    raise FileNotFoundError(f"{run_dir} has no metadata.json")
+
+
+def _evaluations(run_dir: Path) -> list[dict[str, Any]]:
+    """A run's periodic evaluations, each with ``wall_time_s`` (older runs: interpolated)."""
+    import json
+
+    try:
+        evals = json.loads((run_dir / "evaluations.json").read_text(encoding="utf-8"))
+        meta = _run_metadata(run_dir)
+    except (OSError, ValueError):
+        return []
+    done = float(meta.get("timesteps_done") or 0) or 1.0
+    wall = float(meta.get("wall_time_s") or 0.0)
+    out = []
+    for e in evals:
+        e = dict(e)
+        if e.get("wall_time_s") is None:  # recorded before evaluations carried it
+            e["wall_time_s"] = wall * e["timesteps"] / done
+            e["wall_interpolated"] = True
+        out.append(e)
+    return out
+
+
+def curve_stats(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and Student-t 95 % interval over seeds (axis 0) of ``values`` (seeds, points)."""
+    from scipy import stats
+
+    values = np.asarray(values, dtype=float)
+    n = np.sum(np.isfinite(values), axis=0)
+    mean = np.nanmean(values, axis=0)
+    sd = np.nanstd(values, axis=0, ddof=1) if values.shape[0] > 1 else np.zeros_like(mean)
+    half = np.where(n > 1, stats.t.ppf(0.975, np.maximum(n - 1, 1)) * sd / np.sqrt(n), 0.0)
+    return mean, mean - half, mean + half
+
+
+def baseline_curve_levels(
+    run_dir: Path, baselines: Sequence[str] = ("hinf", "lqr"), metric: str = CURVE_METRIC
+) -> dict[str, float]:
+    """The baselines' mean ``metric`` on the very episodes of a run's training evaluations
+    (its env id and options, its evaluation seeds and episode count)."""
+
+    import gymnasium as gym
+
+    from agents.evaluation import evaluate, summarize
+    from experiments.policies import make_policy
+    from furuta_gym.observation import OBSERVATION_OPTIONS
+
+    meta = _run_metadata(Path(run_dir))
+    config = meta.get("config") or {}
+    kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items()}
+    kwargs = {k: v for k, v in kwargs.items() if k not in OBSERVATION_OPTIONS}
+    env = gym.make(meta["env_id"], **kwargs)
+    out = {}
+    for name in baselines:
+        episodes = evaluate(
+            make_policy(name, env),
+            meta["env_id"],
+            kwargs,
+            n_episodes=int(config.get("n_eval_episodes", 5)),
+            seed=int(config.get("eval_seed", 10_000)),
+        )
+        out[name] = summarize(episodes)[metric]
+    env.close()
+    return out
+
+
+def plot_learning_curves(
+    agents: Mapping[str, Sequence[str | Path]],
+    path: str | Path,
+    *,
+    metric: str = CURVE_METRIC,
+    baselines: Mapping[str, float] | None = None,
+) -> Path:
+    """The training evaluations' ``metric`` against env steps and wall seconds.
+
+    One line per agent (label -> its seeds' run directories): the mean over
+    seeds with a Student-t 95 % band, on the evaluation points the seeds
+    share; ``baselines`` (name -> value, e.g. from
+    :func:`baseline_curve_levels`) as horizontal lines.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.plots import save_figure
+    from furuta_gym.metrics import METRICS
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    interpolated = False
+    for label, dirs in agents.items():
+        runs = [_evaluations(Path(d)) for d in dirs]
+        runs = [r for r in runs if r]
+        if not runs:
+            continue
+        steps = sorted(set.intersection(*[{e["timesteps"] for e in r} for r in runs]))
+        if not steps:
+            continue
+        pick = [[next(e for e in r if e["timesteps"] == t) for t in steps] for r in runs]
+        values = np.array([[float(e.get(metric, math.nan)) for e in r] for r in pick])
+        walls = np.array([[float(e["wall_time_s"]) for e in r] for r in pick])
+        interpolated |= any(e.get("wall_interpolated") for r in pick for e in r)
+        mean, low, high = curve_stats(values)
+        text = f"{label} ({len(runs)} seed{'s' if len(runs) > 1 else ''})"
+        for ax, x in ((axes[0], np.array(steps, dtype=float)), (axes[1], walls.mean(axis=0))):
+            (line,) = ax.plot(x, mean, marker="o", ms=3, label=text)
+            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2)
+    for name, value in (baselines or {}).items():
+        for ax in axes:
+            ax.axhline(value, ls="--", lw=1, color="k" if name == BASELINE else "0.5")
+        axes[1].annotate(name, (1.0, value), xycoords=("axes fraction", "data"), fontsize=8)
+    unit = METRICS.get(metric, ("", ""))[0]
+    axes[0].set_xlabel("environment steps")
+    axes[1].set_xlabel("wall-clock seconds" + (" (some interpolated)" if interpolated else ""))
+    axes[0].set_ylabel(f"{metric} ({unit})" if unit else metric)
+    axes[0].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle("training evaluations: mean and 95 % CI over seeds; baselines dashed")
+    return save_figure(fig, path)
+
+
+#: (metric, label) columns of the ablation table, per scenario
+ABLATION_METRICS = (("fell", "falls"), ("rms_tracking", "tracking °"), ("rms_torque", "torque N·m"))
+
+
+def ablation_table(
+    rows: Sequence[Mapping[str, Any]],
+    variants: Sequence[tuple[str, str]],
+    scenarios: Sequence[str] = ("hold", "pulses", "operator", "montecarlo"),
+) -> str:
+    """A Markdown table of what each training choice gives.
+
+    Parameters
+    ----------
+    rows
+        :func:`experiments.aggregate.summarize_sets` rows.
+    variants
+        (policy label, what differs from the full recipe), in table order; the
+        baselines can be listed too.
+    scenarios
+        Scenario columns; a scenario without a row for a variant leaves its cells empty.
+    """
+    cells = _cells(rows)
+    header = ["agent", "what changes"]
+    for scenario in scenarios:
+        header += [f"{scenario}: {text}" for metric, text in ABLATION_METRICS]
+    lines = []
+    for label, what in variants:
+        line = [label, what]
+        for scenario in scenarios:
+            for metric, _ in ABLATION_METRICS:
+                line.append(_cell(cells.get((label, scenario, metric)), ci=True))
+        lines.append(line)
+    return _md_table(header, lines)
+
+
+def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[str, Path | None]:
+    """The report's "Training" section and its figure ``learning_curves.png``.
+
+    The agents whose runs recorded periodic evaluations and that trained on
+    the same env and options as the first of them get a curve; ``hinf`` and
+    ``lqr`` are measured on the same evaluation episodes. Returns the
+    Markdown text ("" when no agent has evaluations) and the figure's path.
+    """
+    import json
+
+    groups: dict[str, tuple[str, ...]] = {}
+    setting = None
+    for spec in specs:
+        if spec.kind != "agent":
+            continue
+        dirs = tuple(d for d in spec.sources if (Path(d) / "evaluations.json").is_file())
+        if not dirs:
+            continue
+        meta = _run_metadata(Path(dirs[0]))
+        this = (meta.get("env_id"), json.dumps(meta.get("env_kwargs"), sort_keys=True))
+        setting = setting or this
+        if this == setting:
+            groups[spec.label] = dirs
+    if not groups:
+        return "", None
+    first = Path(next(iter(groups.values()))[0])
+    levels = baseline_curve_levels(first)
+    path = plot_learning_curves(groups, Path(out_dir) / "learning_curves.png", baselines=levels)
+    lines = [
+        "",
+        "## Training",
+        "",
+        f"Learning curves of {', '.join(groups)} on {setting[0]} with their training options "
+        f"(RMS tracking of the periodic evaluations, mean and 95 % CI over seeds); "
+        + ", ".join(f"{k} {format_value(v)}°" for k, v in levels.items())
+        + " on the same episodes.",
+        "",
+        "![learning curves](learning_curves.png)",
+        "",
+    ]
+    return "\n".join(lines), path

@@ -49,7 +49,11 @@ def _set(key, value):
     ("damage", "message"),
     [
         (lambda d: shutil.rmtree(d), "does not exist"),
-        (lambda d: (d / "metadata.json").unlink(), "has no metadata.json: not a furuta train run"),
+        (lambda d: (d / "metadata.json").unlink(), "run interrupted, last checkpoint at 256 steps"),
+        (
+            lambda d: [(d / "metadata.json").unlink(), shutil.rmtree(d / "checkpoints")],
+            "has no metadata.json: not a furuta train run",
+        ),
         (lambda d: (d / "metadata.json").write_text("{not json"), "not valid JSON"),
         (lambda d: (d / "metadata.json").write_text("[1, 2]"), "expected a JSON object"),
         (lambda d: (d / "metadata.json").write_text('{"schema": 1}'), "missing algorithm"),
@@ -268,3 +272,20 @@ def test_load_policy_refuses_other_envs_and_warns_about_other_settings(run_dir):
     slower = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="sync", control_hz=50.0)
     with pytest.warns(UserWarning, match=r"dt 0\.01 in training, 0\.02 here"):
         load_policy(run_dir, slower)
+
+
+@pytest.mark.parametrize(
+    ("command", "extra"),
+    [
+        ("rollout", ["--steps", "3"]),
+        ("play", ["--headless", "--duration", "0.05"]),
+    ],
+)
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("control_hz=50", "dt 0.01 in training, 0.02 here"), ("privileged=True", "privileged=False")],
+)
+def test_rollout_and_play_warn_about_other_settings(run_dir, command, extra, option, message):
+    argv = [command, "--env", "FurutaHold-v0", "--policy", str(run_dir), *extra]
+    with pytest.warns(UserWarning, match=message):
+        assert main([*argv, "--env-kwargs", option]) == 0

@@ -6,7 +6,7 @@ from PIL import Image
 from experiments.cli import main
 
 SCENARIOS = ["--scenario", "hold", "--scenario", "pulses"]
-SCENARIOS += ["--scenario", "m_w@-25%", "--scenario", "m_w@0%"]
+SCENARIOS += ["--scenario", "m_w@-50%", "--scenario", "m_w@0%"]
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,8 @@ def test_compare_writes_the_report(compared, capsys):
     names = {p.name for p in report.iterdir()}
     expected = {"report.md", "results.json", "results.csv", "episodes.csv", "results.md"}
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
-    expected |= {"robustness_rms_theta2.png", "robustness_rms_tracking.png"}
+    expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
+    expected |= {"robustness_rms_tracking.png", "breaking_points.png"}
     expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
     expected |= {"roa.png", "certificates.json"}
     assert expected <= names
@@ -57,7 +58,7 @@ def test_compare_writes_the_report(compared, capsys):
     assert {r["scenario"] for r in doc["summary"]} == {
         "hold",
         "pulses",
-        "m_w@-25%",
+        "m_w@-50%",
         "m_w@0%",
         "delay@10ms",
     }
