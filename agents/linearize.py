@@ -5,6 +5,9 @@ no command) the policy is the static gain
 
     ``u ≈ u* + J o``,   ``J = torque_limit · ∂a/∂o (o*)``  (N·m per rad, rad/s),
 
+(with ``history``, at the steady state where the action slots hold the policy's own
+upright action, the fixed point ``ā = π(0, …, 0, ā, …, ā)``),
+
 with ``a(o) = clip(π(normalize(o)), −1, 1)``: the frozen observation normalization, the
 deterministic action of the network (its mean; SAC's and TD3's tanh included) and the
 action scaling, differentiated by torch autograd through
@@ -172,8 +175,19 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
     k = max(history, 1)
     size = OBS_SIZE * k + history
     module = _module(policy)
-    if module is not None:  # raw observation -> action, all in torch (agents.policy)
-        x = torch.zeros((1, size), dtype=torch.float32, requires_grad=True)
+    if module is not None:  # agent observation -> action, all in torch (agents.policy)
+        point = torch.zeros((1, size), dtype=torch.float32)
+        if history:
+            # At upright the action slots hold the policy's own steady action ā, the fixed
+            # point of ā = π(0, …, 0, ā, …, ā): linearize there, not at zero actions.
+            with torch.no_grad():
+                for _ in range(500):
+                    a = float(module(point).reshape(-1)[0])
+                    done = abs(a - float(point[0, OBS_SIZE * k])) < 1e-9
+                    point[0, OBS_SIZE * k :] = a
+                    if done:
+                        break
+        x = point.clone().requires_grad_(True)
         with torch.enable_grad():
             a = module(x).reshape(-1)[0]
             (grad,) = torch.autograd.grad(a, x)
