@@ -98,16 +98,13 @@ def test_history_and_mask_runs(tmp_path, kit) -> None:
     run = train(config)
     # load_policy does not take history runs yet (issue 10): assemble the policy directly.
     import json
-    import pickle
-
-    from stable_baselines3 import PPO
 
     from agents.policy import LoadedPolicy
+    from agents.policy_format import read_policy
 
-    with open(run / "vecnormalize.pkl", "rb") as f:
-        normalizer = pickle.load(f)
+    safe = read_policy(run)
     meta = json.loads((run / "metadata.json").read_text())
-    policy = LoadedPolicy(PPO.load(run / "model.zip", device="cpu"), normalizer, None, meta, run)
+    policy = LoadedPolicy(safe, safe.normalization, None, meta, run)
     lin = linearize_policy(policy, dt=DT, torque_limit=LIMIT)
     assert lin.gain[0] == 0.0 and lin.controller.Dc[0, 0] == 0.0  # θ1 masked
     assert lin.controller.order == 4 + 2
