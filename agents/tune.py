@@ -506,6 +506,12 @@ class TuneConfig:
         if not self.validation:
             raise ConfigError("no validation set")
         entry = resolve(self.algo, self.env_id, self.base_file())  # the base entry reads
+        from agents.train import _env_config
+
+        try:
+            _env_config(self.env_id, {**entry.env_kwargs, **self.env_kwargs})
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"bad env options for {self.env_id}: {exc}") from None
         budget = self.budget()
         if budget < self.n_evaluations:
             raise ConfigError(

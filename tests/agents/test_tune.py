@@ -1,0 +1,209 @@
+"""agents.tune: the validation score, the seeds, the search spaces, storage and the written file."""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+
+import optuna
+import pytest
+import yaml
+
+from agents import ConfigError, load_policy, train
+from agents.config import TrainConfig
+from agents.hyperparams import resolve
+from agents.tune import (
+    REFERENCE,
+    SAMPLERS,
+    VALIDATION_SEED,
+    TuneConfig,
+    ValidationSet,
+    _base_entry,
+    _fail_stale,
+    episode_cost,
+    tune,
+    validation_score,
+)
+
+HOLD = ValidationSet("hold-validation", "FurutaHold-v0", {}, 1, VALIDATION_SEED)
+
+
+def _metrics(fell=0.0, rms_theta2=0.15, rms_tracking=math.nan, agreement=math.nan, torque=0.005):
+    return {
+        "fell": fell,
+        "rms_theta2": rms_theta2,
+        "rms_tracking": rms_tracking,
+        "agreement": agreement,
+        "rms_torque": torque,
+    }
+
+
+def test_cost_is_one_half_at_the_reference_and_one_for_a_fall():
+    assert episode_cost(_metrics()) == pytest.approx(0.5)
+    nav = _metrics(rms_tracking=REFERENCE["rms_tracking"], agreement=0.95)
+    assert episode_cost(nav) == pytest.approx(0.5)
+    assert episode_cost(_metrics(fell=1.0, rms_theta2=0.0, torque=0.0)) == 1.0
+    assert 0 <= episode_cost(_metrics(rms_theta2=50.0, torque=0.2)) < 1
+
+
+def test_one_more_fall_always_scores_worse():
+    # Survivors with awful metrics beat one fall among perfect survivors.
+    awful = [_metrics(rms_theta2=30.0, torque=0.2, rms_tracking=180.0, agreement=0.0)] * 5
+    perfect = [_metrics(rms_theta2=0.0, torque=0.0)] * 4 + [_metrics(fell=1.0, rms_theta2=0.0)]
+    a, b = validation_score(awful), validation_score(perfect)
+    assert a["falls"] == 0 and b["falls"] == 1 and b["fall_rate"] == pytest.approx(0.2)
+    assert a["score"] > b["score"]
+    # A fall never helps: a fallen episode with tiny metrics costs more than any survivor.
+    fallen_small = validation_score([_metrics(fell=1.0, rms_theta2=0.01, torque=0.0)])
+    assert fallen_small["score"] < validation_score(awful[:1])["score"]
+    # Among equal falls, better metrics score higher.
+    better = validation_score([_metrics(rms_theta2=0.1)] * 5)
+    assert better["score"] > validation_score([_metrics(rms_theta2=0.3)] * 5)["score"]
+    with pytest.raises(ValueError):
+        validation_score([])
+
+
+def _config(tmp_path, **changes):
+    fields = {
+        "algo": "ppo",
+        "validation": (HOLD,),
+        "n_trials": 2,
+        "timesteps": 128,
+        "n_evaluations": 2,
+        "storage": f"sqlite:///{tmp_path / 'tune.db'}",
+        "out": tmp_path / "best.yml",
+        "hyperparams": _tiny_base(tmp_path),
+        "n_startup_trials": 1,
+        "progress_bar": False,
+    }
+    fields.update(changes)
+    return TuneConfig(**fields)
+
+
+def _tiny_base(tmp_path):
+    path = tmp_path / "base.yml"
+    entry = {
+        "n_timesteps": 640,
+        "policy": "MlpPolicy",
+        "n_envs": 2,
+        "normalize": "dict(norm_obs=True, norm_reward=True)",
+        "n_steps": 64,
+        "batch_size": 64,
+    }
+    path.write_text(yaml.safe_dump({"FurutaHold-v0": entry}))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("validation", "changes", "what"),
+    [
+        (ValidationSet("v", "FurutaHold-v0", {}, 5, 3), {"seed": 2}, "training envs"),
+        (ValidationSet("v", "FurutaHold-v0", {}, 5, 10_002), {}, "periodic evaluation"),
+        (HOLD, {"forbidden_seeds": [range(VALIDATION_SEED, VALIDATION_SEED + 1)]}, "evaluation"),
+    ],
+)
+def test_validation_seeds_must_meet_no_other_seed(tmp_path, validation, changes, what):
+    config = _config(tmp_path, validation=(validation,), **changes)
+    with pytest.raises(ConfigError, match=what):
+        config.validate()
+    twice = _config(tmp_path, validation=(HOLD, HOLD))
+    with pytest.raises(ConfigError, match="overlaps the seeds of validation set"):
+        twice.validate()
+    _config(tmp_path).validate()  # the default set is fine
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"algo": "dqn"}, "unknown algorithm"),
+        ({"n_trials": 0}, "n_trials"),
+        ({"timesteps": 1}, "at least n_evaluations"),
+        ({"sampler": "grid"}, "unknown sampler"),
+        ({"validation": ()}, "no validation set"),
+    ],
+)
+def test_bad_configs_are_refused(tmp_path, changes, message):
+    with pytest.raises(ConfigError, match=message):
+        _config(tmp_path, **changes).validate()
+
+
+@pytest.mark.parametrize("algo", sorted(SAMPLERS))
+def test_every_sampled_entry_is_a_valid_zoo_entry(algo, tmp_path):
+    """Random draws of each search space, laid over the shipped entry, read as the trainer does."""
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
+    config = TuneConfig(algo=algo, validation=(HOLD,))
+    n_envs = resolve(algo, "FurutaHold-v0").n_envs
+    for k in range(6):
+        trial = study.ask()
+        sampled = SAMPLERS[algo](trial, n_envs, 20_000)
+        yaml.safe_dump(sampled)  # plain values only
+        path = tmp_path / f"{k}.yml"
+        entry = _base_entry(config, sampled)
+        path.write_text(yaml.safe_dump({"FurutaHold-v0": entry}))
+        hp = resolve(algo, "FurutaHold-v0", path)
+        for key in sampled.keys() - {"noise_type", "noise_std"}:
+            assert key in hp.algo_kwargs, key
+        if "batch_size" in sampled and "n_steps" in sampled:
+            assert sampled["batch_size"] <= sampled["n_steps"] * n_envs
+        study.tell(trial, 0.0)
+
+
+def test_a_study_writes_a_file_furuta_train_reads(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    config = _config(tmp_path)
+    result = tune(config)
+    assert result.finished == 2 and result.failed == 0
+    assert result.best_number is not None and math.isfinite(result.best_score)
+    study = optuna.load_study(study_name=config.name, storage=config.storage)
+    assert result.best_score == study.best_value
+    best = study.best_trial
+    # Each trial was scored n_evaluations times, at the same steps (what the pruner compares).
+    assert sorted(best.intermediate_values) == [64, 128]
+    assert best.user_attrs["falls"] <= 1 and best.user_attrs["worker"]["pid"] == os.getpid()
+    # The file: the base entry with the best trial's values, and the base budget.
+    written = yaml.safe_load(config.out_path.read_text())["FurutaHold-v0"]
+    assert written == result.hyperparams
+    assert written["n_timesteps"] == 640 and written["n_envs"] == 2
+    for key, value in best.user_attrs["hyperparams"].items():
+        assert written[key] == value
+    assert "validation score" in config.out_path.read_text().splitlines()[1]
+    # ...trains unchanged.
+    run = train(
+        TrainConfig(
+            algo="ppo",
+            hyperparams=config.out_path,
+            timesteps=128,
+            out=tmp_path / "run",
+            progress_bar=False,
+            tensorboard=False,
+            eval_freq=0,
+            checkpoint_freq=0,
+        )
+    )
+    assert load_policy(run).metadata["hyperparams"] == written
+
+    # The study exists now: a second start must say --resume; a resume continues it.
+    with pytest.raises(ConfigError, match="--resume"):
+        tune(config)
+    more = tune(_config(tmp_path, n_trials=3, resume=True))
+    assert more.finished == 3
+    # A resumed study with other settings is refused.
+    with pytest.raises(ConfigError, match="timesteps"):
+        tune(_config(tmp_path, resume=True, timesteps=256))
+    with pytest.raises(ConfigError, match="no study"):
+        tune(_config(tmp_path, resume=True, study_name="other"))
+
+
+def test_a_killed_workers_trial_is_failed_and_queued_again():
+    study = optuna.create_study()
+    dead = study.ask({"x": optuna.distributions.FloatDistribution(0, 1)})
+    dead.set_user_attr("worker", {"host": socket.gethostname(), "pid": 2**22 + 12345})
+    live = study.ask()
+    live.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
+    assert _fail_stale(study) == 1
+    states = {t.number: t.state for t in study.get_trials()}
+    assert states[dead.number] == optuna.trial.TrialState.FAIL
+    assert states[live.number] == optuna.trial.TrialState.RUNNING
+    waiting = study.get_trials(states=(optuna.trial.TrialState.WAITING,))
+    assert len(waiting) == 1 and waiting[0].user_attrs["retry_of"] == dead.number
