@@ -18,14 +18,16 @@ Search spaces
     ``dict(...)`` string, ``lin_<x>`` schedules), laid over the base entry of
     the shipped file (``agents/hyperparams/<algo>.yml``, or ``hyperparams``).
 Validation score (maximized)
-    :func:`validation_score`. Per episode, a cost in [0, 1): 1 if it fell, else
-    the mean over the metrics it has of x / (x + x_ref), with x_ref in
-    :data:`REFERENCE` (RMS θ2, RMS tracking, the fraction of pressed time the
-    disk turns the wrong way, RMS torque; scales near the H∞ baseline's
-    nominal values, so a cost of 0.5 is about its level). The score is
-    ``-(falls + mean cost)`` over all validation episodes: one more fall always
-    scores worse, whatever the other metrics (fall rate first, then tracking
-    and effort), and a fall never improves a metric.
+    :func:`validation_score`: the protocol's score
+    (:func:`furuta_gym.metrics.protocol_score`: falls first, then episodes not
+    held, then tracking and the steady pendulum angle) as one number,
+    ``-((n + 1)·falls + not_held + cost)`` over the n validation episodes. The
+    cost in [0, 1) is the mean per-episode :func:`episode_cost`: 1 for a fall,
+    else the mean of x / (x + x_ref) over steady RMS θ2, RMS tracking (when
+    there is a target) and RMS torque, with x_ref in :data:`REFERENCE` (about
+    the H∞ baseline's values, so a cost near 0.5 is its level). One more fall
+    always scores worse, whatever the other metrics; a fall never improves a
+    metric.
 Seeds
     Validation episodes use seeds from :data:`VALIDATION_SEED` upwards; the
     trial's training seeds (``seed + i``, i < n_envs) and the periodic-
@@ -95,12 +97,13 @@ __all__ = [
 #: First seed of the validation episodes (the evaluation scenarios use 100 000-400 000 + i,
 #: training small seeds, training's periodic evaluation 10 000 + i).
 VALIDATION_SEED = 500_000
-#: Scales of the validation cost, near the H∞ baseline's nominal values (README leaderboard).
+#: Scales x_ref of the validation cost: about the H∞ observer controller's (16) values on
+#: the validation episodes (steady RMS θ2 0.04° on hold, 0.17-0.19° on pulses and operator;
+#: operator RMS tracking 18.3°; RMS torque 0.0013-0.0055 N·m), so a cost near 0.5 is its level.
 REFERENCE = {
-    "rms_theta2": 0.15,  # deg
-    "rms_tracking": 15.0,  # deg
-    "disagreement": 0.05,  # 1 - agreement
-    "rms_torque": 0.005,  # N·m
+    "steady_rms_theta2": 0.1,  # deg, after the settling time (furuta_gym.metrics)
+    "rms_tracking": 18.0,  # deg (NaN without a target: left out)
+    "rms_torque": 0.004,  # N·m
 }
 TUNE_DIR = Path("runs") / "tune"
 
@@ -139,18 +142,23 @@ def episode_cost(metrics: dict[str, float]) -> float:
     """One episode's cost in [0, 1]: 1 for a fall, else the mean of x/(x + x_ref) (module doc)."""
     if metrics["fell"]:
         return 1.0
-    values = {
-        "rms_theta2": metrics["rms_theta2"],
-        "rms_tracking": metrics["rms_tracking"],
-        "disagreement": 1.0 - metrics["agreement"],
-        "rms_torque": metrics["rms_torque"],
-    }
-    terms = [v / (v + REFERENCE[k]) for k, v in values.items() if not math.isnan(v)]
+    terms = [
+        metrics[k] / (metrics[k] + ref)
+        for k, ref in REFERENCE.items()
+        if not math.isnan(metrics[k])
+    ]
     return float(np.mean(terms)) if terms else 0.0
 
 
 def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
     """The validation score of a policy from its episodes' metrics (maximized).
+
+    The protocol's score (:func:`furuta_gym.metrics.protocol_score`: fall rate,
+    then not-held rate, then tracking and steady θ2) made one number for
+    Optuna: ``-((n + 1)·falls + not_held + cost)`` over the n episodes, so one
+    more fall always scores worse whatever else changes, then one more
+    episode not held, then the mean :func:`episode_cost` (in [0, 1)), which
+    also weighs the effort.
 
     Parameters
     ----------
@@ -160,21 +168,27 @@ def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
     Returns
     -------
     dict
-        ``score`` = -(falls + cost), ``falls`` (count), ``fall_rate``, ``cost``
-        (mean :func:`episode_cost`, in [0, 1]) and ``episodes``.
+        ``score``, ``falls`` and ``not_held`` (counts), ``fall_rate``,
+        ``held_rate``, ``cost`` and ``episodes``.
     """
+    from furuta_gym.metrics import protocol_score
+
     if not episodes:
         raise ValueError("no validation episodes")
-    falls = float(sum(bool(e["fell"]) for e in episodes))
+    n = len(episodes)
+    fall_rate, not_held_rate, _, _ = protocol_score(episodes)
+    falls, not_held = round(fall_rate * n), round(not_held_rate * n)
     cost = float(np.mean([episode_cost(e) for e in episodes]))
     if not math.isfinite(cost):
         raise ValueError("a validation metric is not finite")
     return {
-        "score": -(falls + cost),
-        "falls": falls,
-        "fall_rate": falls / len(episodes),
+        "score": -((n + 1) * falls + not_held + cost),
+        "falls": float(falls),
+        "not_held": float(not_held),
+        "fall_rate": fall_rate,
+        "held_rate": 1.0 - not_held_rate,
         "cost": cost,
-        "episodes": float(len(episodes)),
+        "episodes": float(n),
     }
 
 
@@ -767,7 +781,7 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
         if not callback.scores:  # pragma: no cover (the last evaluation falls on the budget)
             raise RuntimeError("trial finished without a validation score")
         last = callback.scores[-1]
-        for key in ("falls", "fall_rate", "cost"):
+        for key in ("falls", "not_held", "fall_rate", "held_rate", "cost"):
             trial.set_user_attr(key, last[key])
         return float(last["score"])
 
@@ -886,7 +900,8 @@ def write_best(config: TuneConfig, study: Any) -> tuple[Any, dict[str, Any]]:
     lines = [
         f"# {config.algo} on {config.env_id}: the best of `furuta tune` study {config.name!r}",
         f"# ({config.storage_text}), trial {best.number}: validation score {best.value:.4f}",
-        f"# (falls {best.user_attrs.get('falls', 0):.0f}, cost {best.user_attrs.get('cost', 0):.4f}"
+        f"# (falls {best.user_attrs.get('falls', 0):.0f}, not held "
+        f"{best.user_attrs.get('not_held', 0):.0f}, cost {best.user_attrs.get('cost', 0):.4f}"
         f" on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
         f"{min(v.seed for v in config.validation)}), after {config.budget()} training steps"
         f" (seed {config.seed}).",

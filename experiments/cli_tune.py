@@ -9,11 +9,12 @@ with their own seeds (500000 onwards), disjoint from the training seeds, from
 training's periodic evaluation and from every `furuta evaluate` scenario: that is
 checked before any trial.
 
-The score (maximized) is -(falls + cost): falls over all validation episodes, and the
-mean per-episode cost in [0, 1) (1 for a fall, else the mean of x/(x + x_ref) over RMS
-θ2 (x_ref 0.15°), RMS tracking (15°), the fraction of pressed time the disk turns the
-wrong way (0.05) and RMS torque (0.005 N·m)). One more fall always scores worse; a
-cost of 0.5 is about the H∞ baseline's level.
+The score (maximized) is the scoring protocol's (furuta_gym.metrics.protocol_score: falls
+first, then episodes not held, then tracking and steady θ2) as one number:
+-((n + 1)·falls + not_held + cost) over the n validation episodes, where the cost in
+[0, 1) is the mean per-episode cost (1 for a fall, else the mean of x/(x + x_ref) over
+steady RMS θ2 (x_ref 0.1°), RMS tracking (18°, with a target) and RMS torque
+(0.004 N·m), about the H∞ baseline's values: a cost near 0.5 is its level).
 
 The study lives in an Optuna storage: a journal file (default
 runs/tune/<study>.journal) or an RDB URL (e.g. sqlite:///tune.db). A killed tune
@@ -214,7 +215,8 @@ def run(args: argparse.Namespace) -> int:
     v = result.best_values
     print(
         f"best: trial {result.best_number}, score {result.best_score:.4f} "
-        f"(falls {v['falls']:.0f}, cost {v['cost']:.4f}, trained in {v['wall_time_s']:.0f} s)"
+        f"(falls {v['falls']:.0f}, not held {v['not_held']:.0f}, cost {v['cost']:.4f}, "
+        f"trained in {v['wall_time_s']:.0f} s)"
     )
     print(f"wrote {result.out}")
     print(

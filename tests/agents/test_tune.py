@@ -29,37 +29,42 @@ from agents.tune import (
 HOLD = ValidationSet("hold-validation", "FurutaHold-v0", {}, 1, VALIDATION_SEED)
 
 
-def _metrics(fell=0.0, rms_theta2=0.15, rms_tracking=math.nan, agreement=math.nan, torque=0.005):
+def _metrics(fell=0.0, held=None, steady=0.1, rms_tracking=math.nan, torque=0.004):
     return {
         "fell": fell,
-        "rms_theta2": rms_theta2,
+        "held": float(not fell) if held is None else held,
+        "steady_rms_theta2": steady,
         "rms_tracking": rms_tracking,
-        "agreement": agreement,
-        "rms_torque": torque,
+        "rms_torque": math.nan if fell else torque,
     }
 
 
 def test_cost_is_one_half_at_the_reference_and_one_for_a_fall():
     assert episode_cost(_metrics()) == pytest.approx(0.5)
-    nav = _metrics(rms_tracking=REFERENCE["rms_tracking"], agreement=0.95)
+    nav = _metrics(rms_tracking=REFERENCE["rms_tracking"])
     assert episode_cost(nav) == pytest.approx(0.5)
-    assert episode_cost(_metrics(fell=1.0, rms_theta2=0.0, torque=0.0)) == 1.0
-    assert 0 <= episode_cost(_metrics(rms_theta2=50.0, torque=0.2)) < 1
+    assert episode_cost(_metrics(fell=1.0, steady=0.0)) == 1.0
+    assert 0 <= episode_cost(_metrics(steady=15.0, torque=0.2)) < 1
 
 
-def test_one_more_fall_always_scores_worse():
-    # Survivors with awful metrics beat one fall among perfect survivors.
-    awful = [_metrics(rms_theta2=30.0, torque=0.2, rms_tracking=180.0, agreement=0.0)] * 5
-    perfect = [_metrics(rms_theta2=0.0, torque=0.0)] * 4 + [_metrics(fell=1.0, rms_theta2=0.0)]
+def test_falls_first_then_held_then_the_cost():
+    # Survivors with awful metrics, none held, beat one fall among perfect survivors.
+    awful = [_metrics(held=0.0, steady=15.0, torque=0.2, rms_tracking=180.0)] * 5
+    perfect = [_metrics(steady=0.0, torque=0.0)] * 4 + [_metrics(fell=1.0, steady=0.0)]
     a, b = validation_score(awful), validation_score(perfect)
-    assert a["falls"] == 0 and b["falls"] == 1 and b["fall_rate"] == pytest.approx(0.2)
+    assert a["falls"] == 0 and a["not_held"] == 5
+    assert b["falls"] == 1 and b["fall_rate"] == pytest.approx(0.2) and b["not_held"] == 1
     assert a["score"] > b["score"]
+    # One more episode not held scores worse than any cost.
+    cycle = validation_score([_metrics(steady=0.0, torque=0.0)] * 4 + [_metrics(held=0.0)])
+    costly = validation_score([_metrics(steady=0.9, torque=0.2)] * 5)
+    assert costly["score"] > cycle["score"]
     # A fall never helps: a fallen episode with tiny metrics costs more than any survivor.
-    fallen_small = validation_score([_metrics(fell=1.0, rms_theta2=0.01, torque=0.0)])
+    fallen_small = validation_score([_metrics(fell=1.0, steady=0.01)])
     assert fallen_small["score"] < validation_score(awful[:1])["score"]
-    # Among equal falls, better metrics score higher.
-    better = validation_score([_metrics(rms_theta2=0.1)] * 5)
-    assert better["score"] > validation_score([_metrics(rms_theta2=0.3)] * 5)["score"]
+    # Among equal falls and holds, better metrics score higher.
+    better = validation_score([_metrics(steady=0.05)] * 5)
+    assert better["score"] > validation_score([_metrics(steady=0.3)] * 5)["score"]
     with pytest.raises(ValueError):
         validation_score([])
 
