@@ -132,3 +132,31 @@ def test_load_policy_refuses_other_envs_and_warns_about_other_settings(run_dir):
     slower = gym.make_vec("FurutaHold-v0", 2, vectorization_mode="sync", control_hz=50.0)
     with pytest.warns(UserWarning, match=r"dt 0\.01 in training, 0\.02 here"):
         load_policy(run_dir, slower)
+
+
+def test_a_recurrent_policy_keeps_its_lstm_state_between_calls(tmp_path, kit):
+    """ppo_lstm: predict(state=None) continues from the policy's own LSTM state, as the
+    baselines keep their memory; reset() and episode_start clear it; evaluation runs it."""
+    from agents.evaluation import evaluate
+
+    policy = load_policy(train(kit.tiny_config("ppo_lstm", tmp_path / "lstm")))
+    assert policy.recurrent
+    model = policy.model
+    obs = kit.sample_observations(8)
+    norm = policy.normalize(obs)
+    starts = np.ones(8, dtype=np.float32)
+    first, s1 = model.predict(norm, episode_start=starts, deterministic=True)
+    second, _ = model.predict(norm, state=s1, episode_start=0 * starts, deterministic=True)
+    assert not np.array_equal(first, second)  # the memory matters
+    a1, state = policy.predict(obs)
+    a2, _ = policy.predict(obs)  # state=None: its own memory
+    np.testing.assert_array_equal(a1, first.reshape(8, 1))
+    np.testing.assert_array_equal(a2, second.reshape(8, 1))
+    again, _ = policy.predict(obs, state=state)  # an explicit state is used as given
+    np.testing.assert_array_equal(again, a2)
+    policy.reset()
+    np.testing.assert_array_equal(policy.predict(obs)[0], a1)
+    policy.predict(obs)
+    np.testing.assert_array_equal(policy.predict(obs, episode_start=np.ones(8))[0], a1)
+    episodes = evaluate(policy, "FurutaHold-v0", n_episodes=2, seed=7)
+    assert len(episodes) == 2 and all(e["length"] >= 1 for e in episodes)
