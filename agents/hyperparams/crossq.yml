@@ -2,11 +2,11 @@
 # on the Furuta pendulum, in rl-baselines3-zoo's format (the zoo reads this file unchanged).
 #
 # Started from sac.yml (observations normalized, target_entropy -3, the effort and
-# disk-rate reward weights raised to 1 for training, 4 envs, one gradient step per env
+# disk-rate reward weights at 1 (the env's defaults now), 4 envs, one gradient step per env
 # step). CrossQ's own settings: the actor updated every 3rd critic step (policy_delay, its
 # default), and a wider critic than the actor, as CrossQ wants, but 256 wide instead of the
 # paper's 1024 to keep gradient steps affordable on 2 CPU cores.
-# Checked to hold FurutaHold-v0: see the README ("Training agents").
+# What it reaches on FurutaHold-v0, and at what cost: README ("Training agents").
 FurutaHold-v0:
   n_timesteps: 60000
   policy: MlpPolicy

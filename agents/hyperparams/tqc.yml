@@ -3,10 +3,11 @@
 #
 # Started from sac.yml, whose reasons carry over: observations normalized (not rewards),
 # target_entropy -3 (the torques balancing needs are 1-7 % of the limit), the effort and
-# disk-rate reward weights raised to 1 for training (the greedy policy otherwise chatters or
-# lets the slow disk mode swing), small networks, one gradient step per env step of 4 envs.
+# disk-rate reward weights at 1 (the env's defaults now; explicit as in sac.yml: with small
+# weights the greedy policy chatters or lets the slow disk mode swing), small networks, one
+# gradient step per env step of 4 envs.
 # TQC's own settings: 2 critics of 25 quantiles, 2 dropped per critic (the paper's default
-# for most tasks). Checked to hold FurutaHold-v0: see the README ("Training agents").
+# for most tasks). What it reaches on FurutaHold-v0, and at what cost: README ("Training agents").
 FurutaHold-v0:
   n_timesteps: 60000
   policy: MlpPolicy
