@@ -212,3 +212,23 @@ def test_a_killed_workers_trial_is_failed_and_queued_again():
     assert states[live.number] == optuna.trial.TrialState.RUNNING
     waiting = study.get_trials(states=(optuna.trial.TrialState.WAITING,))
     assert len(waiting) == 1 and waiting[0].user_attrs["retry_of"] == dead.number
+
+
+def test_a_trial_the_pruner_stops_is_pruned_at_its_evaluation(tmp_path, monkeypatch):
+    """The periodic validation reports to Optuna and stops the trial when its pruner says so."""
+    monkeypatch.chdir(tmp_path)
+    asked = []
+
+    def should_prune(self):
+        asked.append(self.number)
+        return True
+
+    monkeypatch.setattr(optuna.trial.Trial, "should_prune", should_prune)
+    result = tune(_config(tmp_path, n_trials=2, n_startup_trials=0))
+    assert result.finished == 2 and result.pruned == 2 and result.best_number is None
+    assert not (tmp_path / "best.yml").exists()
+    study = optuna.load_study(study_name="ppo-FurutaHold-v0", storage=_config(tmp_path).storage)
+    for t in study.get_trials():
+        assert t.state == optuna.trial.TrialState.PRUNED
+        assert list(t.intermediate_values) == [64]  # stopped at the first of 2 evaluations
+    assert asked == [0, 1]
