@@ -996,7 +996,8 @@ def tune(config: TuneConfig) -> TuneResult:
     if counts[TrialState.COMPLETE]:
         best, entry = write_best(config, study)
         best_number, best_score, out = best.number, float(best.value), config.out_path
-        values = {k: best.user_attrs.get(k) for k in ("falls", "fall_rate", "cost", "wall_time_s")}
+        keys = ("falls", "not_held", "fall_rate", "held_rate", "cost", "wall_time_s")
+        values = {k: best.user_attrs.get(k) for k in keys}
     return TuneResult(
         study_name=config.name,
         storage=config.storage_text,
