@@ -22,10 +22,13 @@ Validation score (maximized)
     (:func:`furuta_gym.metrics.protocol_score`: falls first, then episodes not
     held, then tracking and the steady pendulum angle) as one number,
     ``-((n + 1)·falls + not_held + cost)`` over the n validation episodes. The
-    cost in [0, 1) is the mean per-episode :func:`episode_cost`: 1 for a fall,
-    else the mean of x / (x + x_ref) over steady RMS θ2, RMS tracking (when
-    there is a target) and RMS torque, with x_ref in :data:`REFERENCE` (about
-    the H∞ baseline's values, so a cost near 0.5 is its level). One more fall
+    cost in [0, 1] is the mean per-episode :func:`episode_cost`: for a survivor
+    the mean of x / (x + x_ref) over steady RMS θ2, RMS tracking (when there is
+    a target) and RMS torque, with x_ref in :data:`REFERENCE` (about the H∞
+    baseline's values, so a cost near 0.5 is its level); for a fall
+    0.5 + 0.5·RMS θ2/θ2_lim (the missing steps at θ2_lim), so that among
+    policies that fall as often, falling later and nearer upright scores
+    better (a slope for the search while every trial falls). One more fall
     always scores worse, whatever the other metrics; a fall never improves a
     metric.
 Seeds
@@ -60,7 +63,6 @@ import contextlib
 import math
 import multiprocessing
 import os
-import pickle
 import shutil
 import socket
 import tempfile
@@ -139,9 +141,16 @@ class ValidationSet:
 
 
 def episode_cost(metrics: dict[str, float]) -> float:
-    """One episode's cost in [0, 1]: 1 for a fall, else the mean of x/(x + x_ref) (module doc)."""
+    """One episode's cost in [0, 1]: for a survivor the mean of x/(x + x_ref) (module doc);
+    for a fall 0.5 + 0.5·RMS θ2/θ2_lim, RMS θ2 counting the missing steps at θ2_lim
+    (:mod:`furuta_gym.metrics`), so a later fall costs less than an early one. Falls are
+    counted apart in :func:`validation_score`, so this only orders policies that fall as
+    often: it gives the search a slope while every trial still falls."""
+    from furuta_gym.metrics import THETA2_LIMIT
+
     if metrics["fell"]:
-        return 1.0
+        share = metrics["rms_theta2"] / math.degrees(THETA2_LIMIT)
+        return float(0.5 + 0.5 * min(max(share, 0.0), 1.0))
     terms = [
         metrics[k] / (metrics[k] + ref)
         for k, ref in REFERENCE.items()
@@ -157,7 +166,7 @@ def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
     then not-held rate, then tracking and steady θ2) made one number for
     Optuna: ``-((n + 1)·falls + not_held + cost)`` over the n episodes, so one
     more fall always scores worse whatever else changes, then one more
-    episode not held, then the mean :func:`episode_cost` (in [0, 1)), which
+    episode not held, then the mean :func:`episode_cost` (in [0, 1]), which
     also weighs the effort.
 
     Parameters
@@ -718,9 +727,11 @@ class _ValidationCallback(BaseCallback):
         import optuna
 
         from agents.policy import LoadedPolicy
+        from agents.policy_format import ObsNormalization
 
+        # As training's own evaluation: the live network, frozen observation statistics.
         vecnorm = self.model.get_vec_normalize_env()
-        frozen = None if vecnorm is None else pickle.loads(pickle.dumps(vecnorm))
+        frozen = None if vecnorm is None else ObsNormalization.from_vecnormalize(vecnorm)
         result = _evaluate(LoadedPolicy(self.model, frozen), self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)

@@ -12,9 +12,11 @@ checked before any trial.
 The score (maximized) is the scoring protocol's (furuta_gym.metrics.protocol_score: falls
 first, then episodes not held, then tracking and steady θ2) as one number:
 -((n + 1)·falls + not_held + cost) over the n validation episodes, where the cost in
-[0, 1) is the mean per-episode cost (1 for a fall, else the mean of x/(x + x_ref) over
-steady RMS θ2 (x_ref 0.1°), RMS tracking (18°, with a target) and RMS torque
-(0.004 N·m), about the H∞ baseline's values: a cost near 0.5 is its level).
+[0, 1] is the mean per-episode cost: for a survivor the mean of x/(x + x_ref) over steady RMS θ2
+(x_ref 0.1°), RMS tracking (18°, with a target) and RMS torque (0.004 N·m), about the
+H∞ baseline's values (a cost near 0.5 is its level); for a fall 0.5 + 0.5·RMS θ2/θ2_lim
+(the steps after the fall counted at θ2_lim), so among policies that fall as often the
+one that falls later scores better.
 
 The study lives in an Optuna storage: a journal file (default
 runs/tune/<study>.journal) or an RDB URL (e.g. sqlite:///tune.db). A killed tune

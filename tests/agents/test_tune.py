@@ -29,9 +29,10 @@ from agents.tune import (
 HOLD = ValidationSet("hold-validation", "FurutaHold-v0", {}, 1, VALIDATION_SEED)
 
 
-def _metrics(fell=0.0, held=None, steady=0.1, rms_tracking=math.nan, torque=0.004):
+def _metrics(fell=0.0, held=None, steady=0.1, rms_tracking=math.nan, torque=0.004, rms=None):
     return {
         "fell": fell,
+        "rms_theta2": (20.05 if fell else 0.2) if rms is None else rms,
         "held": float(not fell) if held is None else held,
         "steady_rms_theta2": steady,
         "rms_tracking": rms_tracking,
@@ -43,7 +44,10 @@ def test_cost_is_one_half_at_the_reference_and_one_for_a_fall():
     assert episode_cost(_metrics()) == pytest.approx(0.5)
     nav = _metrics(rms_tracking=REFERENCE["rms_tracking"])
     assert episode_cost(nav) == pytest.approx(0.5)
-    assert episode_cost(_metrics(fell=1.0, steady=0.0)) == 1.0
+    assert episode_cost(_metrics(fell=1.0, steady=0.0)) == pytest.approx(1.0, abs=1e-3)
+    # A later fall (less of the horizon counted at θ2_lim) costs less, never below 0.5.
+    late = episode_cost(_metrics(fell=1.0, rms=12.0))
+    assert 0.5 < late < episode_cost(_metrics(fell=1.0, rms=19.0)) <= 1.0
     assert 0 <= episode_cost(_metrics(steady=15.0, torque=0.2)) < 1
 
 
@@ -60,11 +64,14 @@ def test_falls_first_then_held_then_the_cost():
     costly = validation_score([_metrics(steady=0.9, torque=0.2)] * 5)
     assert costly["score"] > cycle["score"]
     # A fall never helps: a fallen episode with tiny metrics costs more than any survivor.
-    fallen_small = validation_score([_metrics(fell=1.0, steady=0.01)])
+    fallen_small = validation_score([_metrics(fell=1.0, steady=0.01, rms=0.5)])
     assert fallen_small["score"] < validation_score(awful[:1])["score"]
     # Among equal falls and holds, better metrics score higher.
     better = validation_score([_metrics(steady=0.05)] * 5)
     assert better["score"] > validation_score([_metrics(steady=0.3)] * 5)["score"]
+    # Among policies that all fall, the one falling later scores higher.
+    early = validation_score([_metrics(fell=1.0, rms=19.5)] * 3)
+    assert validation_score([_metrics(fell=1.0, rms=10.0)] * 3)["score"] > early["score"]
     with pytest.raises(ValueError):
         validation_score([])
 
