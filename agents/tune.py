@@ -912,8 +912,8 @@ def write_best(config: TuneConfig, study: Any) -> tuple[Any, dict[str, Any]]:
         f"# {config.algo} on {config.env_id}: the best of `furuta tune` study {config.name!r}",
         f"# ({config.storage_text}), trial {best.number}: validation score {best.value:.4f}",
         f"# (falls {best.user_attrs.get('falls', 0):.0f}, not held "
-        f"{best.user_attrs.get('not_held', 0):.0f}, cost {best.user_attrs.get('cost', 0):.4f}"
-        f" on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
+        f"{best.user_attrs.get('not_held', 0):.0f}, cost {best.user_attrs.get('cost', 0):.4f}",
+        f"# on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
         f"{min(v.seed for v in config.validation)}), after {config.budget()} training steps"
         f" (seed {config.seed}).",
         f"# Over the base entry of {config.base_file().name}; n_timesteps is the base entry's.",
