@@ -614,7 +614,7 @@ def _fingerprint(config: TuneConfig) -> dict[str, Any]:
         "n_evaluations": config.n_evaluations,
         "seed": config.seed,
         "env_kwargs": config.env_kwargs,
-        "base": str(config.base_file()),
+        "base_entry": read_entry(config.base_file(), config.env_id)[0],  # its content, not path
         "validation": [
             [v.name, v.env_id, v.options, v.episodes, v.seed] for v in config.validation
         ],
