@@ -1,26 +1,38 @@
 """furuta_gym: the nonlinear Furuta pendulum of Pujol-Vazquez et al. (2018) for Gymnasium.
 
-Importing the package registers ``FurutaHold-v0`` and ``FurutaNav-v0``.
+Importing the package registers ``FurutaHold-v0``, ``FurutaNav-v0`` and ``FurutaSwingUp-v0``.
 """
 
 from gymnasium.envs.registration import register, registry
 
 from furuta_gym.commands import MDCParams
 from furuta_gym.config import FurutaConfig, RewardWeights
-from furuta_gym.envs import FurutaEnv
+from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
 from furuta_gym.params import FurutaParams
 
-__all__ = ["ENV_IDS", "FurutaConfig", "FurutaEnv", "FurutaParams", "MDCParams", "RewardWeights"]
+__all__ = [
+    "ENV_IDS",
+    "FurutaConfig",
+    "FurutaEnv",
+    "FurutaParams",
+    "FurutaSwingUpEnv",
+    "MDCParams",
+    "RewardWeights",
+]
 __version__ = "0.1.0"
 
 #: Registered environment ids and their episode lengths (steps at 100 Hz).
-ENV_IDS = {"FurutaHold-v0": ("hold", 1000), "FurutaNav-v0": ("nav", 2000)}
+ENV_IDS = {
+    "FurutaHold-v0": ("hold", 1000),
+    "FurutaNav-v0": ("nav", 2000),
+    "FurutaSwingUp-v0": ("swingup", 1000),
+}
 
 for _id, (_task, _steps) in ENV_IDS.items():
     if _id not in registry:
         register(
             id=_id,
-            entry_point="furuta_gym.envs:FurutaEnv",
+            entry_point=f"furuta_gym.envs:{'FurutaSwingUpEnv' if _task == 'swingup' else 'FurutaEnv'}",
             vector_entry_point="furuta_gym.vector:FurutaVectorEnv",
             max_episode_steps=_steps,
             kwargs={"task": _task},

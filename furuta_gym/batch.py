@@ -20,6 +20,11 @@ one plant, all inside :func:`_step_kernel`:
    velocity filter updates;
 7. reward and termination are computed and the observation is written.
 
+The swing-up task (``cfg[G_SWINGUP]``) changes three things in that step: the
+coils are switched off while the wrapped |θ2| is not below ``theta2_limit``,
+the reward and termination are those of FurutaSwingUp-v0, and the
+observation carries the wrapped θ2 and its sine and cosine.
+
 Randomness is never drawn inside the kernel: parameters, initial state,
 command schedules and noise are drawn in Python from each environment's own
 ``np_random`` (at reset, and when a noise tape of ``NOISE_TAPE`` steps runs
@@ -72,10 +77,13 @@ __all__ = [
     "OBS_RATE_BOUND",
     "OBS_SIZE",
     "OBS_THETA1_BOUND",
+    "SWINGUP_OBS_SIZE",
     "FurutaBatch",
+    "wrap_angle",
 ]
 
 OBS_SIZE = 5  # [θ1, θ2, θ̇1, θ̇2, command]
+SWINGUP_OBS_SIZE = 7  # [θ1, wrapped θ2, θ̇1, θ̇2, command, sin θ2, cos θ2]
 OBS_THETA1_BOUND = 1.0e4  # rad (1600 turns)
 OBS_RATE_BOUND = 1.0e3  # rad/s (the disk's friction-limited top speed is ~140 rad/s)
 NOISE_TAPE = 256  # steps of noise drawn at a time
@@ -105,7 +113,9 @@ G_W_EFFORT = 19
 G_W_TRACK = 20
 G_RATE_SCALE = 21
 G_TRACK_SCALE = 22
-N_CFG = 23
+G_SWINGUP = 23  # 1.0: the swing-up task (wrapped θ2 and sin/cos in obs, gated coils, reward)
+G_TH1LIM = 24  # disk-angle (cable) limit, rad (inf: none)
+N_CFG = 25
 
 MODE_FIXED = 0  # "none" and "manual": the command only changes from outside
 MODE_SCHEDULE = 1  # "pulses", "telegraph"
@@ -208,6 +218,12 @@ def _sense_and_command(i, first, cfg, x, fs, ist, sched, ring, noise):
 
 
 @nb.njit(cache=True, inline="always")
+def wrap_angle(theta):
+    """``theta`` wrapped to [-π, π) (rad); continuous except at the wrap itself."""
+    return theta - 2.0 * math.pi * math.floor((theta + math.pi) / (2.0 * math.pi))
+
+
+@nb.njit(cache=True, inline="always")
 def _clip(v, bound):
     return min(max(v, -bound), bound)
 
@@ -220,10 +236,17 @@ def _write_obs(i, cfg, x, fs, obs):
     else:
         th1, th2, v1, v2 = fs[i, F_Y1], fs[i, F_Y2], fs[i, F_V1], fs[i, F_V2]
     obs[i, 0] = _clip(th1, OBS_THETA1_BOUND)
-    obs[i, 1] = _clip(th2, math.pi)
     obs[i, 2] = _clip(v1, OBS_RATE_BOUND)
     obs[i, 3] = _clip(v2, OBS_RATE_BOUND)
     obs[i, 4] = fs[i, F_CMD]
+    if cfg[G_SWINGUP] > 0.0:
+        # The encoder counts on past ±π (the velocity filter sees no jump); the observation
+        # wraps the reading and adds its sine and cosine, continuous across ±π.
+        obs[i, 1] = wrap_angle(th2)
+        obs[i, 5] = math.sin(th2)
+        obs[i, 6] = math.cos(th2)
+    else:
+        obs[i, 1] = _clip(th2, math.pi)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -255,6 +278,8 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
     dt = cfg[G_DT]
     tlim = cfg[G_TLIM]
     th2_lim = cfg[G_TH2LIM]
+    th1_lim = cfg[G_TH1LIM]
+    swingup = cfg[G_SWINGUP] > 0.0
     noise_on = cfg[G_NOISE_ON] > 0.0
     tape = noise.shape[1]
     exhausted = 0
@@ -274,6 +299,10 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
         cmd = fs[i, F_CMD]
         s_left = 1.0 if cmd < 0.0 else 0.0
         s_right = 1.0 if cmd > 0.0 else 0.0
+        if swingup and abs(wrap_angle(x[i, 2])) >= th2_lim:
+            # The coils sit beside the upright pendulum: off while it is not up.
+            s_left = 0.0
+            s_right = 0.0
         i_left = fs[i, F_IL]
         i_right = fs[i, F_IR]
         coef_i = unpack_coefficients(coef[i])
@@ -325,18 +354,28 @@ def _step_kernel(cfg, coef, mag, x, fs, ist, sched, ring, noise, action, obs):
         if noise_on and ist[i, I_NOISE] >= tape - 1:
             exhausted += 1
 
-        e2 = th2 / th2_lim
-        r = 1.0 - cfg[G_W_TH2] * min(1.0, e2 * e2)
         rate = dth1 / cfg[G_RATE_SCALE]
-        r -= cfg[G_W_RATE] * min(1.0, rate * rate)
         effort = T1 / tlim
-        r -= cfg[G_W_EFFORT] * effort * effort
         target = fs[i, F_TARGET]
-        if target == target:  # not NaN: the source has a target
-            track = (th1 - target) / cfg[G_TRACK_SCALE]
-            r -= cfg[G_W_TRACK] * min(1.0, track * track)
+        if swingup:
+            # The height, times the complement of the penalties (FurutaEnv's Rewards).
+            penalty = cfg[G_W_RATE] * min(1.0, rate * rate) + cfg[G_W_EFFORT] * effort * effort
+            if target == target:  # not NaN: the source has a target
+                track = (th1 - target) / cfg[G_TRACK_SCALE]
+                penalty += cfg[G_W_TRACK] * min(1.0, track * track)
+            r = (1.0 - cfg[G_W_TH2] * 0.5 * (1.0 - math.cos(th2))) * (1.0 - penalty)
+            ended = diverged or abs(th1) > th1_lim
+        else:
+            e2 = th2 / th2_lim
+            r = 1.0 - cfg[G_W_TH2] * min(1.0, e2 * e2)
+            r -= cfg[G_W_RATE] * min(1.0, rate * rate)
+            r -= cfg[G_W_EFFORT] * effort * effort
+            if target == target:  # not NaN: the source has a target
+                track = (th1 - target) / cfg[G_TRACK_SCALE]
+                r -= cfg[G_W_TRACK] * min(1.0, track * track)
+            ended = diverged or abs(th2) > th2_lim or abs(th1) > th1_lim
         fs[i, F_REWARD] = r
-        fs[i, F_TERMINATED] = 1.0 if diverged or abs(th2) > th2_lim else 0.0
+        fs[i, F_TERMINATED] = 1.0 if ended else 0.0
         _write_obs(i, cfg, x, fs, obs)
     return exhausted
 
@@ -398,6 +437,9 @@ class FurutaBatch:
         w = config.reward_weights
         cfg[G_W_TH2], cfg[G_W_RATE], cfg[G_W_EFFORT] = w.theta2, w.rate, w.effort
         cfg[G_W_TRACK], cfg[G_RATE_SCALE], cfg[G_TRACK_SCALE] = w.track, w.rate_scale, w.track_scale
+        swingup = config.task == "swingup"
+        cfg[G_SWINGUP] = 1.0 if swingup else 0.0
+        cfg[G_TH1LIM] = config.theta1_limit
         self.cfg = cfg
 
         self._nominal_coef = coefficients(config.params)
@@ -412,7 +454,7 @@ class FurutaBatch:
         self._noise_on = config.has_noise
         tape = NOISE_TAPE if self._noise_on else 1
         self.noise = np.zeros((n, tape, 3))
-        self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
+        self.obs = np.zeros((n, SWINGUP_OBS_SIZE if swingup else OBS_SIZE), dtype=np.float32)
 
     # ----------------------------------------------------------------- reset
     def reset_env(self, i: int, rng: np.random.Generator, state: np.ndarray | None = None) -> None:
@@ -439,6 +481,7 @@ class FurutaBatch:
         schedule = self.cfg[G_MODE] != MODE_FIXED
         relative = config.commands == "operator"  # targets relative to the starting disk angle
         tilt = config.init_tilt
+        hanging = math.pi if config.task == "swingup" else 0.0  # θ2 at rest before the tilt
         n_events = np.zeros(len(rows), dtype=np.int64)
         for k, i in enumerate(rows.tolist()):
             rng = rngs[k]
@@ -447,7 +490,7 @@ class FurutaBatch:
                 self.coef[i] = coefficients(params)
                 self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
             if states is None:
-                self.x[i] = (0.0, 0.0, uniform(rng, -tilt, tilt), 0.0)
+                self.x[i] = (0.0, 0.0, hanging + uniform(rng, -tilt, tilt), 0.0)
             else:
                 self.x[i] = states[k]
             if schedule:

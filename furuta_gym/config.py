@@ -20,8 +20,10 @@ from furuta_gym.sensors import SensorConfig
 
 __all__ = ["TASKS", "FurutaConfig", "RewardWeights"]
 
-TASKS = ("hold", "nav")
-_DEFAULT_COMMANDS = {"hold": "none", "nav": "operator"}
+TASKS = ("hold", "nav", "swingup")
+_DEFAULT_COMMANDS = {"hold": "none", "nav": "operator", "swingup": "none"}
+#: Default disk-angle (cable) limit per task, rad; see ``theta1_limit``.
+_DEFAULT_THETA1_LIMIT = {"hold": math.inf, "nav": math.inf, "swingup": 2.0 * math.pi}
 _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
 
 
@@ -72,9 +74,11 @@ class FurutaConfig:
 
     Parameters
     ----------
-    task : {"hold", "nav"}
+    task : {"hold", "nav", "swingup"}
         ``"hold"``: keep the pendulum upright, no commands. ``"nav"``: keep it
         upright while the operator's commands steer the disk to a target.
+        ``"swingup"``: swing the pendulum up from hanging and hold it there
+        (see :mod:`furuta_gym.envs`, FurutaSwingUp-v0).
     params : FurutaParams or {"table2", "paper_fit"}
         Nominal plant parameters (default Table 2 as printed).
     param_ranges : mapping of name -> (low, high), optional
@@ -107,9 +111,14 @@ class FurutaConfig:
     privileged : bool
         Observe the true state (ablations).
     init_tilt : float
-        θ2 at reset is drawn from Uniform(-init_tilt, init_tilt) [rad].
+        θ2 at reset is drawn from Uniform(-init_tilt, init_tilt) [rad]
+        (swingup: π + Uniform(-init_tilt, init_tilt), hanging).
     theta2_limit : float
-        The episode terminates when |θ2| exceeds it [rad].
+        The episode terminates when |θ2| exceeds it [rad]. Swingup: no
+        termination on θ2; the coils only act while the wrapped |θ2| is below it.
+    theta1_limit : float, optional
+        The episode terminates when |θ1| exceeds it [rad] (the pendulum
+        encoder's cable); default ∞ for hold and nav, 2π for swingup.
     reward_weights : mapping, optional
         Fields of RewardWeights.
     """
@@ -131,6 +140,7 @@ class FurutaConfig:
     privileged: bool = False
     init_tilt: float = 0.05
     theta2_limit: float = 0.35
+    theta1_limit: float | None = None
     reward_weights: Any = None
 
     @classmethod
@@ -180,6 +190,12 @@ class FurutaConfig:
             raise ValueError(
                 f"init_tilt ({self.init_tilt}) must be below theta2_limit ({self.theta2_limit})"
             )
+        theta1_limit = self.theta1_limit
+        if theta1_limit is None:
+            theta1_limit = _DEFAULT_THETA1_LIMIT[self.task]
+        if theta1_limit != math.inf:
+            theta1_limit = _positive("theta1_limit", theta1_limit)
+        set_(self, "theta1_limit", float(theta1_limit))
         weights = self.reward_weights
         if weights is None:
             weights = RewardWeights()

@@ -18,20 +18,22 @@ from furuta_gym.batch import (
 )
 from furuta_gym.config import FurutaConfig
 
-__all__ = ["FurutaEnv", "action_space", "observation_space"]
+__all__ = ["FurutaEnv", "FurutaSwingUpEnv", "action_space", "observation_space"]
 
 _RESET_OPTIONS = ("state",)
 
 
-def observation_space() -> spaces.Box:
+def observation_space(task: str = "hold") -> spaces.Box:
     """Box of ``[θ1, θ2, θ̇1, θ̇2, command]`` (rad, rad, rad/s, rad/s, -1..1), float32.
 
     Bounds: |θ1| <= 1e4 rad, |θ2| <= π, rates <= 1e3 rad/s; observations are
-    clipped to them.
+    clipped to them. ``task="swingup"`` appends ``sin θ2, cos θ2`` (in [-1, 1])
+    and θ2 is the wrapped angle in [-π, π).
     """
-    high = np.array(
-        [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0], dtype=np.float32
-    )
+    high = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
+    if task == "swingup":
+        high += [1.0, 1.0]
+    high = np.array(high, dtype=np.float32)
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -154,7 +156,7 @@ class FurutaEnv(gym.Env):
                 f"unknown render_mode={render_mode!r}; valid: {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
-        self.observation_space = observation_space()
+        self.observation_space = observation_space(self.config.task)
         self.action_space = action_space()
         self._batch = FurutaBatch(self.config, 1)
         # Views of the batch's only row, read every step.
@@ -238,3 +240,87 @@ class FurutaEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+class FurutaSwingUpEnv(FurutaEnv):
+    """FurutaSwingUp-v0: swing the pendulum up from hanging, then hold it upright.
+
+    ## Description
+
+    The plant, sensors, actions, control rate and options of
+    :class:`FurutaEnv` (``task="swingup"``), from the other end: the pendulum
+    starts hanging down at rest and the agent must pump energy into it with
+    the disk, bring it upright and keep it there, without turning the disk
+    more than the cable allows. The coils of the MDC sit beside the upright
+    pendulum, so they are off while the pendulum is not up: with
+    ``commands=`` ("operator", "pulses", ...) the switches act only while the
+    wrapped |θ2| is below ``theta2_limit`` (0.35 rad), i.e. navigation once up.
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: motor torque T1 = action·torque_limit,
+    0.2 N·m by default as in the other envs. 0.2 N·m swings this pendulum
+    up in one to two swings (the README's swing-up section measures it);
+    the disk turns less than the cable limit on the way.
+
+    ## Observation Space
+
+    ``Box((7,), float32)``, the measurements of FurutaEnv with θ2 wrapped and
+    its sine and cosine appended, so that the observation is continuous
+    across θ2 = ±π (the encoder itself counts on, so the velocity estimate
+    has no jump):
+
+    | Num | Observation                            | Unit  | Bounds   |
+    |-----|----------------------------------------|-------|----------|
+    | 0   | θ1, disk angle from the encoder        | rad   | ±1e4     |
+    | 1   | θ2 wrapped to [-π, π), 0 upright       | rad   | ±π       |
+    | 2   | θ̇1 estimate (filtered difference)      | rad/s | ±1e3     |
+    | 3   | θ̇2 estimate (filtered difference)      | rad/s | ±1e3     |
+    | 4   | command c: -1 SW1, 0 none, +1 SW2      |       | ±1       |
+    | 5   | sin θ2 of the encoder reading          |       | ±1       |
+    | 6   | cos θ2 of the encoder reading          |       | ±1       |
+
+    Columns 0-4 mean what they mean in FurutaHold-v0, so its controllers
+    read them unchanged (a catch controller sees a small θ2 near upright).
+
+    ## Rewards
+
+    Per step, on the true state and the applied torque:
+
+        r = (1 - (1 - cos θ2)/2) · (1 - 0.05·min(1, (θ̇1/10)²) - 0.05·(T1/torque_limit)²
+              [- 0.5·min(1, ((θ1 - target)/(π/2))²)])
+
+    the height of the pendulum, 0 hanging and 1 upright, times the
+    complement of the penalties of FurutaEnv (the last one only with an
+    operator's target). With the default weights the reward is never
+    negative, so ending the episode early at the cable limit never pays. The
+    weight of the height term is ``reward_weights["theta2"]``.
+
+    ## Starting State
+
+    Hanging at rest: θ1 = θ̇1 = θ̇2 = 0 and θ2 = π + Uniform(-init_tilt,
+    init_tilt), init_tilt = 0.05 rad, drawn from ``np_random``.
+    ``reset(options={"state": x0})`` starts from a given true state.
+
+    ## Episode End
+
+    * Termination: |θ1| > theta1_limit (2π: one turn either way, the pendulum
+      encoder's cable), or a non-finite state (``info["diverged"]``). θ2 is
+      free: the pendulum may fall and be swung up again.
+    * Truncation: after 1000 steps (10 s at 100 Hz, the registered
+      ``max_episode_steps``).
+
+    ## Arguments
+
+    The options of :class:`FurutaEnv`, plus ``theta1_limit`` (rad).
+
+    ## Info
+
+    As FurutaEnv.
+    """
+
+    def __init__(self, render_mode: str | None = None, **options: Any):
+        if "task" in options and options["task"] != "swingup":
+            raise ValueError(f"FurutaSwingUpEnv has task='swingup', got {options['task']!r}")
+        options.pop("task", None)
+        super().__init__(task="swingup", render_mode=render_mode, **options)

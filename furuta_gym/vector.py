@@ -62,7 +62,7 @@ class FurutaVectorEnv(VectorEnv):
     ----------
     num_envs : int
         Number of sub-environments.
-    task : {"hold", "nav"}
+    task : {"hold", "nav", "swingup"}
     max_episode_steps : int, optional
         Truncate episodes after this many steps (None: never).
     autoreset_mode : AutoresetMode or str
@@ -109,7 +109,7 @@ class FurutaVectorEnv(VectorEnv):
             "render_fps": 50,
             "autoreset_mode": self.autoreset_mode,
         }
-        self.single_observation_space = observation_space()
+        self.single_observation_space = observation_space(self.config.task)
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -55,9 +55,11 @@ def test_gymnasium_and_sb3_env_checkers_pass_without_warnings(env_id):
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_registration(env_id):
     spec = gym.spec(env_id)
-    assert spec.max_episode_steps == {"FurutaHold-v0": 1000, "FurutaNav-v0": 2000}[env_id]
+    steps = {"FurutaHold-v0": 1000, "FurutaNav-v0": 2000, "FurutaSwingUp-v0": 1000}
+    assert spec.max_episode_steps == steps[env_id]
     env = gym.make(env_id)
-    assert env.observation_space.shape == (5,) and env.observation_space.dtype == np.float32
+    size = 7 if env_id == "FurutaSwingUp-v0" else 5
+    assert env.observation_space.shape == (size,) and env.observation_space.dtype == np.float32
     assert env.action_space.shape == (1,) and env.action_space.dtype == np.float32
     assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
 
@@ -155,7 +157,9 @@ def test_unknown_options_raise_type_error_listing_the_valid_ones():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"task": "swingup"}, "task"),
+        ({"task": "cartwheel"}, "task"),
+        ({"theta1_limit": 0.0}, "theta1_limit"),
+        ({"theta1_limit": math.nan}, "theta1_limit"),
         ({"params": "table3"}, "params"),
         ({"control_hz": 30.0}, "whole number"),
         ({"control_hz": -1.0}, "control_hz"),

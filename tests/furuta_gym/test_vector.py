@@ -31,7 +31,13 @@ def test_make_vec_builds_the_native_vector_env():
     assert info["state"].shape == (N, 4) and info["_state"].all()
 
 
-@pytest.mark.parametrize(("env_id", "options"), [("FurutaHold-v0", {}), ("FurutaNav-v0", NOISY)])
+SWINGUP = dict(NOISY, commands="telegraph", theta1_limit=0.3)  # the cable ends some episodes
+
+
+@pytest.mark.parametrize(
+    ("env_id", "options"),
+    [("FurutaHold-v0", {}), ("FurutaNav-v0", NOISY), ("FurutaSwingUp-v0", SWINGUP)],
+)
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_equals_single_envs_bit_for_bit(env_id, options, mode):
     kw = dict(options, max_episode_steps=90)
