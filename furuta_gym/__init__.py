@@ -28,11 +28,13 @@ ENV_IDS = {
     "FurutaSwingUp-v0": ("swingup", 1000),
 }
 
+_ENTRY_POINTS = {"swingup": "furuta_gym.envs:FurutaSwingUpEnv"}  # its own docstring
+
 for _id, (_task, _steps) in ENV_IDS.items():
     if _id not in registry:
         register(
             id=_id,
-            entry_point=f"furuta_gym.envs:{'FurutaSwingUpEnv' if _task == 'swingup' else 'FurutaEnv'}",
+            entry_point=_ENTRY_POINTS.get(_task, "furuta_gym.envs:FurutaEnv"),
             vector_entry_point="furuta_gym.vector:FurutaVectorEnv",
             max_episode_steps=_steps,
             kwargs={"task": _task},

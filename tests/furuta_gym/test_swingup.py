@@ -30,7 +30,7 @@ def test_zero_torque_hanging_pendulum_stays_down_and_is_truncated_at_10_s():
     env.reset(seed=0)
     steps, rewards = 0, []
     while True:
-        obs, r, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
+        _, r, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
         steps += 1
         rewards.append(r)
         if terminated or truncated:
@@ -85,8 +85,8 @@ def test_wrap_angle():
 def test_cable_limit_terminates_and_theta2_does_not():
     env = gym.make("FurutaSwingUp-v0")
     env.reset(seed=0)
-    for k in range(500):
-        obs, r, terminated, truncated, info = env.step(np.ones(1, dtype=np.float32))
+    for _ in range(500):
+        *_, terminated, _, info = env.step(np.ones(1, dtype=np.float32))
         if terminated:
             break
     assert terminated and abs(info["state"][0]) > 2 * math.pi
