@@ -101,9 +101,11 @@ class Controller:
         single = obs.ndim == 1
         if single:
             obs = obs[None, :]
-        if obs.ndim != 2 or obs.shape[1] != OBS_SIZE:
+        if obs.ndim != 2 or obs.shape[1] < OBS_SIZE:
+            # (FurutaSwingUp-v0 appends sin θ2, cos θ2: columns 0-4 mean the same there.)
             raise ValueError(
-                f"observation must have shape ({OBS_SIZE},) or (N, {OBS_SIZE}), got {obs.shape}"
+                f"observation must have shape ({OBS_SIZE},) or (N, {OBS_SIZE}) (or more "
+                f"columns, as FurutaSwingUp-v0's), got {obs.shape}"
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")

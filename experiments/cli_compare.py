@@ -103,9 +103,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baselines",
         nargs="*",
-        default=list(BASELINES),
+        default=[b for b in BASELINES if b != "swingup"],  # swingup: the swing-up task's
         metavar="NAME",
-        help=f"baselines to include (default {' '.join(BASELINES)}; hinf is always included)",
+        help=f"baselines to include (default {' '.join(b for b in BASELINES if b != 'swingup')}; "
+        "hinf is always included)",
     )
     parser.add_argument(
         "--policy",

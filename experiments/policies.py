@@ -18,6 +18,7 @@ from baselines.controllers import (
     LQRController,
     ZeroController,
 )
+from baselines.swingup import SwingUpController
 
 __all__ = ["BASELINES", "make_policy"]
 
@@ -27,6 +28,10 @@ BASELINES: dict[str, tuple[type, str]] = {
     "hinf-ideal": (HInfStateFeedback, "the H∞ state feedback (15) on the env's velocity estimates"),
     "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),
     "zero": (ZeroController, "no torque"),
+    "swingup": (
+        SwingUpController,
+        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.3 rad",
+    ),
 }
 
 

@@ -30,6 +30,17 @@ Effort
     ``rms_torque``    sqrt( (1/T) Σ_k u_k² ), N·m
     ``saturation``    (1/T) · #{k : |u_k| ≥ (1 - 1e-6)·torque_limit}
     ``smoothness``    std_k (u_k - u_{k-1}) over k = 2..T, N·m (0 if T < 2)
+Swing-up (FurutaSwingUp-v0; defined for every episode, see :func:`swingup_metrics`)
+    ``swung_up``      1 if the episode ran its full horizon H and θ2 was within 1° of
+                      upright from some step k* with k*·Δt ≤ 8 s to the end, else 0
+    ``time_to_upright`` k*·Δt, the time from which |θ2| < 1° holds to the end, s
+                      (NaN when the last step is not upright or the episode ended early)
+    ``max_theta1``    max_k |θ1_k|, degrees (the cable's concern)
+    ``work``          Σ_k |u_k θ̇1_k| Δt, the motor's mechanical work in either direction, J
+
+θ2 is wrapped to [-π, π) first (:func:`furuta_gym.batch.wrap_angle`): a pendulum that
+swung over the top is upright at θ2 = 2π too. The hold and nav episodes end at
+|θ2| > 0.35 rad, so the wrap changes nothing there.
 """
 
 from __future__ import annotations
@@ -40,7 +51,15 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["METRICS", "EpisodeTrace", "TraceRecorder", "episode_metrics"]
+__all__ = [
+    "METRICS",
+    "SWINGUP_DEADLINE",
+    "SWINGUP_METRICS",
+    "EpisodeTrace",
+    "TraceRecorder",
+    "episode_metrics",
+    "swingup_metrics",
+]
 
 #: name -> (unit, short description), in report order.
 METRICS: dict[str, tuple[str, str]] = {
@@ -185,7 +204,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     T = len(trace)
     if T == 0:
         raise ValueError("an episode needs at least one step")
-    theta1, rate1, theta2 = trace.state[:, 0], trace.state[:, 1], trace.state[:, 2]
+    theta1, rate1, theta2 = trace.state[:, 0], trace.state[:, 1], _wrap(trace.state[:, 2])
     theta2_deg = np.degrees(theta2)
     H = max(T, trace.horizon)
     out: dict[str, float] = {
@@ -215,6 +234,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     out["rms_torque"] = float(np.sqrt(np.mean(u**2)))
     out["saturation"] = float(np.mean(np.abs(u) >= (1 - 1e-6) * trace.torque_limit))
     out["smoothness"] = float(np.std(np.diff(u))) if T >= 2 else 0.0
+    out.update(swingup_metrics(trace))
     return out
 
 
@@ -231,3 +251,52 @@ def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[f
         responding = np.flatnonzero(c * rate[start:stop] > RESPONSE_RATE)
         delays.append((responding[0] if responding.size else stop - start) * dt)
     return delays
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+#: Swing-up deadline, s: an episode is ``swung_up`` if it is upright for good by then.
+SWINGUP_DEADLINE = 8.0
+
+#: The swing-up metrics, also part of METRICS (name -> (unit, short description)).
+SWINGUP_METRICS: dict[str, tuple[str, str]] = {
+    "swung_up": ("", f"upright within 1° by {SWINGUP_DEADLINE:g} s, and held to the end"),
+    "time_to_upright": ("s", "time from which |θ2| < 1° holds to the end"),
+    "max_theta1": ("deg", "largest |disk angle|"),
+    "work": ("J", "the motor's mechanical work, Σ |u θ̇1| Δt"),
+}
+METRICS.update(SWINGUP_METRICS)
+
+
+def _wrap(theta: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-π, π), rad (as :func:`furuta_gym.batch.wrap_angle`)."""
+    return theta - 2.0 * np.pi * np.floor((theta + np.pi) / (2.0 * np.pi))
+
+
+def swingup_metrics(trace: EpisodeTrace, deadline: float = SWINGUP_DEADLINE) -> dict[str, float]:
+    """``swung_up``, ``time_to_upright``, ``max_theta1`` and ``work`` of one episode.
+
+    Parameters
+    ----------
+    trace : EpisodeTrace
+    deadline : float
+        Latest time to upright that counts as a swing-up, s (default 8 s of
+        FurutaSwingUp-v0's 10).
+
+    See the module docstring for the formulas.
+    """
+    T = len(trace)
+    if T == 0:
+        raise ValueError("an episode needs at least one step")
+    up = np.abs(np.degrees(_wrap(trace.state[:, 2]))) < UPRIGHT_DEG
+    full = not trace.terminated and T >= trace.horizon
+    t_up = math.nan
+    if full and up[-1]:
+        down = np.flatnonzero(~up)
+        first = 0 if down.size == 0 else int(down[-1]) + 1  # index of step k* - 1
+        t_up = (first + 1) * trace.dt
+    return {
+        "swung_up": float(t_up <= deadline + 1e-9),  # NaN compares False
+        "time_to_upright": t_up,
+        "max_theta1": float(np.degrees(np.max(np.abs(trace.state[:, 0])))),
+        "work": float(np.sum(np.abs(trace.torque * trace.state[:, 1])) * trace.dt),
+    }

@@ -96,3 +96,38 @@ def test_bad_traces():
         )
     with pytest.raises(ValueError, match="dt"):
         trace([0.0], dt=0.0)
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+def test_swingup_metrics_by_hand():
+    from furuta_gym.metrics import swingup_metrics
+
+    # dt = 1 s: hanging, swinging over, then upright (at θ2 = -360° + 0.5°: wrapped, 0.5°)
+    # from the 4th step (t = 4 s) to the end.
+    th2 = [180.0, 90.0, -200.0, -359.5, -360.2, -359.9]
+    m = swingup_metrics(trace(th2, theta1=np.radians([0, 30, -50, 10, 0, 0]), dt=1.0, horizon=6))
+    assert m["time_to_upright"] == pytest.approx(4.0)
+    assert m["swung_up"] == 1.0
+    assert m["max_theta1"] == pytest.approx(50.0)
+    assert swingup_metrics(trace(th2, dt=1.0, horizon=6), deadline=3.9)["swung_up"] == 0.0
+    # Up once, then out of the 1° band again: the time counts from the last entry.
+    m = swingup_metrics(trace([180.0, 0.5, 1.5, 0.2, 0.1], dt=0.5, horizon=5))
+    assert m["time_to_upright"] == pytest.approx(2.0) and m["swung_up"] == 1.0
+    # Not upright at the end, ended early (cable), or cut short: no swing-up.
+    for t in (
+        trace([180.0, 0.5, 5.0], dt=0.5, horizon=3),
+        trace([180.0, 0.5, 0.2], dt=0.5, horizon=3, terminated=True),
+        trace([180.0, 0.5, 0.2], dt=0.5, horizon=10),
+    ):
+        m = swingup_metrics(t)
+        assert m["swung_up"] == 0.0 and math.isnan(m["time_to_upright"])
+
+
+def test_work_and_wrapped_theta2_by_hand():
+    from furuta_gym.metrics import swingup_metrics
+
+    t = trace([0.0, 0.0, 0.0], rate1=np.array([1.0, -2.0, 0.0]), torque=np.array([0.1, 0.1, -0.2]))
+    assert swingup_metrics(t)["work"] == pytest.approx((0.1 + 0.2 + 0.0) * 0.1)
+    # The upright metrics read the wrapped angle: 359.5° is 0.5° from upright.
+    m = episode_metrics(trace([359.5, -360.5]))
+    assert m["max_theta2"] == pytest.approx(0.5) and m["uptime"] == 1.0
