@@ -6,16 +6,18 @@ results.json (schema in experiments.aggregate), results.csv (one row per
 policy × scenario × metric), episodes.csv (one row per episode) and
 results.md (Markdown tables), and prints a short table.
 
-A policy is a baseline (hinf, hinf-ideal, lqr, zero), a trained run's
+A policy is a baseline (hinf, hinf-ideal, lqr, zero, swingup), a trained run's
 directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 (episodes pooled over the seeds). A scenario is a name (hold, pulses,
-operator, montecarlo, a family level such as m_w@+25%), a family name (all
-its levels), main, quick or all; --list shows them.
+operator, montecarlo, swingup, swingup-montecarlo, a family level such as
+m_w@+25%), a family name (all its levels), main, quick, all (holding and
+navigation) or swingup-all; --list shows them.
 
 Examples:
   furuta evaluate --policy hinf --policy lqr --scenario operator --episodes 20 --out eval
   furuta evaluate --policy hinf --policy sac=runs/sac-FurutaNav-v0-seed0,runs/sac-FurutaNav-v0-seed1
   furuta evaluate --policy hinf --scenario delay --scenario montecarlo
+  furuta evaluate --policy swingup --scenario swingup --scenario swingup-montecarlo
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf)"
 
 #: metrics printed by the command (all of them are in the files)
 SHOWN = ("fell", "rms_theta2", "max_theta2", "rms_tracking", "agreement", "rms_torque")
+#: ... and on the swing-up scenarios ("fell" is the cable limit there)
+SWINGUP_SHOWN = ("swung_up", "time_to_upright", "fell", "max_theta1", "work", "rms_torque")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario",
         action="append",
         metavar="NAME",
-        help="a scenario, a family (all its levels), main, quick or all; repeat for more "
+        help="a scenario, a family (all its levels), main, quick, all or swingup-all; repeat "
+        "for more "
         "(default: main = hold, pulses, operator)",
     )
     parser.add_argument(
@@ -59,12 +64,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def list_scenarios() -> str:
     """The scenarios and families, one per line."""
-    from experiments.scenarios import FAMILIES, MAIN, MONTECARLO
+    from experiments.scenarios import (
+        FAMILIES,
+        MAIN,
+        MONTECARLO,
+        SWINGUP,
+        SWINGUP_MONTECARLO,
+    )
 
     lines = ["main scenarios:"]
-    for s in (*MAIN, MONTECARLO):
+    for s in (*MAIN, MONTECARLO, SWINGUP, SWINGUP_MONTECARLO):
         lines.append(f"  {s.name:12s} {s.episodes:4d} episodes, seeds {s.seed}+i: {s.description}")
-    lines.append("robustness families (levels of the operator scenario; name@level):")
+    lines.append("robustness families (levels of the operator or swingup scenario; name@level):")
     for f in FAMILIES.values():
         levels = ", ".join(s.name for s in f.levels)
         lines.append(f"  {f.name:12s} {f.description}: {levels}")
@@ -107,13 +118,14 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     for scenario in scenarios:
         print(f"{scenario.name}: {scenario.description}", file=out)
+        shown = SWINGUP_SHOWN if scenario.task == "swingup" else SHOWN
         header = " ".join(
-            f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in SHOWN
+            f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in shown
         )
         print(f"  {'policy':14s}{header}", file=out)
         for p in policies:
             line = []
-            for m in SHOWN:
+            for m in shown:
                 r = cells.get((p, scenario.name, m))
                 if r is None:
                     line.append(f"{'':>26s}")

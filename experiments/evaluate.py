@@ -337,10 +337,11 @@ def run_episodes(
     torque_rec = np.zeros((horizon, n))
     w_rec = np.zeros((horizon, n))
     keep_rows = np.array([int(np.flatnonzero(order == k)[0]) for k in keep], dtype=int)
-    obs_rec = np.zeros((horizon, len(keep_rows), 5))
+    obs_size = envs[0].single_observation_space.shape[0]  # 5, or 7 for FurutaSwingUp-v0
+    obs_rec = np.zeros((horizon, len(keep_rows), obs_size))
     est_rec = np.zeros((horizon, len(keep_rows), 3))
 
-    obs = np.zeros((n, 5), dtype=np.float32)
+    obs = np.zeros((n, obs_size), dtype=np.float32)
     for env, sl, (_, idx) in zip(envs, slices, groups, strict=True):
         o, _ = env.reset(seed=[int(s) for s in seeds[idx]])
         obs[sl] = o

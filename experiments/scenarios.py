@@ -60,6 +60,22 @@ from the levels of their families (angle noise, delay, torque noise, each
 uniformly among its levels) with ``numpy.random.default_rng([seed, i])`` for
 episode ``i``, and the episodes that drew the same settings are simulated
 together in one vector env (:meth:`Scenario.episode_groups`).
+
+Swing-up (FurutaSwingUp-v0)
+---------------------------
+``swingup``
+    The pendulum hanging at rest, θ2(0) = π + U(-0.05, 0.05) rad, no commands,
+    10 s; 100 episodes, seeds 500 000 + i.
+``swingup-montecarlo``
+    The same with every plant parameter and the sensors drawn as in
+    ``montecarlo`` (no commands, so the magnets stay off); 100 episodes,
+    seeds 600 000 + i.
+``swingup_torque`` (a family)
+    The torque limit: 0.05, 0.1, 0.15, 0.2 (nominal) and 0.3 N·m.
+
+The group ``swingup-all`` names all of them. ``all`` stays the holding and
+navigation comparison (policies trained on FurutaNav-v0 read 5 observation
+columns, FurutaSwingUp-v0 has 7).
 """
 
 from __future__ import annotations
@@ -79,6 +95,10 @@ __all__ = [
     "MONTECARLO",
     "QUICK_SCENARIOS",
     "SCENARIOS",
+    "SWINGUP",
+    "SWINGUP_FAMILIES",
+    "SWINGUP_MONTECARLO",
+    "SWINGUP_SCENARIOS",
     "Family",
     "Scenario",
     "get_scenario",
@@ -468,7 +488,8 @@ def get_scenario(name: str) -> Scenario:
         raise ValueError(
             f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
             f"a family ({', '.join(FAMILIES)}) for all its levels, a level such as "
-            f"'m_w@+25%' (see `furuta evaluate --list`), 'main', 'quick' or 'all'"
+            f"'m_w@+25%' (see `furuta evaluate --list`), 'main', 'quick', 'all', 'swingup' "
+            f"or 'swingup-all'"
         ) from None
 
 
@@ -476,13 +497,16 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
     """Expand names into scenarios, in order, without duplicates.
 
     A name is a scenario, a family (all its levels), ``"main"`` (hold, pulses,
-    operator), ``"quick"`` (:data:`QUICK_SCENARIOS`) or ``"all"``. Raises
+    operator), ``"quick"`` (:data:`QUICK_SCENARIOS`), ``"all"`` (every holding and
+    navigation scenario) or ``"swingup-all"`` (every swing-up scenario). Raises
     ValueError on an unknown name or an empty list.
     """
     out: dict[str, Scenario] = {}
     for name in names:
         if name == "all":
-            chosen = list(SCENARIOS.values())
+            chosen = list(_HOLDING_SCENARIOS.values())
+        elif name == "swingup-all":
+            chosen = list(SWINGUP_SCENARIOS.values())
         elif name == "main":
             chosen = list(MAIN)
         elif name == "quick":
@@ -496,3 +520,51 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
     if not out:
         raise ValueError("no scenario given")
     return list(out.values())
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+SWINGUP = Scenario(
+    name="swingup",
+    description="FurutaSwingUp-v0: from hanging at rest, θ2(0) = π + U(±0.05 rad), 10 s",
+    env_id="FurutaSwingUp-v0",
+    options={},
+    episodes=100,
+    seed=500_000,
+)
+SWINGUP_MONTECARLO = dataclasses.replace(
+    MONTECARLO,
+    name="swingup-montecarlo",
+    description="swingup scenario with every parameter and the sensors drawn at once per "
+    "episode (as montecarlo)",
+    env_id=SWINGUP.env_id,
+    options={k: v for k, v in MONTECARLO.options.items() if k != "commands"},
+    seed=600_000,
+)
+SWINGUP_FAMILIES: dict[str, Family] = {
+    "swingup_torque": Family(
+        "swingup_torque",
+        "motor torque limit (FurutaSwingUp-v0)",
+        "N·m",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_torque@{v:g}Nm",
+                description=f"swingup scenario, torque limit {v:g} N·m",
+                options={"torque_limit": v} if v != 0.2 else {},
+                family="swingup_torque",
+                level=v,
+                label=f"{v:g} N·m",
+            )
+            for v in (0.05, 0.1, 0.15, 0.2, 0.3)
+        ),
+    )
+}
+#: the swing-up scenarios, by name (also in SCENARIOS; ``"swingup-all"`` resolves to them)
+SWINGUP_SCENARIOS: dict[str, Scenario] = {SWINGUP.name: SWINGUP}
+for _f in SWINGUP_FAMILIES.values():
+    for _s in _f.levels:
+        SWINGUP_SCENARIOS[_s.name] = _s
+SWINGUP_SCENARIOS[SWINGUP_MONTECARLO.name] = SWINGUP_MONTECARLO
+_HOLDING_SCENARIOS = dict(SCENARIOS)  # what "all" means
+SCENARIOS.update(SWINGUP_SCENARIOS)
+FAMILIES.update(SWINGUP_FAMILIES)

@@ -59,7 +59,7 @@ __all__ = [
 ]
 
 #: metrics for which a smaller value is worse; for every other metric, larger is worse
-LOWER_IS_WORSE = frozenset({"uptime", "agreement"})
+LOWER_IS_WORSE = frozenset({"uptime", "agreement", "swung_up"})
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 CI_LEVEL = 0.95
