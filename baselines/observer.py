@@ -100,7 +100,9 @@ class DisturbanceObserver:
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
-        if obs.ndim != 2 or obs.shape[1] != 5:
+        if obs.ndim != 2 or obs.shape[1] < 5:
+            # (FurutaSwingUp-v0's 7 columns: the first 5 mean the same; the linear model (10)
+            # behind the estimates holds near upright only.)
             raise ValueError(f"observation must have shape (5,) or (N, 5), got {obs.shape}")
         u = np.broadcast_to(np.asarray(torque, dtype=np.float64), (obs.shape[0],))
         if not (np.all(np.isfinite(obs)) and np.all(np.isfinite(u))):

@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         metavar="NAME",
         help=f"a baseline ({', '.join(BASELINES)}) or a trained run's directory; give up to 9, "
-        "keys 1-9 switch between them (default hinf)",
+        "keys 1-9 switch between them (default hinf; swingup on FurutaSwingUp-v0)",
     )
     parser.add_argument("--seed", type=int, default=None, help="seed of the first reset (0)")
     parser.add_argument(
@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
             session = PlaySession(
                 args.env or "FurutaNav-v0",
                 parse_env_kwargs(args.env_kwargs),
-                args.policy or ["hinf"],
+                args.policy or ["swingup" if args.env == "FurutaSwingUp-v0" else "hinf"],
                 seed=0 if args.seed is None else args.seed,
                 nudge_impulse=NUDGE_IMPULSE if args.nudge is None else args.nudge,
             )

@@ -102,6 +102,12 @@ class Geometry:
         (322, 318, 314, 80),
     )
 
+    @classmethod
+    def swingup(cls) -> Geometry:
+        """The side view of FurutaSwingUp-v0: a shorter pendulum on a pivot halfway up, so
+        that it fits hanging as well as upright (the gauge stays under its tip)."""
+        return cls(pivot=(320, 114), pendulum_length=94, coil_height=78, gauge_y=220)
+
     def arm_tip(self, theta1: float) -> tuple[float, float]:
         """The pendulum's foot on the disk (top view) at disk angle ``theta1``."""
         cx, cy = self.disk_center
@@ -195,6 +201,7 @@ class FurutaRenderer:
         self.pace = pace
         self.caption = caption
         self.geometry = geometry or Geometry()
+        self._auto_geometry = geometry is None  # the swing-up's when drawing its batch
         self._window = None
         self._clock = None
         self._fonts: dict[int, Any] = {}
@@ -238,6 +245,10 @@ class FurutaRenderer:
         self, batch: Any, i: int, *, w_hat: tuple[float, float] = (math.nan, math.nan)
     ) -> Sample:
         """Record env ``i`` of a :class:`furuta_gym.batch.FurutaBatch`; returns the sample."""
+        if self._auto_geometry:
+            swingup = batch.config.task == "swingup"
+            self.geometry = Geometry.swingup() if swingup else Geometry()
+            self._auto_geometry = False
         sample = Sample(
             time=float(batch.time[i]),
             theta1=float(batch.x[i, 0]),
@@ -486,7 +497,7 @@ class FurutaRenderer:
         rows: list[Line] = [
             f"t   {s.time:8.2f} s",
             f"θ1  {math.degrees(s.theta1):8.1f}°",
-            f"θ2  {math.degrees(s.theta2):8.3f}°",
+            f"θ2  {math.degrees(_wrap(s.theta2)):8.3f}°",  # (swing-up: past ±180°, wrapped)
             f"T1  {s.torque:8.4f} N·m",
             f"w   {1e3 * s.w:8.2f} mrad" if math.isfinite(s.w) else "w          -",
         ]
@@ -574,6 +585,11 @@ class FurutaRenderer:
         self._text(_fmt(hi), (rect.right - 4, rect.top + 2), FAINT, 15, "topright")
         self._text(_fmt(lo), (rect.right - 4, rect.bottom - 2), FAINT, 15, "bottomright")
         self._text(f"{span:g} s", (rect.left + 4, rect.bottom - 2), FAINT, 15, "bottomleft")
+
+
+def _wrap(theta: float) -> float:
+    """An angle wrapped to [-π, π), rad."""
+    return theta - 2.0 * math.pi * math.floor((theta + math.pi) / (2.0 * math.pi))
 
 
 def _fmt(v: float) -> str:

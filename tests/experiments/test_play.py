@@ -406,3 +406,14 @@ def test_a_record_is_written_atomically(busy_session, tmp_path, monkeypatch):
         busy_session.recording().save(path)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["s.npz"]
     assert zipfile.is_zipfile(path)
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+def test_play_swingup_headless_defaults_to_the_swingup_policy(tmp_path, capsys):
+    path = tmp_path / "s.npz"
+    argv = ["play", "--headless", "--env", "FurutaSwingUp-v0", "--duration", "4"]
+    assert main([*argv, "--record", str(path)]) == 0
+    assert "policies 1 swingup" in capsys.readouterr().out
+    state = Recording.load(path)["state"]
+    assert abs(math.cos(state[0, 2]) + 1) < 0.01  # it started hanging ...
+    assert math.cos(state[-1, 2]) > math.cos(math.radians(2))  # ... and is up after 4 s

@@ -146,3 +146,23 @@ def test_bad_renderer_arguments():
     with pytest.raises(RuntimeError, match="record"):
         FurutaRenderer().render()
     assert Geometry().gauge_x(math.radians(50)) == Geometry().pivot[0] + Geometry().gauge_half
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+def test_swingup_env_draws_the_hanging_pendulum_inside_the_side_view():
+    env = gym.make("FurutaSwingUp-v0", render_mode="rgb_array").unwrapped
+    env.reset(seed=0, options={"state": [0.0, 0.0, math.pi, 0.0]})
+    frame = env.render()
+    g = env._renderer.geometry
+    assert g == Geometry.swingup()
+    x, y = g.pendulum_tip(math.pi)
+    _, vy, _, vh = g.side_view
+    assert vy < g.pendulum_tip(0.0)[1] and y < vy + vh  # upright and hanging both fit
+    p0, p1 = g.pivot
+    assert px(frame, (p0 + 0.8 * (x - p0), p1 + 0.8 * (y - p1))) == PENDULUM  # rod hangs down
+    assert px(frame, (p0, p1 - 0.8 * g.pendulum_length)) != PENDULUM  # nothing upright
+    # The hold env keeps the tall picture.
+    hold = gym.make("FurutaHold-v0", render_mode="rgb_array").unwrapped
+    hold.reset(seed=0)
+    hold.render()
+    assert hold._renderer.geometry == Geometry()
