@@ -69,6 +69,7 @@ def list_scenarios() -> str:
         MAIN,
         MONTECARLO,
         SWINGUP,
+        SWINGUP_FAMILIES,
         SWINGUP_MONTECARLO,
     )
 
@@ -76,7 +77,7 @@ def list_scenarios() -> str:
     for s in (*MAIN, MONTECARLO, SWINGUP, SWINGUP_MONTECARLO):
         lines.append(f"  {s.name:12s} {s.episodes:4d} episodes, seeds {s.seed}+i: {s.description}")
     lines.append("robustness families (levels of the operator or swingup scenario; name@level):")
-    for f in FAMILIES.values():
+    for f in (*FAMILIES.values(), *SWINGUP_FAMILIES.values()):
         levels = ", ".join(s.name for s in f.levels)
         lines.append(f"  {f.name:12s} {f.description}: {levels}")
     return "\n".join(lines)

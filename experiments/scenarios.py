@@ -483,7 +483,7 @@ QUICK_SCENARIOS: tuple[str, ...] = (
 def get_scenario(name: str) -> Scenario:
     """The scenario called ``name``; ValueError listing the valid names otherwise."""
     try:
-        return SCENARIOS[name]
+        return SCENARIOS[name] if name in SCENARIOS else SWINGUP_SCENARIOS[name]
     except KeyError:
         raise ValueError(
             f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
@@ -504,7 +504,7 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
     out: dict[str, Scenario] = {}
     for name in names:
         if name == "all":
-            chosen = list(_HOLDING_SCENARIOS.values())
+            chosen = list(SCENARIOS.values())
         elif name == "swingup-all":
             chosen = list(SWINGUP_SCENARIOS.values())
         elif name == "main":
@@ -513,6 +513,8 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
             chosen = [SCENARIOS[n] for n in QUICK_SCENARIOS]
         elif name in FAMILIES:
             chosen = list(FAMILIES[name].levels)
+        elif name in SWINGUP_FAMILIES:
+            chosen = list(SWINGUP_FAMILIES[name].levels)
         else:
             chosen = [get_scenario(name)]
         for s in chosen:
@@ -559,12 +561,10 @@ SWINGUP_FAMILIES: dict[str, Family] = {
         ),
     )
 }
-#: the swing-up scenarios, by name (also in SCENARIOS; ``"swingup-all"`` resolves to them)
+#: the swing-up scenarios by name, kept apart from SCENARIOS (the holding comparison);
+#: get_scenario and resolve_scenarios know them, ``"swingup-all"`` names them all
 SWINGUP_SCENARIOS: dict[str, Scenario] = {SWINGUP.name: SWINGUP}
 for _f in SWINGUP_FAMILIES.values():
     for _s in _f.levels:
         SWINGUP_SCENARIOS[_s.name] = _s
 SWINGUP_SCENARIOS[SWINGUP_MONTECARLO.name] = SWINGUP_MONTECARLO
-_HOLDING_SCENARIOS = dict(SCENARIOS)  # what "all" means
-SCENARIOS.update(SWINGUP_SCENARIOS)
-FAMILIES.update(SWINGUP_FAMILIES)

@@ -17,8 +17,9 @@ from furuta_gym.batch import (
     FurutaBatch,
 )
 from furuta_gym.config import FurutaConfig
+from furuta_gym.observation import AgentObservation
 
-__all__ = ["FurutaEnv", "FurutaSwingUpEnv", "action_space", "observation_space"]
+__all__ = ["FurutaEnv", "FurutaSwingUpEnv", "action_space", "observation_space", "render_fps"]
 
 _RESET_OPTIONS = ("state",)
 
@@ -40,6 +41,17 @@ def observation_space(task: str = "hold") -> spaces.Box:
 def action_space() -> spaces.Box:
     """Box(-1, 1, (1,), float32): the motor torque as a fraction of ``torque_limit``."""
     return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+
+def render_fps(config: FurutaConfig) -> float:
+    """Frames per second of a rendering with one frame per control step: ``control_hz``.
+
+    ``metadata["render_fps"]`` of every Furuta env instance, so that
+    ``gymnasium.wrappers.RecordVideo`` writes videos that play in real time.
+    An integer when the rate is a whole number of hertz.
+    """
+    hz = float(config.control_hz)
+    return int(hz) if hz.is_integer() else hz
 
 
 def as_torque_fraction(action: Any) -> float:
@@ -99,19 +111,29 @@ class FurutaEnv(gym.Env):
     | 4   | command c: -1 SW1, 0 none, +1 SW2      |       |
 
     Encoders quantize to 16000 counts/rev; noise and delay are optional
-    (:mod:`furuta_gym.sensors`). ``privileged=True`` puts the true state in
-    0-3 instead. ``info["state"]`` always holds the true ``[θ1, θ̇1, θ2, θ̇2]``.
+    (:mod:`furuta_gym.sensors`), fixed or drawn per episode
+    (``sensor_ranges``). ``privileged=True`` puts the true state in 0-3
+    instead. ``info["state"]`` always holds the true ``[θ1, θ̇1, θ2, θ̇2]``.
+
+    For learned agents (:mod:`furuta_gym.observation`): ``mask_theta1=True``
+    puts 0 in place of θ1 (the physics does not depend on it), and
+    ``history=k`` observes ``Box((6k,))``: the last k observations, newest
+    first, then the last k applied actions, newest first
+    (``[o_t, ..., o_{t-k+1}, a_{t-1}, ..., a_{t-k}]``).
 
     ## Rewards
 
     Per step, on the true state and the applied torque:
 
-        r = 1 - (θ2/θ2_limit)² - 0.05·min(1, (θ̇1/10)²) - 0.05·(T1/torque_limit)²
-              - 0.5·min(1, ((θ1 - target)/(π/2))²)
+        r = max(0, 1 - (θ2/θ2_limit)² - min(1, (θ̇1/10)²) - (T1/torque_limit)²
+                   - 0.5·min(1, ((θ1 - target)/(π/2))²))
 
     The last term only applies when the command source has a target (the
     operator of FurutaNav-v0). Weights and scales are ``reward_weights``
-    (:class:`furuta_gym.config.RewardWeights`).
+    (:class:`furuta_gym.config.RewardWeights`). Every step's reward lies in
+    [0, 1], so a fall, which ends the episode, is never rewarded. The disk
+    rate term is the smoothness cost, the torque term the effort cost. The
+    reward is a training choice: evaluation never uses it.
 
     ## Starting State
 
@@ -135,7 +157,9 @@ class FurutaEnv(gym.Env):
     ``command_options``, ``control_hz``, ``sim_dt``, ``torque_limit``,
     ``torque_noise_std``, ``encoder_counts``, ``angle_noise_std``,
     ``measurement_delay``, ``velocity_cutoff``, ``privileged``,
-    ``init_tilt``, ``theta2_limit``, ``reward_weights``, and ``render_mode``
+    ``init_tilt``, ``theta2_limit``, ``reward_weights``, ``sensor_ranges``
+    (per-episode angle noise, delay and torque noise, drawn at reset from
+    ``np_random``), ``mask_theta1``, ``history``, and ``render_mode``
     ("rgb_array", "human"). Unknown options raise TypeError listing the
     valid ones.
 
@@ -147,7 +171,8 @@ class FurutaEnv(gym.Env):
     and ``diverged``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    #: ``render_fps`` is replaced per instance by the control rate (see :func:`render_fps`).
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
 
     def __init__(self, task: str = "hold", render_mode: str | None = None, **options: Any):
         self.config = FurutaConfig.from_options(task=task, **options)
@@ -156,9 +181,15 @@ class FurutaEnv(gym.Env):
                 f"unknown render_mode={render_mode!r}; valid: {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
-        self.observation_space = observation_space(self.config.task)
+        # Per instance: a frame per control step, so videos play in real time at any control_hz.
+        self.metadata = {**type(self).metadata, "render_fps": render_fps(self.config)}
         self.action_space = action_space()
         self._batch = FurutaBatch(self.config, 1)
+        agent = AgentObservation(
+            1, self.config.mask_theta1, self.config.history, raw_size=self._batch.obs.shape[1]
+        )
+        self._agent = None if agent.identity else agent
+        self.observation_space = agent.space(observation_space(self.config.task))
         # Views of the batch's only row, read every step.
         self._obs, self._fs = self._batch.obs[0], self._batch.fs[0]
         self._action = np.zeros(1)
@@ -195,6 +226,9 @@ class FurutaEnv(gym.Env):
         self._batch.reset_env(0, self.np_random, state)
         if self.render_mode == "human":
             self.render()
+        if self._agent is not None:
+            self._agent.reset(None, self._batch.obs)
+            return self._agent.obs[0].copy(), self._batch.info(0)
         return self._obs.copy(), self._batch.info(0)
 
     def step(self, action: Any):
@@ -205,7 +239,12 @@ class FurutaEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         f = self._fs.tolist()
-        return self._obs.copy(), f[F_REWARD], f[F_TERMINATED] > 0.0, False, batch.info(0, f)
+        if self._agent is not None:
+            self._agent.push(batch.obs, self._action)
+            obs = self._agent.obs[0].copy()
+        else:
+            obs = self._obs.copy()
+        return obs, f[F_REWARD], f[F_TERMINATED] > 0.0, False, batch.info(0, f)
 
     # -------------------------------------------------------- outside inputs
     def set_command(self, command: int) -> None:
@@ -287,14 +326,16 @@ class FurutaSwingUpEnv(FurutaEnv):
 
     Per step, on the true state and the applied torque:
 
-        r = (1 - (1 - cos θ2)/2) · (1 - 0.05·min(1, (θ̇1/10)²) - 0.05·(T1/torque_limit)²
-              [- 0.5·min(1, ((θ1 - target)/(π/2))²)])
+        r = max(0, (1 - (1 - cos θ2)/2) · (1 - 0.05·min(1, (θ̇1/10)²)
+                   - 0.05·(T1/torque_limit)² [- 0.5·min(1, ((θ1 - target)/(π/2))²)]))
 
-    the height of the pendulum, 0 hanging and 1 upright, times the
-    complement of the penalties of FurutaEnv (the last one only with an
-    operator's target). With the default weights the reward is never
-    negative, so ending the episode early at the cable limit never pays. The
-    weight of the height term is ``reward_weights["theta2"]``.
+    clipped at 0: the height of the pendulum, 0 hanging and 1 upright, times
+    the complement of the penalties of FurutaEnv (the last one only with an
+    operator's target). The reward is in [0, 1], so ending the episode early
+    at the cable limit never pays. The rate and effort weights default to 0.05
+    here, not to FurutaEnv's 1: the swing-up pumps at full torque, and weights
+    of 1 would zero the reward of every step that does. The weight of the
+    height term is ``reward_weights["theta2"]``.
 
     ## Starting State
 

@@ -112,3 +112,21 @@ def test_the_nominal_params_are_table2():
         for s in SCENARIOS.values()
     )  # a level that changes nothing uses no params option, so its key is operator's
     assert math.isclose(get_scenario("R_h@+25%").options["params"].R_h, 1.25 * 0.194)
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+def test_swingup_scenarios_are_apart_from_the_holding_comparison():
+    from experiments.scenarios import SWINGUP, SWINGUP_MONTECARLO, SWINGUP_SCENARIOS
+
+    assert not set(SWINGUP_SCENARIOS) & set(SCENARIOS)  # "all" stays the holding comparison
+    names = [s.name for s in resolve_scenarios(["swingup-all"])]
+    assert names[0] == "swingup" and names[-1] == "swingup-montecarlo" and len(names) == 7
+    assert get_scenario("swingup") is SWINGUP and SWINGUP.task == "swingup"
+    torque = [s.options.get("torque_limit", 0.2) for s in resolve_scenarios(["swingup_torque"])]
+    assert torque == [0.05, 0.1, 0.15, 0.2, 0.3]
+    assert get_scenario("swingup_torque@0.2Nm").key() == SWINGUP.key()  # the nominal level
+    assert SWINGUP_MONTECARLO.sensor_levels == MONTECARLO.sensor_levels
+    assert "commands" not in SWINGUP_MONTECARLO.options and SWINGUP_MONTECARLO.seed != SWINGUP.seed
+    for s in SWINGUP_SCENARIOS.values():
+        for options, _ in s.episode_groups(3):
+            assert FurutaConfig.from_options(task="swingup", **options).theta1_limit > 6.28

@@ -111,7 +111,7 @@ def test_reward_follows_the_documented_formula():
         height = 1 - 0.5 * (1 - math.cos(th2))
         penalty = 0.05 * min(1, (dth1 / 10) ** 2) + 0.05 * (info["torque"] / 0.2) ** 2
         penalty += 0.5 * min(1, ((th1 - info["target"]) / (math.pi / 2)) ** 2)
-        assert r == pytest.approx(height * (1 - penalty), rel=1e-12, abs=1e-12)
+        assert r == pytest.approx(max(0.0, height * (1 - penalty)), rel=1e-12, abs=1e-12)
     # Upright at rest, no torque: the best reward.
     env = gym.make("FurutaSwingUp-v0")
     env.reset(seed=0, options={"state": [0.0, 0.0, 0.0, 0.0]})

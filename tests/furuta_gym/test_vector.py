@@ -13,6 +13,17 @@ NOISY = {
     "measurement_delay": 2,
     "param_ranges": {"m_w": (0.015, 0.021), "w0": (3e-3, 7e-3)},
 }
+# The agents' training options: per-episode sensors, θ1 masked, a history.
+ROBUST = {
+    **NOISY,
+    "sensor_ranges": {
+        "angle_noise_std": (0.0, 2e-3),
+        "measurement_delay": (0, 3),
+        "torque_noise_std": (0.0, 0.02),
+    },
+    "mask_theta1": True,
+    "history": 3,
+}
 
 
 def actions(steps: int, seed: int = 0) -> np.ndarray:
@@ -36,7 +47,12 @@ SWINGUP = dict(NOISY, commands="telegraph", theta1_limit=0.3)  # the cable ends 
 
 @pytest.mark.parametrize(
     ("env_id", "options"),
-    [("FurutaHold-v0", {}), ("FurutaNav-v0", NOISY), ("FurutaSwingUp-v0", SWINGUP)],
+    [
+        ("FurutaHold-v0", {}),
+        ("FurutaNav-v0", NOISY),
+        ("FurutaNav-v0", ROBUST),
+        ("FurutaSwingUp-v0", SWINGUP),
+    ],
 )
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_equals_single_envs_bit_for_bit(env_id, options, mode):
