@@ -92,16 +92,16 @@ class SwingUpController(Controller):
     v_max : float
         Bound of the pumping's disk acceleration, rad/s² (default 50).
     k_energy : float
-        Gain on the energy error per m·g·l_cg (default 2: full pumping until
-        the pendulum is within half of m·g·l_cg of the upright energy; at 10
-        the energy overshoots and the catch fails in most episodes, measured).
+        Gain on the energy error per m·g·l_cg (default 1: full pumping until
+        the pendulum is within m·g·l_cg of the upright energy; at 10 the energy
+        overshoots and the catch fails in most episodes, measured).
     k_p, k_d : float
         Centring of the disk (cable limit), 1/s² and 1/s (default 40 and 0).
     catch : {"lqr", "hinf-ideal"}
         The controller that holds the pendulum upright (default LQR).
     catch_angle, release_angle : float
         Switch to the catch controller when |θ2| < catch_angle, back to
-        pumping when |θ2| > release_angle, rad (defaults 0.3 and 0.6).
+        pumping when |θ2| > release_angle, rad (defaults 0.4 and 0.8).
     torque_limit, dt : float
         As :class:`baselines.controllers.Controller`.
     """
@@ -113,12 +113,12 @@ class SwingUpController(Controller):
         params: FurutaParams | None = None,
         *,
         v_max: float = 50.0,
-        k_energy: float = 2.0,
+        k_energy: float = 1.0,
         k_p: float = 40.0,
         k_d: float = 0.0,
         catch: str | Controller = "lqr",
-        catch_angle: float = 0.3,
-        release_angle: float = 0.6,
+        catch_angle: float = 0.4,
+        release_angle: float = 0.8,
         torque_limit: float = 0.2,
         dt: float = 0.01,
     ) -> None:

@@ -34,7 +34,7 @@ BASELINES: dict[str, tuple[type, str]] = {
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
     "swingup": (
         SwingUpController,
-        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.3 rad",
+        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.4 rad",
     ),
 }
 
