@@ -80,8 +80,11 @@ Swing-up (FurutaSwingUp-v0)
     The same with every plant parameter and the sensors drawn as in
     ``montecarlo`` (no commands, so the magnets stay off); 100 episodes,
     seeds 600 000 + i.
-``swingup_torque`` (a family)
-    The torque limit: 0.05, 0.1, 0.15, 0.2 (nominal) and 0.3 N·m.
+``swingup_torque``, ``swingup_delay``, ``swingup_R_h`` (families)
+    The torque limit: 0.05, 0.1, 0.15, 0.2 (nominal) and 0.3 N·m; the
+    measurement delay: 0, 10, 20 ms; the arm R_h: -25 %, 0, +25 %. Their levels
+    run one at a time (``family`` None: the torque levels cannot share a
+    lockstep batch).
 
 The group ``swingup-all`` names all of them. ``all`` stays the holding and
 navigation comparison (policies trained on FurutaNav-v0 read 5 observation
@@ -711,7 +714,41 @@ SWINGUP_FAMILIES: dict[str, Family] = {
             )
             for v in (0.05, 0.1, 0.15, 0.2, 0.3)
         ),
-    )
+    ),
+    "swingup_delay": Family(
+        "swingup_delay",
+        "measurement delay (FurutaSwingUp-v0)",
+        "ms",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_delay@{v}ms",
+                description=f"swingup scenario, measurement delay {v} ms",
+                options={"measurement_delay": v // 10} if v else {},
+                family=None,
+                level=float(v),
+                label=f"{v} ms",
+            )
+            for v in (0, 10, 20)
+        ),
+    ),
+    "swingup_R_h": Family(
+        "swingup_R_h",
+        "disk-axis-to-pivot distance R_h (FurutaSwingUp-v0)",
+        "%",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_R_h@{_percent(v)}",
+                description=f"swingup scenario, disk-axis-to-pivot distance R_h {_percent(v)}",
+                options={"params": _NOMINAL.replace(R_h=_NOMINAL.R_h * (1 + v / 100))} if v else {},
+                family=None,
+                level=v,
+                label=_percent(v),
+            )
+            for v in (-25.0, 0.0, 25.0)
+        ),
+    ),
 }
 #: the swing-up scenarios by name, kept apart from SCENARIOS (the holding comparison);
 #: get_scenario and resolve_scenarios know them, ``"swingup-all"`` names them all

@@ -152,11 +152,14 @@ def test_swingup_scenarios_are_apart_from_the_holding_comparison():
 
     assert not set(SWINGUP_SCENARIOS) & set(SCENARIOS)  # "all" stays the holding comparison
     names = [s.name for s in resolve_scenarios(["swingup-all"])]
-    assert names[0] == "swingup" and names[-1] == "swingup-montecarlo" and len(names) == 7
+    assert names[0] == "swingup" and names[-1] == "swingup-montecarlo" and len(names) == 13
     assert get_scenario("swingup") is SWINGUP and SWINGUP.task == "swingup"
     torque = [s.options.get("torque_limit", 0.2) for s in resolve_scenarios(["swingup_torque"])]
     assert torque == [0.05, 0.1, 0.15, 0.2, 0.3]
     assert get_scenario("swingup_torque@0.2Nm").key() == SWINGUP.key()  # the nominal level
+    assert get_scenario("swingup_delay@20ms").options == {"measurement_delay": 2}
+    assert get_scenario("swingup_R_h@0%").key() == SWINGUP.key()
+    assert get_scenario("swingup_R_h@+25%").options["params"].R_h == pytest.approx(1.25 * 0.194)
     assert SWINGUP_MONTECARLO.sensor_levels == MONTECARLO.sensor_levels
     assert "commands" not in SWINGUP_MONTECARLO.options and SWINGUP_MONTECARLO.seed != SWINGUP.seed
     for s in SWINGUP_SCENARIOS.values():
