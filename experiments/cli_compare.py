@@ -16,15 +16,25 @@
 4. Report: OUT/report.md with the leaderboard, the result files, the figures
    and one GIF per policy (experiments.report).
 
---quick: tiny budgets (PPO 4096 and SAC 2000 steps per seed, 3 seeds), 8
-episodes per scenario, the scenario subset "quick"; it checks the pipeline
-in a few minutes on 2 cores and writes report/quick/ (so it never replaces a
-full report). Every budget, seed count, episode count and scenario list can
-be set by flags.
+--pretrained: no training; the shipped pretrained agents (agents.pretrained,
+every training seed of each) are the agents.
+
+--residual hinf / lqr: also train a residual agent of each algorithm on top
+of that controller (agents.residual); it enters the comparison as an agent
+of its own, labelled <algo>-residual-<base>.
+
+--quick (make run): the shipped agents against the baselines, 8 episodes per
+scenario on the scenario subset "quick", plus one short training run to show
+that training works (PPO on FurutaHold-v0, 30,000 steps, 1 seed, labelled
+ppo-quick); under 2 minutes on 2 cores; writes report/quick/ (so it never
+replaces a full report). Every budget, seed count, episode count and
+scenario list can be set by flags.
 
 Examples:
   furuta compare --quick
+  furuta compare --pretrained                      # the shipped agents, every scenario
   furuta compare                                   # the full comparison (hours on 2 cores)
+  furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
 """
@@ -40,8 +50,12 @@ from typing import Any
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
-QUICK_TIMESTEPS = {"ppo": 4096, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
+QUICK_TIMESTEPS = {"ppo": 30_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
 QUICK_EPISODES = 8
+#: what --quick trains, to show that training works: PPO holds FurutaHold-v0 after ~30k steps
+QUICK_ALGOS = ["ppo"]
+QUICK_TRAIN_ENV = "FurutaHold-v0"
+QUICK_SEEDS = 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,17 +65,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--quick", action="store_true", help="tiny budgets and a scenario subset (a few minutes)"
     )
     parser.add_argument(
+        "--pretrained",
+        action="store_true",
+        help="use the shipped pretrained agents (every seed) instead of training "
+        "(furuta evaluate --list-policies lists them)",
+    )
+    parser.add_argument(
+        "--residual",
+        nargs="*",
+        default=[],
+        choices=("hinf", "lqr"),
+        metavar="BASE",
+        help="also train a residual agent of each algorithm on this controller (hinf, lqr); "
+        "each enters the comparison as <algo>-residual-<base>",
+    )
+    parser.add_argument(
         "--out", default=None, help="report directory (default report/, quick: report/quick/)"
     )
     parser.add_argument(
         "--algos",
         nargs="*",
-        default=["ppo", "sac"],
+        default=None,
         metavar="ALGO",
-        help="algorithms to train or reuse (default ppo sac; none: baselines only)",
+        help="algorithms to train or reuse (default ppo sac; quick: ppo; with --pretrained: "
+        "none; none: baselines only)",
     )
     parser.add_argument(
-        "--seeds", type=int, default=3, help="training seeds per algorithm (default 3)"
+        "--seeds",
+        type=int,
+        default=None,
+        help="training seeds per algorithm (default 3, quick: 1)",
     )
     parser.add_argument("--first-seed", type=int, default=0, help="first training seed (default 0)")
     parser.add_argument(
@@ -70,12 +103,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="[ALGO=]N",
         help="training budget per seed, for all algorithms or per algorithm "
-        "(default: the hyperparameter file's; quick: ppo 4096, sac 2000)",
+        "(default: the hyperparameter file's; quick: ppo 30000, sac 2000)",
     )
     parser.add_argument(
         "--train-env",
-        default="FurutaNav-v0",
-        help="env the agents train on (default FurutaNav-v0, the operator task)",
+        default=None,
+        help="env the agents train on (default FurutaNav-v0, the operator task; "
+        "quick: FurutaHold-v0)",
     )
     parser.add_argument(
         "--train-env-kwargs",
@@ -164,6 +198,7 @@ def check_run(
     env_kwargs: dict[str, Any],
     seed: int,
     timesteps: int | None,
+    residual: str | None = None,
 ) -> tuple[str, str]:
     """What to do with a run directory: ``("reuse" | "resume" | "train" | "mismatch", why)``.
 
@@ -193,7 +228,7 @@ def check_run(
         "env_kwargs": {**entry.get("env_kwargs", {}), **env_kwargs},
         "seed": seed,
         "timesteps": budget,
-        "residual": None,
+        "residual": residual,
         "hyperparams": entry,
     }
     for key, value in wanted.items():
@@ -216,17 +251,25 @@ def train_or_reuse(
     quick: bool,
     progress: bool,
     eval_freq: int | None = None,
+    residuals: list[str | None] | None = None,
+    label_suffix: str = "",
 ) -> tuple[list[Any], list[dict[str, Any]]]:
-    """Train, resume or reuse every (algo, seed) run; returns (PolicySpecs, run records)."""
+    """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
+
+    ``residuals``: None (a plain agent) and/or residual bases; a residual
+    agent is labelled ``<algo>-residual-<base>``, with ``label_suffix`` after.
+    """
     from agents.rundir import read_metadata
     from experiments.cli import UsageError
     from experiments.evaluate import PolicySpec
 
     specs, records = [], []
     plan = []
-    for algo in algos:
+    residuals = [None] if residuals is None else residuals
+    agents = [(algo, residual) for algo in algos for residual in residuals]
+    for algo, residual in agents:
         for seed in seeds:
-            path = run_dir_for(runs_dir, algo, env_id, seed)
+            path = run_dir_for(runs_dir, _agent_name(algo, residual), env_id, seed)
             action, why = check_run(
                 path,
                 algo=algo,
@@ -234,6 +277,7 @@ def train_or_reuse(
                 env_kwargs=env_kwargs,
                 seed=seed,
                 timesteps=timesteps[algo],
+                residual=residual,
             )
             if retrain and action != "train":
                 action, why = "retrain", "--retrain"
@@ -244,10 +288,10 @@ def train_or_reuse(
                         "replace it, or --runs-dir to train elsewhere"
                     )
                 action = "retrain"
-            plan.append((algo, seed, path, action, why))
-    for algo, seed, path, action, why in plan:
-        print(f"  {algo} seed {seed}: {action} {path} ({why})")
-    for algo, seed, path, action, _ in plan:
+            plan.append((algo, residual, seed, path, action, why))
+    for algo, residual, seed, path, action, why in plan:
+        print(f"  {_agent_name(algo, residual)} seed {seed}: {action} {path} ({why})")
+    for algo, residual, seed, path, action, _ in plan:
         started = time.perf_counter()
         config = {
             "algo": algo,
@@ -256,6 +300,7 @@ def train_or_reuse(
             "seed": seed,
             "env_kwargs": env_kwargs,
             "eval_freq": eval_freq,
+            "residual": residual,
         }
         try:
             _train(config, action, path, quick=quick, progress=progress)
@@ -265,6 +310,7 @@ def train_or_reuse(
         records.append(
             {
                 "algo": algo,
+                "residual": residual,
                 "seed": seed,
                 "path": str(path),
                 "action": {"retrain": "trained (replaced)", "train": "trained"}.get(action, action)
@@ -273,10 +319,15 @@ def train_or_reuse(
                 "wall_time_s": meta.get("wall_time_s"),
             }
         )
-    for algo in algos:
-        sources = tuple(str(run_dir_for(runs_dir, algo, env_id, s)) for s in seeds)
-        specs.append(PolicySpec(algo, "agent", sources))
+    for algo, residual in agents:
+        name = _agent_name(algo, residual)
+        sources = tuple(str(run_dir_for(runs_dir, name, env_id, s)) for s in seeds)
+        specs.append(PolicySpec(name + label_suffix, "agent", sources))
     return specs, records
+
+
+def _agent_name(algo: str, residual: str | None) -> str:
+    return algo if residual is None else f"{algo}-residual-{residual}"
 
 
 def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, progress: bool) -> None:
@@ -302,6 +353,7 @@ def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, prog
                 algo=config["algo"],
                 env_id=config["env_id"],
                 timesteps=config["timesteps"],
+                residual=config["residual"],
                 resume=path,
                 progress_bar=progress,
             )
@@ -330,6 +382,12 @@ def run(args: argparse.Namespace) -> int:
     import furuta_gym
 
     quick = args.quick
+    if args.algos is None:
+        args.algos = [] if args.pretrained else (QUICK_ALGOS if quick else ["ppo", "sac"])
+    if args.seeds is None:
+        args.seeds = QUICK_SEEDS if quick else 3
+    if args.train_env is None:
+        args.train_env = QUICK_TRAIN_ENV if quick else "FurutaNav-v0"
     if args.seeds < 1:
         raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
     if args.first_seed < 0:
@@ -366,6 +424,9 @@ def run(args: argparse.Namespace) -> int:
     episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
     extra = parse_policies(args.policy)
     out = Path(args.out or ("report/quick" if quick else "report"))
+    from experiments.cli_common import check_out_dir
+
+    check_out_dir(out)  # before the work, not after it
     runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     progress = not args.no_progress
@@ -377,10 +438,24 @@ def run(args: argparse.Namespace) -> int:
     for c in claims:
         print("  " + c.line())
 
+    from experiments.evaluate import PolicySpec
+
+    shipped_specs = []
+    if args.pretrained or quick:
+        from agents.pretrained import shipped
+
+        shipped_specs = [
+            PolicySpec(name, "agent", tuple(str(p) for p in paths))
+            for name, paths in shipped().items()
+        ]
+        names = ", ".join(f"{s.label} ({len(s.sources)} seeds)" for s in shipped_specs)
+        print(f"2. shipped pretrained agents: {names or 'none'}")
     print(
-        f"2. agents: {', '.join(algos)}, seeds {seeds}, on {args.train_env}"
+        f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
+        + (f" (and residual on {', '.join(args.residual)})" if args.residual else "")
+        + f", seeds {seeds}, on {args.train_env}"
         if algos
-        else "2. agents: none"
+        else "2. agents: none trained"
     )
     agent_specs, runs = [], []
     if algos:
@@ -397,9 +472,12 @@ def run(args: argparse.Namespace) -> int:
             eval_freq=args.train_eval_freq
             if args.train_eval_freq is not None
             else (0 if quick else None),
+            residuals=[None, *dict.fromkeys(args.residual)],
+            label_suffix="-quick" if quick else "",
         )
+    agent_specs = shipped_specs + agent_specs
     baselines = ["hinf", *[b for b in args.baselines if b != "hinf"]]
-    from experiments.evaluate import PolicySpec, evaluate, training_mismatches
+    from experiments.evaluate import evaluate, training_mismatches
 
     specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(baselines)]
     specs += agent_specs + extra
@@ -421,6 +499,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"4. report: {out}/")
     config = {
         "quick": quick,
+        "pretrained": [s.describe() for s in shipped_specs],
+        "residual": args.residual,
         "algos": algos,
         "seeds": seeds,
         "timesteps": timesteps,

@@ -70,8 +70,9 @@ Swing-up (FurutaSwingUp-v0; defined for every episode, see :func:`swingup_metric
                       upright from some step k* with k*·Δt ≤ 8 s to the end, else 0
     ``time_to_upright`` k*·Δt, the time from which |θ2| < 1° holds to the end, s
                       (NaN when the last step is not upright or the episode ended early)
-    ``max_theta1``    max_k |θ1_k|, degrees (the cable's concern)
+    ``max_theta1``    max_k |θ1_k|, degrees (the cable's concern; survivors)
     ``work``          Σ_k |u_k θ̇1_k| Δt, the motor's mechanical work in either direction, J
+                      (survivors)
 
 θ2 is wrapped to [-π, π) first (:func:`furuta_gym.batch.wrap_angle`): a pendulum that
 swung over the top is upright at θ2 = 2π too. The hold and nav episodes end at
@@ -438,6 +439,9 @@ SWINGUP_METRICS: dict[str, tuple[str, str]] = {
 }
 METRICS.update(SWINGUP_METRICS)
 RANGES.update({name: (0.0, 1.0 if name == "swung_up" else math.inf) for name in SWINGUP_METRICS})
+# A fall (the cable, or divergence) never improves a metric: swung_up is 0 after one, and the
+# others have no worst value, so they are reported over surviving episodes only.
+SURVIVOR_METRICS = SURVIVOR_METRICS | {"time_to_upright", "max_theta1", "work"}
 
 
 def _wrap(theta: np.ndarray) -> np.ndarray:

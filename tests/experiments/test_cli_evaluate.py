@@ -37,7 +37,7 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     out = tmp_path / "eval"
     agent = "ppo=" + ",".join(str(d) for d in tiny_runs)
     argv = ["evaluate", "--policy", "hinf", "--policy", "zero", "--policy", agent]
-    argv += ["--scenario", "hold", "--scenario", "m_w@+25%", "--episodes", "3"]
+    argv += ["--scenario", "hold", "--scenario", "m_w@+20%", "--episodes", "3"]
     assert main([*argv, "--out", str(out), "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "hold: FurutaHold-v0" in text and "wrote" in text
@@ -47,8 +47,8 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     validate_against_the_schema(doc)
     assert doc["provenance"]["versions"]["numpy"] and "git_commit" in doc["provenance"]
     assert doc["statistics"]["baseline"] == "hinf" and "same episode seeds" in doc["fairness"]
-    assert set(doc["scenarios"]) == {"hold", "m_w@+25%"}
-    assert doc["scenarios"]["m_w@+25%"]["options"]["params"]["m_w"] == pytest.approx(0.0225)
+    assert set(doc["scenarios"]) == {"hold", "m_w@+20%"}
+    assert doc["scenarios"]["m_w@+20%"]["options"]["params"]["m_w"] == pytest.approx(0.0216)
     assert doc["scenarios"]["hold"]["episodes_run"] == 3
     runs = doc["policies"]["ppo"]["runs"]
     assert [r["metadata"]["seed"] for r in runs] == [0, 1]
@@ -233,3 +233,20 @@ def test_agents_evaluated_off_their_training_setup_are_flagged(tmp_path, tiny_ru
     assert "warning:" in capsys.readouterr().err
     warnings = json.loads((out / "results.json").read_text())["warnings"]
     assert warnings == [f"{run} on hold: torque limit 0.3 N·m, evaluated at 0.2"]
+
+
+def test_a_result_set_is_one_generation(tmp_path, capsys):
+    from experiments.aggregate import check_result_set
+
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "2"]
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    (out / ".results.csv.abc.tmp").write_text("a killed writer's")
+    assert main([*argv, "--out", str(out), "--no-progress"]) == 0
+    assert not list(out.glob("*.tmp")) and not (out / ".lock").exists()
+    doc = check_result_set(out)
+    assert set(doc["sha256"]) == {"results.csv", "episodes.csv", "results.md"}
+    # A side file of another write (as an interrupted save would leave) is found out.
+    (out / "episodes.csv").write_text((out / "episodes.csv").read_text() + "\n")
+    with pytest.raises(ValueError, match="mixes two writes"):
+        check_result_set(out)
