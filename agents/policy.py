@@ -54,6 +54,14 @@ from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_optio
 __all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
 
+def raw_observation_size(metadata: dict[str, Any]) -> int:
+    """The size of the env's raw observation a run was trained on: 5, or 7 on
+    FurutaSwingUp-v0 (sin θ2 and cos θ2 appended)."""
+    from furuta_gym.batch import SWINGUP_OBS_SIZE
+
+    return SWINGUP_OBS_SIZE if metadata.get("env_id") == "FurutaSwingUp-v0" else OBS_SIZE
+
+
 def run_observation(metadata: dict[str, Any]) -> dict[str, Any]:
     """A run's observation options (``mask_theta1``, ``history``) from its metadata."""
     recorded = metadata.get("observation")
@@ -99,6 +107,7 @@ class LoadedPolicy:
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
         options = observation if observation is not None else run_observation(self.metadata)
         self.observation_options = observation_options(options)
+        self.raw_size = raw_observation_size(self.metadata)
         self._agent: AgentObservation | None = None
         self._last_action: np.ndarray | None = None
 
@@ -133,7 +142,7 @@ class LoadedPolicy:
         n = len(obs)
         agent = self._agent
         if agent is None or agent.num_envs != n or self._last_action is None:
-            agent = self._agent = AgentObservation(n, **opts)
+            agent = self._agent = AgentObservation(n, **opts, raw_size=self.raw_size)
             agent.reset(None, obs)
             return agent.obs.copy()
         agent.push(obs, self._last_action)
@@ -170,10 +179,10 @@ class LoadedPolicy:
         single = obs.ndim == 1
         if single:
             obs = obs[None, :]
-        if obs.ndim != 2 or obs.shape[1] != OBS_SIZE:
+        size = self.raw_size
+        if obs.ndim != 2 or obs.shape[1] != size:
             raise ValueError(
-                f"observation must have shape ({OBS_SIZE},) or (N, {OBS_SIZE}), "
-                f"got {np.shape(observation)}"
+                f"observation must have shape ({size},) or (N, {size}), got {np.shape(observation)}"
             )
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
@@ -329,7 +338,7 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
         raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
     try:
         observation = run_observation(meta)
-        size = AgentObservation(1, **observation).size
+        size = AgentObservation(1, **observation, raw_size=raw_observation_size(meta)).size
     except (TypeError, ValueError):
         raise RunError(
             f"malformed {directory / 'metadata.json'}: bad observation options"
@@ -360,11 +369,11 @@ def _control_of(env: Any, meta: dict[str, Any], model: Any) -> dict[str, float]:
 
     config = config_of(env)
     observation, action = single_spaces(env)
-    expected = (model.observation_space.shape, model.action_space.shape)
-    if (getattr(observation, "shape", None), getattr(action, "shape", None)) != expected:
+    raw = (raw_observation_size(meta),)
+    if getattr(observation, "shape", None) != raw or getattr(action, "shape", None) != (1,):
         raise TypeError(
             f"{env!r} does not have the agent's spaces: observation {observation}, action "
-            f"{action}; the agent takes {model.observation_space} and acts in {model.action_space}"
+            f"{action}; the agent takes raw observations of shape {raw} and acts in shape (1,)"
         )
     control = {"dt": config.dt, "torque_limit": config.torque_limit}
     trained = meta.get("control") or {}

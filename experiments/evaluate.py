@@ -429,10 +429,11 @@ def run_lockstep(
     keep_rows = np.array(
         [r for r in range(N) if order_arr[r] in keep], dtype=int
     )  # every scenario's kept episodes
-    obs_rec = np.zeros((horizon, len(keep_rows), 5))
+    obs_size = envs[0][0].single_observation_space.shape[0]  # 5, or 7 for FurutaSwingUp-v0
+    obs_rec = np.zeros((horizon, len(keep_rows), obs_size))
     est_rec = np.zeros((horizon, len(keep_rows), 3))
 
-    obs = np.zeros((N, 5), dtype=np.float32)
+    obs = np.zeros((N, obs_size), dtype=np.float32)
     for (env, j, idx), sl in zip(envs, slices, strict=True):
         o, _ = env.reset(seed=[int(s) for s in per_scenario[j][1][idx]])
         obs[sl] = o

@@ -23,6 +23,7 @@ from baselines.controllers import (
 from baselines.hinf_delay import HInfDelayController
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
+from baselines.swingup import SwingUpController
 
 __all__ = ["BASELINES", "DEFAULT_ENV", "default_env", "list_policies", "make_policy"]
 
@@ -35,6 +36,10 @@ BASELINES: dict[str, tuple[type, str]] = {
     "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
     "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
+    "swingup": (
+        SwingUpController,
+        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.4 rad",
+    ),
 }
 
 

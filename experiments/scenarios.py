@@ -70,6 +70,25 @@ uniformly among 0, 0.5, 1, 2 mrad; 0, 10, 20 ms; 0, 5, 10, 20 mN·m) with
 ``numpy.random.default_rng([seed, i])`` for
 episode ``i``, and the episodes that drew the same settings are simulated
 together in one vector env (:meth:`Scenario.episode_groups`).
+
+Swing-up (FurutaSwingUp-v0)
+---------------------------
+``swingup``
+    The pendulum hanging at rest, θ2(0) = π + U(-0.05, 0.05) rad, no commands,
+    10 s; 100 episodes, seeds 500 000 + i.
+``swingup-montecarlo``
+    The same with every plant parameter and the sensors drawn as in
+    ``montecarlo`` (no commands, so the magnets stay off); 100 episodes,
+    seeds 600 000 + i.
+``swingup_torque``, ``swingup_delay``, ``swingup_R_h`` (families)
+    The torque limit: 0.05, 0.1, 0.15, 0.2 (nominal) and 0.3 N·m; the
+    measurement delay: 0, 10, 20 ms; the arm R_h: -25 %, 0, +25 %. Their levels
+    run one at a time (``family`` None: the torque levels cannot share a
+    lockstep batch).
+
+The group ``swingup-all`` names all of them. ``all`` stays the holding and
+navigation comparison (policies trained on FurutaNav-v0 read 5 observation
+columns, FurutaSwingUp-v0 has 7).
 """
 
 from __future__ import annotations
@@ -92,6 +111,10 @@ __all__ = [
     "MONTECARLO",
     "QUICK_SCENARIOS",
     "SCENARIOS",
+    "SWINGUP",
+    "SWINGUP_FAMILIES",
+    "SWINGUP_MONTECARLO",
+    "SWINGUP_SCENARIOS",
     "Family",
     "Scenario",
     "ScenarioFileError",
@@ -517,12 +540,13 @@ QUICK_SCENARIOS: tuple[str, ...] = (
 def get_scenario(name: str) -> Scenario:
     """The scenario called ``name``; ValueError listing the valid names otherwise."""
     try:
-        return SCENARIOS[name]
+        return SCENARIOS[name] if name in SCENARIOS else SWINGUP_SCENARIOS[name]
     except KeyError:
         raise ValueError(
             f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
             f"a family ({', '.join(FAMILIES)}) for all its levels, a level such as "
-            f"'m_w@+20%' (see `furuta evaluate --list`), 'main', 'quick' or 'all'"
+            f"'m_w@+20%' (see `furuta evaluate --list`), 'main', 'quick', 'all', 'swingup' "
+            f"or 'swingup-all'"
         ) from None
 
 
@@ -530,19 +554,24 @@ def resolve_scenarios(names: Iterable[str]) -> list[Scenario]:
     """Expand names into scenarios, in order, without duplicates.
 
     A name is a scenario, a family (all its levels), ``"main"`` (hold, pulses,
-    operator), ``"quick"`` (:data:`QUICK_SCENARIOS`) or ``"all"``. Raises
+    operator), ``"quick"`` (:data:`QUICK_SCENARIOS`), ``"all"`` (every holding and
+    navigation scenario) or ``"swingup-all"`` (every swing-up scenario). Raises
     ValueError on an unknown name or an empty list.
     """
     out: dict[str, Scenario] = {}
     for name in names:
         if name == "all":
             chosen = list(SCENARIOS.values())
+        elif name == "swingup-all":
+            chosen = list(SWINGUP_SCENARIOS.values())
         elif name == "main":
             chosen = list(MAIN)
         elif name == "quick":
             chosen = [SCENARIOS[n] for n in QUICK_SCENARIOS]
         elif name in FAMILIES:
             chosen = list(FAMILIES[name].levels)
+        elif name in SWINGUP_FAMILIES:
+            chosen = list(SWINGUP_FAMILIES[name].levels)
         else:
             chosen = [get_scenario(name)]
         for s in chosen:
@@ -588,7 +617,8 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
     if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
         raise ScenarioFileError(f"{where}: key 'name' must be a non-empty string without spaces")
     where = f"{where} {name!r}"
-    if name in SCENARIOS or name in FAMILIES or name in ("main", "quick", "all"):
+    builtin = name in SCENARIOS or name in FAMILIES or name in SWINGUP_SCENARIOS
+    if builtin or name in SWINGUP_FAMILIES or name in ("main", "quick", "all", "swingup-all"):
         raise ScenarioFileError(f"{where}: key 'name' is a built-in scenario's name; pick another")
     env_id = entry["env_id"]
     if env_id not in furuta_gym.ENV_IDS:
@@ -671,3 +701,83 @@ def load_scenario_file(path: str | Any) -> list[Scenario]:
             raise ScenarioFileError(f"{path}: scenario {i + 1}: key 'name' {scenario.name!r} twice")
         out.append(scenario)
     return out
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+SWINGUP = Scenario(
+    name="swingup",
+    description="FurutaSwingUp-v0: from hanging at rest, θ2(0) = π + U(±0.05 rad), 10 s",
+    env_id="FurutaSwingUp-v0",
+    options={},
+    episodes=100,
+    seed=500_000,
+)
+SWINGUP_MONTECARLO = dataclasses.replace(
+    MONTECARLO,
+    name="swingup-montecarlo",
+    description="swingup scenario with every parameter and the sensors drawn at once per "
+    "episode (as montecarlo)",
+    env_id=SWINGUP.env_id,
+    options={k: v for k, v in MONTECARLO.options.items() if k != "commands"},
+    seed=600_000,
+)
+SWINGUP_FAMILIES: dict[str, Family] = {
+    "swingup_torque": Family(
+        "swingup_torque",
+        "motor torque limit (FurutaSwingUp-v0)",
+        "N·m",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_torque@{v:g}Nm",
+                description=f"swingup scenario, torque limit {v:g} N·m",
+                options={"torque_limit": v} if v != 0.2 else {},
+                family=None,  # no lockstep: the levels differ in torque limit
+                level=v,
+                label=f"{v:g} N·m",
+            )
+            for v in (0.05, 0.1, 0.15, 0.2, 0.3)
+        ),
+    ),
+    "swingup_delay": Family(
+        "swingup_delay",
+        "measurement delay (FurutaSwingUp-v0)",
+        "ms",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_delay@{v}ms",
+                description=f"swingup scenario, measurement delay {v} ms",
+                options={"measurement_delay": v // 10} if v else {},
+                family=None,
+                level=float(v),
+                label=f"{v} ms",
+            )
+            for v in (0, 10, 20)
+        ),
+    ),
+    "swingup_R_h": Family(
+        "swingup_R_h",
+        "disk-axis-to-pivot distance R_h (FurutaSwingUp-v0)",
+        "%",
+        tuple(
+            dataclasses.replace(
+                SWINGUP,
+                name=f"swingup_R_h@{_percent(v)}",
+                description=f"swingup scenario, disk-axis-to-pivot distance R_h {_percent(v)}",
+                options={"params": _NOMINAL.replace(R_h=_NOMINAL.R_h * (1 + v / 100))} if v else {},
+                family=None,
+                level=v,
+                label=_percent(v),
+            )
+            for v in (-25.0, 0.0, 25.0)
+        ),
+    ),
+}
+#: the swing-up scenarios by name, kept apart from SCENARIOS (the holding comparison);
+#: get_scenario and resolve_scenarios know them, ``"swingup-all"`` names them all
+SWINGUP_SCENARIOS: dict[str, Scenario] = {SWINGUP.name: SWINGUP}
+for _f in SWINGUP_FAMILIES.values():
+    for _s in _f.levels:
+        SWINGUP_SCENARIOS[_s.name] = _s
+SWINGUP_SCENARIOS[SWINGUP_MONTECARLO.name] = SWINGUP_MONTECARLO

@@ -64,6 +64,19 @@ The protocol's score of a set of episodes (:func:`protocol_score`), used by
 the leaderboard of ``furuta compare`` and by training's selection of its
 best model, is lexicographic, lower is better: (fall rate, 1 - held rate,
 mean RMS tracking over survivors, mean steady RMS θ2).
+
+Swing-up (FurutaSwingUp-v0; defined for every episode, see :func:`swingup_metrics`)
+    ``swung_up``      1 if the episode ran its full horizon H and θ2 was within 1° of
+                      upright from some step k* with k*·Δt ≤ 8 s to the end, else 0
+    ``time_to_upright`` k*·Δt, the time from which |θ2| < 1° holds to the end, s
+                      (NaN when the last step is not upright or the episode ended early)
+    ``max_theta1``    max_k |θ1_k|, degrees (the cable's concern; survivors)
+    ``work``          Σ_k |u_k θ̇1_k| Δt, the motor's mechanical work in either direction, J
+                      (survivors)
+
+θ2 is wrapped to [-π, π) first (:func:`furuta_gym.batch.wrap_angle`): a pendulum that
+swung over the top is upright at θ2 = 2π too. The hold and nav episodes end at
+|θ2| > 0.35 rad, so the wrap changes nothing there.
 """
 
 from __future__ import annotations
@@ -82,10 +95,13 @@ __all__ = [
     "RANGES",
     "SETTLING_TIME",
     "SURVIVOR_METRICS",
+    "SWINGUP_DEADLINE",
+    "SWINGUP_METRICS",
     "EpisodeTrace",
     "TraceRecorder",
     "episode_metrics",
     "protocol_score",
+    "swingup_metrics",
 ]
 
 #: name -> (unit, short description), in report order.
@@ -285,7 +301,7 @@ class TraceRecorder:
 
 def _padded_abs_theta2(trace: EpisodeTrace) -> np.ndarray:
     """|θ2_k| in degrees over the horizon H, the steps missing after a fall at θ2_lim."""
-    theta2_deg = np.abs(np.degrees(trace.state[:, 2]))
+    theta2_deg = np.abs(np.degrees(_wrap(trace.state[:, 2])))
     missing = max(len(trace), trace.horizon) - len(trace)
     if missing and trace.terminated:
         theta2_deg = np.concatenate(
@@ -314,6 +330,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
         "steady_max_theta2": float(np.max(steady)) if steady.size else math.nan,
         "uptime": float(np.count_nonzero(padded[:T] < UPRIGHT_DEG) / H),
     }
+    out.update(swingup_metrics(trace))
     if fell:
         out.update(dict.fromkeys(sorted(SURVIVOR_METRICS), math.nan))
         return {name: out[name] for name in METRICS}
@@ -407,3 +424,56 @@ def protocol_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, floa
         tracking,
         float(np.mean(finite_steady)) if finite_steady.size else math.inf,
     )
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+#: Swing-up deadline, s: an episode is ``swung_up`` if it is upright for good by then.
+SWINGUP_DEADLINE = 8.0
+
+#: The swing-up metrics, also part of METRICS (name -> (unit, short description)).
+SWINGUP_METRICS: dict[str, tuple[str, str]] = {
+    "swung_up": ("", f"upright within 1° by {SWINGUP_DEADLINE:g} s, and held to the end"),
+    "time_to_upright": ("s", "time from which |θ2| < 1° holds to the end"),
+    "max_theta1": ("deg", "largest |disk angle|"),
+    "work": ("J", "the motor's mechanical work, Σ |u θ̇1| Δt"),
+}
+METRICS.update(SWINGUP_METRICS)
+RANGES.update({name: (0.0, 1.0 if name == "swung_up" else math.inf) for name in SWINGUP_METRICS})
+# A fall (the cable, or divergence) never improves a metric: swung_up is 0 after one, and the
+# others have no worst value, so they are reported over surviving episodes only.
+SURVIVOR_METRICS = SURVIVOR_METRICS | {"time_to_upright", "max_theta1", "work"}
+
+
+def _wrap(theta: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-π, π), rad (as :func:`furuta_gym.batch.wrap_angle`)."""
+    return theta - 2.0 * np.pi * np.floor((theta + np.pi) / (2.0 * np.pi))
+
+
+def swingup_metrics(trace: EpisodeTrace, deadline: float = SWINGUP_DEADLINE) -> dict[str, float]:
+    """``swung_up``, ``time_to_upright``, ``max_theta1`` and ``work`` of one episode.
+
+    Parameters
+    ----------
+    trace : EpisodeTrace
+    deadline : float
+        Latest time to upright that counts as a swing-up, s (default 8 s of
+        FurutaSwingUp-v0's 10).
+
+    See the module docstring for the formulas.
+    """
+    T = len(trace)
+    if T == 0:
+        raise ValueError("an episode needs at least one step")
+    up = np.abs(np.degrees(_wrap(trace.state[:, 2]))) < UPRIGHT_DEG
+    full = not trace.terminated and T >= trace.horizon
+    t_up = math.nan
+    if full and up[-1]:
+        down = np.flatnonzero(~up)
+        first = 0 if down.size == 0 else int(down[-1]) + 1  # index of step k* - 1
+        t_up = (first + 1) * trace.dt
+    return {
+        "swung_up": float(t_up <= deadline + 1e-9),  # NaN compares False
+        "time_to_upright": t_up,
+        "max_theta1": float(np.degrees(np.max(np.abs(trace.state[:, 0])))),
+        "work": float(np.sum(np.abs(trace.torque * trace.state[:, 1])) * trace.dt),
+    }

@@ -19,6 +19,8 @@ command; θ1 replaced by 0 with ``mask_theta1``), newest first, and ``a`` the
 normalized torques the env applied (clipped to [-1, 1]), newest first. At a
 reset the observation slots all hold the first observation and the action
 slots 0. With ``history = 0`` the observation is ``o_t`` alone (5 entries).
+FurutaSwingUp-v0's raw observations have 7 entries (sin θ2, cos θ2 appended), so
+its history observation has ``8k``.
 """
 
 from __future__ import annotations
@@ -56,14 +58,22 @@ class AgentObservation:
         Observations and actions kept (see the module docstring); 0: none.
     """
 
-    def __init__(self, num_envs: int, mask_theta1: bool = False, history: int = 0) -> None:
+    def __init__(
+        self,
+        num_envs: int,
+        mask_theta1: bool = False,
+        history: int = 0,
+        *,
+        raw_size: int = OBS_SIZE,
+    ) -> None:
         if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or history < 0:
             raise ValueError(f"history must be a whole number >= 0, got {history!r}")
         self.num_envs = int(num_envs)
         self.mask_theta1 = bool(mask_theta1)
         self.history = int(history)
+        self.raw_size = int(raw_size)  # 5, or 7 for FurutaSwingUp-v0 (sin θ2, cos θ2 appended)
         k = max(self.history, 1)
-        self._n_obs = OBS_SIZE * k  # observation slots
+        self._n_obs = self.raw_size * k  # observation slots
         self.size = self._n_obs + self.history
         #: the agent's observations, (num_envs, size) float32
         self.obs = np.zeros((self.num_envs, self.size), dtype=np.float32)
@@ -93,18 +103,18 @@ class AgentObservation:
         o = self._masked(raw)
         rows = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
         k = max(self.history, 1)
-        self.obs[rows, : self._n_obs] = np.tile(o.reshape(-1, OBS_SIZE), (1, k))
+        self.obs[rows, : self._n_obs] = np.tile(o.reshape(-1, self.raw_size), (1, k))
         self.obs[rows, self._n_obs :] = 0.0
 
     def push(self, raw: np.ndarray, actions: np.ndarray) -> None:
         """One step of every env: the new raw observations (num_envs, 5) after ``actions``
         (num_envs,) or (num_envs, 1), normalized torques (clipped to [-1, 1] here)."""
         o = self._masked(raw)
-        n, obs = self._n_obs, self.obs
+        n, obs, size = self._n_obs, self.obs, self.raw_size
         if self.history > 1:
-            obs[:, OBS_SIZE:n] = obs[:, : n - OBS_SIZE].copy()
+            obs[:, size:n] = obs[:, : n - size].copy()
             obs[:, n + 1 :] = obs[:, n:-1].copy()
-        obs[:, :OBS_SIZE] = o
+        obs[:, :size] = o
         if self.history:
             a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
             obs[:, n] = np.clip(a, -1.0, 1.0)

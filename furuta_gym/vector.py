@@ -64,7 +64,7 @@ class FurutaVectorEnv(VectorEnv):
     ----------
     num_envs : int
         Number of sub-environments.
-    task : {"hold", "nav"}
+    task : {"hold", "nav", "swingup"}
     max_episode_steps : int, optional
         Truncate episodes after this many steps (None: never).
     autoreset_mode : AutoresetMode or str
@@ -111,9 +111,14 @@ class FurutaVectorEnv(VectorEnv):
             "render_fps": render_fps(self.config),
             "autoreset_mode": self.autoreset_mode,
         }
-        agent = AgentObservation(self.num_envs, self.config.mask_theta1, self.config.history)
+        agent = AgentObservation(
+            self.num_envs,
+            self.config.mask_theta1,
+            self.config.history,
+            raw_size=self._batch.obs.shape[1],
+        )
         self._agent = None if agent.identity else agent
-        self.single_observation_space = agent.space(observation_space())
+        self.single_observation_space = agent.space(observation_space(self.config.task))
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

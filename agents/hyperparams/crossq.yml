@@ -45,3 +45,23 @@ FurutaNav-v0:
   target_entropy: -3.0
   policy_delay: 3
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))"
+
+# Not tuned: the Nav settings, for FurutaSwingUp-v0 (issue 16).
+FurutaSwingUp-v0:
+  n_timesteps: 200000
+  policy: MlpPolicy
+  n_envs: 4
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  env_kwargs:
+    reward_weights: {effort: 1.0, rate: 1.0}
+  buffer_size: 200000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 1
+  learning_rate: !!float 1e-3
+  gamma: 0.99
+  ent_coef: auto
+  target_entropy: -3.0
+  policy_delay: 3
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], qf=[256, 256]))"

@@ -66,3 +66,21 @@ FurutaNav-v0:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+
+# FurutaSwingUp-v0 (issue 16): the Hold settings, with the exploration noise σ ≈ 0.6
+# (log_std_init -0.5: pumping needs the full torque, holding a few %) and a longer
+# discount horizon (γ = 0.995, ~2 s: a swing takes ~1.1 s).
+FurutaSwingUp-v0:
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  n_envs: 8
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5)"

@@ -36,3 +36,19 @@ FurutaNav-v0:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: "dict(net_arch=[64, 64], lstm_hidden_size=32, enable_critic_lstm=False, shared_lstm=False, log_std_init=-1.0)"
+
+# Not tuned: the Nav settings, for FurutaSwingUp-v0 (issue 16).
+FurutaSwingUp-v0:
+  n_timesteps: 1000000
+  policy: MlpLstmPolicy
+  n_envs: 8
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: "dict(net_arch=[64, 64], lstm_hidden_size=32, enable_critic_lstm=False, shared_lstm=False, log_std_init=-1.0)"

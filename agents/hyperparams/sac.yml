@@ -50,3 +50,22 @@ FurutaNav-v0:
   ent_coef: auto
   target_entropy: -3.0
   policy_kwargs: "dict(net_arch=[64, 64])"
+
+# FurutaSwingUp-v0 (issue 16): the Hold settings with the swing-up env's own reward (its
+# effort and rate weights, 0.05, leave the pumping free), the default target entropy (-1:
+# the pumping needs large actions) and γ = 0.995 (a swing takes ~1.1 s).
+FurutaSwingUp-v0:
+  n_timesteps: 150000
+  policy: MlpPolicy
+  n_envs: 4
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  buffer_size: 200000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 1
+  learning_rate: !!float 1e-3
+  gamma: 0.995
+  tau: 0.005
+  ent_coef: auto
+  policy_kwargs: "dict(net_arch=[64, 64])"

@@ -48,3 +48,24 @@ FurutaNav-v0:
   target_entropy: -3.0
   top_quantiles_to_drop_per_net: 2
   policy_kwargs: "dict(net_arch=[64, 64], n_quantiles=25, n_critics=2)"
+
+# Not tuned: the Nav settings, for FurutaSwingUp-v0 (issue 16).
+FurutaSwingUp-v0:
+  n_timesteps: 200000
+  policy: MlpPolicy
+  n_envs: 4
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  env_kwargs:
+    reward_weights: {effort: 1.0, rate: 1.0}
+  buffer_size: 200000
+  learning_starts: 1000
+  batch_size: 256
+  train_freq: 1
+  gradient_steps: 1
+  learning_rate: !!float 1e-3
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: auto
+  target_entropy: -3.0
+  top_quantiles_to_drop_per_net: 2
+  policy_kwargs: "dict(net_arch=[64, 64], n_quantiles=25, n_critics=2)"

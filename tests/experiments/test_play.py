@@ -438,3 +438,14 @@ def test_sigterm_during_play_still_saves_the_recording(tmp_path, capsys, monkeyp
     assert main(argv) == 143
     assert "recorded" in capsys.readouterr().out
     assert len(Recording.load(path)) == 49  # the steps completed before the signal
+
+
+# ------------------------------------------------------------------ swing-up (issue 16)
+def test_play_swingup_headless_defaults_to_the_swingup_policy(tmp_path, capsys):
+    path = tmp_path / "s.npz"
+    argv = ["play", "--headless", "--env", "FurutaSwingUp-v0", "--duration", "4"]
+    assert main([*argv, "--record", str(path)]) == 0
+    assert "policies 1 swingup" in capsys.readouterr().out
+    state = Recording.load(path)["state"]
+    assert abs(math.cos(state[0, 2]) + 1) < 0.01  # it started hanging ...
+    assert math.cos(state[-1, 2]) > math.cos(math.radians(2))  # ... and is up after 4 s
