@@ -25,6 +25,7 @@ from agents import (
 )
 from agents.hyperparams import RECURRENT, default_file, read_entry
 from agents.rundir import METADATA_KEYS, SCHEMA, check_files
+from agents.train import selection_key
 from agents.vec_env import FurutaSB3VecEnv
 from furuta_gym.runinfo import provenance
 
@@ -145,7 +146,11 @@ def test_metadata_schema(tmp_path, kit):
     assert meta["evaluation"] == evaluations[-1]
     best = json.loads((run_dir / "best" / "metadata.json").read_text())
     assert best["status"] == "best"
-    assert best["best"]["return"] == max(e["return"] for e in evaluations)
+    # best/ is the evaluation of smallest protocol key (falls, not held, ...), first on ties,
+    # never the one of highest return.
+    chosen = min(evaluations, key=selection_key)
+    assert best["best"]["timesteps"] == chosen["timesteps"]
+    assert best["best"]["protocol_score"] == chosen["protocol_score"]
     assert load_policy(run_dir / "best").metadata["timesteps_done"] == best["timesteps_done"]
     assert sorted(int(p.name) for p in (run_dir / "checkpoints").iterdir()) == [128, 256]
     assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
@@ -283,7 +288,7 @@ def test_bad_configs_raise_config_errors(tmp_path, kit):
     with pytest.raises(ConfigError, match="JSON"):
         train(kit.tiny_config("ppo", tmp_path / "x", env_kwargs={"params": object()}))
     with pytest.raises(ConfigError, match="unknown residual"):
-        train(kit.tiny_config("ppo", tmp_path / "x", residual="lqr"))
+        train(kit.tiny_config("ppo", tmp_path / "x", residual="lqg"))
     with pytest.raises(ConfigError, match="rejected by PPO"):
         train(kit.tiny_config("ppo", tmp_path / "x", overrides={"n_steps": 32, "batch_size": 0}))
     with pytest.raises(ConfigError, match="no complete checkpoint"):

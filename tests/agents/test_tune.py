@@ -193,7 +193,8 @@ def test_a_study_writes_a_file_furuta_train_reads(tmp_path, monkeypatch):
             checkpoint_freq=0,
         )
     )
-    assert load_policy(run).metadata["hyperparams"] == written
+    # (metadata records the entry as it ran: the budget is --timesteps')
+    assert load_policy(run).metadata["hyperparams"] == {**written, "n_timesteps": 128}
 
     # The study exists now: a second start must say --resume; a resume continues it.
     with pytest.raises(ConfigError, match="--resume"):
