@@ -409,8 +409,12 @@ class _EvalCallback(_Periodic):
         residual = _residual(run.plan) if cfg.residual else None
         env_kwargs = run.plan.env_kwargs
         observation = observation_options(env_kwargs)
-        policy = LoadedPolicy(
-            self.model, run.frozen_normalizer(), residual, {}, observation=observation
+        policy = LoadedPolicy(  # env_id: its raw observation size (7 on FurutaSwingUp-v0)
+            self.model,
+            run.frozen_normalizer(),
+            residual,
+            {"env_id": cfg.env_id},
+            observation=observation,
         )
         # The policy is given the raw observations, as at evaluation, and builds what the
         # network sees itself (furuta_gym.observation).

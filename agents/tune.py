@@ -709,10 +709,13 @@ def _fail_stale(study: Any) -> int:
 class _ValidationCallback(BaseCallback):
     """SB3 callback: validation scores at evenly spaced steps, reported to the trial."""
 
-    def __init__(self, trial: Any, config: TuneConfig, budget: int) -> None:
+    def __init__(
+        self, trial: Any, config: TuneConfig, budget: int, env_kwargs: dict[str, Any]
+    ) -> None:
         super().__init__()
         self.trial = trial
         self.config = config
+        self.env_kwargs = env_kwargs
         self.freq = max(budget // config.n_evaluations, 1)
         self.next = self.freq
         self.scores: list[dict[str, float]] = []
@@ -728,11 +731,17 @@ class _ValidationCallback(BaseCallback):
 
         from agents.policy import LoadedPolicy
         from agents.policy_format import ObsNormalization
+        from furuta_gym.observation import observation_options
 
         # As training's own evaluation: the live network, frozen observation statistics.
         vecnorm = self.model.get_vec_normalize_env()
         frozen = None if vecnorm is None else ObsNormalization.from_vecnormalize(vecnorm)
-        result = _evaluate(LoadedPolicy(self.model, frozen), self.config.validation)
+        # The trial's observation options (its entry's env_kwargs, then --env-kwargs) and
+        # env (its raw observation size): the policy builds what the network sees itself.
+        observation = observation_options(self.env_kwargs)
+        meta = {"env_id": self.config.env_id}
+        policy = LoadedPolicy(self.model, frozen, None, meta, observation=observation)
+        result = _evaluate(policy, self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)
         self.trial.report(result["score"], step=int(self.num_timesteps))
@@ -744,6 +753,7 @@ class _ValidationCallback(BaseCallback):
 def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Callable[[Any], float]:
     import optuna
 
+    from agents.hyperparams import resolve
     from agents.train import train
 
     def objective(trial: Any) -> float:
@@ -754,7 +764,7 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
         trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
         sampled = SAMPLERS[config.algo](trial, n_envs, budget)
         trial.set_user_attr("hyperparams", sampled)
-        callback = _ValidationCallback(trial, config, budget)
+        callback = _ValidationCallback(trial, config, budget, dict(config.env_kwargs))
         started = time.perf_counter()
         tmp = Path(tempfile.mkdtemp(prefix=f"furuta-tune-{trial.number}-"))
         try:
@@ -762,6 +772,9 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
             entry_file = tmp / "trial.yml"
             entry = _base_entry(config, sampled)
             atomic_write(entry_file, yaml.safe_dump({config.env_id: entry}, sort_keys=False))
+            # the env options the trial trains with, as train merges them (entry, then ours)
+            resolved = resolve(config.algo, config.env_id, entry_file, {})
+            callback.env_kwargs = {**resolved.env_kwargs, **dict(config.env_kwargs)}
             train(
                 TrainConfig(
                     algo=config.algo,

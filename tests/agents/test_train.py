@@ -386,3 +386,14 @@ def test_wall_clock_checkpoints_come_between_rollouts(tmp_path, kit):
     assert sorted(int(d.name) for d in (run / "checkpoints").iterdir()) == [64, 128, 192, 256]
     with pytest.raises(ConfigError, match="checkpoint_seconds"):
         train(kit.tiny_config("ppo", tmp_path / "x", checkpoint_seconds=-1.0))
+
+
+def test_periodic_evaluation_on_the_swing_up_reads_its_seven_columns(tmp_path, kit):
+    """FurutaSwingUp-v0 observes 7 columns (sin θ2, cos θ2 appended): training's periodic
+    evaluation gives them to the live policy, as load_policy does later."""
+    config = kit.tiny_config("ppo", tmp_path / "swingup", env_id="FurutaSwingUp-v0", eval_freq=128)
+    run_dir = train(config)
+    evaluations = json.loads((run_dir / "evaluations.json").read_text())
+    assert [e["timesteps"] for e in evaluations] == [128, 256]
+    assert all(e["episodes"] == 2 for e in evaluations)
+    assert load_policy(run_dir).raw_size == 7

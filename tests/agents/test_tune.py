@@ -240,3 +240,16 @@ def test_a_trial_the_pruner_stops_is_pruned_at_its_evaluation(tmp_path, monkeypa
         assert t.state == optuna.trial.TrialState.PRUNED
         assert list(t.intermediate_values) == [64]  # stopped at the first of 2 evaluations
     assert asked == [0, 1]
+
+
+def test_a_trial_with_a_history_entry_is_validated_on_raw_observations(tmp_path, monkeypatch):
+    """An entry whose env_kwargs ask for mask_theta1 and history (as the shipped Nav recipe):
+    the validation gives the live policy raw observations and the policy builds the history."""
+    monkeypatch.chdir(tmp_path)
+    doc = yaml.safe_load(_tiny_base(tmp_path).read_text())
+    doc["FurutaHold-v0"]["env_kwargs"] = {"mask_theta1": True, "history": 2}
+    base = tmp_path / "history.yml"
+    base.write_text(yaml.safe_dump(doc))
+    result = tune(_config(tmp_path, hyperparams=base, n_trials=1))
+    assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
+    assert result.hyperparams["env_kwargs"] == {"mask_theta1": True, "history": 2}
