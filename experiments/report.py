@@ -802,6 +802,13 @@ def certificate_section(
 # ----------------------------------------------------------------- training: curves, ablation
 #: what the learning curves plot by default (the training evaluations' tracking error)
 CURVE_METRIC = "rms_tracking"
+#: per training env: (metric, its name in the text, unit, the baselines drawn beside it);
+#: FurutaHold-v0 has no target to track, the swing-up's holding controllers never swing up
+CURVE_METRICS: dict[str, tuple[str, str, str, tuple[str, ...]]] = {
+    "FurutaNav-v0": (CURVE_METRIC, "RMS tracking", "°", ("hinf", "lqr")),
+    "FurutaHold-v0": ("steady_rms_theta2", "steady RMS θ2", "°", ("hinf", "lqr")),
+    "FurutaSwingUp-v0": ("uptime", "the fraction of time upright", "", ("swingup",)),
+}
 
 
 def _run_metadata(run_dir: Path) -> dict[str, Any]:
@@ -878,6 +885,11 @@ def baseline_curve_levels(
     return out
 
 
+def _number(value: Any) -> float:
+    """A recorded metric as a float: None (JSON null) and a missing one are NaN."""
+    return math.nan if value is None else float(value)
+
+
 def plot_learning_curves(
     agents: Mapping[str, Sequence[str | Path]],
     path: str | Path,
@@ -911,7 +923,8 @@ def plot_learning_curves(
         if not steps:
             continue
         pick = [[next(e for e in r if e["timesteps"] == t) for t in steps] for r in runs]
-        values = np.array([[float(e.get(metric, math.nan)) for e in r] for r in pick])
+        # (a metric without a value, written as null, e.g. after every episode fell: NaN)
+        values = np.array([[_number(e.get(metric)) for e in r] for r in pick])
         walls = np.array([[float(e["wall_time_s"]) for e in r] for r in pick])
         interpolated |= any(e.get("wall_interpolated") for r in pick for e in r)
         mean, low, high = curve_stats(values)
@@ -995,15 +1008,20 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
     if not groups:
         return "", None
     first = Path(next(iter(groups.values()))[0])
-    levels = baseline_curve_levels(first)
-    path = plot_learning_curves(groups, Path(out_dir) / "learning_curves.png", baselines=levels)
+    metric, name, unit, baselines = CURVE_METRICS.get(
+        str(setting[0]), (CURVE_METRIC, "RMS tracking", "°", ("hinf", "lqr"))
+    )
+    levels = baseline_curve_levels(first, baselines, metric)
+    path = plot_learning_curves(
+        groups, Path(out_dir) / "learning_curves.png", metric=metric, baselines=levels
+    )
     lines = [
         "",
         "## Training",
         "",
         f"Learning curves of {', '.join(groups)} on {setting[0]} with their training options "
-        f"(RMS tracking of the periodic evaluations, mean and 95 % CI over seeds); "
-        + ", ".join(f"{k} {format_value(v)}°" for k, v in levels.items())
+        f"({name} of the periodic evaluations, mean and 95 % CI over seeds); "
+        + ", ".join(f"{k} {format_value(v)}{unit}" for k, v in levels.items())
         + " on the same episodes.",
         "",
         "![learning curves](learning_curves.png)",

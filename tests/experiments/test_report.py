@@ -75,3 +75,32 @@ def test_write_mp4_round_trip_and_bad_frames(tmp_path):
         write_mp4([frames[0], np.zeros((9, 17, 3))], tmp_path / "c.mp4")
     assert not (tmp_path / "c.mp4").exists()
     assert [p.name for p in tmp_path.iterdir()] == ["a.mp4"]  # no temporary file left
+
+
+def test_training_section_of_swing_up_agents_plots_their_uptime(tmp_path):
+    """Swing-up runs: the curve is the fraction of time upright (they have no target to
+    track), with the swingup baseline on the same evaluation episodes beside it."""
+    from agents import train
+    from agents.config import TrainConfig
+    from experiments.evaluate import PolicySpec
+    from experiments.report import training_section
+
+    run = train(
+        TrainConfig(
+            algo="ppo",
+            env_id="FurutaSwingUp-v0",
+            timesteps=128,
+            n_envs=2,
+            overrides={"n_steps": 32, "batch_size": 32, "n_epochs": 1},
+            out=tmp_path / "run",
+            progress_bar=False,
+            tensorboard=False,
+            eval_freq=64,
+            n_eval_episodes=1,
+            checkpoint_freq=0,
+        )
+    )
+    text, path = training_section([PolicySpec("ppo", "agent", (str(run),))], tmp_path)
+    assert "the fraction of time upright of the periodic evaluations" in text
+    assert "swingup " in text and "hinf" not in text
+    assert path is not None and path.read_bytes()[:4] == b"\x89PNG"
