@@ -22,10 +22,11 @@ lock, :func:`furuta_gym.runinfo.directory_lock`), the three side files first,
 then results.json with their SHA-256 (``sha256``); :func:`check_result_set`
 refuses a set whose files come from different writes.
 
-results.json schema (``"schema": "furuta-gym/results/1"``)::
+results.json schema (``"schema": "furuta-gym/results/2"``, ``"schema_version": 2``; the
+JSON Schema is experiments/results.schema.json)::
 
     {
-      "schema": "furuta-gym/results/1",
+      "schema": "furuta-gym/results/2",
       "created": "2025-01-01T00:00:00+00:00",   # UTC, ISO 8601
       "command": "furuta evaluate ...",          # the command line
       "wall_time_s": 12.3,                        # of the whole command

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, format_value
+from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, SCHEMA, format_value
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
 from experiments.scenarios import FAMILIES, Scenario
 
@@ -454,8 +454,9 @@ def _report_text(
     md += ["## Fair comparison", "", FAIRNESS, ""]
     md += [
         "Episode i of a scenario is reset with seed base + i (the bases are far from every "
-        "training seed); a learned policy is evaluated as its final `model.zip` with its "
-        "frozen normalization statistics, deterministic actions.",
+        "training seed); a learned policy is evaluated from the safe policy format "
+        "(`policy.json` + `policy.pt` of the run or shipped agent named under Policies) with "
+        "its frozen normalization statistics, deterministic actions.",
         "",
     ]
     if warnings:
@@ -474,7 +475,7 @@ def _report_text(
             few = " (fewer than 3 training seeds)" if len(spec.sources) < 3 else ""
             md.append(
                 f"* `{spec.label}`: {len(spec.sources)} training seed(s){few}, episodes pooled: "
-                + ", ".join(f"`{s}`" for s in spec.sources)
+                + ", ".join(f"`{_shown_path(s)}`" for s in spec.sources)
             )
     md.append("")
     if design:
@@ -540,8 +541,8 @@ def _report_text(
     if best:
         md += [
             f"Best agent (the first agent of the leaderboard): `{best[0]}`, shown with its "
-            f"median training seed's run `{best[1]}` (the middle of its seeds by the protocol "
-            "score on operator, not the best seed).",
+            f"median training seed's run `{_shown_path(best[1])}` (the middle of its seeds by "
+            "the protocol score on operator, not the best seed).",
             "",
         ]
     for name, caption in (
@@ -574,8 +575,8 @@ def _report_text(
     md += [
         "* `results.json`: everything (config, provenance, scenarios with their env options "
         "and seeds, policies with their runs' metadata, one summary row per policy × "
-        "scenario × metric); schema `furuta-gym/results/1`, documented in "
-        "`experiments/aggregate.py`.",
+        f"scenario × metric); schema `{SCHEMA}`, documented in `experiments/aggregate.py` "
+        "and checked by `experiments/results.schema.json`.",
         "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
         "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
         "seed_means, seed_ci_low, seed_ci_high, sources).",
@@ -883,6 +884,16 @@ def baseline_curve_levels(
         out[name] = summarize(episodes)[metric]
     env.close()
     return out
+
+
+def _shown_path(source: str | Path) -> str:
+    """A run's path as the report shows it: relative to the working directory when inside
+    it (the shipped agents: ``agents/pretrained/...`` from the repository), else as given."""
+    path = Path(source)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(source)
 
 
 def _number(value: Any) -> float:
