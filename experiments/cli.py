@@ -76,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
 
     parser = build_parser()
@@ -85,6 +86,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(args._module.run(args) or 0)
     except (UsageError, DirectoryLocked) as exc:
         parser.exit(2, f"furuta {args.command}: error: {exc}\n")
+    except JobFailed as exc:  # the work failed in a worker: which job, and why
+        print(f"furuta {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as exc:
         print(f"furuta {args.command}: interrupted", file=sys.stderr)
         return Terminated.exit_code if isinstance(exc, Terminated) else 130

@@ -20,6 +20,11 @@ Examples:
   furuta evaluate --policy hinf --scenario delay --scenario montecarlo
   furuta evaluate --policy hinf --policy lqr --scenario-file my_scenarios.yaml
   furuta evaluate --policy swingup --scenario swingup --scenario swingup-montecarlo
+  furuta evaluate --policy hinf --policy ppo --scenario all --jobs 2      # two processes
+  furuta evaluate --policy hinf --policy ppo --scenario all --ray auto    # a Ray cluster
+
+--jobs N and --ray ADDRESS spread the (policy source × scenario) shards over
+local processes or Ray workers; the numbers are the same bit for bit.
 """
 
 from __future__ import annotations
@@ -78,6 +83,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="list the policies known by name (baselines, shipped pretrained agents) and exit",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from experiments.executors import add_executor_arguments
+
+    add_executor_arguments(parser)
 
 
 def list_scenarios() -> str:
@@ -203,7 +211,12 @@ def run(args: argparse.Namespace) -> int:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"furuta evaluate: warning: {w}", file=sys.stderr)
-    sets = evaluate(specs, scenarios, args.episodes, progress=not args.no_progress)
+    from experiments.executors import executor_from_args
+
+    with executor_from_args(args) as executor:
+        sets = evaluate(
+            specs, scenarios, args.episodes, progress=not args.no_progress, executor=executor
+        )
     rows = summarize_sets(sets, specs, scenarios)
     command = shlex.join(["furuta", *sys.argv[1:]]) if sys.argv else "furuta evaluate"
     paths = write_results(

@@ -41,10 +41,13 @@ __all__ = [
     "EpisodeSet",
     "PolicySource",
     "PolicySpec",
+    "Shard",
     "evaluate",
     "parse_policy",
+    "plan_shards",
     "run_episodes",
     "run_lockstep",
+    "run_shard",
     "sources_of",
     "training_mismatches",
 ]
@@ -533,6 +536,109 @@ def run_lockstep(
     return out
 
 
+@dataclass(frozen=True)
+class Shard:
+    """One evaluation job: one policy source on one lockstep chunk of scenarios.
+
+    Everything the episodes depend on is here (the scenarios carry their
+    seeds), so a shard gives the same episodes in any process.
+
+    Attributes
+    ----------
+    spec : PolicySpec
+    index : int
+        Which of ``spec.sources``.
+    scenarios : tuple of Scenario
+        Run together by :func:`run_lockstep`.
+    episodes : int or None
+    keep : tuple of int
+    estimates : bool
+    """
+
+    spec: PolicySpec
+    index: int
+    scenarios: tuple[Scenario, ...]
+    episodes: int | None = None
+    keep: tuple[int, ...] = ()
+    estimates: bool = False
+
+    @property
+    def name(self) -> str:
+        first = self.scenarios[0]
+        where = first.family if first.family and len(self.scenarios) > 1 else first.name
+        more = f" (+{len(self.scenarios) - 1})" if len(self.scenarios) > 1 else ""
+        return f"{self.spec.label}[{self.index}] / {where}{more}"
+
+
+def run_shard(shard: Shard) -> list[EpisodeSet]:
+    """Play a shard (one :func:`run_lockstep`): its EpisodeSets, one per scenario."""
+    if shard.spec.kind == "agent":
+        import torch
+
+        torch.set_num_threads(1)  # as furuta evaluate: small MLPs, one thread per worker
+    src = PolicySource(shard.spec, shard.index)
+    return run_lockstep(
+        src.for_env,
+        list(shard.scenarios),
+        shard.episodes,
+        keep=list(shard.keep),
+        estimates=shard.estimates,
+        labels=(shard.spec.label, src.source, src.train_seed),
+    )
+
+
+def plan_shards(
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    episodes: int | None = None,
+    *,
+    keep: Sequence[int] = (),
+    estimates: bool = False,
+) -> tuple[list[Shard], list[list[tuple[int, int]]]]:
+    """The shards of :func:`evaluate`, and where each scenario's result comes from.
+
+    Returns ``(shards, where)``: ``where[k][j]`` is ``(shard, position)`` of
+    scenario ``j`` for the k-th source (:func:`sources_of` order). Scenarios
+    with equal :meth:`Scenario.key` and episode count are played once per
+    source.
+    """
+    sources = [(spec, i) for spec in specs for i in range(len(spec.sources))]
+    position = {s.name: j for j, s in enumerate(scenarios)}
+    shards: list[Shard] = []
+    where: list[list[tuple[int, int]]] = []
+
+    def count(s: Scenario) -> int:
+        return s.episodes if episodes is None else episodes
+
+    for spec, i in sources:
+        done: dict[str, tuple[int, int]] = {}
+        row: list[tuple[int, int]] = [(-1, -1)] * len(scenarios)
+        for chunk in _lockstep_chunks(scenarios, episodes):
+            todo: list[Scenario] = []
+            for scenario in chunk:
+                key = f"{scenario.key()}|{count(scenario)}"
+                if key not in done and all(f"{t.key()}|{count(t)}" != key for t in todo):
+                    todo.append(scenario)
+            if todo:
+                fewest = min(count(s) for s in todo)
+                for p, scenario in enumerate(todo):
+                    done[f"{scenario.key()}|{count(scenario)}"] = (len(shards), p)
+                shards.append(
+                    Shard(
+                        spec,
+                        i,
+                        tuple(todo),
+                        episodes,
+                        tuple(k for k in sorted({int(k) for k in keep}) if k < fewest),
+                        estimates,
+                    )
+                )
+            for scenario in chunk:
+                row[position[scenario.name]] = done[f"{scenario.key()}|{count(scenario)}"]
+        where.append(row)
+    return shards, where
+
+
 def evaluate(
     specs: Sequence[PolicySpec],
     scenarios: Sequence[Scenario],
@@ -541,12 +647,18 @@ def evaluate(
     keep: Sequence[int] = (),
     estimates: bool = False,
     progress: bool = True,
+    executor: Any = None,
 ) -> list[EpisodeSet]:
-    """Every source of every policy on every scenario (one :func:`run_episodes` each).
+    """Every source of every policy on every scenario, as shards run by ``executor``.
 
-    Scenarios with equal :meth:`Scenario.key` (a family's nominal level and
-    ``operator``) are played once per source and the result shared. A
-    progress bar (tqdm, on stderr) counts the (source, scenario) pairs.
+    A shard (:class:`Shard`, :func:`plan_shards`) is one source on one
+    scenario, or on the levels of a family played in lockstep
+    (:func:`run_lockstep`). Scenarios with equal :meth:`Scenario.key` (a
+    family's nominal level and ``operator``) are played once per source and
+    the result shared. The shards are the same whatever runs them, and each
+    one's episodes depend on the shard alone, so every executor gives the
+    same episodes bit for bit. A progress bar (tqdm, on stderr) counts the
+    shards.
 
     Parameters
     ----------
@@ -558,6 +670,10 @@ def evaluate(
         As in :func:`run_episodes`, for every pair.
     progress : bool
         Show the progress bar.
+    executor : experiments.executors.Executor, optional
+        Runs the shards (default: one after the other, here). A process or
+        Ray executor needs picklable policies: baselines and run directories
+        are; custom policy objects must be.
 
     Returns
     -------
@@ -566,51 +682,19 @@ def evaluate(
     """
     import dataclasses
 
-    from tqdm.auto import tqdm
+    from experiments.executors import Job, SequentialExecutor
 
-    sources = sources_of(specs)
+    shards, where = plan_shards(specs, scenarios, episodes, keep=keep, estimates=estimates)
+    jobs = [Job(s.name, run_shard, (s,)) for s in shards]
+    executor = executor or SequentialExecutor()
+    results = list(executor.map(jobs, desc="evaluate", progress=progress))
     out: list[EpisodeSet] = []
-    bar = tqdm(
-        total=len(sources) * len(scenarios), desc="evaluate", unit="run", disable=not progress
-    )
-    try:
-        for src in sources:
-            done: dict[str, EpisodeSet] = {}
-            for chunk in _lockstep_chunks(scenarios, episodes):
-                todo = []
-                for scenario in chunk:
-                    n = scenario.episodes if episodes is None else episodes
-                    key = f"{scenario.key()}|{n}"
-                    if key not in done and all(f"{t.key()}|{n}" != key for t in todo):
-                        todo.append(scenario)
-                if todo:
-                    fewest = min(s.episodes if episodes is None else episodes for s in todo)
-                    bar.set_postfix_str(
-                        f"{src.spec.label} / {todo[0].family or todo[0].name}", refresh=False
-                    )
-                    results = run_lockstep(
-                        src.for_env,
-                        todo,
-                        episodes,
-                        keep=[k for k in keep if k < fewest],
-                        estimates=estimates,
-                        labels=(src.spec.label, src.source, src.train_seed),
-                    )
-                    for scenario, result in zip(todo, results, strict=True):
-                        n = scenario.episodes if episodes is None else episodes
-                        done[f"{scenario.key()}|{n}"] = result
-                for scenario in chunk:
-                    n = scenario.episodes if episodes is None else episodes
-                    result = done[f"{scenario.key()}|{n}"]
-                    if result.scenario != scenario.name:
-                        result = dataclasses.replace(result, scenario=scenario.name)
-                    out.append(result)
-                    bar.update()
-    finally:
-        bar.close()
-    order = {s.name: i for i, s in enumerate(scenarios)}
-    index = {src.source: i for i, src in enumerate(sources)}
-    out.sort(key=lambda r: (index[r.source], order[r.scenario]))
+    for row in where:
+        for scenario, (k, p) in zip(scenarios, row, strict=True):
+            result = results[k][p]
+            if result.scenario != scenario.name:
+                result = dataclasses.replace(result, scenario=scenario.name)
+            out.append(result)
     return out
 
 
