@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	# torch first, pinned to the CPU build: an unpinned torch pulls a CUDA build of several GB.
 	$(PIP) torch==2.13.0
-	$(PIP) -e ".[dev,render,tune]"
+	$(PIP) -e ".[dev,render,tune,distributed]"
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -24,7 +24,9 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/pytest -n 2 --dist loadfile -q
+	# In a loopback-only network namespace where one can be made (benchmarks/loopback.py);
+	# the Ray tests make their own anyway, or skip saying why.
+	$(BIN)/python -m benchmarks.loopback --if-possible $(BIN)/pytest -n 2 --dist loadfile -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check --fix .
