@@ -1,5 +1,7 @@
 """End to end: design the H∞ gain, train (or reuse) PPO and SAC, evaluate, write report/.
 
+This module parses the arguments; experiments.pipeline runs the graph.
+
 1. Design: LMI (13) of Theorem 1 on the published model (K, γ printed and
    recorded), and the paper's K certified (‖T_zω‖∞ ≤ 4.9139).
 2. Agents: for every --algos and training seed, the run
@@ -30,6 +32,12 @@ ppo-quick); under 2 minutes on 2 cores; writes report/quick/ (so it never
 replaces a full report). Every budget, seed count, episode count and
 scenario list can be set by flags.
 
+--jobs N, --ray ADDRESS: the training runs (algorithm × recipe × seed) and
+the evaluation shards (policy source × scenario) are jobs run by N local
+processes or on Ray (local: an embedded one; auto or HOST:PORT: a cluster);
+the runs and the numbers are the same as one after the other. A rerun
+after a kill reuses every run that finished.
+
 Examples:
   furuta compare --quick
   furuta compare --pretrained                      # the shipped agents, every scenario
@@ -37,16 +45,14 @@ Examples:
   furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
+  furuta compare --jobs 2                          # the same, on two local processes
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
-import time
 from pathlib import Path
-from typing import Any
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
@@ -173,6 +179,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "of attraction on an N×N grid, in the report (default 11, --quick 5; 0 skips both)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+    from experiments.executors import add_executor_arguments
+
+    add_executor_arguments(parser)
 
 
 def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int | None]:
@@ -198,195 +207,6 @@ def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int
     return out
 
 
-def run_dir_for(
-    runs_dir: Path, algo: str, env_id: str, seed: int, residual: str | None = None
-) -> Path:
-    """``runs_dir/<algo>-<env_id>-seed<seed>[-residual-<base>]``, the scheme of ``furuta train``."""
-    from agents.config import run_dir_name
-
-    return run_dir_name(algo, env_id, seed, residual, runs_dir=runs_dir)
-
-
-def check_run(
-    path: Path,
-    *,
-    algo: str,
-    env_id: str,
-    env_kwargs: dict[str, Any],
-    seed: int,
-    timesteps: int | None,
-    residual: str | None = None,
-) -> tuple[str, str]:
-    """What to do with a run directory: ``("reuse" | "resume" | "train" | "mismatch", why)``.
-
-    ``reuse``: complete and its metadata matches; ``resume``: it matches but
-    stopped early (interrupted, running); ``train``: no run there;
-    ``mismatch``: a run of another set-up (``why`` names the difference).
-    """
-    from agents.hyperparams import default_file, read_entry
-    from agents.rundir import RunError, read_metadata
-
-    if not (path / "metadata.json").exists():
-        return "train", "no run yet"
-    try:
-        meta = read_metadata(path)
-    except RunError as exc:
-        return "mismatch", str(exc)
-    try:
-        entry, _ = read_entry(default_file(algo), env_id)
-    except ValueError as exc:
-        return "mismatch", str(exc)
-    budget = timesteps if timesteps is not None else entry.get("n_timesteps")
-    wanted = {
-        "algorithm": algo,
-        "env_id": env_id,
-        # The run records the file's env_kwargs (e.g. SAC's training reward weights) merged
-        # with the command line's.
-        "env_kwargs": {**entry.get("env_kwargs", {}), **env_kwargs},
-        "seed": seed,
-        "timesteps": budget,
-        "residual": residual,
-        "n_envs": entry.get("n_envs", 1),
-        # The run records the entry as it ran (budget, envs, env options: compared above).
-        "hyperparams": _entry_settings(entry),
-    }
-    for key, value in wanted.items():
-        found = meta.get(key)
-        if key == "hyperparams" and isinstance(found, dict):
-            found = _entry_settings(found)
-        if found != value:
-            return "mismatch", f"{key} is {found!r}, wanted {value!r}"
-    if meta.get("status") == "complete" and meta.get("timesteps_done", 0) >= budget:
-        return "reuse", "matching complete run"
-    return "resume", f"matching run stopped at {meta.get('timesteps_done')} steps"
-
-
-def _entry_settings(entry: dict[str, Any]) -> dict[str, Any]:
-    """A hyperparameter entry without the budget, env count and env options."""
-    return {k: v for k, v in entry.items() if k not in ("n_timesteps", "n_envs", "env_kwargs")}
-
-
-def train_or_reuse(
-    *,
-    algos: list[str],
-    seeds: list[int],
-    timesteps: dict[str, int | None],
-    env_id: str,
-    env_kwargs: dict[str, Any],
-    runs_dir: Path,
-    retrain: bool,
-    quick: bool,
-    progress: bool,
-    eval_freq: int | None = None,
-    residuals: list[str | None] | None = None,
-    label_suffix: str = "",
-) -> tuple[list[Any], list[dict[str, Any]]]:
-    """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
-
-    ``residuals``: None (a plain agent) and/or residual bases; a residual
-    agent is labelled ``<algo>-residual-<base>``, with ``label_suffix`` after.
-    """
-    from agents.rundir import read_metadata
-    from experiments.cli import UsageError
-    from experiments.evaluate import PolicySpec
-
-    specs, records = [], []
-    plan = []
-    residuals = [None] if residuals is None else residuals
-    agents = [(algo, residual) for algo in algos for residual in residuals]
-    for algo, residual in agents:
-        for seed in seeds:
-            path = run_dir_for(runs_dir, algo, env_id, seed, residual)
-            action, why = check_run(
-                path,
-                algo=algo,
-                env_id=env_id,
-                env_kwargs=env_kwargs,
-                seed=seed,
-                timesteps=timesteps[algo],
-                residual=residual,
-            )
-            if retrain and action != "train":
-                action, why = "retrain", "--retrain"
-            if action == "mismatch":
-                if not quick:
-                    raise UsageError(
-                        f"{path} holds a run of another set-up ({why}); pass --retrain to "
-                        "replace it, or --runs-dir to train elsewhere"
-                    )
-                action = "retrain"
-            plan.append((algo, residual, seed, path, action, why))
-    for algo, residual, seed, path, action, why in plan:
-        print(f"  {_agent_name(algo, residual)} seed {seed}: {action} {path} ({why})")
-    for algo, residual, seed, path, action, _ in plan:
-        started = time.perf_counter()
-        config = {
-            "algo": algo,
-            "env_id": env_id,
-            "timesteps": timesteps[algo],
-            "seed": seed,
-            "env_kwargs": env_kwargs,
-            "eval_freq": eval_freq,
-            "residual": residual,
-        }
-        try:
-            _train(config, action, path, quick=quick, progress=progress)
-        except ValueError as exc:  # agents.ConfigError / HyperparamError / RunError
-            raise UsageError(f"cannot train {algo} seed {seed} in {path}: {exc}") from None
-        meta = read_metadata(path)
-        records.append(
-            {
-                "algo": algo,
-                "residual": residual,
-                "seed": seed,
-                "path": str(path),
-                "action": {"retrain": "trained (replaced)", "train": "trained"}.get(action, action)
-                + ("" if action == "reuse" else f" in {time.perf_counter() - started:.0f} s"),
-                "timesteps": meta.get("timesteps_done"),
-                "wall_time_s": meta.get("wall_time_s"),
-            }
-        )
-    for algo, residual in agents:
-        name = _agent_name(algo, residual)
-        sources = tuple(str(run_dir_for(runs_dir, algo, env_id, s, residual)) for s in seeds)
-        specs.append(PolicySpec(name + label_suffix, "agent", sources))
-    return specs, records
-
-
-def _agent_name(algo: str, residual: str | None) -> str:
-    return algo if residual is None else f"{algo}-residual-{residual}"
-
-
-def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, progress: bool) -> None:
-    """Train (``train``/``retrain``) or resume one run; nothing for ``reuse``.
-
-    ``config`` holds algo, env_id, timesteps, seed, env_kwargs and eval_freq.
-    """
-    from agents import TrainConfig, train
-
-    if action in ("train", "retrain"):
-        train(
-            TrainConfig(
-                **config,
-                out=path,
-                overwrite=action == "retrain",
-                progress_bar=progress,
-                tensorboard=not quick,
-            )
-        )
-    elif action == "resume":
-        train(
-            TrainConfig(
-                algo=config["algo"],
-                env_id=config["env_id"],
-                timesteps=config["timesteps"],
-                residual=config["residual"],
-                resume=path,
-                progress_bar=progress,
-            )
-        )
-
-
 def _command(args: argparse.Namespace) -> str:
     import shlex
 
@@ -402,7 +222,6 @@ def run(args: argparse.Namespace) -> int:
     from experiments.policies import BASELINES
     from experiments.scenarios import resolve_scenarios
 
-    started = time.perf_counter()
     args.argv_text = " ".join(
         f"--{k.replace('_', '-')}={v}" for k, v in vars(args).items() if not k.startswith("_")
     )
@@ -458,18 +277,11 @@ def run(args: argparse.Namespace) -> int:
     check_out_dir(out)  # before the work, not after it
     runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    progress = not args.no_progress
-
-    print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
-    from experiments.cli_reproduce import synthesis_claims
-
-    claims, design = synthesis_claims()
-    for c in claims:
-        print("  " + c.line())
-
     from experiments.evaluate import PolicySpec
+    from experiments.executors import executor_from_args
+    from experiments.pipeline import CompareConfig, run_compare
 
-    shipped_specs = []
+    shipped_specs = None
     if args.pretrained or quick:
         from agents.pretrained import shipped
 
@@ -477,65 +289,10 @@ def run(args: argparse.Namespace) -> int:
             PolicySpec(name, "agent", tuple(str(p) for p in paths))
             for name, paths in shipped().items()
         ]
-        names = ", ".join(f"{s.label} ({len(s.sources)} seeds)" for s in shipped_specs)
-        print(f"2. shipped pretrained agents: {names or 'none'}")
-    print(
-        f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
-        + (f" (and residual on {', '.join(args.residual)})" if args.residual else "")
-        + f", seeds {seeds}, on {args.train_env}"
-        if algos
-        else "2. agents: none trained"
-    )
-    agent_specs, runs = [], []
-    if algos:
-        agent_specs, runs = train_or_reuse(
-            algos=algos,
-            seeds=seeds,
-            timesteps=timesteps,
-            env_id=args.train_env,
-            env_kwargs=env_kwargs,
-            runs_dir=runs_dir,
-            retrain=args.retrain,
-            quick=quick,
-            progress=progress,
-            eval_freq=args.train_eval_freq
-            if args.train_eval_freq is not None
-            else (0 if quick else None),
-            residuals=[None, *dict.fromkeys(args.residual)],
-            label_suffix="-quick" if quick else "",
-        )
-    agent_specs = shipped_specs + agent_specs
     baselines = ["hinf", *[b for b in args.baselines if b != "hinf"]]
-    from experiments.evaluate import evaluate, training_mismatches
-
-    specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(baselines)]
-    specs += agent_specs + extra
-    labels = [s.label for s in specs]
-    if len(set(labels)) != len(labels):
-        raise UsageError(f"two policies share a label: {labels}")
-
-    n_text = episodes if episodes is not None else "default"
-    print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
-    warnings = training_mismatches(specs, scenarios)
-    for w in warnings:
-        print(f"  warning: {w}")
-    sets = evaluate(specs, scenarios, episodes, keep=[0], estimates=True, progress=progress)
-
-    from experiments.aggregate import summarize_sets
-    from experiments.report import leaderboard, write_report
-
-    rows = summarize_sets(sets, specs, scenarios)
-    certificates = None
-    roa_grid = args.roa_grid if args.roa_grid is not None else (5 if quick else 11)
-    if roa_grid:
-        from experiments.certificates import certify_specs
-
-        print(f"   linear certificates and regions of attraction ({roa_grid}×{roa_grid} grid)")
-        certificates = certify_specs(specs, roa_n=roa_grid, progress=progress)
-    print(f"4. report: {out}/")
-    config = {
+    record = {
         "quick": quick,
-        "pretrained": [s.describe() for s in shipped_specs],
+        "pretrained": [s.describe() for s in shipped_specs or []],
         "residual": args.residual,
         "algos": algos,
         "seeds": seeds,
@@ -550,28 +307,31 @@ def run(args: argparse.Namespace) -> int:
         "episodes": episodes,
         "gifs": not args.no_gif,
     }
-    paths = write_report(
-        out,
-        sets=sets,
-        specs=specs,
+    config = CompareConfig(
+        out=out,
+        runs_dir=runs_dir,
+        quick=quick,
+        algos=algos,
+        seeds=seeds,
+        timesteps=timesteps,
+        train_env=args.train_env,
         scenarios=scenarios,
-        rows=rows,
-        command=_command(args),
-        started=started,
-        config=config,
-        design=design,
-        runs=runs,
+        shipped=shipped_specs,
+        residuals=list(args.residual),
+        train_env_kwargs=env_kwargs,
+        train_eval_freq=args.train_eval_freq
+        if args.train_eval_freq is not None
+        else (0 if quick else None),
+        retrain=args.retrain,
+        baselines=baselines,
+        extra=extra,
+        episodes=episodes,
         gifs=not args.no_gif,
-        progress=progress,
-        warnings=warnings,
-        certificates=certificates,
+        roa_grid=args.roa_grid if args.roa_grid is not None else (5 if quick else 11),
+        progress=not args.no_progress,
+        command=_command(args),
+        record=record,
     )
-    print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
-    for e in leaderboard(rows, specs, sets=sets, scenarios=scenarios):
-        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        fall, held = e["fall_rate"], e["held_rate"]
-        text = f"fell {fall:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
-        print(f"  {rank:>3s}. {e['policy']:12s} {text}")
-    print(f"wrote {paths['report']} and {len(paths) - 1} more files")
-    print(f"wall time {time.perf_counter() - started:.0f} s")
+    with executor_from_args(args) as executor:
+        run_compare(config, executor)
     return 0

@@ -342,7 +342,7 @@ def test_one_run_directory_scheme_for_train_and_compare():
     from pathlib import Path
 
     from agents import TrainConfig
-    from experiments.cli_compare import run_dir_for
+    from experiments.pipeline import run_dir_for
 
     config = TrainConfig(algo="sac", env_id="FurutaNav-v0", seed=2)
     assert config.run_dir() == Path("runs/sac-FurutaNav-v0-seed2")

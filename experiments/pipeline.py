@@ -1,0 +1,505 @@
+"""The comparison as a graph of jobs: design → train → evaluate → certify → report.
+
+:func:`run_compare` is what ``furuta compare`` does once its arguments are
+parsed (:mod:`experiments.cli_compare` only parses and checks them):
+
+1. Design: LMI (13) of Theorem 1 on the published model (K, γ), and the
+   paper's K certified (:func:`experiments.cli_reproduce.synthesis_claims`).
+2. Train: one job per (algorithm × recipe × seed) run that is not reused
+   (:func:`plan_runs`, :func:`check_run`): a run directory whose
+   metadata.json matches the requested set-up and is complete is reused, one
+   that matches but stopped early is resumed, an empty one is trained. So a
+   rerun after a kill reuses every run that finished.
+3. Evaluate: the (policy source × scenario) shards of
+   :func:`experiments.evaluate.evaluate`.
+4. Certify and report: the linear certificates, then OUT/report.md
+   (:mod:`experiments.report`).
+
+The training and evaluation jobs run on the executor given
+(:mod:`experiments.executors`: here, in local processes or on Ray). Every
+job carries its seeds, so every executor gives the same runs and the same
+numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "CompareConfig",
+    "RunPlan",
+    "check_run",
+    "plan_runs",
+    "run_compare",
+    "run_dir_for",
+    "train_job",
+    "train_or_reuse",
+]
+
+
+@dataclass
+class CompareConfig:
+    """A resolved ``furuta compare``: every default filled in, every value checked.
+
+    Attributes
+    ----------
+    out, runs_dir : Path
+        The report directory; where runs are found and put.
+    quick : bool
+        --quick: quick runs are replaced freely, and labelled ``-quick``.
+    shipped : list of PolicySpec, optional
+        Shipped pretrained agents to include (--pretrained, --quick); None: not asked for.
+    algos : list of str
+    residuals : list of str
+        Residual bases (each algorithm is also trained on each).
+    seeds : list of int
+    timesteps : dict of str -> int or None
+        Budget per algorithm (None: the hyperparameter file's).
+    train_env : str
+    train_env_kwargs : dict
+    train_eval_freq : int or None
+    retrain : bool
+    baselines : list of str
+        hinf first.
+    extra : list of PolicySpec
+        --policy runs.
+    scenarios : list of Scenario
+    episodes : int or None
+    gifs : bool
+    roa_grid : int
+        0: no certificates.
+    progress : bool
+    command : str
+        As results.json records it.
+    record : dict
+        The configuration results.json records.
+    """
+
+    out: Path
+    runs_dir: Path
+    quick: bool
+    algos: list[str]
+    seeds: list[int]
+    timesteps: dict[str, int | None]
+    train_env: str
+    scenarios: list[Any]
+    shipped: list[Any] | None = None
+    residuals: list[str] = field(default_factory=list)
+    train_env_kwargs: dict[str, Any] = field(default_factory=dict)
+    train_eval_freq: int | None = None
+    retrain: bool = False
+    baselines: list[str] = field(default_factory=lambda: ["hinf"])
+    extra: list[Any] = field(default_factory=list)
+    episodes: int | None = None
+    gifs: bool = True
+    roa_grid: int = 11
+    progress: bool = True
+    command: str = "furuta compare"
+    record: dict[str, Any] = field(default_factory=dict)
+
+
+def run_dir_for(
+    runs_dir: Path, algo: str, env_id: str, seed: int, residual: str | None = None
+) -> Path:
+    """``runs_dir/<algo>-<env_id>-seed<seed>[-residual-<base>]``, the scheme of ``furuta train``."""
+    from agents.config import run_dir_name
+
+    return run_dir_name(algo, env_id, seed, residual, runs_dir=runs_dir)
+
+
+def check_run(
+    path: Path,
+    *,
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    timesteps: int | None,
+    residual: str | None = None,
+) -> tuple[str, str]:
+    """What to do with a run directory: ``("reuse" | "resume" | "train" | "mismatch", why)``.
+
+    ``reuse``: complete and its metadata matches; ``resume``: it matches but
+    stopped early (interrupted, running); ``train``: no run there;
+    ``mismatch``: a run of another set-up (``why`` names the difference).
+    """
+    from agents.hyperparams import default_file, read_entry
+    from agents.rundir import RunError, read_metadata
+
+    if not (path / "metadata.json").exists():
+        return "train", "no run yet"
+    try:
+        meta = read_metadata(path)
+    except RunError as exc:
+        return "mismatch", str(exc)
+    try:
+        entry, _ = read_entry(default_file(algo), env_id)
+    except ValueError as exc:
+        return "mismatch", str(exc)
+    budget = timesteps if timesteps is not None else entry.get("n_timesteps")
+    wanted = {
+        "algorithm": algo,
+        "env_id": env_id,
+        # The run records the file's env_kwargs (e.g. SAC's training reward weights) merged
+        # with the command line's.
+        "env_kwargs": {**entry.get("env_kwargs", {}), **env_kwargs},
+        "seed": seed,
+        "timesteps": budget,
+        "residual": residual,
+        "n_envs": entry.get("n_envs", 1),
+        # The run records the entry as it ran (budget, envs, env options: compared above).
+        "hyperparams": _entry_settings(entry),
+    }
+    for key, value in wanted.items():
+        found = meta.get(key)
+        if key == "hyperparams" and isinstance(found, dict):
+            found = _entry_settings(found)
+        if found != value:
+            return "mismatch", f"{key} is {found!r}, wanted {value!r}"
+    if meta.get("status") == "complete" and meta.get("timesteps_done", 0) >= budget:
+        return "reuse", "matching complete run"
+    return "resume", f"matching run stopped at {meta.get('timesteps_done')} steps"
+
+
+def _entry_settings(entry: dict[str, Any]) -> dict[str, Any]:
+    """A hyperparameter entry without the budget, env count and env options."""
+    return {k: v for k, v in entry.items() if k not in ("n_timesteps", "n_envs", "env_kwargs")}
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """What to do with one training run: its set-up, directory and action.
+
+    ``action`` is ``reuse``, ``resume``, ``train`` or ``retrain`` (see :func:`check_run`).
+    """
+
+    algo: str
+    residual: str | None
+    seed: int
+    path: Path
+    action: str
+    why: str
+
+    @property
+    def name(self) -> str:
+        return f"{_agent_name(self.algo, self.residual)} seed {self.seed}"
+
+
+def plan_runs(
+    *,
+    algos: list[str],
+    seeds: list[int],
+    timesteps: dict[str, int | None],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    runs_dir: Path,
+    retrain: bool,
+    quick: bool,
+    residuals: list[str | None],
+) -> list[RunPlan]:
+    """Every (algo, residual, seed) run and what to do with it.
+
+    Raises
+    ------
+    UsageError
+        A full (not --quick) run directory holds another set-up and ``retrain`` is off.
+    """
+    from experiments.cli import UsageError
+
+    plan = []
+    for algo in algos:
+        for residual in residuals:
+            for seed in seeds:
+                path = run_dir_for(runs_dir, algo, env_id, seed, residual)
+                action, why = check_run(
+                    path,
+                    algo=algo,
+                    env_id=env_id,
+                    env_kwargs=env_kwargs,
+                    seed=seed,
+                    timesteps=timesteps[algo],
+                    residual=residual,
+                )
+                if retrain and action != "train":
+                    action, why = "retrain", "--retrain"
+                if action == "mismatch":
+                    if not quick:
+                        raise UsageError(
+                            f"{path} holds a run of another set-up ({why}); pass --retrain to "
+                            "replace it, or --runs-dir to train elsewhere"
+                        )
+                    action = "retrain"
+                plan.append(RunPlan(algo, residual, seed, path, action, why))
+    return plan
+
+
+def train_job(
+    config: dict[str, Any], action: str, path: str, *, quick: bool, progress: bool
+) -> dict[str, Any]:
+    """One training job: train (``train``/``retrain``) or resume the run at ``path``.
+
+    ``config`` holds algo, env_id, timesteps, seed, env_kwargs, eval_freq and
+    residual; the seed is the run's own, so the run is the same in any
+    worker. Returns ``{"seconds": wall time}``, or ``{"error": text}`` when
+    the set-up is rejected (agents.ConfigError / HyperparamError / RunError),
+    a usage error for the caller to report.
+    """
+    started = time.perf_counter()
+    try:
+        _train(config, action, Path(path), quick=quick, progress=progress)
+    except ValueError as exc:
+        return {"error": str(exc)}
+    return {"seconds": time.perf_counter() - started}
+
+
+def train_or_reuse(
+    *,
+    algos: list[str],
+    seeds: list[int],
+    timesteps: dict[str, int | None],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    runs_dir: Path,
+    retrain: bool,
+    quick: bool,
+    progress: bool,
+    eval_freq: int | None = None,
+    residuals: list[str | None] | None = None,
+    label_suffix: str = "",
+    executor: Any = None,
+) -> tuple[list[Any], list[dict[str, Any]]]:
+    """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
+
+    ``residuals``: None (a plain agent) and/or residual bases; a residual
+    agent is labelled ``<algo>-residual-<base>``, with ``label_suffix`` after.
+    The runs to train or resume are jobs of ``executor`` (default: one after
+    the other, here); with more than one worker their own progress bars are
+    off, and one bar counts the runs.
+    """
+    from agents.rundir import read_metadata
+    from experiments.cli import UsageError
+    from experiments.evaluate import PolicySpec
+    from experiments.executors import Job, SequentialExecutor
+
+    executor = executor or SequentialExecutor()
+    residuals = [None] if residuals is None else residuals
+    plan = plan_runs(
+        algos=algos,
+        seeds=seeds,
+        timesteps=timesteps,
+        env_id=env_id,
+        env_kwargs=env_kwargs,
+        runs_dir=runs_dir,
+        retrain=retrain,
+        quick=quick,
+        residuals=residuals,
+    )
+    for p in plan:
+        print(f"  {p.name}: {p.action} {p.path} ({p.why})")
+    todo = [p for p in plan if p.action != "reuse"]
+    jobs = [
+        Job(
+            p.name,
+            train_job,
+            (
+                {
+                    "algo": p.algo,
+                    "env_id": env_id,
+                    "timesteps": timesteps[p.algo],
+                    "seed": p.seed,
+                    "env_kwargs": env_kwargs,
+                    "eval_freq": eval_freq,
+                    "residual": p.residual,
+                },
+                p.action,
+                str(p.path),
+            ),
+            {"quick": quick, "progress": progress and executor.workers == 1},
+        )
+        for p in todo
+    ]
+    done = dict(zip(todo, executor.map(jobs, desc="train", progress=progress), strict=True))
+    records = []
+    for p in plan:
+        outcome = done.get(p, {})
+        if "error" in outcome:
+            raise UsageError(f"cannot train {p.algo} seed {p.seed} in {p.path}: {outcome['error']}")
+        meta = read_metadata(p.path)
+        action = {"retrain": "trained (replaced)", "train": "trained"}.get(p.action, p.action)
+        if p.action != "reuse":
+            action += f" in {outcome['seconds']:.0f} s"
+        records.append(
+            {
+                "algo": p.algo,
+                "residual": p.residual,
+                "seed": p.seed,
+                "path": str(p.path),
+                "action": action,
+                "timesteps": meta.get("timesteps_done"),
+                "wall_time_s": meta.get("wall_time_s"),
+            }
+        )
+    specs = []
+    for algo in algos:
+        for residual in residuals:
+            name = _agent_name(algo, residual)
+            sources = tuple(str(run_dir_for(runs_dir, algo, env_id, s, residual)) for s in seeds)
+            specs.append(PolicySpec(name + label_suffix, "agent", sources))
+    return specs, records
+
+
+def _agent_name(algo: str, residual: str | None) -> str:
+    return algo if residual is None else f"{algo}-residual-{residual}"
+
+
+def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, progress: bool) -> None:
+    """Train (``train``/``retrain``) or resume one run; nothing for ``reuse``.
+
+    ``config`` holds algo, env_id, timesteps, seed, env_kwargs and eval_freq.
+    """
+    from agents import TrainConfig, train
+
+    if action in ("train", "retrain"):
+        train(
+            TrainConfig(
+                **config,
+                out=path,
+                overwrite=action == "retrain",
+                progress_bar=progress,
+                tensorboard=not quick,
+            )
+        )
+    elif action == "resume":
+        train(
+            TrainConfig(
+                algo=config["algo"],
+                env_id=config["env_id"],
+                timesteps=config["timesteps"],
+                residual=config["residual"],
+                resume=path,
+                progress_bar=progress,
+            )
+        )
+
+
+def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
+    """Design, train, evaluate, certify and report as ``config`` says; print the steps.
+
+    Parameters
+    ----------
+    config : CompareConfig
+    executor : experiments.executors.Executor, optional
+        Runs the training and evaluation jobs (default: one after the other, here).
+
+    Returns
+    -------
+    dict
+        The paths written (experiments.report.write_report), the leaderboard
+        entries under ``"leaderboard"`` and the run records under ``"runs"``.
+    """
+    from experiments.cli import UsageError
+    from experiments.evaluate import PolicySpec
+    from experiments.executors import SequentialExecutor
+
+    started = time.perf_counter()
+    executor = executor or SequentialExecutor()
+    progress = config.progress
+    algos, seeds = config.algos, config.seeds
+
+    print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
+    from experiments.cli_reproduce import synthesis_claims
+
+    claims, design = synthesis_claims()
+    for c in claims:
+        print("  " + c.line())
+
+    shipped_specs = list(config.shipped or [])
+    if config.shipped is not None:
+        names = ", ".join(f"{s.label} ({len(s.sources)} seeds)" for s in shipped_specs)
+        print(f"2. shipped pretrained agents: {names or 'none'}")
+    print(
+        f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
+        + (f" (and residual on {', '.join(config.residuals)})" if config.residuals else "")
+        + f", seeds {seeds}, on {config.train_env}"
+        + (f"; jobs on {executor.describe()}" if executor.workers > 1 else "")
+        if algos
+        else "2. agents: none trained"
+    )
+    agent_specs, runs = [], []
+    if algos:
+        agent_specs, runs = train_or_reuse(
+            algos=algos,
+            seeds=seeds,
+            timesteps=config.timesteps,
+            env_id=config.train_env,
+            env_kwargs=config.train_env_kwargs,
+            runs_dir=config.runs_dir,
+            retrain=config.retrain,
+            quick=config.quick,
+            progress=progress,
+            eval_freq=config.train_eval_freq,
+            residuals=[None, *dict.fromkeys(config.residuals)],
+            label_suffix="-quick" if config.quick else "",
+            executor=executor,
+        )
+    agent_specs = shipped_specs + agent_specs
+    from experiments.evaluate import evaluate, training_mismatches
+
+    specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(config.baselines)]
+    specs += agent_specs + list(config.extra)
+    labels = [s.label for s in specs]
+    if len(set(labels)) != len(labels):
+        raise UsageError(f"two policies share a label: {labels}")
+
+    scenarios, episodes = config.scenarios, config.episodes
+    n_text = episodes if episodes is not None else "default"
+    print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
+    warnings = training_mismatches(specs, scenarios)
+    for w in warnings:
+        print(f"  warning: {w}")
+    sets = evaluate(
+        specs, scenarios, episodes, keep=[0], estimates=True, progress=progress, executor=executor
+    )
+
+    from experiments.aggregate import summarize_sets
+    from experiments.report import leaderboard, write_report
+
+    rows = summarize_sets(sets, specs, scenarios)
+    certificates = None
+    if config.roa_grid:
+        from experiments.certificates import certify_specs
+
+        n = config.roa_grid
+        print(f"   linear certificates and regions of attraction ({n}×{n} grid)")
+        certificates = certify_specs(specs, roa_n=n, progress=progress)
+    print(f"4. report: {config.out}/")
+    paths = write_report(
+        config.out,
+        sets=sets,
+        specs=specs,
+        scenarios=scenarios,
+        rows=rows,
+        command=config.command,
+        started=started,
+        config=config.record,
+        design=design,
+        runs=runs,
+        gifs=config.gifs,
+        progress=progress,
+        warnings=warnings,
+        certificates=certificates,
+    )
+    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+    print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
+    for e in board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        fall, held = e["fall_rate"], e["held_rate"]
+        text = f"fell {fall:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        print(f"  {rank:>3s}. {e['policy']:12s} {text}")
+    print(f"wrote {paths['report']} and {len(paths) - 1} more files")
+    print(f"wall time {time.perf_counter() - started:.0f} s")
+    return {**paths, "leaderboard": board, "runs": runs}
