@@ -838,6 +838,7 @@ def _work(config: TuneConfig, worker: int, on_trial: Callable[[Any], None] | Non
     optuna.logging.set_verbosity(optuna.logging.ERROR)
     torch.set_num_threads(1)
     study = _open_study(config, create=False)
+    _fail_stale(study)  # e.g. a killed worker's trial, when its task is run again (Ray)
     budget = config.budget()
     n_envs = resolve(config.algo, config.env_id, config.base_file()).n_envs
     study.sampler = _sampler(config, worker, len(study.get_trials(deepcopy=False)))
@@ -862,6 +863,32 @@ def _work(config: TuneConfig, worker: int, on_trial: Callable[[Any], None] | Non
 
 def _worker_main(config: TuneConfig, worker: int) -> None:  # pragma: no cover (subprocess)
     _work(config, worker)
+
+
+def _spread(
+    config: TuneConfig,
+    spread: Callable[[Callable[..., None], list[tuple[Any, ...]]], Any],
+    study: Any,
+    update: Callable[[Any], None],
+) -> None:
+    """Run the workers through ``spread`` (in a thread) while this one keeps the bar."""
+    import threading
+
+    failure: list[BaseException] = []
+
+    def body() -> None:
+        try:
+            spread(_worker_main, [(config, i) for i in range(config.n_jobs)])
+        except BaseException as exc:  # re-raised in the caller's thread
+            failure.append(exc)
+
+    thread = threading.Thread(target=body, name="tune-workers", daemon=True)
+    thread.start()
+    while thread.is_alive():
+        thread.join(timeout=1.0)
+        update(study)
+    if failure:
+        raise failure[0]
 
 
 # --------------------------------------------------------------------------- results
@@ -961,8 +988,19 @@ def _bar(config: TuneConfig, study: Any) -> Iterator[Callable[[Any], None]]:
         bar.close()
 
 
-def tune(config: TuneConfig) -> TuneResult:
+def tune(
+    config: TuneConfig,
+    spread: Callable[[Callable[..., None], list[tuple[Any, ...]]], Any] | None = None,
+) -> TuneResult:
     """Run (or continue) a study as ``config`` says; write the best entry; return the result.
+
+    ``spread(fn, arguments)``, when given, runs the ``config.n_jobs`` workers
+    ``fn(*arguments[i])`` wherever it likes and returns when all have
+    finished (``furuta tune --jobs/--ray`` passes an executor's, from
+    :mod:`experiments.executors`); without it, ``n_jobs`` spawned processes
+    of this machine run them. Either way the workers share the study in the
+    storage, so the storage must be one they all reach (an absolute journal
+    path on a shared file system, or an RDB URL).
 
     Raises
     ------
@@ -979,7 +1017,9 @@ def tune(config: TuneConfig) -> TuneResult:
     study = _open_study(config, create=True)
     _fail_stale(study)
     with _bar(config, study) as update:
-        if config.n_jobs == 1:
+        if spread is not None:
+            _spread(config, spread, study, update)
+        elif config.n_jobs == 1:
             _work(config, 0, on_trial=update)
         else:
             ctx = multiprocessing.get_context("spawn")

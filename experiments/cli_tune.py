@@ -21,14 +21,18 @@ one that falls later scores better.
 The study lives in an Optuna storage: a journal file (default
 runs/tune/<study>.journal) or an RDB URL (e.g. sqlite:///tune.db). A killed tune
 continues with --resume; more workers join with the same command and --resume (on
-any machine that sees the storage), or start together with --n-jobs. The study stops
-at --trials finished trials between all workers. The best hyperparameters go to --out
+any machine that sees the storage), or start together: --jobs N (N local processes;
+--n-jobs is the same) or --ray ADDRESS (one worker per CPU of the Ray cluster, or
+--n-jobs of them, each a Ray task; the storage must be an RDB URL or a journal on a
+file system every node sees). The study stops at --trials finished trials between
+all workers; no trial runs twice. The best hyperparameters go to --out
 (default runs/tune/<study>.yml), ready for `furuta train --hyperparams`.
 
 Examples:
   furuta tune --algo ppo --trials 20 --timesteps 30000
   furuta tune --algo ppo --resume                    # after Ctrl-C or a kill
   furuta tune --algo sac --env FurutaNav-v0 --storage sqlite:///sac.db --n-jobs 2
+  furuta tune --algo ppo --trials 100 --storage /shared/ppo.journal --ray auto
   furuta train --algo ppo --hyperparams runs/tune/ppo-FurutaHold-v0.yml
 """
 
@@ -107,7 +111,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=_count(1),
         default=1,
         metavar="K",
-        help="worker processes sharing the study (default 1; each trains on one core)",
+        help="workers sharing the study (default 1, or with --ray one per cluster CPU; "
+        "each trains on one core); without --ray the same as --jobs K",
     )
     parser.add_argument(
         "--hyperparams",
@@ -135,6 +140,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="trials before TPE models and the pruner prunes (default 5)",
     )
     parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    from experiments.executors import add_executor_arguments
+
+    add_executor_arguments(parser)
 
 
 def validation_sets(env_id: str, episodes: int | None = None) -> list:
@@ -195,6 +203,45 @@ def _config(args: argparse.Namespace):
     )
 
 
+def _tune_on_executor(args: argparse.Namespace, config):
+    """The study's workers as jobs of the --jobs / --ray executor."""
+    import dataclasses
+    from pathlib import Path
+
+    from agents import ConfigError
+    from agents.tune import tune
+    from experiments.cli import UsageError
+    from experiments.executors import Job, SequentialExecutor, executor_from_args
+
+    # Workers elsewhere (another process, another node) must find the same files.
+    storage = config.storage_text
+    if "://" not in storage:
+        storage = str(Path(storage).resolve())
+    config = dataclasses.replace(
+        config,
+        storage=storage,
+        hyperparams=config.hyperparams.resolve() if config.hyperparams else None,
+        out=config.out_path.resolve(),
+    )
+    with executor_from_args(args) as executor:
+        if isinstance(executor, SequentialExecutor):  # --jobs 1
+            try:
+                return tune(config)
+            except ConfigError as exc:
+                raise UsageError(str(exc)) from None
+        workers = args.n_jobs if args.ray is not None and args.n_jobs > 1 else executor.workers
+        config = dataclasses.replace(config, n_jobs=max(1, min(workers, args.trials)))
+
+        def spread(fn, arguments):
+            jobs = [Job(f"tune worker {i}", fn, a) for i, a in enumerate(arguments)]
+            return executor.run(jobs, desc="tune workers", progress=False)
+
+        try:
+            return tune(config, spread)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from agents import ConfigError
     from agents.tune import tune
@@ -202,11 +249,18 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out and not args.out.endswith((".yml", ".yaml")):
         raise UsageError(f"--out must be a .yml file, got {args.out!r}")
+    if args.jobs is not None and args.n_jobs > 1 and args.ray is None:
+        raise UsageError("give --jobs or --n-jobs, not both")
     config = _config(args)
-    try:
-        result = tune(config)
-    except ConfigError as exc:
-        raise UsageError(str(exc)) from None
+    if args.ray is None and args.jobs is None:
+        args.jobs = args.n_jobs if args.n_jobs > 1 else None
+    if args.ray is None and args.jobs is None:
+        try:
+            result = tune(config)
+        except ConfigError as exc:
+            raise UsageError(str(exc)) from None
+    else:
+        result = _tune_on_executor(args, config)
     print(
         f"study {result.study_name} ({result.storage}): {result.finished} trials finished "
         f"({result.pruned} pruned), {result.failed} failed, in {result.wall_time_s:.0f} s"

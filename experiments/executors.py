@@ -133,8 +133,8 @@ class Executor:
     def _results(self, jobs: list[Job], bar: Any) -> Iterator[Any]:  # pragma: no cover
         raise NotImplementedError
 
-    def close(self) -> None:
-        """Release the workers (idempotent)."""
+    def close(self, *, kill: bool = False) -> None:
+        """Release the workers (idempotent); ``kill``: stop running jobs at once."""
 
     def describe(self) -> str:
         return f"{self.name} ({self.workers} worker{'s' if self.workers != 1 else ''})"
@@ -142,8 +142,9 @@ class Executor:
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        # On an error or an interrupt (Ctrl-C, SIGTERM), running jobs are not waited for.
+        self.close(kill=exc_type is not None)
 
 
 class SequentialExecutor(Executor):
@@ -231,8 +232,12 @@ class ProcessExecutor(Executor):
             for future in pending:
                 future.cancel()
 
-    def close(self) -> None:
+    def close(self, *, kill: bool = False) -> None:
         if self._pool is not None:
+            if kill:
+                # The pool has no public call to stop running jobs (before Python 3.14).
+                for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+                    process.terminate()
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
@@ -311,7 +316,7 @@ class RayExecutor(Executor):
             for ref in pending:
                 ray.cancel(ref, force=True)
 
-    def close(self) -> None:
+    def close(self, *, kill: bool = False) -> None:
         if self._started:
             import ray
 

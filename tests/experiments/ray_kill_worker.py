@@ -2,8 +2,9 @@
 
 Starts a local Ray head with 2 CPUs, evaluates the policies of the test on Ray
 twice -- once untouched, once while a watcher kills (SIGKILL) the first worker
-process it finds running a job -- and pickles both results, the killed pid and
-whether the cluster was on loopback alone to the file named by argv[1].
+process it finds running a job -- then runs a tiny ``furuta tune --ray local``
+study on the same cluster, and pickles both results, the killed pid, the
+study's trials and the cluster's addresses to the file named by argv[1].
 """
 
 import os
@@ -13,6 +14,7 @@ import socket
 import sys
 import threading
 import time
+from pathlib import Path
 
 
 def find_job_worker(deadline: float) -> int | None:
@@ -38,6 +40,7 @@ def main() -> None:
     from experiments.executors import RayExecutor
 
     out = sys.argv[1]
+    root = Path(out).parent
     specs, scenarios, episodes = policies_and_scenarios()
     killed: list[int] = []
 
@@ -57,6 +60,19 @@ def main() -> None:
         hit = evaluate(specs, scenarios, episodes, keep=[0], progress=False, executor=executor)
         watcher.join(timeout=5)
         cpus = executor.workers
+        # furuta tune --ray local joins the running Ray: its workers are Ray tasks.
+        from executor_case import tune_arguments
+
+        from experiments.cli import main as furuta
+
+        tune_status = furuta([*tune_arguments(root), "--trials", "3", "--ray", "local"])
+    import optuna
+
+    storage = optuna.storages.JournalStorage(
+        optuna.storages.journal.JournalFileBackend(str(root / "study.journal"))
+    )
+    study = optuna.load_study(study_name="ppo-FurutaHold-v0", storage=storage)
+    trials = [(t.number, t.state.name, t.user_attrs.get("worker")) for t in study.get_trials()]
     interfaces = sorted(n for _, n in socket.if_nameindex())
     with open(out, "wb") as f:
         pickle.dump(
@@ -67,6 +83,9 @@ def main() -> None:
                 "nodes": nodes,
                 "cpus": cpus,
                 "interfaces": interfaces,
+                "tune_status": tune_status,
+                "trials": trials,
+                "driver": os.getpid(),
             },
             f,
         )

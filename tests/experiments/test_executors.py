@@ -203,3 +203,12 @@ def test_ray_local_gives_the_sequential_episodes(ray_run, sequential):
 def test_a_killed_ray_worker_loses_nothing_and_counts_nothing_twice(ray_run, sequential):
     assert len(ray_run["killed"]) == 1  # a worker was killed while it ran a job
     assert_same_episodes(sequential, ray_run["killed_run"])
+
+
+def test_tune_on_ray_runs_the_trials_in_ray_workers_once_each(ray_run):
+    assert ray_run["tune_status"] == 0
+    ran = [(n, state, w) for n, state, w in ray_run["trials"] if w is not None]
+    assert len(ran) == 3 and all(state in ("COMPLETE", "PRUNED") for _, state, _ in ran)
+    assert len({n for n, _, _ in ran}) == 3  # no trial ran twice
+    pids = {w["pid"] for _, _, w in ran}
+    assert ray_run["driver"] not in pids and len(pids) <= 2  # in the two Ray workers
