@@ -158,6 +158,7 @@ def ray_run(tmp_path_factory):
     """
     from benchmarks.loopback import unavailable, wrap
 
+    pytest.importorskip("ray", reason="Ray is the extra furuta-gym[distributed] (make test has it)")
     reason = unavailable()
     if reason is not None:
         pytest.skip(f"Ray runs on loopback alone here, and {reason}")
