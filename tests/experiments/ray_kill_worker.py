@@ -60,6 +60,15 @@ def main() -> None:
         hit = evaluate(specs, scenarios, episodes, keep=[0], progress=False, executor=executor)
         watcher.join(timeout=5)
         cpus = executor.workers
+        import math
+
+        from experiments.executors import Job, JobFailed
+
+        try:
+            executor.run([Job("fine", math.sqrt, (1.0,)), Job("negative root", math.sqrt, (-1.0,))])
+            failed = None
+        except JobFailed as exc:
+            failed = (exc.job, exc.error)
         # furuta tune --ray local joins the running Ray: its workers are Ray tasks.
         from executor_case import tune_arguments
 
@@ -84,6 +93,7 @@ def main() -> None:
                 "cpus": cpus,
                 "interfaces": interfaces,
                 "tune_status": tune_status,
+                "failed": failed,
                 "trials": trials,
                 "driver": os.getpid(),
             },

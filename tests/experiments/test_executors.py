@@ -197,6 +197,11 @@ def test_ray_runs_on_loopback_alone(ray_run):
     assert ray_run["cpus"] == 2
 
 
+def test_a_failing_ray_job_names_itself_and_the_error(ray_run):
+    job, error = ray_run["failed"]
+    assert job == "negative root" and error.startswith("ValueError: math domain error")
+
+
 def test_ray_local_gives_the_sequential_episodes(ray_run, sequential):
     assert_same_episodes(sequential, ray_run["plain"])
 
