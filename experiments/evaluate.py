@@ -648,6 +648,7 @@ def evaluate(
     estimates: bool = False,
     progress: bool = True,
     executor: Any = None,
+    cache: Any = None,
 ) -> list[EpisodeSet]:
     """Every source of every policy on every scenario, as shards run by ``executor``.
 
@@ -674,6 +675,9 @@ def evaluate(
         Runs the shards (default: one after the other, here). A process or
         Ray executor needs picklable policies: baselines and run directories
         are; custom policy objects must be.
+    cache : experiments.shard_cache.ShardCache, optional
+        Shards found there are loaded, not played; each shard played is saved
+        there as soon as it is done (so a killed run loses none it finished).
 
     Returns
     -------
@@ -685,9 +689,19 @@ def evaluate(
     from experiments.executors import Job, SequentialExecutor
 
     shards, where = plan_shards(specs, scenarios, episodes, keep=keep, estimates=estimates)
-    jobs = [Job(s.name, run_shard, (s,)) for s in shards]
+    results: list[Any] = [None] * len(shards)
+    todo = []
+    for k, shard in enumerate(shards):
+        results[k] = cache.load(shard) if cache is not None else None
+        if results[k] is None:
+            todo.append(k)
+    jobs = [Job(shards[k].name, run_shard, (shards[k],)) for k in todo]
     executor = executor or SequentialExecutor()
-    results = list(executor.map(jobs, desc="evaluate", progress=progress))
+    played = executor.map(jobs, desc="evaluate", progress=progress)
+    for k, result in zip(todo, played, strict=True):
+        results[k] = result
+        if cache is not None:
+            cache.save(shards[k], result)
     out: list[EpisodeSet] = []
     for row in where:
         for scenario, (k, p) in zip(scenarios, row, strict=True):

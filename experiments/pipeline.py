@@ -11,7 +11,10 @@ parsed (:mod:`experiments.cli_compare` only parses and checks them):
    that matches but stopped early is resumed, an empty one is trained. So a
    rerun after a kill reuses every run that finished.
 3. Evaluate: the (policy source × scenario) shards of
-   :func:`experiments.evaluate.evaluate`.
+   :func:`experiments.evaluate.evaluate`. Each finished shard is kept in
+   OUT/.shards/ (:mod:`experiments.shard_cache`) until the report is
+   written, so a rerun after a kill plays only the shards that had not
+   finished.
 4. Certify and report: the linear certificates, then OUT/report.md
    (:mod:`experiments.report`).
 
@@ -30,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "SHARDS_DIR",
     "CompareConfig",
     "RunPlan",
     "check_run",
@@ -39,6 +43,10 @@ __all__ = [
     "train_job",
     "train_or_reuse",
 ]
+
+
+#: where, in the report directory, finished evaluation shards wait for the report
+SHARDS_DIR = ".shards"
 
 
 @dataclass
@@ -461,8 +469,24 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
+    from experiments.evaluate import plan_shards
+    from experiments.shard_cache import ShardCache
+
+    cache = ShardCache(config.out / SHARDS_DIR)
+    if cache.directory.is_dir():
+        shards, _ = plan_shards(specs, scenarios, episodes, keep=[0], estimates=True)
+        kept = sum(cache.has(s) for s in shards)
+        if kept:
+            print(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
     sets = evaluate(
-        specs, scenarios, episodes, keep=[0], estimates=True, progress=progress, executor=executor
+        specs,
+        scenarios,
+        episodes,
+        keep=[0],
+        estimates=True,
+        progress=progress,
+        executor=executor,
+        cache=cache,
     )
 
     from experiments.aggregate import summarize_sets
@@ -493,6 +517,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         warnings=warnings,
         certificates=certificates,
     )
+    cache.clear()  # the report holds everything now
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
     print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
     for e in board:

@@ -1,5 +1,7 @@
 """The small evaluation the executor tests run everywhere (in-process, processes, Ray)."""
 
+import numpy as np
+
 
 def policies_and_scenarios():
     """(specs, scenarios, episodes): two baselines and one seed of a shipped agent on two
@@ -47,3 +49,40 @@ def tune_arguments(root):
         "1",
         "--no-progress-bar",
     ]
+
+
+def assert_same_episodes(a, b):
+    """Two evaluate() results hold the same episodes, bit for bit."""
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert (x.scenario, x.policy, x.source, x.train_seed) == (
+            y.scenario,
+            y.policy,
+            y.source,
+            y.train_seed,
+        )
+        assert np.array_equal(x.episode, y.episode)
+        assert np.array_equal(x.seed, y.seed)
+        assert np.array_equal(x.steps, y.steps)
+        assert x.metrics.keys() == y.metrics.keys()
+        for name in x.metrics:
+            assert np.array_equal(x.metrics[name], y.metrics[name], equal_nan=True), name
+        assert x.traces.keys() == y.traces.keys()
+        for i in x.traces:
+            _same_trace(x.traces[i], y.traces[i])
+        for field in ("estimates", "observations"):
+            ex, ey = getattr(x, field), getattr(y, field)
+            assert ex.keys() == ey.keys(), field
+            for i in ex:
+                assert np.array_equal(ex[i], ey[i]), field
+
+
+def _same_trace(a, b):
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        va, vb = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(va, np.ndarray):
+            assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=True), f.name
+        else:
+            assert va == vb, f.name

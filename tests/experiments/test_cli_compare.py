@@ -77,12 +77,27 @@ def test_compare_writes_the_report(compared, capsys):
     assert doc["wall_time_s"] > 0
 
 
-def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, capsys):
+def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, capsys, monkeypatch):
     root, argv = compared
+    assert not (root / "report" / ".shards").exists()  # gone once the report is written
     out = root / "again"
     argv = [*argv[:-1], str(out), "--no-gif"]
+    # Killed after the evaluation: the finished shards stay, and the rerun plays none again.
+    import experiments.report
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(experiments.report, "write_report", killed)
+        assert main(argv) == 130
+    shards = list((out / ".shards").glob("*.npz"))
+    assert len(shards) == 12  # 3 policies × (hold, pulses, m_w levels, delay@10ms)
+    capsys.readouterr()
     assert main(argv) == 0
     text = capsys.readouterr().out
+    assert "12 of 12 shards kept by an interrupted run" in text
+    assert not (out / ".shards").exists()
     assert text.count("reuse") == 1 and "trained" not in text
     assert not any(p.suffix in (".gif", ".mp4") for p in out.iterdir())
     changed = [a if a != "256" else "512" for a in argv]

@@ -14,7 +14,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from experiments.evaluate import PolicySpec, evaluate, parse_policy
@@ -30,32 +29,10 @@ from experiments.scenarios import resolve_scenarios
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from executor_case import policies_and_scenarios  # noqa: E402
+from executor_case import assert_same_episodes, policies_and_scenarios  # noqa: E402
 
 #: seconds the Ray subprocess may take (it needs about 20 on 2 busy cores)
 RAY_TIMEOUT = 240
-
-
-def assert_same_episodes(a, b):
-    """Two evaluate() results hold the same episodes, bit for bit."""
-    assert len(a) == len(b)
-    for x, y in zip(a, b, strict=True):
-        assert (x.scenario, x.policy, x.source, x.train_seed) == (
-            y.scenario,
-            y.policy,
-            y.source,
-            y.train_seed,
-        )
-        assert np.array_equal(x.episode, y.episode)
-        assert np.array_equal(x.seed, y.seed)
-        assert np.array_equal(x.steps, y.steps)
-        assert x.metrics.keys() == y.metrics.keys()
-        for name in x.metrics:
-            assert np.array_equal(x.metrics[name], y.metrics[name], equal_nan=True), name
-        assert x.traces.keys() == y.traces.keys()
-        for i in x.traces:
-            assert np.array_equal(x.traces[i].state, y.traces[i].state)
-            assert np.array_equal(x.traces[i].torque, y.traces[i].torque)
 
 
 @pytest.fixture(scope="module")
