@@ -63,8 +63,8 @@ def test_in_order_releases_results_in_job_order_once():
 
 def test_sequential_is_the_default_executor(sequential, case):
     _, scenarios, _ = case
-    assert [s.scenario for s in sequential[:4]] == [s.name for s in scenarios]
-    assert [s.policy for s in sequential[::4]] == ["hinf", "lqr", "ppo"]
+    assert [s.scenario for s in sequential[:3]] == [s.name for s in scenarios]
+    assert [s.policy for s in sequential[::3]] == ["hinf", "lqr", "ppo"]
     assert isinstance(make_executor(), SequentialExecutor)
     assert isinstance(make_executor(jobs=1), SequentialExecutor)
     assert make_executor(jobs=0).workers == os.cpu_count()

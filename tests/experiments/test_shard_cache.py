@@ -37,7 +37,8 @@ def _counting(monkeypatch):
 
 
 def test_a_rerun_loads_the_finished_shards_and_plays_the_rest(case, tmp_path, monkeypatch):
-    specs, scenarios, _ = case
+    _, scenarios, _ = case
+    specs = [parse_policy("hinf"), parse_policy("zero")]
     cache = ShardCache(tmp_path / "shards")
     kw = {"keep": [0], "estimates": True, "progress": False}
     first = evaluate(specs, scenarios, 2, cache=cache, **kw)
