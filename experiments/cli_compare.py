@@ -40,8 +40,8 @@ after a kill reuses every run that finished.
 
 Examples:
   furuta compare --quick
-  furuta compare --pretrained                      # the shipped agents, every scenario
-  furuta compare                                   # the full comparison (about 55 min on 2 cores)
+  furuta compare --pretrained                      # the shipped agents, every scenario (~45 min)
+  furuta compare                                   # train PPO and SAC (3 seeds), then the same
   furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
