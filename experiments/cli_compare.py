@@ -27,8 +27,9 @@ of its own, labelled <algo>-residual-<base>.
 
 --quick (make run): the shipped agents against the baselines, 8 episodes per
 scenario on the scenario subset "quick", plus one short training run to show
-that training works (PPO on FurutaHold-v0, 30,000 steps, 1 seed, labelled
-ppo-quick); under 2 minutes on 2 cores; writes report/quick/ (so it never
+that training works (PPO on FurutaHold-v0, 60,000 steps, 1 seed, labelled
+ppo-quick); videos of hinf and the best agent only; under 2 minutes on 2
+cores; writes report/quick/ (so it never
 replaces a full report). Every budget, seed count, episode count and
 scenario list can be set by flags.
 
@@ -56,7 +57,7 @@ from pathlib import Path
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
-QUICK_TIMESTEPS = {"ppo": 30_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
+QUICK_TIMESTEPS = {"ppo": 60_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
 QUICK_EPISODES = 8
 #: what --quick trains, to show that training works: PPO holds FurutaHold-v0 after ~30k steps
 QUICK_ALGOS = ["ppo"]
@@ -112,7 +113,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="[ALGO=]N",
         help="training budget per seed, for all algorithms or per algorithm "
-        "(default: the hyperparameter file's; quick: ppo 30000, sac 2000)",
+        "(default: the hyperparameter file's; quick: ppo 60000, sac 2000)",
     )
     parser.add_argument(
         "--train-env",
@@ -327,6 +328,7 @@ def run(args: argparse.Namespace) -> int:
         extra=extra,
         episodes=episodes,
         gifs=not args.no_gif,
+        video_policies="key" if quick else "all",
         roa_grid=args.roa_grid if args.roa_grid is not None else (5 if quick else 11),
         progress=not args.no_progress,
         command=_command(args),

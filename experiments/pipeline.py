@@ -78,6 +78,8 @@ class CompareConfig:
     scenarios : list of Scenario
     episodes : int or None
     gifs : bool
+    video_policies : {"all", "key"}
+        Whose videos (see :func:`experiments.report.write_report`; --quick: "key").
     roa_grid : int
         0: no certificates.
     progress : bool
@@ -104,6 +106,7 @@ class CompareConfig:
     extra: list[Any] = field(default_factory=list)
     episodes: int | None = None
     gifs: bool = True
+    video_policies: str = "all"
     roa_grid: int = 11
     progress: bool = True
     command: str = "furuta compare"
@@ -513,6 +516,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         design=design,
         runs=runs,
         gifs=config.gifs,
+        video_policies=config.video_policies,
         progress=progress,
         warnings=warnings,
         certificates=certificates,

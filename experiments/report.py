@@ -245,6 +245,7 @@ def write_report(
     design: Mapping[str, Any] | None = None,
     runs: Sequence[Mapping[str, Any]] = (),
     gifs: bool = True,
+    video_policies: str = "all",
     progress: bool = True,
     warnings: Sequence[str] = (),
     certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
@@ -269,7 +270,10 @@ def write_report(
         The agent runs (``algo``, ``seed``, ``path``, ``action``: trained/reused/resumed,
         ``timesteps``, ``wall_time_s``).
     gifs : bool
-        Render one GIF per policy.
+        Render one GIF (and MP4) per policy.
+    video_policies : {"all", "key"}
+        With ``gifs``: every policy's video, or (``"key"``, ``furuta compare --quick``)
+        only hinf's and the best agent's.
     progress : bool
         Progress bar over the figures and GIFs.
     warnings : sequence of str
@@ -308,9 +312,13 @@ def write_report(
         if BASELINE in {s.label for s in specs}:
             tasks.append((f"robustness_held_vs_{BASELINE}.png", ("paired", "held")))
     gif_scenario = by_name.get("operator") or scenarios[0]
+    if video_policies not in ("all", "key"):
+        raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
     if gifs:
+        key = {BASELINE, best.label if best is not None else None}
         for spec in specs:
-            tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
+            if video_policies == "all" or spec.label in key:
+                tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
 
     paths: dict[str, Path] = {}
     for name, (kind, arg) in tqdm(tasks, desc="report", unit="file", disable=not progress):

@@ -139,3 +139,17 @@ def test_compare_pretrained_evaluates_the_shipped_agents_with_learning_curves(tm
     assert len(doc["policies"]["ppo"]["sources"]) == 3
     text = (out / "report.md").read_text()
     assert "## Training" in text and (out / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_quick_renders_the_videos_of_hinf_and_the_best_agent_only(tmp_path):
+    out = tmp_path / "quick"
+    argv = ["compare", "--quick", "--algos", "--baselines", "zero", "--scenario", "hold"]
+    argv += ["--episodes", "1", "--roa-grid", "0", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads((out / "results.json").read_text())
+    board = [e["policy"] for e in doc["leaderboard"]["entries"] if e["kind"] == "agent"]
+    videos = sorted(p.name for p in out.glob("episode_*.mp4"))
+    assert videos == sorted({"episode_hinf.mp4", f"episode_{board[0]}.mp4"})
+    assert sorted(p.name for p in out.glob("episode_*.gif")) == [
+        v.replace(".mp4", ".gif") for v in videos
+    ]
