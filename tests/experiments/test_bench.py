@@ -79,3 +79,26 @@ def test_soak_counts_non_finite_steps_and_memory(tmp_path, capsys):
     with pytest.raises(SystemExit) as code:
         main(["bench", "--soak", "1.5"])
     assert code.value.code == 2
+
+
+def test_the_ablation_scores_variants_beside_hinf_and_lqr(tmp_path, capsys):
+    from agents.pretrained import shipped
+    from benchmarks.ablation import main as ablation
+
+    seed0 = shipped()["ppo"][0]
+    md = tmp_path / "ablation.md"
+    argv = [f"full={seed0}", "--out", str(tmp_path / "e"), "--episodes", "1", "--md", str(md)]
+    assert ablation(argv) == 0
+    lines = md.read_text().strip().splitlines()
+    assert lines[0].startswith("| agent | what changes | hold: falls |")
+    assert [line.split(" | ")[0] for line in lines[2:]] == ["| full", "| hinf", "| lqr"]
+    assert "the recipe of ppo.yml" in lines[2]
+    assert lines[-1] in capsys.readouterr().out  # printed too
+
+
+def test_the_ablation_wants_label_equals_run(tmp_path):
+    from benchmarks.ablation import main as ablation
+
+    with pytest.raises(SystemExit) as exc:
+        ablation(["full", "--out", str(tmp_path / "e")])
+    assert exc.value.code == 2
