@@ -764,7 +764,6 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
         trial.set_user_attr("worker", {"host": socket.gethostname(), "pid": os.getpid()})
         sampled = SAMPLERS[config.algo](trial, n_envs, budget)
         trial.set_user_attr("hyperparams", sampled)
-        callback = _ValidationCallback(trial, config, budget, dict(config.env_kwargs))
         started = time.perf_counter()
         tmp = Path(tempfile.mkdtemp(prefix=f"furuta-tune-{trial.number}-"))
         try:
@@ -772,9 +771,10 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
             entry_file = tmp / "trial.yml"
             entry = _base_entry(config, sampled)
             atomic_write(entry_file, yaml.safe_dump({config.env_id: entry}, sort_keys=False))
-            # the env options the trial trains with, as train merges them (entry, then ours)
-            resolved = resolve(config.algo, config.env_id, entry_file, {})
-            callback.env_kwargs = {**resolved.env_kwargs, **dict(config.env_kwargs)}
+            # the env options the trial trains with, merged as train merges them
+            env_kwargs = {**resolve(config.algo, config.env_id, entry_file).env_kwargs}
+            env_kwargs.update(config.env_kwargs)
+            callback = _ValidationCallback(trial, config, budget, env_kwargs)
             train(
                 TrainConfig(
                     algo=config.algo,

@@ -315,7 +315,7 @@ def write_report(
     if video_policies not in ("all", "key"):
         raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
     if gifs:
-        key = {BASELINE, best.label if best is not None else None}
+        key = {BASELINE} | ({best.label} if best is not None else set())
         for spec in specs:
             if video_policies == "all" or spec.label in key:
                 tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
@@ -904,11 +904,6 @@ def _shown_path(source: str | Path) -> str:
         return str(source)
 
 
-def _number(value: Any) -> float:
-    """A recorded metric as a float: None (JSON null) and a missing one are NaN."""
-    return math.nan if value is None else float(value)
-
-
 def plot_learning_curves(
     agents: Mapping[str, Sequence[str | Path]],
     path: str | Path,
@@ -928,7 +923,7 @@ def plot_learning_curves(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.plots import save_figure
+    from experiments.plots import _num, save_figure
     from furuta_gym.metrics import METRICS
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
@@ -943,7 +938,7 @@ def plot_learning_curves(
             continue
         pick = [[next(e for e in r if e["timesteps"] == t) for t in steps] for r in runs]
         # (a metric without a value, written as null, e.g. after every episode fell: NaN)
-        values = np.array([[_number(e.get(metric)) for e in r] for r in pick])
+        values = np.array([[_num(e.get(metric)) for e in r] for r in pick])
         walls = np.array([[float(e["wall_time_s"]) for e in r] for r in pick])
         interpolated |= any(e.get("wall_interpolated") for r in pick for e in r)
         mean, low, high = curve_stats(values)
@@ -1028,7 +1023,7 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
         return "", None
     first = Path(next(iter(groups.values()))[0])
     metric, name, unit, baselines = CURVE_METRICS.get(
-        str(setting[0]), (CURVE_METRIC, "RMS tracking", "°", ("hinf", "lqr"))
+        str(setting[0]), CURVE_METRICS["FurutaNav-v0"]
     )
     levels = baseline_curve_levels(first, baselines, metric)
     path = plot_learning_curves(

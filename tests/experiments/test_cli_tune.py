@@ -10,7 +10,6 @@ from pathlib import Path
 
 import optuna
 import pytest
-import yaml
 
 from agents.hyperparams import resolve
 from experiments.cli import main
@@ -33,41 +32,11 @@ def test_validation_sets_are_the_main_scenarios_on_their_own_seeds(env_id):
     assert len(evaluation_seeds()) == len(SCENARIOS)
 
 
-def _tiny_base(path: Path) -> Path:
-    entry = {
-        "n_timesteps": 640,
-        "policy": "MlpPolicy",
-        "n_envs": 2,
-        "normalize": "dict(norm_obs=True, norm_reward=True)",
-        "n_steps": 64,
-        "batch_size": 64,
-    }
-    path.write_text(yaml.safe_dump({"FurutaHold-v0": entry}))
-    return path
-
-
 def _args(tmp_path: Path, *extra: str) -> list[str]:
-    return [
-        "tune",
-        "--algo",
-        "ppo",
-        "--timesteps",
-        "128",
-        "--evaluations",
-        "2",
-        "--validation-episodes",
-        "1",
-        "--hyperparams",
-        str(_tiny_base(tmp_path / "base.yml")),
-        "--storage",
-        str(tmp_path / "study.journal"),
-        "--out",
-        str(tmp_path / "best.yml"),
-        "--startup-trials",
-        "1",
-        "--no-progress-bar",
-        *extra,
-    ]
+    """The tiny study of executor_case.tune_arguments (shared with the Ray test), and more."""
+    from executor_case import tune_arguments
+
+    return [*tune_arguments(tmp_path), *extra]
 
 
 @pytest.mark.parametrize(

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from executor_case import assert_same_episodes, policies_and_scenarios  # tests/experiments
 
 from experiments.evaluate import PolicySpec, evaluate, parse_policy
 from experiments.executors import (
@@ -28,8 +29,6 @@ from experiments.executors import (
 from experiments.scenarios import resolve_scenarios
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-from executor_case import assert_same_episodes, policies_and_scenarios  # noqa: E402
 
 #: seconds the Ray subprocess may take (it needs about 20 on 2 busy cores)
 RAY_TIMEOUT = 240

@@ -1,18 +1,14 @@
 """experiments.shard_cache: finished shards kept on disk and loaded bit for bit, never stale."""
 
 import shutil
-import sys
-from pathlib import Path
 
 import pytest
+from executor_case import assert_same_episodes  # tests/experiments (conftest.py)
 
 import experiments.evaluate as evaluate_module
 from experiments.evaluate import PolicySpec, evaluate, parse_policy, plan_shards
 from experiments.scenarios import resolve_scenarios
 from experiments.shard_cache import ShardCache
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from executor_case import assert_same_episodes
 
 
 @pytest.fixture
