@@ -47,7 +47,7 @@ from baselines.hinf import (
 from baselines.paper import PAPER_C1, PAPER_D12
 from furuta_gym.linear import published_model
 
-__all__ = ["DEFAULT_REGION", "HInfPoleController", "PoleRegion", "synthesize_pole"]
+__all__ = ["DEFAULT_REGION", "POLE_BACKOFF", "HInfPoleController", "PoleRegion", "synthesize_pole"]
 
 
 @dataclass(frozen=True)
@@ -133,6 +133,10 @@ def _region_rows(region: PoleRegion, Z: Any, Y: Any) -> list[Any]:
     return out
 
 
+#: the relative margin above the minimal γ at which hinf-pole is designed (see synthesize_pole)
+POLE_BACKOFF = 1e-3
+
+
 def synthesize_pole(
     region: PoleRegion = DEFAULT_REGION,
     *,
@@ -140,8 +144,17 @@ def synthesize_pole(
     gamma: float | None = None,
     margin: float = 1e-6,
     solver: str = "CLARABEL",
+    backoff: float | None = POLE_BACKOFF,
 ) -> tuple[SynthesisResult, PoleRegion]:
     """H∞ state feedback (the bounded-real form (19) of (13)) with the poles in ``region``.
+
+    Without ``gamma``, two phases: minimize γ, then solve the LMIs again at
+    γ = (1 + ``backoff``)·γ_min, where they are strictly feasible (the
+    default :data:`POLE_BACKOFF`, 0.1 %). At the infimum itself Clarabel
+    answers ``optimal`` on one CPU and ``optimal_inaccurate`` on another
+    (seen: γ_min = 2.5328 on both), so the design stops 0.1 % above it; the
+    gain moves by under 0.2 %. ``backoff=None`` keeps the one-phase design
+    and refuses anything but ``optimal``.
 
     Returns the certified :class:`baselines.hinf.SynthesisResult` (``lmi="brl+dstab"``)
     and the region. Raises :class:`baselines.hinf.SynthesisError` naming the status when the
@@ -167,7 +180,7 @@ def synthesize_pole(
         return cp.Problem(obj, cons), (Y, N), g
 
     (Y, N), g_val, status, elapsed, gamma_min, phase1 = _run(
-        build, gamma, None, solver, None, "brl+dstab"
+        build, gamma, None if gamma is not None else backoff, solver, None, "brl+dstab"
     )
     Yv = 0.5 * (Y.value + Y.value.T)
     Nv = np.array(N.value)

@@ -200,7 +200,7 @@ def _run_future_work(args: argparse.Namespace) -> int:
     from experiments.cli import UsageError
     from furuta_gym.config import FurutaConfig
 
-    if args.gamma is not None or args.backoff is not None or args.params != "paper-matrices":
+    if args.gamma is not None or args.backoff is not None or args.params != "paper_matrices":
         raise UsageError(f"--lmi {args.lmi} designs on the published matrices, γ minimized")
     config = FurutaConfig()
     try:

@@ -103,14 +103,28 @@ def test_hinf_delay_is_certified_over_its_range(hinf_delay) -> None:
     assert cert.delay_margin_steps >= 5
 
 
-def test_hinf_delay_failure_names_the_status() -> None:
-    from baselines.hinf_delay import DelayDesign, synthesize_delay
+@pytest.mark.parametrize("failing_phase", [1, 2])
+def test_hinf_delay_failure_names_the_status(monkeypatch, failing_phase) -> None:
+    """A solve that does not end optimal raises, naming the status: no silent fallback.
 
-    # A range larger than the design's chain cannot be certified at the missing vertices,
-    # or the solver fails on this small instance: either way a SynthesisError with a status.
-    with pytest.raises(SynthesisError) as exc:
-        synthesize_delay(DelayDesign(nominal=1, delays=(1, 1)))
-    assert exc.value.status
+    (The failure is forced: whether Clarabel reaches ``optimal`` on a marginal instance
+    depends on the CPU, so a real marginal instance would not fail everywhere.)
+    """
+    import baselines.hinf_delay as hd
+
+    calls = []
+
+    def solve(prob, solver, options):
+        calls.append(solver)
+        if len(calls) == failing_phase:
+            return "infeasible", 0.0
+        return real(prob, solver, options)
+
+    real = hd._solve
+    monkeypatch.setattr(hd, "_solve", solve)
+    with pytest.raises(SynthesisError, match="infeasible") as exc:
+        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1)))
+    assert exc.value.status == "infeasible" and len(calls) == failing_phase
 
 
 def test_delay_design_validation() -> None:

@@ -27,6 +27,16 @@ def test_design_brl_backs_off_by_default(capsys):
     assert "LMI solve    = status optimal at γ = 1.16394" in out  # 1.02 γ_min, no inaccuracy
 
 
+def test_design_dstab_designs_hinf_pole_and_certifies_it_in_the_loop(capsys):
+    assert main(["design", "--lmi", "dstab"]) == 0
+    out = capsys.readouterr().out
+    assert "K = [0.0400, 0.907" in out and "γ certified  = 2.535" in out  # 0.1 % above γ_min
+    assert "stable True" in out and "delay margin 5 steps" in out
+    with pytest.raises(SystemExit) as exc:
+        main(["design", "--lmi", "dstab", "--params", "table2"])
+    assert exc.value.code == 2
+
+
 def test_infeasible_gamma_exits_1_naming_the_status(capsys):
     assert main(["design", "--gamma", "0.5"]) == 1
     assert "'infeasible'" in capsys.readouterr().out
