@@ -60,6 +60,7 @@ from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resol
 from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
+from furuta_gym import ENV_IDS
 from furuta_gym.metrics import protocol_score
 from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import (
@@ -433,7 +434,8 @@ class _EvalCallback(_Periodic):
         }
         # (inf, where every episode fell, is recorded as null: JSON has no inf)
         summary["protocol_score"] = [
-            v if math.isfinite(v) else None for v in protocol_score(episodes)
+            v if math.isfinite(v) else None
+            for v in protocol_score(episodes, ENV_IDS[cfg.env_id][0])
         ]
         for name, value in summary.items():
             if name not in ("timesteps", "wall_time_s", "protocol_score") and not math.isnan(value):
@@ -610,7 +612,9 @@ def selection_key(summary: dict[str, Any]) -> tuple[float, ...]:
     The protocol's score of the evaluation's episodes
     (:func:`furuta_gym.metrics.protocol_score`, recorded in the summary as
     ``protocol_score``): fall rate, then the rate of episodes not held, then
-    the RMS tracking error, then the steady RMS θ2. Never the return, whose
+    the RMS tracking error, then the steady RMS θ2; on FurutaSwingUp-v0 the
+    swing-up score (:func:`furuta_gym.metrics.swingup_score`: episodes not
+    swung up, falls, time to upright, work). Never the return, whose
     +1 per step alive term dwarfs the differences that matter. A summary
     without a score (an older run) ranks last.
     """

@@ -44,9 +44,11 @@ JSON Schema is experiments/results.schema.json)::
       "summary": [                                # one row per policy × scenario × metric
         {"policy", "kind", "scenario", "family", "level", "metric", "unit", "worse",
          "n", "n_valid", "mean", "ci_low", "ci_high", "cvar10",
-         "ratio", "ratio_cvar10",                 # to the baseline hinf; null if undefined
+         "ratio", "ratio_cvar10",                 # to hinf (swing-up: swingup); null if undefined
          "seed_means", "seed_ci_low", "seed_ci_high", "sources"}
       ],
+      "leaderboard": {"rule", "conditions", "entries"},   # holding and nav scenarios
+      "swingup_leaderboard": {"rule", "conditions", "entries"},  # if swing-up scenarios
       "files": {"summary_csv": "results.csv", "episodes_csv": "episodes.csv",
                 "table": "results.md"}
     }
@@ -88,6 +90,7 @@ __all__ = [
     "FAIRNESS",
     "SCHEMA",
     "SUMMARY_COLUMNS",
+    "SWINGUP_BASELINE",
     "check_result_set",
     "format_value",
     "markdown_tables",
@@ -100,8 +103,11 @@ SCHEMA = "furuta-gym/results/2"
 SCHEMA_VERSION = 2
 #: the policy every ratio is taken against
 BASELINE = "hinf"
-#: the baselines every policy is compared with, episode by episode
-PAIRED_BASELINES = ("hinf", "lqr")
+#: the policy the ratios of the swing-up scenarios are taken against
+SWINGUP_BASELINE = "swingup"
+#: the baselines every policy is compared with, episode by episode, where they were evaluated
+#: (swingup plays only the swing-up scenarios, hinf and lqr only the others)
+PAIRED_BASELINES = ("hinf", "lqr", "swingup")
 FAIRNESS = (
     "Every policy, classical or learned, is evaluated on the same environments: the same "
     "observation (encoder angles, filtered velocity estimates and the command), control "
@@ -174,6 +180,11 @@ def _matrices(
     return by_key
 
 
+def reference_baseline(scenario: Scenario) -> str:
+    """The baseline a scenario's ratios are taken against: hinf, or swingup on a swing-up one."""
+    return SWINGUP_BASELINE if scenario.task == "swingup" else BASELINE
+
+
 def summarize_sets(
     sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec], scenarios: Sequence[Scenario]
 ) -> list[dict[str, Any]]:
@@ -183,9 +194,11 @@ def summarize_sets(
     S × n matrix of :mod:`experiments.stats`. ``paired`` holds the paired
     comparison (:func:`experiments.stats.paired`) with each of
     :data:`PAIRED_BASELINES` that was evaluated on the scenario; ``ratio``,
-    ``ratio_low`` and ``ratio_high`` repeat the paired ratio to
-    :data:`BASELINE` (None where either has no valid episode, e.g. where one
-    of them fell in every episode of a survivor-only metric).
+    ``ratio_low`` and ``ratio_high`` repeat the paired ratio to the
+    scenario's reference (:func:`reference_baseline`: :data:`BASELINE`, or
+    :data:`SWINGUP_BASELINE` on a swing-up scenario; None where either has
+    no valid episode, e.g. where one of them fell in every episode of a
+    survivor-only metric).
     """
     by_key = _matrices(sets, specs)
     rows: list[dict[str, Any]] = []
@@ -203,7 +216,7 @@ def summarize_sets(
                     if base == spec.label or not other:
                         continue
                     comparisons[base] = paired(values, [g.metrics[metric] for g in other], metric)
-                to_base = comparisons.get(BASELINE, {})
+                to_base = comparisons.get(reference_baseline(scenario), {})
                 rows.append(
                     {
                         "policy": spec.label,
@@ -232,10 +245,13 @@ def summarize_sets(
                         "paired": comparisons,
                     }
                 )
-    base = {(r["scenario"], r["metric"]): r for r in rows if r["policy"] == BASELINE}
+    references = {s.name: reference_baseline(s) for s in scenarios}
+    base = {
+        (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
+    }
     for r in rows:
         b = base.get((r["scenario"], r["metric"]))
-        if b is not None and r["policy"] != BASELINE:
+        if b is not None and r["policy"] != references[r["scenario"]]:
             r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
     return rows
 
@@ -302,14 +318,15 @@ def _episode_rows(sets: Sequence[EpisodeSet]) -> list[dict[str, Any]]:
 
 
 def markdown_tables(rows: Sequence[dict[str, Any]], scenarios: Sequence[Scenario]) -> str:
-    """Per scenario, a table: policy, metric, mean, 95 % CI, CVaR10, ratio to hinf, n."""
+    """Per scenario, a table: policy, metric, mean, 95 % CI, CVaR10, ratio to hinf (swingup), n."""
     out = []
     for scenario in scenarios:
         chosen = [r for r in rows if r["scenario"] == scenario.name]
         if not chosen:
             continue
         out.append(f"### {scenario.name}\n\n{scenario.description}\n")
-        out.append("| policy | metric | mean | 95 % CI | CVaR 10 % | ×hinf | n |")
+        ref = reference_baseline(scenario)
+        out.append(f"| policy | metric | mean | 95 % CI | CVaR 10 % | ×{ref} | n |")
         out.append("| --- | --- | ---: | :---: | ---: | ---: | ---: |")
         for r in chosen:
             unit = f" ({r['unit']})" if r["unit"] else ""
@@ -335,6 +352,7 @@ def write_results(
     rows: list[dict[str, Any]] | None = None,
     warnings: Sequence[str] = (),
     board: list[dict[str, Any]] | None = None,
+    swingup_board: list[dict[str, Any]] | None = None,
 ) -> dict[str, Path]:
     """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``.
 
@@ -353,15 +371,24 @@ def write_results(
         Precomputed :func:`summarize_sets` rows.
     warnings : sequence of str
         Recorded as ``warnings`` (e.g. agents evaluated off their training settings).
-    board : list of dict, optional
-        Precomputed :func:`experiments.ranking.rank_policies` entries.
+    board, swingup_board : list of dict, optional
+        Precomputed :func:`experiments.ranking.rank_policies` entries of the
+        holding and navigation scenarios (``leaderboard``) and of the
+        swing-up ones (``swingup_leaderboard``, ranked by the swing-up rule;
+        written when there are swing-up scenarios).
 
     Returns
     -------
     dict of str -> Path
         ``json``, ``csv``, ``episodes``, ``markdown``.
     """
-    from experiments.ranking import RANKING_RULE, distinct_conditions, rank_policies
+    from experiments.ranking import (
+        RANKING_RULE,
+        SWINGUP_RANKING_RULE,
+        distinct_conditions,
+        rank_policies,
+        scenarios_by_task,
+    )
     from experiments.scenarios import jsonable
     from furuta_gym.runinfo import (
         atomic_write,
@@ -375,7 +402,11 @@ def write_results(
 
     out = Path(out_dir)
     rows = summarize_sets(sets, specs, scenarios) if rows is None else rows
-    board = rank_policies(sets, specs, scenarios) if board is None else board
+    by_task = scenarios_by_task(scenarios)
+    if board is None:
+        board = rank_policies(sets, specs, by_task["hold"]) if "hold" in by_task else []
+    if swingup_board is None and "swingup" in by_task:
+        swingup_board = rank_policies(sets, specs, by_task["swingup"], task="swingup")
     run_counts: dict[str, int] = {}
     for s in sets:
         run_counts.setdefault(s.scenario, len(s.episode))
@@ -395,6 +426,7 @@ def write_results(
             "seed_ci": "Student-t 95 % interval over the per-training-seed means, clipped to "
             "the metric's range",
             "baseline": BASELINE,
+            "swingup_baseline": SWINGUP_BASELINE,
             "paired_baselines": list(PAIRED_BASELINES),
             "paired": "per episode, policy minus baseline over the pairs where both are valid; "
             "run-level bootstrap CI of the mean difference and of the ratio of means; "
@@ -427,9 +459,20 @@ def write_results(
         "summary": rows,
         "leaderboard": {
             "rule": RANKING_RULE,
-            "conditions": [c.name for c in distinct_conditions(scenarios)],
+            "conditions": [c.name for c in distinct_conditions(by_task.get("hold", []))],
             "entries": board,
         },
+        **(
+            {
+                "swingup_leaderboard": {
+                    "rule": SWINGUP_RANKING_RULE,
+                    "conditions": [c.name for c in distinct_conditions(by_task["swingup"])],
+                    "entries": swingup_board or [],
+                }
+            }
+            if "swingup" in by_task
+            else {}
+        ),
         "files": {
             "summary_csv": "results.csv",
             "episodes_csv": "episodes.csv",

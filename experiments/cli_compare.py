@@ -84,9 +84,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--residual",
         nargs="*",
         default=[],
-        choices=("hinf", "lqr"),
+        choices=("hinf", "lqr", "swingup"),
         metavar="BASE",
-        help="also train a residual agent of each algorithm on this controller (hinf, lqr); "
+        help="also train a residual agent of each algorithm on this controller (hinf, lqr; "
+        "swingup with --train-env FurutaSwingUp-v0); "
         "each enters the comparison as <algo>-residual-<base>",
     )
     parser.add_argument(
@@ -147,10 +148,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--baselines",
         nargs="*",
-        default=[b for b in BASELINES if b != "swingup"],  # swingup: the swing-up task's
+        default=None,
         metavar="NAME",
-        help=f"baselines to include (default {' '.join(b for b in BASELINES if b != 'swingup')}; "
-        "hinf is always included)",
+        help=f"baselines to include (default {' '.join(b for b in BASELINES if b != 'swingup')}, "
+        "and swingup when swing-up scenarios are evaluated; hinf is always included; each "
+        "plays the scenarios of its task)",
     )
     parser.add_argument(
         "--policy",
@@ -163,7 +165,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario",
         action="append",
         metavar="NAME",
-        help="scenarios (as in furuta evaluate; default all, quick: quick)",
+        help="scenarios (as in furuta evaluate; default all, and swingup-all when a swing-up "
+        "agent is compared; quick: quick, and swingup when a swing-up agent ships)",
     )
     parser.add_argument(
         "--episodes", type=int, default=None, help="episodes per scenario (default: each's own)"
@@ -255,7 +258,7 @@ def run(args: argparse.Namespace) -> int:
     for a in algos:
         if a not in ALGOS:
             raise UsageError(f"unknown algorithm {a!r}; valid: {', '.join(ALGOS)}")
-    for b in args.baselines:
+    for b in args.baselines or []:
         if b not in BASELINES:
             raise UsageError(f"unknown baseline {b!r}; valid: {', '.join(BASELINES)}")
     timesteps = _timesteps(args.timesteps, algos, quick)
@@ -266,21 +269,8 @@ def run(args: argparse.Namespace) -> int:
         )
     except (TypeError, ValueError) as exc:
         raise UsageError(f"--train-env-kwargs: {exc}") from None
-    try:
-        scenarios = resolve_scenarios(args.scenario or (["quick"] if quick else ["all"]))
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
     extra = parse_policies(args.policy)
-    out = Path(args.out or ("report/quick" if quick else "report"))
-    from experiments.cli_common import check_out_dir
-
-    check_out_dir(out)  # before the work, not after it
-    runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    from experiments.evaluate import PolicySpec
-    from experiments.executors import executor_from_args
-    from experiments.pipeline import CompareConfig, run_compare
+    from experiments.evaluate import PolicySpec, policy_task
 
     shipped_specs = None
     if args.pretrained or quick:
@@ -290,6 +280,32 @@ def run(args: argparse.Namespace) -> int:
             PolicySpec(name, "agent", tuple(str(p) for p in paths))
             for name, paths in shipped().items()
         ]
+    # The scenarios follow the policies: the swing-up ones join when a swing-up agent is
+    # compared (trained on FurutaSwingUp-v0, shipped, or given with --policy).
+    swings = (bool(algos) and furuta_gym.ENV_IDS[args.train_env][0] == "swingup") or any(
+        policy_task(s) == "swingup" for s in [*(shipped_specs or []), *extra]
+    )
+    default = ["quick"] if quick else ["all"]
+    if swings:
+        default.append("swingup" if quick else "swingup-all")
+    try:
+        scenarios = resolve_scenarios(args.scenario or default)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.baselines is None:
+        args.baselines = [b for b in BASELINES if b != "swingup"]
+        if any(s.task == "swingup" for s in scenarios):
+            args.baselines.append("swingup")
+    episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
+    out = Path(args.out or ("report/quick" if quick else "report"))
+    from experiments.cli_common import check_out_dir
+
+    check_out_dir(out)  # before the work, not after it
+    runs_dir = Path(args.runs_dir or ("runs/quick" if quick else "runs"))
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    from experiments.executors import executor_from_args
+    from experiments.pipeline import CompareConfig, run_compare
+
     baselines = ["hinf", *[b for b in args.baselines if b != "hinf"]]
     record = {
         "quick": quick,

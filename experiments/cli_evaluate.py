@@ -151,6 +151,8 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
         )
         print(f"  {'policy':14s}{header}", file=out)
         for p in policies:
+            if not any((p, scenario.name, m) in cells for m in shown):
+                continue  # a policy of another task (experiments.evaluate.plays)
             line = []
             for m in shown:
                 r = cells.get((p, scenario.name, m))
@@ -206,7 +208,22 @@ def run(args: argparse.Namespace) -> int:
     check_out_dir(args.out)  # before the work, not after it
 
     from experiments.aggregate import summarize_sets, write_results
-    from experiments.evaluate import evaluate, training_mismatches
+    from experiments.evaluate import evaluate, policy_task, training_mismatches, unplayed
+
+    for label, skipped in unplayed(specs, scenarios).items():
+        spec = next(s for s in specs if s.label == label)
+        task = "swing-up" if policy_task(spec) == "swingup" else "holding"
+        if len(skipped) == len(scenarios):
+            raise UsageError(
+                f"{label} is a {task} policy and none of the scenarios is of its task: a "
+                "swing-up policy (swingup, an agent trained on FurutaSwingUp-v0) plays the "
+                "swing-up scenarios, the others the holding and navigation ones"
+            )
+        print(
+            f"furuta evaluate: {label} (a {task} policy) does not play "
+            f"{', '.join(skipped)} (another task)",
+            file=sys.stderr,
+        )
 
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:

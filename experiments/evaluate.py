@@ -38,6 +38,7 @@ from experiments.scenarios import Scenario
 from furuta_gym.metrics import METRICS, EpisodeTrace, episode_metrics
 
 __all__ = [
+    "SWINGUP_BASELINES",
     "EpisodeSet",
     "PolicySource",
     "PolicySpec",
@@ -45,11 +46,15 @@ __all__ = [
     "evaluate",
     "parse_policy",
     "plan_shards",
+    "plays",
+    "policy_task",
     "run_episodes",
     "run_lockstep",
     "run_shard",
+    "scenario_task",
     "sources_of",
     "training_mismatches",
+    "unplayed",
 ]
 
 
@@ -251,6 +256,8 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
             control = meta.get("control") or {}
             trained_privileged = bool((meta.get("env_kwargs") or {}).get("privileged", False))
             for s in scenarios:
+                if not plays(spec, s):
+                    continue
                 options = s.episode_groups(1)[0][0]
                 config = FurutaConfig.from_options(task=s.task, **options)
                 problems = []
@@ -266,6 +273,54 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
                     )
                 if problems:
                     out.append(f"{spec.sources[i]} on {s.name}: " + "; ".join(problems))
+    return out
+
+
+#: the baselines of the swing-up task (FurutaSwingUp-v0); the others are holding controllers
+SWINGUP_BASELINES = ("swingup",)
+
+
+def policy_task(spec: PolicySpec) -> str | None:
+    """The task a policy is for: ``"swingup"`` or ``"hold"`` (holding and navigation).
+
+    A baseline of :data:`SWINGUP_BASELINES` and an agent trained on
+    FurutaSwingUp-v0 (its metadata's ``env_id``) swing up; every other
+    baseline and agent holds. A custom policy (None) is for any task.
+    """
+    if spec.kind == "custom":
+        return None
+    if spec.kind == "baseline":
+        return "swingup" if spec.sources[0] in SWINGUP_BASELINES else "hold"
+    import json
+
+    try:
+        meta = json.loads((Path(spec.sources[0]) / "metadata.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "hold"  # loading the run reports what is wrong with it
+    swings = isinstance(meta, dict) and meta.get("env_id") == "FurutaSwingUp-v0"
+    return "swingup" if swings else "hold"
+
+
+def scenario_task(scenario: Scenario) -> str:
+    """``"swingup"`` for a FurutaSwingUp-v0 scenario, ``"hold"`` for the holding and nav ones."""
+    return "swingup" if scenario.task == "swingup" else "hold"
+
+
+def plays(spec: PolicySpec, scenario: Scenario) -> bool:
+    """Whether ``spec`` plays ``scenario``: a swing-up policy the swing-up scenarios, a
+    holding policy the holding and navigation ones (their observations differ: 7 columns on
+    FurutaSwingUp-v0, 5 elsewhere), a custom policy every scenario."""
+    task = policy_task(spec)
+    return task is None or task == scenario_task(scenario)
+
+
+def unplayed(specs: Iterable[PolicySpec], scenarios: Sequence[Scenario]) -> dict[str, list[str]]:
+    """Policy label -> the scenarios it does not play (:func:`plays`), for those with any."""
+    out = {}
+    for spec in specs:
+        skipped = [s.name for s in scenarios if not plays(spec, s)]
+        if skipped:
+            out[spec.label] = skipped
     return out
 
 
@@ -598,9 +653,11 @@ def plan_shards(
     """The shards of :func:`evaluate`, and where each scenario's result comes from.
 
     Returns ``(shards, where)``: ``where[k][j]`` is ``(shard, position)`` of
-    scenario ``j`` for the k-th source (:func:`sources_of` order). Scenarios
-    with equal :meth:`Scenario.key` and episode count are played once per
-    source.
+    scenario ``j`` for the k-th source (:func:`sources_of` order), or
+    ``(-1, -1)`` where the policy is for another task (:func:`plays`: a
+    swing-up policy plays only the swing-up scenarios, a holding policy only
+    the others). Scenarios with equal :meth:`Scenario.key` and episode count
+    are played once per source.
     """
     sources = [(spec, i) for spec in specs for i in range(len(spec.sources))]
     position = {s.name: j for j, s in enumerate(scenarios)}
@@ -610,10 +667,11 @@ def plan_shards(
     def count(s: Scenario) -> int:
         return s.episodes if episodes is None else episodes
 
+    tasks = {spec.label: [s for s in scenarios if plays(spec, s)] for spec in specs}
     for spec, i in sources:
         done: dict[str, tuple[int, int]] = {}
-        row: list[tuple[int, int]] = [(-1, -1)] * len(scenarios)
-        for chunk in _lockstep_chunks(scenarios, episodes):
+        row: list[tuple[int, int]] = [(-1, -1)] * len(scenarios)  # (-1, -1): not played
+        for chunk in _lockstep_chunks(tasks[spec.label], episodes):
             todo: list[Scenario] = []
             for scenario in chunk:
                 key = f"{scenario.key()}|{count(scenario)}"
@@ -650,8 +708,11 @@ def evaluate(
     executor: Any = None,
     cache: Any = None,
 ) -> list[EpisodeSet]:
-    """Every source of every policy on every scenario, as shards run by ``executor``.
+    """Every source of every policy on every scenario of its task, as shards run by ``executor``.
 
+    A policy plays the scenarios of its task (:func:`plays`): the swing-up
+    policies (``swingup``, agents trained on FurutaSwingUp-v0) the swing-up
+    scenarios, the others the holding and navigation ones.
     A shard (:class:`Shard`, :func:`plan_shards`) is one source on one
     scenario, or on the levels of a family played in lockstep
     (:func:`run_lockstep`). Scenarios with equal :meth:`Scenario.key` (a
@@ -682,7 +743,7 @@ def evaluate(
     Returns
     -------
     list of EpisodeSet
-        In order of sources, then scenarios.
+        In order of sources, then scenarios (the ones each plays).
     """
     import dataclasses
 
@@ -705,6 +766,8 @@ def evaluate(
     out: list[EpisodeSet] = []
     for row in where:
         for scenario, (k, p) in zip(scenarios, row, strict=True):
+            if k < 0:  # the policy is for another task (plays)
+                continue
             result = results[k][p]
             if result.scenario != scenario.name:
                 result = dataclasses.replace(result, scenario=scenario.name)

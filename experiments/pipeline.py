@@ -467,6 +467,19 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         raise UsageError(f"two policies share a label: {labels}")
 
     scenarios, episodes = config.scenarios, config.episodes
+    from experiments.evaluate import plays, policy_task
+
+    idle = [s for s in specs if not any(plays(s, sc) for sc in scenarios)]
+    for s in idle:
+        task = "swing-up" if policy_task(s) == "swingup" else "holding"
+        print(f"   {s.label}: a {task} policy, and no scenario of its task: left out")
+    specs = [s for s in specs if s not in idle]
+    if not specs:
+        raise UsageError("no policy plays any of the scenarios")
+    unplayed = [sc.name for sc in scenarios if not any(plays(s, sc) for s in specs)]
+    if unplayed:
+        print(f"   no policy of their task plays {', '.join(unplayed)}: left out")
+        scenarios = [sc for sc in scenarios if sc.name not in unplayed]
     n_text = episodes if episodes is not None else "default"
     print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
     warnings = training_mismatches(specs, scenarios)
@@ -502,7 +515,9 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
 
         n = config.roa_grid
         print(f"   linear certificates and regions of attraction ({n}×{n} grid)")
-        certificates = certify_specs(specs, roa_n=n, progress=progress)
+        # the linear certificate is of the upright equilibrium of the holding task
+        held = [s for s in specs if policy_task(s) != "swingup"]
+        certificates = certify_specs(held, roa_n=n, progress=progress)
     print(f"4. report: {config.out}/")
     paths = write_report(
         config.out,
@@ -523,12 +538,22 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     )
     cache.clear()  # the report holds everything now
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
+    if board:
+        print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
     for e in board:
         rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
         fall, held = e["fall_rate"], e["held_rate"]
         text = f"fell {fall:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
         print(f"  {rank:>3s}. {e['policy']:12s} {text}")
+    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+    if swing_board:
+        print("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
+    for e in swing_board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        print(
+            f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
+            f"fell {e['fall_rate']:.3f}"
+        )
     print(f"wrote {paths['report']} and {len(paths) - 1} more files")
     print(f"wall time {time.perf_counter() - started:.0f} s")
-    return {**paths, "leaderboard": board, "runs": runs}
+    return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

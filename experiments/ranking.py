@@ -17,6 +17,17 @@ Criteria, in order (lower is better; the criteria of
 4. ``steady_rms_theta2``: the mean over conditions of the steady-state RMS
    pendulum angle (deg; a fall counts θ2_lim for its missing horizon).
 
+The swing-up task (FurutaSwingUp-v0's scenarios; ``task="swingup"``) has its
+own criteria (:func:`furuta_gym.metrics.swingup_score`), each again a mean
+over its conditions:
+
+1. ``not_swung_up_rate``: the fraction of episodes not swung up (upright
+   within 1° by 8 s, then held to the end; a fall never is);
+2. ``fall_rate``: the fraction that hit the cable limit (or diverged);
+3. ``time_to_upright``: the mean time to upright of the episodes swung up
+   (s; a condition with none counts as infinite);
+4. ``work``: the mean mechanical work of the surviving episodes (J).
+
 Order and ties. Policies are sorted by the criteria's values,
 lexicographically. Each criterion also gets its run-level bootstrap
 distribution (:mod:`experiments.stats`: training seeds, then shared episode
@@ -26,8 +37,9 @@ next one down is the fraction of resamples in which its criteria tuple is
 lexicographically smaller. When that probability is under 95 %, the two are
 **tied**, and the lower one shares the upper one's rank. The fall and held
 rates' intervals are the union of the Wilson interval (over all the
-episodes of the conditions) and the bootstrap interval. The report's "best
-agent" is the first learned policy in this order.
+episodes of the conditions) and the bootstrap interval (the swing-up's two
+rates likewise). The report's "best agent" is the first learned policy in
+this order.
 """
 
 from __future__ import annotations
@@ -48,9 +60,17 @@ from experiments.stats import (
     bootstrap_means,
     wilson_interval,
 )
-from furuta_gym.metrics import PROTOCOL_SCORE
+from furuta_gym.metrics import PROTOCOL_SCORE, SWINGUP_PROTOCOL_SCORE
 
-__all__ = ["CRITERIA", "P_DECIDED", "RANKING_RULE", "distinct_conditions", "rank_policies"]
+__all__ = [
+    "CRITERIA",
+    "P_DECIDED",
+    "RANKING_RULE",
+    "SWINGUP_RANKING_RULE",
+    "distinct_conditions",
+    "rank_policies",
+    "scenarios_by_task",
+]
 
 #: the ranking criteria, in order (the names of furuta_gym.metrics.PROTOCOL_SCORE)
 CRITERIA = PROTOCOL_SCORE
@@ -63,7 +83,12 @@ RANKING_RULE = (
     "one above it (a tie) unless the run-level bootstrap gives that one at least a 95 % "
     "probability of being better."
 )
-_RATES = ("fall_rate", "not_held_rate")
+SWINGUP_RANKING_RULE = (
+    "Rank (swing-up): more episodes swung up first (upright within 1° by 8 s and held to the "
+    "end), then fewer falls (the cable limit), then a shorter mean time to upright over the "
+    "episodes swung up, then less work; each distinct condition counts once, with the same "
+    "95 % tie rule."
+)
 
 
 def distinct_conditions(scenarios: Sequence[Scenario]) -> list[Scenario]:
@@ -72,6 +97,15 @@ def distinct_conditions(scenarios: Sequence[Scenario]) -> list[Scenario]:
     for s in scenarios:
         seen.setdefault(s.key(), s)
     return list(seen.values())
+
+
+def scenarios_by_task(scenarios: Sequence[Scenario]) -> dict[str, list[Scenario]]:
+    """``{"hold": [...], "swingup": [...]}``: the holding and navigation scenarios, and the
+    swing-up ones (each ranked by its own rule); a task without scenarios is left out."""
+    out: dict[str, list[Scenario]] = {}
+    for s in scenarios:
+        out.setdefault("swingup" if s.task == "swingup" else "hold", []).append(s)
+    return out
 
 
 def _by_policy(sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec]) -> dict:
@@ -85,40 +119,76 @@ def _by_policy(sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec]) -> dict:
     return out
 
 
+def _valid_mean(
+    values: np.ndarray, resamples: int, seed: int, empty: float = math.inf
+) -> tuple[float, np.ndarray]:
+    """Mean over the finite values (``empty`` where none) and its bootstrap (inf: none valid)."""
+    point = float(np.nanmean(values)) if np.isfinite(values).any() else empty
+    d = bootstrap_means(values, resamples=resamples, seed=seed)
+    return point, np.where(np.isfinite(d), d, math.inf)
+
+
+def _rate(values: np.ndarray, resamples: int, seed: int) -> tuple[float, np.ndarray]:
+    return float(np.mean(values)), bootstrap_means(values, resamples=resamples, seed=seed)
+
+
+def _hold_condition(
+    m: dict[str, np.ndarray], tracked: bool, resamples: int, seed: int
+) -> dict[str, tuple[float, np.ndarray]]:
+    """The holding criteria of one condition (S × n metric matrices ``m``)."""
+    out = {
+        "fall_rate": _rate(m["fell"], resamples, seed),
+        "not_held_rate": _rate(1.0 - m["held"], resamples, seed),
+    }
+    if np.isfinite(m["steady_rms_theta2"]).any():
+        out["steady_rms_theta2"] = _valid_mean(m["steady_rms_theta2"], resamples, seed)
+    if tracked:
+        out["rms_tracking"] = _valid_mean(m["rms_tracking"], resamples, seed)
+    return out
+
+
+def _swingup_condition(
+    m: dict[str, np.ndarray], tracked: bool, resamples: int, seed: int
+) -> dict[str, tuple[float, np.ndarray]]:
+    """The swing-up criteria of one condition: the time to upright over the episodes swung up."""
+    t_up = np.where(m["swung_up"] > 0, m["time_to_upright"], math.nan)
+    return {
+        "not_swung_up_rate": _rate(1.0 - m["swung_up"], resamples, seed),
+        "fall_rate": _rate(m["fell"], resamples, seed),
+        "time_to_upright": _valid_mean(t_up, resamples, seed),
+        "work": _valid_mean(m["work"], resamples, seed),
+    }
+
+
+#: task -> (criteria in order, the per-condition criteria, the criteria that are rates)
+_PROTOCOLS = {
+    "hold": (PROTOCOL_SCORE, _hold_condition, ("fall_rate", "not_held_rate")),
+    "swingup": (SWINGUP_PROTOCOL_SCORE, _swingup_condition, ("not_swung_up_rate", "fall_rate")),
+}
+
+
 def _criteria(
     groups: dict[str, list[EpisodeSet]],
     conditions: Sequence[Scenario],
     tracked: set[str],
     resamples: int,
     seed: int,
+    task: str = "hold",
 ) -> tuple[dict[str, float], dict[str, np.ndarray], int]:
     """Point values and (B,) bootstrap distributions of the criteria for one policy."""
-    point: dict[str, list[float]] = {c: [] for c in CRITERIA}
-    dist: dict[str, list[np.ndarray]] = {c: [] for c in CRITERIA}
+    criteria, per_condition, _ = _PROTOCOLS[task]
+    point: dict[str, list[float]] = {c: [] for c in criteria}
+    dist: dict[str, list[np.ndarray]] = {c: [] for c in criteria}
     episodes = 0
     for cond in conditions:
         group = groups.get(cond.name)
         if not group:
             continue
-        fell = as_matrix([g.metrics["fell"] for g in group])
-        held = as_matrix([g.metrics["held"] for g in group])
-        episodes += fell.size
-        point["fall_rate"].append(float(np.mean(fell)))
-        dist["fall_rate"].append(bootstrap_means(fell, resamples=resamples, seed=seed))
-        point["not_held_rate"].append(float(np.mean(1.0 - held)))
-        dist["not_held_rate"].append(bootstrap_means(1.0 - held, resamples=resamples, seed=seed))
-        steady = as_matrix([g.metrics["steady_rms_theta2"] for g in group])
-        if np.isfinite(steady).any():
-            point["steady_rms_theta2"].append(float(np.nanmean(steady)))
-            d = bootstrap_means(steady, resamples=resamples, seed=seed)
-            dist["steady_rms_theta2"].append(np.where(np.isfinite(d), d, math.inf))
-        if cond.name in tracked:
-            track = as_matrix([g.metrics["rms_tracking"] for g in group])
-            point["rms_tracking"].append(
-                float(np.nanmean(track)) if np.isfinite(track).any() else math.inf
-            )
-            d = bootstrap_means(track, resamples=resamples, seed=seed)
-            dist["rms_tracking"].append(np.where(np.isfinite(d), d, math.inf))
+        m = {name: as_matrix([g.metrics[name] for g in group]) for name in group[0].metrics}
+        episodes += m["fell"].size
+        for c, (value, d) in per_condition(m, cond.name in tracked, resamples, seed).items():
+            point[c].append(value)
+            dist[c].append(d)
     values = {c: float(np.mean(v)) if v else 0.0 for c, v in point.items()}
     dists = {
         c: np.mean(np.vstack(v), axis=0) if v else np.zeros(resamples) for c, v in dist.items()
@@ -135,12 +205,14 @@ def _interval(dist: np.ndarray, level: float) -> tuple[float | None, float | Non
     return float(low), float(high)
 
 
-def _p_better(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
+def _p_better(
+    a: dict[str, np.ndarray], b: dict[str, np.ndarray], criteria: Sequence[str] = CRITERIA
+) -> float:
     """Fraction of paired resamples where ``a``'s criteria tuple is lexicographically smaller."""
-    n = a[CRITERIA[0]].size
+    n = a[criteria[0]].size
     decided = np.zeros(n, dtype=bool)
     better = np.zeros(n, dtype=bool)
-    for c in CRITERIA:
+    for c in criteria:
         x, y = a[c], b[c]
         with np.errstate(invalid="ignore"):
             differ = ~decided & ~((x == y) | (np.abs(x - y) <= 1e-12))
@@ -157,8 +229,14 @@ def rank_policies(
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
     level: float = CI_LEVEL,
+    task: str = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (see the module docstring).
+
+    ``task`` ``"swingup"`` ranks by the swing-up criteria
+    (:data:`furuta_gym.metrics.SWINGUP_PROTOCOL_SCORE`: not swung up, fell,
+    time to upright, work; :data:`SWINGUP_RANKING_RULE`) instead of the
+    holding ones; ``"hold"`` and ``"nav"`` share the holding rule.
 
     Returns
     -------
@@ -167,9 +245,14 @@ def rank_policies(
         ``position`` (1, 2, ...), ``policy``, ``kind``, ``seeds`` (agents),
         ``conditions`` (how many distinct conditions), ``episodes``,
         ``criteria`` ({name: {"value", "ci_low", "ci_high"}}),
-        ``fall_rate`` and ``held_rate`` (values), ``p_better_than_next``
-        (None for the last) and ``tied_with_above``.
+        ``fall_rate`` and ``held_rate`` (values; swing-up: ``fall_rate`` and
+        ``swung_up_rate``), ``p_better_than_next`` (None for the last) and
+        ``tied_with_above``.
     """
+    if task not in ("hold", "nav", "swingup"):
+        raise ValueError(f"unknown task {task!r}; valid: hold, nav, swingup")
+    task = "swingup" if task == "swingup" else "hold"
+    order, _, rates = _PROTOCOLS[task]
     conditions = distinct_conditions(scenarios)
     by_key = _by_policy(sets, specs)
     tracked = {
@@ -184,14 +267,15 @@ def rank_policies(
     }
     entries = []
     for spec in specs:
-        groups = {s: g for (p, s), g in by_key.items() if p == spec.label}
-        if not groups:
+        names = {c.name for c in conditions}
+        groups = {s: g for (p, s), g in by_key.items() if p == spec.label and s in names}
+        if not groups:  # not evaluated on these scenarios (e.g. a policy of the other task)
             continue
-        values, dists, episodes = _criteria(groups, conditions, tracked, resamples, seed)
+        values, dists, episodes = _criteria(groups, conditions, tracked, resamples, seed, task)
         criteria = {}
-        for c in CRITERIA:
+        for c in order:
             low, high = _interval(dists[c], level)
-            if c in _RATES and episodes:
+            if c in rates and episodes:
                 w_low, w_high = wilson_interval(values[c] * episodes, episodes, level)
                 low = w_low if low is None else min(low, w_low)
                 high = w_high if high is None else max(high, w_high)
@@ -205,17 +289,19 @@ def rank_policies(
                 "episodes": episodes,
                 "criteria": criteria,
                 "fall_rate": values["fall_rate"],
-                "held_rate": 1.0 - values["not_held_rate"],
-                "_dists": dists,
-                "_key": tuple(
-                    values[c] if math.isfinite(values[c]) else math.inf for c in CRITERIA
+                **(
+                    {"swung_up_rate": 1.0 - values["not_swung_up_rate"]}
+                    if task == "swingup"
+                    else {"held_rate": 1.0 - values["not_held_rate"]}
                 ),
+                "_dists": dists,
+                "_key": tuple(values[c] if math.isfinite(values[c]) else math.inf for c in order),
             }
         )
     entries.sort(key=lambda e: e["_key"])
     for i, e in enumerate(entries):
         nxt = entries[i + 1] if i + 1 < len(entries) else None
-        e["p_better_than_next"] = _p_better(e["_dists"], nxt["_dists"]) if nxt else None
+        e["p_better_than_next"] = _p_better(e["_dists"], nxt["_dists"], order) if nxt else None
     for i, e in enumerate(entries):
         e["position"] = i + 1
         above = entries[i - 1] if i else None

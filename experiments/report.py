@@ -35,9 +35,16 @@ from typing import Any
 
 import numpy as np
 
-from experiments.aggregate import BASELINE, CI_TEXT, FAIRNESS, SCHEMA, format_value
+from experiments.aggregate import (
+    BASELINE,
+    CI_TEXT,
+    FAIRNESS,
+    SCHEMA,
+    SWINGUP_BASELINE,
+    format_value,
+)
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
-from experiments.scenarios import FAMILIES, Scenario
+from experiments.scenarios import FAMILIES, SWINGUP_FAMILIES, SWINGUP_SCENARIOS, Scenario
 
 __all__ = [
     "certificate_section",
@@ -72,6 +79,19 @@ MAIN_METRICS = (
 )
 #: metrics with a robustness figure
 ROBUSTNESS_METRICS = ("fell", "held", "steady_max_theta2", "rms_tracking")
+#: (scenario, metric) columns of the swing-up leaderboard, when evaluated
+SWINGUP_LEADERBOARD_COLUMNS = (
+    ("swingup", "time_to_upright"),
+    ("swingup", "max_theta1"),
+    ("swingup", "work"),
+    ("swingup", "rms_torque"),
+    ("swingup-montecarlo", "swung_up"),
+    ("swingup-montecarlo", "fell"),
+)
+#: metrics of the swing-up bar chart and the swing-up scenarios' tables
+SWINGUP_MAIN_METRICS = ("swung_up", "fell", "time_to_upright", "max_theta1", "work", "rms_torque")
+#: metrics with a swing-up robustness figure
+SWINGUP_ROBUSTNESS_METRICS = ("swung_up", "time_to_upright")
 
 
 def _cells(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
@@ -84,43 +104,53 @@ def leaderboard(
     *,
     sets: Sequence[EpisodeSet],
     scenarios: Sequence[Scenario],
+    task: str = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (:func:`experiments.ranking.rank_policies`).
 
-    Each entry of the ranking also gets ``columns``: the summary row of each
-    evaluated (scenario, metric) of :data:`LEADERBOARD_COLUMNS`.
+    ``task``: ``"hold"`` ranks the holding and navigation scenarios among
+    ``scenarios`` by the holding rule, ``"swingup"`` the swing-up ones by
+    the swing-up rule. Each entry of the ranking also gets ``columns``: the
+    summary row of each evaluated (scenario, metric) of
+    :data:`LEADERBOARD_COLUMNS` (swing-up: :data:`SWINGUP_LEADERBOARD_COLUMNS`).
     """
-    from experiments.ranking import rank_policies
+    from experiments.ranking import rank_policies, scenarios_by_task
 
     cells = _cells(rows)
-    board = rank_policies(sets, specs, scenarios)
+    chosen = scenarios_by_task(scenarios).get("swingup" if task == "swingup" else "hold", [])
+    if not chosen:
+        return []
+    board = rank_policies(sets, specs, chosen, task=task)
+    columns = SWINGUP_LEADERBOARD_COLUMNS if task == "swingup" else LEADERBOARD_COLUMNS
     for e in board:
         e["columns"] = {
-            (s, m): cells[(e["policy"], s, m)]
-            for s, m in LEADERBOARD_COLUMNS
-            if (e["policy"], s, m) in cells
+            (s, m): cells[(e["policy"], s, m)] for s, m in columns if (e["policy"], s, m) in cells
         }
     return board
 
 
 def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
-    """The median training seed's source of ``spec`` on ``operator`` (or its first scenario).
+    """The median training seed's source of ``spec`` on ``operator`` (a swing-up policy:
+    ``swingup``; else its first scenario).
 
     The sources are sorted by :func:`furuta_gym.metrics.protocol_score` of
-    their episodes, and the middle one (the lower middle for an even count)
-    is returned: the figures show a typical seed, not the best one.
+    their episodes (the swing-up score on a swing-up scenario), and the
+    middle one (the lower middle for an even count) is returned: the figures
+    show a typical seed, not the best one.
     """
     from furuta_gym.metrics import protocol_score
 
     own = [s for s in sets if s.policy == spec.label]
     if not own:
         raise ValueError(f"policy {spec.label!r} was not evaluated")
-    scenario = "operator" if any(s.scenario == "operator" for s in own) else own[0].scenario
+    played = {s.scenario for s in own}
+    scenario = next((n for n in ("operator", "swingup") if n in played), own[0].scenario)
     chosen = [s for s in own if s.scenario == scenario]
+    task = "swingup" if scenario in SWINGUP_SCENARIOS else "hold"
 
     def score(s: EpisodeSet) -> tuple[float, ...]:
         episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
-        return protocol_score(episodes)
+        return protocol_score(episodes, task)
 
     ordered = sorted(chosen, key=score)
     return ordered[(len(ordered) - 1) // 2].source
@@ -285,25 +315,41 @@ def write_report(
     from tqdm.auto import tqdm
 
     from experiments.aggregate import write_results
+    from experiments.evaluate import policy_task
     from experiments.plots import plot_metric_bars, plot_robustness, plot_trace
     from furuta_gym.runinfo import atomic_write, provenance
 
     out = Path(out_dir)
-    names = {s.name for s in scenarios}
+    names = {r["scenario"] for r in rows}  # the scenarios some policy played
     by_name = {s.name: s for s in scenarios}
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    agents = [e for e in board if e["kind"] == "agent"]
-    best = next((s for s in specs if agents and s.label == agents[0]["policy"]), None)
-    best_src = median_source(sets, best) if best is not None else None
+    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+
+    def first_agent(entries: list[dict[str, Any]]) -> tuple[PolicySpec | None, str | None]:
+        agents = [e for e in entries if e["kind"] == "agent"]
+        spec = next((s for s in specs if agents and s.label == agents[0]["policy"]), None)
+        return spec, (median_source(sets, spec) if spec is not None else None)
+
+    best, best_src = first_agent(board)
+    swing_best, swing_best_src = first_agent(swing_board)
     baseline = next((s for s in specs if s.label == BASELINE), None)
+    swing_baseline = next((s for s in specs if s.label == SWINGUP_BASELINE), None)
+    played = {s.policy for s in sets}
 
     tasks: list[tuple[str, Any]] = []
+    pairs = ((baseline, BASELINE), (best, best_src))
     for scenario in ("pulses", "operator"):
         if scenario in names:
-            tasks.append((f"timeseries_{scenario}.png", ("trace", scenario)))
+            tasks.append((f"timeseries_{scenario}.png", ("trace", (scenario, pairs))))
+    if "swingup" in names:
+        swing_pairs = ((swing_baseline, SWINGUP_BASELINE), (swing_best, swing_best_src))
+        tasks.append(("timeseries_swingup.png", ("trace", ("swingup", swing_pairs))))
     bar_scenarios = [s for s in ("hold", "pulses", "operator", "montecarlo") if s in names]
     if bar_scenarios:
-        tasks.append(("bars.png", ("bars", bar_scenarios)))
+        tasks.append(("bars.png", ("bars", (bar_scenarios, MAIN_METRICS))))
+    swing_bars = [s for s in ("swingup", "swingup-montecarlo") if s in names]
+    if swing_bars:
+        tasks.append(("bars_swingup.png", ("bars", (swing_bars, SWINGUP_MAIN_METRICS))))
     families = [f for f in FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2]
     if families:
         for metric in ROBUSTNESS_METRICS:
@@ -311,21 +357,31 @@ def write_report(
         tasks.append(("breaking_points.png", ("breaking", None)))
         if BASELINE in {s.label for s in specs}:
             tasks.append((f"robustness_held_vs_{BASELINE}.png", ("paired", "held")))
-    gif_scenario = by_name.get("operator") or scenarios[0]
+    swing_families = [
+        f for f in SWINGUP_FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2
+    ]
+    if swing_families:
+        for metric in SWINGUP_ROBUSTNESS_METRICS:
+            tasks.append((f"robustness_swingup_{metric}.png", ("swing_robustness", metric)))
+    hold_scenarios = [s for s in scenarios if s.task != "swingup"]
+    swing_scenarios = [s for s in scenarios if s.task == "swingup"]
+    gif_scenario = by_name.get("operator") or (hold_scenarios or scenarios)[0]
+    swing_gif_scenario = by_name.get("swingup") or (swing_scenarios or scenarios)[0]
     if video_policies not in ("all", "key"):
         raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
     if gifs:
-        key = {BASELINE} | ({best.label} if best is not None else set())
+        key = {BASELINE, SWINGUP_BASELINE} | {x.label for x in (best, swing_best) if x is not None}
         for spec in specs:
-            if video_policies == "all" or spec.label in key:
+            if spec.label in played and (video_policies == "all" or spec.label in key):
                 tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
 
     paths: dict[str, Path] = {}
     for name, (kind, arg) in tqdm(tasks, desc="report", unit="file", disable=not progress):
         target = out / name
         if kind == "trace":
+            arg, trace_pairs = arg
             traces, estimates = {}, {}
-            for spec, src in ((baseline, BASELINE), (best, best_src)):
+            for spec, src in trace_pairs:
                 if spec is None:
                     continue
                 s = next(
@@ -344,15 +400,20 @@ def write_report(
                 paths[name] = plot_trace(
                     traces,
                     target,
-                    title=f"{arg}, episode 0 (seed {by_name[arg].seed}): figs. 8-13 in simulation",
+                    title=f"{arg}, episode 0 (seed {by_name[arg].seed})"
+                    + ("" if arg == "swingup" else ": figs. 8-13 in simulation"),
                     estimates=estimates,
                 )
         elif kind == "bars":
-            paths[name] = plot_metric_bars(rows, arg, MAIN_METRICS, target)
+            paths[name] = plot_metric_bars(rows, arg[0], arg[1], target)
         elif kind == "robustness":
-            paths[name] = plot_robustness(rows, families, arg, target)
+            paths[name] = plot_robustness(_of(rows, families), families, arg, target)
+        elif kind == "swing_robustness":
+            paths[name] = plot_robustness(_of(rows, swing_families), swing_families, arg, target)
         elif kind == "paired":
-            paths[name] = plot_robustness(rows, families, arg, target, paired=BASELINE)
+            paths[name] = plot_robustness(
+                _of(rows, families), families, arg, target, paired=BASELINE
+            )
         elif kind == "breaking":
             from experiments.plots import plot_breaking_points
             from experiments.robustness import robustness_scores
@@ -363,7 +424,8 @@ def write_report(
             spec = arg
             index = spec.sources.index(median_source(sets, spec)) if spec.kind == "agent" else 0
             video = target.with_suffix(".mp4")
-            paths[name] = render_gif(PolicySource(spec, index), gif_scenario, target, mp4=video)
+            shown = swing_gif_scenario if policy_task(spec) == "swingup" else gif_scenario
+            paths[name] = render_gif(PolicySource(spec, index), shown, target, mp4=video)
             paths[video.name] = video
 
     wall = time.perf_counter() - started
@@ -378,6 +440,7 @@ def write_report(
         rows=rows,
         warnings=warnings,
         board=[{k: v for k, v in e.items() if k != "columns"} for e in board],
+        swingup_board=[{k: v for k, v in e.items() if k != "columns"} for e in swing_board],
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
     cert_md: list[str] = []
@@ -409,6 +472,10 @@ def write_report(
         provenance=provenance(),
         gif_scenario=gif_scenario,
         warnings=warnings,
+        swing_board=swing_board,
+        swing_families=swing_families,
+        swing_best=(swing_best.label, swing_best_src) if swing_best is not None else None,
+        swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
     )
     if cert_md:
         text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
@@ -417,6 +484,12 @@ def write_report(
         paths["learning_curves"] = curves
     paths["report"] = atomic_write(out / "report.md", text + training)
     return paths
+
+
+def _of(rows: Sequence[Mapping[str, Any]], families: Sequence[Any]) -> list[Mapping[str, Any]]:
+    """The summary rows of the families' levels (the policies that played them)."""
+    levels = {s.name for f in families for s in f.levels}
+    return [r for r in rows if r["scenario"] in levels]
 
 
 def _slug(label: str) -> str:
@@ -440,6 +513,10 @@ def _report_text(
     provenance: Mapping[str, Any],
     gif_scenario: Scenario,
     warnings: Sequence[str] = (),
+    swing_board: Sequence[Mapping[str, Any]] = (),
+    swing_families: Sequence[Any] = (),
+    swing_best: tuple[str, str] | None = None,
+    swing_gif_scenario: Scenario | None = None,
 ) -> str:
     cells = _cells(rows)
     names = [s.name for s in scenarios]
@@ -471,7 +548,10 @@ def _report_text(
         md += ["**Agents evaluated off their training set-up:**", ""]
         md += [f"* {w}" for w in warnings] + [""]
 
-    md += _leaderboard_section(board, names)
+    if board:
+        md += _leaderboard_section(board, names)
+    if swing_board:
+        md += _swingup_leaderboard_section(swing_board, names)
 
     md += ["## Policies", ""]
     from experiments.policies import BASELINES
@@ -529,11 +609,14 @@ def _report_text(
         if s.family is not None:
             continue
         md += [f"### {s.name}", "", f"{s.description}; {_episodes(rows, s.name)} episodes.", ""]
-        header = ["policy"] + [_metric_label(m) for m in MAIN_METRICS]
+        metrics = SWINGUP_MAIN_METRICS if s.task == "swingup" else MAIN_METRICS
+        header = ["policy"] + [_metric_label(m) for m in metrics]
         lines = []
         for spec in specs:
+            if not any((spec.label, s.name, m) in cells for m in metrics):
+                continue  # a policy of the other task (experiments.evaluate.plays)
             line = [spec.label]
-            for m in MAIN_METRICS:
+            for m in metrics:
                 r = cells.get((spec.label, s.name, m))
                 text = _cell(r)
                 if r is not None and r["cvar10"] is not None and text != "n/a":
@@ -544,6 +627,8 @@ def _report_text(
 
     if families:
         md += _robustness_section(rows, specs, families, figures)
+    if swing_families:
+        md += _swingup_robustness_section(rows, specs, swing_families, figures)
 
     md += ["## Figures", ""]
     if best:
@@ -553,22 +638,36 @@ def _report_text(
             "the protocol score on operator, not the best seed).",
             "",
         ]
+    if swing_best:
+        md += [
+            f"Best swing-up agent (the first agent of the swing-up leaderboard): "
+            f"`{swing_best[0]}`, shown with its median training seed's run "
+            f"`{_shown_path(swing_best[1])}` (by the swing-up score on swingup).",
+            "",
+        ]
     for name, caption in (
         ("timeseries_pulses.png", "Pulse train (figs. 8-13 in simulation)"),
         ("timeseries_operator.png", "Operator scenario"),
+        ("timeseries_swingup.png", "Swing-up from hanging (θ2 = 180°: down, 0° and 360°: up)"),
         (
             "bars.png",
             "Main metrics: mean, 95 % CI, CVaR 10 % (a policy that fell in every episode of "
             "a scenario is shown in its fell panel only)",
         ),
+        ("bars_swingup.png", "Swing-up metrics: mean, 95 % CI, CVaR 10 %"),
     ):
         if name in figures:
             md += [f"**{caption}**", "", f"![{caption}]({name})", ""]
     gif_names = [n for n in figures if n.endswith(".gif")]
     if gif_names:
+        also = (
+            f"; the swing-up policies: of `{swing_gif_scenario.name}`"
+            if swing_gif_scenario is not None and swing_gif_scenario is not gif_scenario
+            else ""
+        )
         md += [
-            f"Episode 0 of `{gif_scenario.name}` per policy (rendered, real time; an agent: "
-            "its median training seed):",
+            f"Episode 0 of `{gif_scenario.name}` per policy{also} (rendered, real time; an "
+            "agent: its median training seed):",
             "",
         ]
         md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
@@ -657,6 +756,78 @@ def _robustness_section(
             f"![held rate minus {BASELINE}'s]({name})",
             "",
         ]
+    return md
+
+
+def _swingup_robustness_section(
+    rows: Sequence[Mapping[str, Any]],
+    specs: Sequence[PolicySpec],
+    families: Sequence[Any],
+    figures: Mapping[str, Path],
+) -> list[str]:
+    """The swing-up rate per level of each swing-up family, and its figures."""
+    cells = _cells(rows)
+    md = ["## Swing-up robustness", ""]
+    md += [
+        "One change at a time from the swingup scenario (same episode seeds at every level). "
+        "Cells: the fraction of episodes swung up (upright within 1° by 8 s, held to the end) "
+        "per level.",
+        "",
+    ]
+    for f in families:
+        levels = [s for s in f.levels if any((p.label, s.name, "swung_up") in cells for p in specs)]
+        header = ["policy"] + [f"{f.name} {s.label}" for s in levels]
+        lines = []
+        for spec in specs:
+            found = [cells.get((spec.label, s.name, "swung_up")) for s in levels]
+            if not any(found):
+                continue
+            lines.append([spec.label] + [_cell(r, ci=False) if r else "" for r in found])
+        if lines:
+            md += [f"**{f.description}**", "", _md_table(header, lines), ""]
+    for metric in SWINGUP_ROBUSTNESS_METRICS:
+        name = f"robustness_swingup_{metric}.png"
+        if name in figures:
+            md += [f"![swing-up robustness {metric}]({name})", ""]
+    return md
+
+
+def _swingup_leaderboard_section(
+    board: Sequence[Mapping[str, Any]], names: Sequence[str]
+) -> list[str]:
+    """The swing-up leaderboard table and its rule."""
+    from experiments.ranking import SWINGUP_RANKING_RULE
+
+    md = ["## Swing-up leaderboard", ""]
+    header = ["rank", "policy", "swung-up rate", "fall rate (cable)", "P(better than next)"]
+    present = [(s, m) for s, m in SWINGUP_LEADERBOARD_COLUMNS if s in names]
+    header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
+    lines = []
+    for e in board:
+        seeds = e["seeds"]
+        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
+        up = dict(e["criteria"]["not_swung_up_rate"])
+        up["value"] = 1.0 - up["value"]
+        if up.get("ci_low") is not None:
+            up["ci_low"], up["ci_high"] = 1.0 - up["ci_high"], 1.0 - up["ci_low"]
+        p = e["p_better_than_next"]
+        line = [rank, policy, _interval_text(up), _interval_text(e["criteria"]["fall_rate"])]
+        line.append("" if p is None else f"{p:.2f}")
+        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
+        lines.append(line)
+    conditions = board[0]["conditions"] if board else 0
+    md += [_md_table(header, lines), ""]
+    md += [
+        f"Columns: swung-up and fall rates over the {conditions} distinct swing-up conditions "
+        "with 95 % intervals (Wilson, joined with the run-level bootstrap for learned "
+        f"policies); then per scenario the mean, ×: the paired ratio to {SWINGUP_BASELINE}'s "
+        "mean [run-level bootstrap 95 % CI], and (k/n) where only k of n episodes are valid "
+        "(time to upright: the episodes upright at the end; work and disk angle: survivors). "
+        "Only swing-up policies (the swingup baseline, agents trained on FurutaSwingUp-v0) "
+        f"play these scenarios; the holding controllers never swing up. {SWINGUP_RANKING_RULE}",
+        "",
+    ]
     return md
 
 

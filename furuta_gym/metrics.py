@@ -63,7 +63,10 @@ Effort (surviving episodes only; NaN after a fall)
 The protocol's score of a set of episodes (:func:`protocol_score`), used by
 the leaderboard of ``furuta compare`` and by training's selection of its
 best model, is lexicographic, lower is better: (fall rate, 1 - held rate,
-mean RMS tracking over survivors, mean steady RMS θ2).
+mean RMS tracking over survivors, mean steady RMS θ2). The swing-up task has
+its own (:func:`swingup_score`, ``protocol_score(..., task="swingup")``):
+(1 - swung-up rate, fall rate (the cable), mean time to upright over the
+episodes swung up, mean work over survivors).
 
 Swing-up (FurutaSwingUp-v0; defined for every episode, see :func:`swingup_metrics`)
     ``swung_up``      1 if the episode ran its full horizon H and θ2 was within 1° of
@@ -97,11 +100,14 @@ __all__ = [
     "SURVIVOR_METRICS",
     "SWINGUP_DEADLINE",
     "SWINGUP_METRICS",
+    "SWINGUP_PROTOCOL_SCORE",
     "EpisodeTrace",
     "TraceRecorder",
     "episode_metrics",
+    "protocol_criteria",
     "protocol_score",
     "swingup_metrics",
+    "swingup_score",
 ]
 
 #: name -> (unit, short description), in report order.
@@ -373,8 +379,24 @@ def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[f
     return delays
 
 
-def protocol_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, float, float, float]:
+#: the envs' tasks (furuta_gym.ENV_IDS)
+TASKS = ("hold", "nav", "swingup")
+
+
+def protocol_criteria(task: str = "hold") -> tuple[str, ...]:
+    """The names of the protocol's criteria for ``task`` (an env's task: hold, nav, swingup)."""
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
+    return SWINGUP_PROTOCOL_SCORE if task == "swingup" else PROTOCOL_SCORE
+
+
+def protocol_score(
+    episodes: Iterable[Mapping[str, float]], task: str = "hold"
+) -> tuple[float, ...]:
     """The scoring protocol's score of a policy on a set of episodes; lower is better.
+
+    ``task`` ``"swingup"`` (FurutaSwingUp-v0) gives :func:`swingup_score`;
+    the holding and navigation tasks share the score below.
 
     Compare two scores as tuples (lexicographically): fewer falls first, then
     more episodes held, then a smaller tracking error, then a smaller
@@ -388,6 +410,8 @@ def protocol_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, floa
     episodes : iterable of mapping
         Per-episode metrics, as returned by :func:`episode_metrics` (at least
         ``fell``, ``held``, ``rms_tracking``, ``steady_rms_theta2``).
+    task : {"hold", "nav", "swingup"}
+        The env's task (the first item of its ``furuta_gym.ENV_IDS`` entry).
 
     Returns
     -------
@@ -402,6 +426,10 @@ def protocol_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, floa
     ValueError
         On no episodes, or a missing metric.
     """
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
+    if task == "swingup":
+        return swingup_score(episodes)
     rows = list(episodes)
     if not rows:
         raise ValueError("protocol_score needs at least one episode")
@@ -442,6 +470,53 @@ RANGES.update({name: (0.0, 1.0 if name == "swung_up" else math.inf) for name in 
 # A fall (the cable, or divergence) never improves a metric: swung_up is 0 after one, and the
 # others have no worst value, so they are reported over surviving episodes only.
 SURVIVOR_METRICS = SURVIVOR_METRICS | {"time_to_upright", "max_theta1", "work"}
+#: the criteria of :func:`swingup_score`, in order
+SWINGUP_PROTOCOL_SCORE = ("not_swung_up_rate", "fall_rate", "time_to_upright", "work")
+
+
+def swingup_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, float, float, float]:
+    """The swing-up task's protocol score of a policy on a set of episodes; lower is better.
+
+    Compare as tuples: more episodes swung up first (:data:`SWINGUP_METRICS`'
+    ``swung_up``: upright within 1° by the deadline and held to the end), then
+    fewer falls (the cable limit, or divergence), then a shorter time to
+    upright, then less work. A fall is never swung up, so it cannot help.
+
+    Parameters
+    ----------
+    episodes : iterable of mapping
+        Per-episode metrics (at least ``swung_up``, ``fell``, ``time_to_upright``, ``work``).
+
+    Returns
+    -------
+    (not_swung_up_rate, fall_rate, time_to_upright, work) : tuple of float
+        The fractions of episodes not swung up and fallen; the mean time to
+        upright over the episodes swung up (s; inf when none is); the mean
+        work over the surviving episodes (J; inf when every episode fell).
+
+    Raises
+    ------
+    ValueError
+        On no episodes, or a missing metric.
+    """
+    rows = list(episodes)
+    if not rows:
+        raise ValueError("swingup_score needs at least one episode")
+    try:
+        up = np.array([float(r["swung_up"]) for r in rows])
+        fell = np.array([float(r["fell"]) for r in rows])
+        t_up = np.array([float(r["time_to_upright"]) for r in rows])
+        work = np.array([float(r["work"]) for r in rows])
+    except KeyError as exc:
+        raise ValueError(f"swingup_score: episode metrics lack {exc.args[0]!r}") from None
+    times = t_up[(up > 0) & np.isfinite(t_up)]
+    works = work[(fell == 0) & np.isfinite(work)]
+    return (
+        float(np.mean(1.0 - up)),
+        float(np.mean(fell)),
+        float(np.mean(times)) if times.size else math.inf,
+        float(np.mean(works)) if works.size else math.inf,
+    )
 
 
 def _wrap(theta: np.ndarray) -> np.ndarray:

@@ -153,3 +153,43 @@ def test_quick_renders_the_videos_of_hinf_and_the_best_agent_only(tmp_path):
     assert sorted(p.name for p in out.glob("episode_*.gif")) == [
         v.replace(".mp4", ".gif") for v in videos
     ]
+
+
+def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
+    """A swing-up agent and the swingup baseline play the swing-up scenarios only, hinf the
+    holding one; each task has its leaderboard, tables and figures."""
+    from tests.experiments.test_cli_evaluate import validate_against_the_schema
+
+    out = tmp_path / "report"
+    argv = ["compare", "--algos", "ppo", "--train-env", "FurutaSwingUp-v0", "--seeds", "1"]
+    argv += ["--timesteps", "256", "--train-eval-freq", "0", "--baselines", "hinf", "swingup"]
+    argv += ["--scenario", "hold", "--scenario", "swingup", "--scenario", "swingup_torque@0.1Nm"]
+    argv += ["--scenario", "swingup_torque@0.2Nm", "--episodes", "2", "--roa-grid", "2"]
+    argv += ["--no-gif", "--no-progress", "--runs-dir", str(tmp_path / "runs"), "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "swing-up leaderboard" in printed and "1. swingup" in printed
+    doc = json.loads((out / "results.json").read_text())
+    validate_against_the_schema(doc)
+    played = {(r["policy"], r["scenario"]) for r in doc["summary"]}
+    assert ("hinf", "hold") in played and not any(p == "hinf" and s != "hold" for p, s in played)
+    assert {s for p, s in played if p in ("ppo", "swingup")} == {
+        "swingup",
+        "swingup_torque@0.1Nm",
+        "swingup_torque@0.2Nm",
+    }
+    assert [e["policy"] for e in doc["leaderboard"]["entries"]] == ["hinf"]
+    swing = doc["swingup_leaderboard"]
+    assert [e["policy"] for e in swing["entries"]] == ["swingup", "ppo"]  # 256 steps: no swing
+    assert swing["conditions"] == ["swingup", "swingup_torque@0.1Nm"]  # 0.2 N·m is nominal
+    assert swing["entries"][0]["swung_up_rate"] == pytest.approx(0.5)  # 0.1 N·m: none
+    rows = {(r["policy"], r["scenario"], r["metric"]): r for r in doc["summary"]}
+    assert rows[("ppo", "swingup", "work")]["paired"].keys() == {"swingup"}
+    text = (out / "report.md").read_text()
+    assert "## Swing-up leaderboard" in text and "## Swing-up robustness" in text
+    assert "| 1 | swingup |" in text and "the holding controllers never swing up" in text
+    for name in ("bars_swingup.png", "timeseries_swingup.png", "robustness_swingup_swung_up.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG", name
+    # The certificate is of the holding task's policies only.
+    certs = json.loads((out / "certificates.json").read_text())["certificates"]
+    assert [c["policy"] for c in certs] == ["hinf"]

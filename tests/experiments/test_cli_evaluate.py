@@ -250,3 +250,22 @@ def test_a_result_set_is_one_generation(tmp_path, capsys):
     (out / "episodes.csv").write_text((out / "episodes.csv").read_text() + "\n")
     with pytest.raises(ValueError, match="mixes two writes"):
         check_result_set(out)
+
+
+def test_a_policy_of_another_task_is_skipped_or_refused(tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["evaluate", "--policy", "hinf", "--policy", "swingup", "--scenario", "hold"]
+    argv += ["--scenario", "swingup", "--episodes", "2", "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert "hinf (a holding policy) does not play swingup" in captured.err
+    assert "swingup (a swing-up policy) does not play hold" in captured.err
+    doc = json.loads((out / "results.json").read_text())
+    played = {(r["policy"], r["scenario"]) for r in doc["summary"]}
+    assert played == {("hinf", "hold"), ("swingup", "swingup")}
+    assert [e["policy"] for e in doc["leaderboard"]["entries"]] == ["hinf"]
+    assert [e["policy"] for e in doc["swingup_leaderboard"]["entries"]] == ["swingup"]
+    with pytest.raises(SystemExit) as exit_:
+        main(["evaluate", "--policy", "hinf", "--scenario", "swingup", "--out", str(out)])
+    assert exit_.value.code == 2
+    assert "none of the scenarios is of its task" in capsys.readouterr().err

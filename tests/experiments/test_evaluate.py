@@ -123,3 +123,33 @@ def test_family_levels_in_lockstep_equal_their_separate_runs():
         np.testing.assert_array_equal(a.estimates[1], b.estimates[1])
     with pytest.raises(ValueError, match="env id"):
         run_lockstep(source.for_env, [get_scenario("hold"), get_scenario("operator")], 1)
+
+
+def test_each_policy_plays_the_scenarios_of_its_task(tmp_path):
+    """A holding controller never plays a swing-up scenario (and the swing-up policies only
+    those): their observations differ, and a holding loop never swings up."""
+    from experiments.evaluate import PolicySpec, plays, policy_task, unplayed
+
+    hold, swing = get_scenario("hold"), get_scenario("swingup")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "metadata.json").write_text('{"env_id": "FurutaSwingUp-v0"}')
+    hinf, swingup = parse_policy("hinf"), parse_policy("swingup")
+    agent = PolicySpec("agent", "agent", (str(run),))
+    custom = PolicySpec.custom("mine", make_policy("zero", gym.make("FurutaHold-v0")))
+    assert [policy_task(s) for s in (hinf, swingup, agent, custom)] == [
+        "hold",
+        "swingup",
+        "swingup",
+        None,
+    ]
+    assert plays(hinf, hold) and not plays(hinf, swing)
+    assert plays(swingup, swing) and not plays(swingup, hold) and not plays(agent, hold)
+    assert plays(custom, hold) and plays(custom, swing)
+    assert unplayed([hinf, swingup, custom], [hold, swing]) == {
+        "hinf": ["swingup"],
+        "swingup": ["hold"],
+    }
+    sets = evaluate([hinf, swingup], [hold, swing], 2, progress=False)
+    assert [(s.policy, s.scenario) for s in sets] == [("hinf", "hold"), ("swingup", "swingup")]
+    assert sets[1].metrics["swung_up"].tolist() == [1.0, 1.0]

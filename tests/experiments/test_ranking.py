@@ -116,3 +116,44 @@ def test_no_falling_policy_has_a_better_cell_than_a_surviving_one(evaluated):
                     assert worse, (s.name, m, z, h)
         paired = cells[("zero", s.name, "fell")]["paired"]["hinf"]
         assert paired["losses"] == 3 and paired["wins"] == 0 and paired["diff"] == 1.0
+
+
+def test_swing_up_scenarios_rank_by_swung_up_then_cable_then_time():
+    scenarios = [get_scenario("swingup"), get_scenario("swingup_delay@20ms")]
+    n = 40
+    rng = np.random.default_rng(1)
+
+    def values(up, fell=0.0, t_up=3.0, work=2.0):
+        up = np.broadcast_to(np.asarray(up, dtype=float), (n,)).copy()
+        fell = np.broadcast_to(np.asarray(fell, dtype=float), (n,)).copy()
+        t = np.where(up > 0, t_up, math.nan)
+        return {
+            "swung_up": up,
+            "fell": fell,
+            "held": np.zeros(n),
+            "time_to_upright": t,
+            "work": np.where(fell > 0, math.nan, work),
+        }
+
+    plans = {
+        "fast": values(1.0, t_up=2.5 + rng.normal(0, 0.05, n)),
+        "slow": values(1.0, t_up=4.0 + rng.normal(0, 0.05, n), work=0.5),
+        "half": values((np.arange(n) % 2).astype(float), t_up=1.0),  # fastest, half the time
+        "cable": values(0.0, fell=(np.arange(n) % 2).astype(float)),
+        "stuck": values(0.0),
+    }
+    sets, specs = [], []
+    for name, v in plans.items():
+        specs.append(PolicySpec(name, "baseline", (name,)))
+        sets += [episode_set(name, s.name, **v) for s in scenarios]
+    board = rank_policies(sets, specs, scenarios, task="swingup")
+    assert [e["policy"] for e in board] == ["fast", "slow", "half", "stuck", "cable"]
+    assert board[0]["swung_up_rate"] == 1.0 and board[2]["swung_up_rate"] == 0.5
+    assert board[-1]["fall_rate"] == pytest.approx(0.5) and "held_rate" not in board[0]
+    assert board[0]["criteria"]["time_to_upright"]["value"] == pytest.approx(2.5, abs=0.05)
+    assert math.isinf(board[-2]["criteria"]["time_to_upright"]["value"])
+    assert all(not e["tied_with_above"] for e in board[1:])
+    # The holding rule on the same episodes would not see the swing-up at all.
+    assert rank_policies(sets, specs, scenarios)[0]["held_rate"] == 0.0
+    with pytest.raises(ValueError, match="unknown task"):
+        rank_policies(sets, specs, scenarios, task="cartpole")

@@ -134,6 +134,36 @@ def test_protocol_score_orders_falls_then_held_then_tracking():
         protocol_score([{"fell": 0.0}])
 
 
+def test_swingup_score_orders_swung_up_then_falls_then_time_then_work():
+    from furuta_gym.metrics import protocol_criteria, swingup_score
+
+    up = {"swung_up": 1.0, "fell": 0.0, "time_to_upright": 3.0, "work": 2.0}
+    slow = {**up, "time_to_upright": 5.0, "work": 0.5}
+    stuck = {"swung_up": 0.0, "fell": 0.0, "time_to_upright": math.nan, "work": 0.1}
+    cable = {"swung_up": 0.0, "fell": 1.0, "time_to_upright": math.nan, "work": math.nan}
+    assert swingup_score([up, slow]) == (0.0, 0.0, 4.0, 1.25)
+    assert swingup_score([up]) < swingup_score([slow]) < swingup_score([up, stuck])
+    assert swingup_score([up, stuck]) < swingup_score([up, cable])  # the cable is worse
+    # A fall never helps: none swung up scores inf time, every episode fallen inf work.
+    assert swingup_score([cable]) == (1.0, 1.0, math.inf, math.inf)
+    assert swingup_score([cable]) > swingup_score([stuck])
+    # Upright at the end but after the deadline: not swung up, and its time does not count.
+    late = {**up, "swung_up": 0.0, "time_to_upright": 9.0}
+    assert swingup_score([up, late])[:3] == (0.5, 0.0, 3.0)
+    assert protocol_score([up, slow], task="swingup") == swingup_score([up, slow])
+    assert protocol_criteria("swingup") == (
+        "not_swung_up_rate",
+        "fall_rate",
+        "time_to_upright",
+        "work",
+    )
+    assert protocol_criteria("nav") == protocol_criteria("hold")
+    with pytest.raises(ValueError, match="unknown task"):
+        protocol_score([up], task="cartpole")
+    with pytest.raises(ValueError, match="swung_up"):
+        swingup_score([{"fell": 0.0}])
+
+
 def test_tracking_metrics_by_hand():
     th1 = np.radians([0.0, 10.0, 20.0, 20.0])
     target = np.radians([30.0, 30.0, 30.0, np.nan])
