@@ -70,7 +70,7 @@ class TrainConfig:
         ``agents/hyperparams/<algo>.yml``.
     overrides : dict
         Hyperparameters replacing the file's (same keys and formats).
-    residual : {"hinf"}, optional
+    residual : {"hinf", "lqr", "swingup"}, optional
         Learn a residual on top of this controller (see :mod:`agents.residual`).
     out : Path, optional
         The run directory; None: ``runs/<algo>-<env_id>-<seed>`` (with
@@ -168,6 +168,13 @@ class TrainConfig:
         if self.residual is not None and self.residual not in RESIDUALS:
             raise ConfigError(
                 f"unknown residual base {self.residual!r}; valid: {', '.join(RESIDUALS)}"
+            )
+        if self.residual is not None and (self.residual == "swingup") != (
+            self.env_id == "FurutaSwingUp-v0"
+        ):
+            raise ConfigError(
+                f"a residual on {self.residual} does not fit {self.env_id}: the swing-up "
+                "controller is the base of FurutaSwingUp-v0, hinf and lqr of the other envs"
             )
         if self.vec_env not in VEC_ENVS:
             raise ConfigError(f"unknown vec_env {self.vec_env!r}; valid: {', '.join(VEC_ENVS)}")

@@ -7,7 +7,10 @@ With ``--residual hinf`` the environment the agent trains in applies::
 where ``a_hinf`` is the paper's observer-based H∞ controller (16)
 (:class:`baselines.controllers.HInfObserverController`) on the raw
 observation; ``--residual lqr`` adds :class:`baselines.controllers.LQRController`
-instead. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
+instead, and ``--residual swingup`` (FurutaSwingUp-v0) the energy-pumping swing-up
+controller with its LQR catch (:class:`baselines.swingup.SwingUpController`), so the
+agent starts from a policy that swings up on the nominal plant and learns what the
+nominal model gets wrong. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
 VecNormalize, so the controller sees unnormalized observations); it passes the
 done flags as ``episode_start`` so the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
@@ -27,6 +30,7 @@ __all__ = ["RESIDUALS", "ResidualVecEnv", "make_residual"]
 RESIDUALS = {
     "hinf": "the paper's observer-based H∞ controller (16)",
     "lqr": "LQR on the reduced model (10), on the velocity estimates",
+    "swingup": "the energy-pumping swing-up controller with its LQR catch (FurutaSwingUp-v0)",
 }
 
 
@@ -46,6 +50,10 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
         from baselines.controllers import LQRController
 
         return LQRController(dt=dt, torque_limit=torque_limit)
+    if name == "swingup":
+        from baselines.swingup import SwingUpController
+
+        return SwingUpController(dt=dt, torque_limit=torque_limit)
     raise ValueError(f"unknown residual base {name!r}; valid: {', '.join(RESIDUALS)}")
 
 

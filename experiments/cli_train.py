@@ -98,9 +98,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--residual",
-        choices=("hinf", "lqr"),
+        choices=("hinf", "lqr", "swingup"),
         help="learn a residual added to this controller's action: hinf (the paper's H∞ "
-        "observer controller, 16) or lqr",
+        "observer controller, 16) or lqr; on FurutaSwingUp-v0, swingup (energy pumping "
+        "with its LQR catch)",
     )
     parser.add_argument(
         "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-seed<seed>)"

@@ -118,3 +118,30 @@ def test_lqr_residual_base_and_raw_observations_under_a_history(tmp_path, kit):
         obs_r, *_ = raw.step(action)
         obs_s, *_ = wrapped.step(zero)
         np.testing.assert_array_equal(obs_s[:, 1:5], obs_r[:, 1:5])
+
+
+def test_swingup_residual_starts_from_a_swing_up_and_fits_only_the_swing_up_env(tmp_path, kit):
+    """--residual swingup: with a zero policy the training env swings up as the baseline does;
+    the swing-up base refuses the holding envs and the holding bases the swing-up env."""
+    from agents.errors import ConfigError
+    from baselines.swingup import SwingUpController
+
+    assert isinstance(make_residual("swingup", dt=0.01, torque_limit=0.2), SwingUpController)
+    venv = FurutaSB3VecEnv("FurutaSwingUp-v0", N, seed=3, info_keys=())
+    wrapped = ResidualVecEnv(venv, make_residual("swingup", dt=0.01, torque_limit=0.2))
+    obs = wrapped.reset()
+    assert np.all(np.abs(obs[:, 1]) > 3.0)  # hanging
+    zero = np.zeros((N, 1), dtype=np.float32)
+    for _ in range(400):  # the baseline is up after ~2.9 s
+        obs, _, dones, _ = wrapped.step(zero)
+        assert not dones.any()
+    assert np.all(np.abs(obs[:, 1]) < np.radians(1.0))
+    for env_id, base in (("FurutaHold-v0", "swingup"), ("FurutaSwingUp-v0", "lqr")):
+        with pytest.raises(ConfigError, match="does not fit"):
+            kit.tiny_config("ppo", tmp_path / base, env_id=env_id, residual=base).validate()
+    run_dir = train(
+        kit.tiny_config("ppo", tmp_path / "up", env_id="FurutaSwingUp-v0", residual="swingup")
+    )
+    policy = load_policy(run_dir)
+    assert policy.metadata["residual"] == "swingup"
+    assert isinstance(policy.residual, SwingUpController)
