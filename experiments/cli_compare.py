@@ -26,12 +26,19 @@ of that controller (agents.residual); it enters the comparison as an agent
 of its own, labelled <algo>-residual-<base>.
 
 --quick (make run): the shipped agents against the baselines, 8 episodes per
-scenario on the scenario subset "quick", plus one short training run to show
-that training works (PPO on FurutaHold-v0, 60,000 steps, 1 seed, labelled
-ppo-quick); videos of hinf and the best agent only; under 2 minutes on 2
-cores; writes report/quick/ (so it never
-replaces a full report). Every budget, seed count, episode count and
+scenario on the scenario subset "quick" (and swingup, for the shipped swing-up
+agent), plus one short training run to show that training works (PPO on
+FurutaHold-v0, 60,000 steps, 1 seed, labelled ppo-quick); videos of hinf and
+the best agents only; under 2 minutes on 2 cores; writes report/quick/ (so it
+never replaces a full report). Every budget, seed count, episode count and
 scenario list can be set by flags.
+
+Tasks: each policy plays the scenarios of its task (experiments.evaluate.plays):
+the swing-up policies (the swingup baseline, agents trained on FurutaSwingUp-v0)
+the swing-up scenarios, ranked on a swing-up leaderboard of their own (swung up,
+then falls, time to upright, work); the others the holding and navigation ones.
+The swing-up scenarios (swingup-all) and the swingup baseline join when a swing-up
+agent is compared (--train-env FurutaSwingUp-v0, a shipped one, or --policy).
 
 --jobs N, --ray ADDRESS: the training runs (algorithm × recipe × seed) and
 the evaluation shards (policy source × scenario) are jobs run by N local
@@ -44,6 +51,7 @@ Examples:
   furuta compare --pretrained                      # the shipped agents, every scenario (~45 min)
   furuta compare                                   # train PPO and SAC (3 seeds), then the same
   furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
+  furuta compare --algos ppo --train-env FurutaSwingUp-v0 --residual swingup  # the swing-up
   furuta compare --algos sac --seeds 5 --timesteps sac=200000 --episodes 100
   furuta compare --algos --scenario main           # baselines only
   furuta compare --jobs 2                          # the same, on two local processes
@@ -261,6 +269,13 @@ def run(args: argparse.Namespace) -> int:
     for b in args.baselines or []:
         if b not in BASELINES:
             raise UsageError(f"unknown baseline {b!r}; valid: {', '.join(BASELINES)}")
+    swing_env = furuta_gym.ENV_IDS[args.train_env][0] == "swingup"
+    for base in args.residual:
+        if (base == "swingup") != swing_env:
+            raise UsageError(
+                f"--residual {base} does not fit --train-env {args.train_env}: swingup is the "
+                "base of FurutaSwingUp-v0, hinf and lqr of the holding envs"
+            )
     timesteps = _timesteps(args.timesteps, algos, quick)
     env_kwargs = parse_env_kwargs(args.train_env_kwargs)
     try:

@@ -303,7 +303,7 @@ def write_report(
         Render one GIF (and MP4) per policy.
     video_policies : {"all", "key"}
         With ``gifs``: every policy's video, or (``"key"``, ``furuta compare --quick``)
-        only hinf's and the best agent's.
+        only hinf's and the best agents' (of the holding and of the swing-up leaderboard).
     progress : bool
         Progress bar over the figures and GIFs.
     warnings : sequence of str
@@ -370,7 +370,7 @@ def write_report(
     if video_policies not in ("all", "key"):
         raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
     if gifs:
-        key = {BASELINE, SWINGUP_BASELINE} | {x.label for x in (best, swing_best) if x is not None}
+        key = {BASELINE} | {x.label for x in (best, swing_best) if x is not None}
         for spec in specs:
             if spec.label in played and (video_policies == "all" or spec.label in key):
                 tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))

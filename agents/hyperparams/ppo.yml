@@ -69,12 +69,34 @@ FurutaNav-v0:
 
 # FurutaSwingUp-v0 (issue 16): the Hold settings, with the exploration noise σ ≈ 0.6
 # (log_std_init -0.5: pumping needs the full torque, holding a few %) and a longer
-# discount horizon (γ = 0.995, ~2 s: a swing takes ~1.1 s).
+# discount horizon (γ = 0.995, ~2 s: a swing takes ~1.1 s), and the robust recipe's
+# history and randomization (the θ1 mask left out: the cable limit is on θ1; delay 0-2
+# steps, as the Monte Carlo scenario's 0-20 ms). The shipped ppo-residual-swingup is this
+# entry with --residual swingup (~5 min per seed on 2 cores). Plain PPO on it is not
+# reliable (measured: seed 0 swung up at 600k steps and forgot it by 2M, seed 1 never by
+# 1.8M; without the randomization seed 0 never swung up in 1M).
 FurutaSwingUp-v0:
   n_timesteps: 1000000
   policy: MlpPolicy
   n_envs: 8
   normalize: "dict(norm_obs=True, norm_reward=True)"
+  env_kwargs:
+    history: 3
+    param_ranges:
+      m_r: [0.02925, 0.04875]
+      m_w: [0.0135, 0.0225]
+      L_r: [0.3525, 0.5875]
+      y_m: [0.2925, 0.4875]
+      R_h: [0.1455, 0.2425]
+      J1: [0.00225, 0.00375]
+      c1: [0.002625, 0.004375]
+      m_a: [0.0, 0.02]
+      y_a: [0.30, 0.30]
+      c2: [0.0, 0.001]
+    sensor_ranges:
+      angle_noise_std: [0.0, 0.002]
+      measurement_delay: [0, 2]
+      torque_noise_std: [0.0, 0.02]
   n_steps: 256
   batch_size: 256
   n_epochs: 10

@@ -118,6 +118,8 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--baselines", "pid"], "unknown baseline 'pid'"),
         (["--train-env-kwargs", "speed=2"], "unknown Furuta env option"),
         (["--policy", "runs/missing"], "unknown policy 'runs/missing'"),
+        (["--residual", "swingup"], "--residual swingup does not fit --train-env FurutaNav-v0"),
+        (["--train-env", "FurutaSwingUp-v0", "--residual", "lqr"], "--residual lqr does not fit"),
     ],
 )
 def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
