@@ -143,13 +143,14 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
     out = out or sys.stdout
     cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
     policies = list(dict.fromkeys(r["policy"] for r in rows))
+    width = max([14, *(len(p) + 1 for p in policies)])
     for scenario in scenarios:
         print(f"{scenario.name}: {scenario.description}", file=out)
         shown = SWINGUP_SHOWN if scenario.task == "swingup" else SHOWN
         header = " ".join(
             f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in shown
         )
-        print(f"  {'policy':14s}{header}", file=out)
+        print(f"  {'policy':{width}s}{header}", file=out)
         for p in policies:
             if not any((p, scenario.name, m) in cells for m in shown):
                 continue  # a policy of another task (experiments.evaluate.plays)
@@ -164,7 +165,7 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
                     f" {format_value(r['ci_high'])}]"
                 )
                 line.append(f"{text:>26s}")
-            print(f"  {p:14s}{' '.join(line)}", file=out)
+            print(f"  {p:{width}s}{' '.join(line)}", file=out)
 
 
 def run(args: argparse.Namespace) -> int:

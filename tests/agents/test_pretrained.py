@@ -1,4 +1,5 @@
-"""The shipped pretrained agents: the registry, shipping, and that each one holds."""
+"""The shipped pretrained agents: the registry, shipping, and that each one holds (or, a
+swing-up agent, swings up)."""
 
 import json
 
@@ -82,6 +83,10 @@ def test_each_shipped_agent_loads_safely_and_holds_the_nominal_plant(path):
     meta = policy.metadata
     for key in ("hyperparams", "timesteps_done", "wall_time_s", "seed", "provenance"):
         assert meta.get(key) is not None, key
+    if meta["env_id"] == "FurutaSwingUp-v0":  # a swing-up agent swings up the nominal plant
+        episodes = evaluate(policy, "FurutaSwingUp-v0", n_episodes=4, seed=1000)
+        assert all(e["swung_up"] == 1 for e in episodes)
+        return
     episodes = evaluate(policy, "FurutaHold-v0", n_episodes=4, seed=1000)
     assert all(e["fell"] == 0 for e in episodes)
     assert max(e["max_theta2"] for e in episodes) < 3.0  # degrees, from tilts up to 2.9°
