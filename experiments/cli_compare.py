@@ -29,8 +29,9 @@ of its own, labelled <algo>-residual-<base>.
 scenario on the scenario subset "quick" (and swingup, for the shipped swing-up
 agent), plus one short training run to show that training works (PPO on
 FurutaHold-v0, 60,000 steps, 1 seed, labelled ppo-quick); videos of hinf and
-the best agents only; under 2 minutes on 2 cores; writes report/quick/ (so it
-never replaces a full report). Every budget, seed count, episode count and
+the best agents only; its jobs on every core unless --jobs or --ray says
+otherwise; under 2 minutes on 2 cores; writes report/quick/ (so it never
+replaces a full report). Every budget, seed count, episode count and
 scenario list can be set by flags.
 
 Tasks: each policy plays the scenarios of its task (experiments.evaluate.plays):
@@ -365,6 +366,8 @@ def run(args: argparse.Namespace) -> int:
         command=_command(args),
         record=record,
     )
+    if quick and args.jobs is None and args.ray is None:
+        args.jobs = 0  # --quick uses every core (the numbers are the same on any executor)
     with executor_from_args(args) as executor:
         run_compare(config, executor)
     return 0
