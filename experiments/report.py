@@ -394,7 +394,7 @@ def write_report(
                     spec.label if spec.kind == "baseline" else f"{spec.label} ({Path(src).name})"
                 )
                 traces[label] = s.traces[0]
-                if 0 in s.estimates:
+                if 0 in s.estimates and arg != "swingup":  # (17) assumes upright
                     estimates[label] = s.estimates[0][:, [0, 2]]
             if traces:
                 paths[name] = plot_trace(
