@@ -163,8 +163,8 @@ def synthesize_pole(
     import cvxpy as cp
 
     A, B1, B2 = published_model() if model is None else model
-    (A, B1, B2, C1, D12), gamma, margin, _, solver = _check_common(
-        A, B1, B2, PAPER_C1, PAPER_D12, gamma, margin, None, solver
+    (A, B1, B2, C1, D12), gamma, margin, backoff, solver = _check_common(
+        A, B1, B2, PAPER_C1, PAPER_D12, gamma, margin, backoff if gamma is None else None, solver
     )
     n, m = A.shape[0], B2.shape[1]
 
@@ -180,7 +180,7 @@ def synthesize_pole(
         return cp.Problem(obj, cons), (Y, N), g
 
     (Y, N), g_val, status, elapsed, gamma_min, phase1 = _run(
-        build, gamma, None if gamma is not None else backoff, solver, None, "brl+dstab"
+        build, gamma, backoff, solver, None, "brl+dstab"
     )
     Yv = 0.5 * (Y.value + Y.value.T)
     Nv = np.array(N.value)

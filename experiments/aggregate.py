@@ -501,8 +501,8 @@ def write_results(
         "markdown": (
             "results.md",
             f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
-            "mean of the worst 10 % of episodes; ×hinf: mean over the baseline's.\n\n"
-            + markdown_tables(rows, scenarios),
+            "mean of the worst 10 % of episodes; ×hinf (×swingup on the swing-up scenarios): "
+            "mean over the baseline's.\n\n" + markdown_tables(rows, scenarios),
         ),
     }
     # One generation: one writer at a time (a lock), the side files first, then

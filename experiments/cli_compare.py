@@ -160,8 +160,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAME",
         help=f"baselines to include (default {' '.join(b for b in BASELINES if b != 'swingup')}, "
-        "and swingup when swing-up scenarios are evaluated; hinf is always included; each "
-        "plays the scenarios of its task)",
+        "and swingup when swing-up scenarios are evaluated; hinf is always included when "
+        "holding scenarios are; each plays the scenarios of its task)",
     )
     parser.add_argument(
         "--policy",

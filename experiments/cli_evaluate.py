@@ -32,7 +32,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf)"
+HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf or swingup)"
 
 #: metrics printed by the command (all of them are in the files)
 SHOWN = ("fell", "held", "steady_max_theta2", "rms_tracking", "agreement", "rms_torque")
@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--policy",
         action="append",
         metavar="POLICY",
-        help="a baseline (hinf, hinf-ideal, lqr, zero), a shipped agent (ppo, ...: "
+        help="a baseline (hinf, hinf-ideal, lqr, zero, swingup, ...), a shipped agent (ppo, ...: "
         "--list-policies), a run directory, or LABEL=DIR1,DIR2,... (one agent, several "
         "training seeds); repeat for more",
     )

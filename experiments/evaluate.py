@@ -156,6 +156,12 @@ def parse_policy(text: str) -> PolicySpec:
             )
     if len(set(sources)) != len(sources):
         raise ValueError(f"policy {text!r} names a run directory twice")
+    tasks = {policy_task(PolicySpec("", "agent", (s,))) for s in sources}
+    if len(tasks) > 1:
+        raise ValueError(
+            f"policy {text!r} pools runs of different tasks (swing-up and holding): "
+            "its seeds must be runs of one task"
+        )
     label = label.strip() or Path(sources[0]).name
     if label in BASELINES:
         raise ValueError(f"a trained policy cannot be labelled {label!r}, a baseline's name")
@@ -285,7 +291,8 @@ def policy_task(spec: PolicySpec) -> str | None:
 
     A baseline of :data:`SWINGUP_BASELINES` and an agent trained on
     FurutaSwingUp-v0 (its metadata's ``env_id``) swing up; every other
-    baseline and agent holds. A custom policy (None) is for any task.
+    baseline and agent holds. A custom policy (None) is for any task, and so
+    is a run whose metadata cannot be read (loading it then says why).
     """
     if spec.kind == "custom":
         return None
@@ -296,9 +303,10 @@ def policy_task(spec: PolicySpec) -> str | None:
     try:
         meta = json.loads((Path(spec.sources[0]) / "metadata.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return "hold"  # loading the run reports what is wrong with it
-    swings = isinstance(meta, dict) and meta.get("env_id") == "FurutaSwingUp-v0"
-    return "swingup" if swings else "hold"
+        return None  # loading the run reports what is wrong with it
+    if not isinstance(meta, dict):
+        return None
+    return "swingup" if meta.get("env_id") == "FurutaSwingUp-v0" else "hold"
 
 
 def scenario_task(scenario: Scenario) -> str:

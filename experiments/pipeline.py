@@ -410,7 +410,8 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     -------
     dict
         The paths written (experiments.report.write_report), the leaderboard
-        entries under ``"leaderboard"`` and the run records under ``"runs"``.
+        entries under ``"leaderboard"`` (the holding and navigation scenarios) and
+        ``"swingup_leaderboard"`` (the swing-up ones), and the run records under ``"runs"``.
     """
     from experiments.cli import UsageError
     from experiments.evaluate import PolicySpec
@@ -517,7 +518,8 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         print(f"   linear certificates and regions of attraction ({n}×{n} grid)")
         # the linear certificate is of the upright equilibrium of the holding task
         held = [s for s in specs if policy_task(s) != "swingup"]
-        certificates = certify_specs(held, roa_n=n, progress=progress)
+        if held:
+            certificates = certify_specs(held, roa_n=n, progress=progress)
     print(f"4. report: {config.out}/")
     paths = write_report(
         config.out,

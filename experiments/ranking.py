@@ -25,7 +25,8 @@ over its conditions:
    within 1° by 8 s, then held to the end; a fall never is);
 2. ``fall_rate``: the fraction that hit the cable limit (or diverged);
 3. ``time_to_upright``: the mean time to upright of the episodes swung up
-   (s; a condition with none counts as infinite);
+   (s), over the conditions where the policy swung up at least once (the
+   others already count in 1; infinite when it never swung up);
 4. ``work``: the mean mechanical work of the surviving episodes (J).
 
 Order and ties. Policies are sorted by the criteria's values,
@@ -152,12 +153,17 @@ def _swingup_condition(
 ) -> dict[str, tuple[float, np.ndarray]]:
     """The swing-up criteria of one condition: the time to upright over the episodes swung up."""
     t_up = np.where(m["swung_up"] > 0, m["time_to_upright"], math.nan)
-    return {
+    out = {
         "not_swung_up_rate": _rate(1.0 - m["swung_up"], resamples, seed),
         "fall_rate": _rate(m["fell"], resamples, seed),
-        "time_to_upright": _valid_mean(t_up, resamples, seed),
         "work": _valid_mean(m["work"], resamples, seed),
     }
+    # A condition where the policy never swung up (the swung-up rate counts it) is left out
+    # of the time: otherwise one torque level where no policy can swing up makes the time
+    # infinite for every policy and the criterion says nothing.
+    if np.isfinite(t_up).any():
+        out["time_to_upright"] = _valid_mean(t_up, resamples, seed)
+    return out
 
 
 #: task -> (criteria in order, the per-condition criteria, the criteria that are rates)
@@ -189,9 +195,13 @@ def _criteria(
         for c, (value, d) in per_condition(m, cond.name in tracked, resamples, seed).items():
             point[c].append(value)
             dist[c].append(d)
-    values = {c: float(np.mean(v)) if v else 0.0 for c, v in point.items()}
+    # A criterion no condition defines: neutral (0: no target to track on FurutaHold-v0),
+    # except the time to upright of a policy that never swung up (infinite).
+    empty = {"time_to_upright": math.inf}
+    values = {c: float(np.mean(v)) if v else empty.get(c, 0.0) for c, v in point.items()}
     dists = {
-        c: np.mean(np.vstack(v), axis=0) if v else np.zeros(resamples) for c, v in dist.items()
+        c: np.mean(np.vstack(v), axis=0) if v else np.full(resamples, empty.get(c, 0.0))
+        for c, v in dist.items()
     }
     return values, dists, episodes
 
@@ -253,7 +263,8 @@ def rank_policies(
         raise ValueError(f"unknown task {task!r}; valid: hold, nav, swingup")
     task = "swingup" if task == "swingup" else "hold"
     order, _, rates = _PROTOCOLS[task]
-    conditions = distinct_conditions(scenarios)
+    # only the scenarios of the task: the other task's are ranked by their own rule
+    conditions = distinct_conditions(scenarios_by_task(scenarios).get(task, []))
     by_key = _by_policy(sets, specs)
     tracked = {
         c.name

@@ -44,7 +44,7 @@ from experiments.aggregate import (
     format_value,
 )
 from experiments.evaluate import EpisodeSet, PolicySource, PolicySpec
-from experiments.scenarios import FAMILIES, SWINGUP_FAMILIES, SWINGUP_SCENARIOS, Scenario
+from experiments.scenarios import FAMILIES, SWINGUP_FAMILIES, Scenario
 
 __all__ = [
     "certificate_section",
@@ -146,7 +146,9 @@ def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
     played = {s.scenario for s in own}
     scenario = next((n for n in ("operator", "swingup") if n in played), own[0].scenario)
     chosen = [s for s in own if s.scenario == scenario]
-    task = "swingup" if scenario in SWINGUP_SCENARIOS else "hold"
+    from experiments.evaluate import policy_task
+
+    task = "swingup" if policy_task(spec) == "swingup" else "hold"
 
     def score(s: EpisodeSet) -> tuple[float, ...]:
         episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
@@ -605,9 +607,10 @@ def _report_text(
         "values, or the lowest for uptime and agreement).",
         "",
     ]
+    swing_levels = {s.name for f in SWINGUP_FAMILIES.values() for s in f.levels}
     for s in scenarios:
-        if s.family is not None:
-            continue
+        if s.family is not None or s.name in swing_levels:
+            continue  # the families' levels: the robustness sections
         md += [f"### {s.name}", "", f"{s.description}; {_episodes(rows, s.name)} episodes.", ""]
         metrics = SWINGUP_MAIN_METRICS if s.task == "swingup" else MAIN_METRICS
         header = ["policy"] + [_metric_label(m) for m in metrics]

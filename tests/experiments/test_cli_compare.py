@@ -190,6 +190,7 @@ def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
     text = (out / "report.md").read_text()
     assert "## Swing-up leaderboard" in text and "## Swing-up robustness" in text
     assert "| 1 | swingup |" in text and "the holding controllers never swing up" in text
+    assert "### swingup\n" in text and "### swingup_torque@0.1Nm" not in text  # robustness
     for name in ("bars_swingup.png", "timeseries_swingup.png", "robustness_swingup_swung_up.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG", name
     # The certificate is of the holding task's policies only.

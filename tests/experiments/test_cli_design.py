@@ -1,4 +1,5 @@
 import json
+import math
 
 import pytest
 
@@ -35,6 +36,14 @@ def test_design_dstab_designs_hinf_pole_and_certifies_it_in_the_loop(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["design", "--lmi", "dstab", "--params", "table2"])
     assert exc.value.code == 2
+
+
+def test_hinf_pole_backoff_is_checked():
+    from baselines.hinf_pole import synthesize_pole
+
+    for bad in (-1.0, math.nan):
+        with pytest.raises(ValueError, match="backoff"):
+            synthesize_pole(backoff=bad)
 
 
 def test_infeasible_gamma_exits_1_naming_the_status(capsys):

@@ -146,6 +146,14 @@ def test_each_policy_plays_the_scenarios_of_its_task(tmp_path):
     assert plays(hinf, hold) and not plays(hinf, swing)
     assert plays(swingup, swing) and not plays(swingup, hold) and not plays(agent, hold)
     assert plays(custom, hold) and plays(custom, swing)
+    hold_run = tmp_path / "hold-run"
+    hold_run.mkdir()
+    (hold_run / "metadata.json").write_text('{"env_id": "FurutaHold-v0"}')
+    with pytest.raises(ValueError, match="pools runs of different tasks"):
+        parse_policy(f"mixed={run},{hold_run}")
+    unreadable = tmp_path / "broken"
+    unreadable.mkdir()  # no metadata: for any task, so loading it says what is wrong
+    assert policy_task(PolicySpec("b", "agent", (str(unreadable),))) is None
     assert unplayed([hinf, swingup, custom], [hold, swing]) == {
         "hinf": ["swingup"],
         "swingup": ["hold"],

@@ -120,6 +120,7 @@ def test_no_falling_policy_has_a_better_cell_than_a_surviving_one(evaluated):
 
 def test_swing_up_scenarios_rank_by_swung_up_then_cable_then_time():
     scenarios = [get_scenario("swingup"), get_scenario("swingup_delay@20ms")]
+    hopeless = get_scenario("swingup_torque@0.05Nm")  # where no policy swings up
     n = 40
     rng = np.random.default_rng(1)
 
@@ -146,14 +147,18 @@ def test_swing_up_scenarios_rank_by_swung_up_then_cable_then_time():
     for name, v in plans.items():
         specs.append(PolicySpec(name, "baseline", (name,)))
         sets += [episode_set(name, s.name, **v) for s in scenarios]
+        sets.append(episode_set(name, hopeless.name, **values(0.0)))
+    scenarios.append(hopeless)
     board = rank_policies(sets, specs, scenarios, task="swingup")
     assert [e["policy"] for e in board] == ["fast", "slow", "half", "stuck", "cable"]
-    assert board[0]["swung_up_rate"] == 1.0 and board[2]["swung_up_rate"] == 0.5
-    assert board[-1]["fall_rate"] == pytest.approx(0.5) and "held_rate" not in board[0]
+    assert board[0]["swung_up_rate"] == pytest.approx(2 / 3)  # 1, 1 and 0 over 3 conditions
+    assert board[2]["swung_up_rate"] == pytest.approx(1 / 3)
+    assert board[-1]["fall_rate"] == pytest.approx(1 / 3) and "held_rate" not in board[0]
+    # the hopeless condition is left out of the time, not infinite for everyone
     assert board[0]["criteria"]["time_to_upright"]["value"] == pytest.approx(2.5, abs=0.05)
     assert math.isinf(board[-2]["criteria"]["time_to_upright"]["value"])
     assert all(not e["tied_with_above"] for e in board[1:])
-    # The holding rule on the same episodes would not see the swing-up at all.
-    assert rank_policies(sets, specs, scenarios)[0]["held_rate"] == 0.0
+    # The holding rule ranks only holding scenarios: none here.
+    assert rank_policies(sets, specs, scenarios) == []
     with pytest.raises(ValueError, match="unknown task"):
         rank_policies(sets, specs, scenarios, task="cartpole")
