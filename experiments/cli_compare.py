@@ -49,7 +49,7 @@ after a kill reuses every run that finished.
 
 Examples:
   furuta compare --quick
-  furuta compare --pretrained                      # the shipped agents, every scenario (~45 min)
+  furuta compare --pretrained --jobs 2             # the shipped agents, every scenario (~9 min)
   furuta compare                                   # train PPO and SAC (3 seeds), then the same
   furuta compare --algos ppo --residual lqr        # PPO and PPO-residual-LQR from scratch
   furuta compare --algos ppo --train-env FurutaSwingUp-v0 --residual swingup  # the swing-up
