@@ -30,7 +30,11 @@ Validation score (maximized)
     policies that fall as often, falling later and nearer upright scores
     better (a slope for the search while every trial falls). One more fall
     always scores worse, whatever the other metrics; a fall never improves a
-    metric.
+    metric. On FurutaSwingUp-v0 the swing-up protocol
+    (:func:`furuta_gym.metrics.swingup_score`) instead:
+    ``-((n + 1)·not_swung_up + falls + cost)`` with :func:`swingup_episode_cost`
+    (time to upright and work against :data:`SWINGUP_REFERENCE`, the
+    ``swingup`` baseline's; 0.5 + 0.5·(1 − uptime) for an episode not swung up).
 Seeds
     Validation episodes use seeds from :data:`VALIDATION_SEED` upwards; the
     trial's training seeds (``seed + i``, i < n_envs) and the periodic-
@@ -84,6 +88,7 @@ from furuta_gym.runinfo import atomic_write, provenance
 __all__ = [
     "REFERENCE",
     "SAMPLERS",
+    "SWINGUP_REFERENCE",
     "VALIDATION_SEED",
     "TuneConfig",
     "TuneResult",
@@ -91,6 +96,7 @@ __all__ = [
     "check_seeds",
     "episode_cost",
     "open_storage",
+    "swingup_episode_cost",
     "tune",
     "validation_score",
     "write_best",
@@ -107,6 +113,9 @@ REFERENCE = {
     "rms_tracking": 18.0,  # deg (NaN without a target: left out)
     "rms_torque": 0.004,  # N·m
 }
+#: x_ref of the swing-up validation cost: about the swingup baseline's nominal time to upright
+#: (2.84 s) and work (1.86 J)
+SWINGUP_REFERENCE = {"time_to_upright": 2.8, "work": 1.9}
 TUNE_DIR = Path("runs") / "tune"
 
 
@@ -159,7 +168,19 @@ def episode_cost(metrics: dict[str, float]) -> float:
     return float(np.mean(terms)) if terms else 0.0
 
 
-def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
+def swingup_episode_cost(metrics: dict[str, float]) -> float:
+    """One swing-up episode's cost in [0, 1]: swung up, the mean of x/(x + x_ref) over the
+    time to upright and the work (:data:`SWINGUP_REFERENCE`); otherwise 0.5 + 0.5·(1 −
+    uptime), so that among policies that swing up as often, being up for longer scores
+    better (a slope for the search while no trial swings up yet)."""
+    if not metrics["swung_up"]:
+        uptime = metrics["uptime"]
+        return float(0.5 + 0.5 * (1.0 - min(max(uptime, 0.0), 1.0)))
+    terms = [metrics[k] / (metrics[k] + ref) for k, ref in SWINGUP_REFERENCE.items()]
+    return float(0.5 * np.mean(terms))
+
+
+def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -> dict[str, float]:
     """The validation score of a policy from its episodes' metrics (maximized).
 
     The protocol's score (:func:`furuta_gym.metrics.protocol_score`: fall rate,
@@ -169,22 +190,48 @@ def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
     episode not held, then the mean :func:`episode_cost` (in [0, 1]), which
     also weighs the effort.
 
+    With ``task="swingup"`` (FurutaSwingUp-v0) the swing-up protocol instead:
+    ``-((n + 1)·not_swung_up + falls + cost)`` with :func:`swingup_episode_cost`
+    (a fall is never swung up, so one more episode not swung up always scores
+    worse).
+
     Parameters
     ----------
     episodes : sequence of dict
         :func:`agents.evaluation.evaluate`'s metrics, all validation sets pooled.
+    task : {"hold", "nav", "swingup"}
+        The validation env's task.
 
     Returns
     -------
     dict
         ``score``, ``falls`` and ``not_held`` (counts), ``fall_rate``,
-        ``held_rate``, ``cost`` and ``episodes``.
+        ``held_rate``, ``cost`` and ``episodes``; on the swing-up also
+        ``not_swung_up`` (count) and ``swung_up_rate``.
     """
     from furuta_gym.metrics import protocol_score
 
     if not episodes:
         raise ValueError("no validation episodes")
     n = len(episodes)
+    if task == "swingup":
+        not_up_rate, fall_rate, _, _ = protocol_score(episodes, "swingup")
+        not_up, falls = round(not_up_rate * n), round(fall_rate * n)
+        held_rate = float(np.mean([e["held"] for e in episodes]))
+        cost = float(np.mean([swingup_episode_cost(e) for e in episodes]))
+        if not math.isfinite(cost):
+            raise ValueError("a validation metric is not finite")
+        return {
+            "score": -((n + 1) * not_up + falls + cost),
+            "falls": float(falls),
+            "not_held": float(round((1.0 - held_rate) * n)),
+            "not_swung_up": float(not_up),
+            "fall_rate": fall_rate,
+            "held_rate": held_rate,
+            "swung_up_rate": 1.0 - not_up_rate,
+            "cost": cost,
+            "episodes": float(n),
+        }
     fall_rate, not_held_rate, _, _ = protocol_score(episodes)
     falls, not_held = round(fall_rate * n), round(not_held_rate * n)
     cost = float(np.mean([episode_cost(e) for e in episodes]))
@@ -203,11 +250,15 @@ def validation_score(episodes: Sequence[dict[str, float]]) -> dict[str, float]:
 
 def _evaluate(policy: Any, validation: Sequence[ValidationSet]) -> dict[str, float]:
     from agents.evaluation import evaluate
+    from furuta_gym import ENV_IDS
 
     episodes: list[dict[str, float]] = []
     for v in validation:
         episodes += evaluate(policy, v.env_id, v.options, n_episodes=v.episodes, seed=v.seed)
-    return validation_score(episodes)
+    tasks = {"swingup" if ENV_IDS[v.env_id][0] == "swingup" else "hold" for v in validation}
+    if len(tasks) != 1:
+        raise ConfigError("the validation sets mix the swing-up task with the holding ones")
+    return validation_score(episodes, tasks.pop())
 
 
 # --------------------------------------------------------------------------- search spaces
@@ -807,9 +858,19 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
         last = callback.scores[-1]
         for key in ("falls", "not_held", "fall_rate", "held_rate", "cost"):
             trial.set_user_attr(key, last[key])
+        for key in ("not_swung_up", "swung_up_rate"):  # the swing-up task's
+            if key in last:
+                trial.set_user_attr(key, last[key])
         return float(last["score"])
 
     return objective
+
+
+def _not_held_text(values: dict[str, Any]) -> str:
+    """``not held N``, or on the swing-up ``not swung up N``."""
+    if "not_swung_up" in values:
+        return f"not swung up {values['not_swung_up']:.0f}"
+    return f"not held {values.get('not_held', 0):.0f}"
 
 
 def _base_entry(config: TuneConfig, sampled: dict[str, Any]) -> dict[str, Any]:
@@ -951,8 +1012,8 @@ def write_best(config: TuneConfig, study: Any) -> tuple[Any, dict[str, Any]]:
     lines = [
         f"# {config.algo} on {config.env_id}: the best of `furuta tune` study {config.name!r}",
         f"# ({config.storage_text}), trial {best.number}: validation score {best.value:.4f}",
-        f"# (falls {best.user_attrs.get('falls', 0):.0f}, not held "
-        f"{best.user_attrs.get('not_held', 0):.0f}, cost {best.user_attrs.get('cost', 0):.4f}",
+        f"# (falls {best.user_attrs.get('falls', 0):.0f}, {_not_held_text(best.user_attrs)}, "
+        f"cost {best.user_attrs.get('cost', 0):.4f}",
         f"# on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
         f"{min(v.seed for v in config.validation)}), after {config.budget()} training steps"
         f" (seed {config.seed}).",
@@ -1062,6 +1123,13 @@ def tune(
         best_number, best_score, out = best.number, float(best.value), config.out_path
         keys = ("falls", "not_held", "fall_rate", "held_rate", "cost", "wall_time_s")
         values = {k: best.user_attrs.get(k) for k in keys}
+        values.update(
+            {
+                k: best.user_attrs[k]
+                for k in ("not_swung_up", "swung_up_rate")
+                if k in best.user_attrs
+            }
+        )
     return TuneResult(
         study_name=config.name,
         storage=config.storage_text,

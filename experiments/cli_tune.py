@@ -4,10 +4,11 @@ Each trial samples hyperparameters (rl_zoo3's search spaces, agents.tune.SAMPLER
 lays them over the entry of agents/hyperparams/<algo>.yml (or --hyperparams), trains
 --timesteps steps with the trial seed --seed, and is scored --evaluations times on the
 validation episodes; Optuna's median pruner stops trials that fall behind. The
-validation episodes are the env's main scenarios (hold; or pulses and operator)
-with their own seeds (500000 onwards), disjoint from the training seeds, from
-training's periodic evaluation and from every `furuta evaluate` scenario: that is
-checked before any trial.
+validation episodes are the env's main scenarios (hold; or pulses and operator;
+on FurutaSwingUp-v0 the swingup scenario) with their own seeds (500000 onwards;
+swing-up: 700000), disjoint from the training seeds, from training's periodic
+evaluation and from every `furuta evaluate` scenario of the task: that is checked
+before any trial.
 
 The score (maximized) is the scoring protocol's (furuta_gym.metrics.protocol_score: falls
 first, then episodes not held, then tracking and steady θ2) as one number:
@@ -16,7 +17,10 @@ first, then episodes not held, then tracking and steady θ2) as one number:
 (x_ref 0.1°), RMS tracking (18°, with a target) and RMS torque (0.004 N·m), about the
 H∞ baseline's values (a cost near 0.5 is its level); for a fall 0.5 + 0.5·RMS θ2/θ2_lim
 (the steps after the fall counted at θ2_lim), so among policies that fall as often the
-one that falls later scores better.
+one that falls later scores better. On FurutaSwingUp-v0 the swing-up protocol's
+(furuta_gym.metrics.swingup_score): -((n + 1)·not_swung_up + falls + cost), the cost
+half the mean of x/(x + x_ref) over the time to upright (2.8 s) and the work (1.9 J),
+about the swingup baseline's, for an episode swung up, else 0.5 + 0.5·(1 - uptime).
 
 The study lives in an Optuna storage: a journal file (default
 runs/tune/<study>.journal) or an RDB URL (e.g. sqlite:///tune.db). A killed tune
@@ -46,7 +50,7 @@ from experiments.cli_train import ALGOS, _count
 HELP = "search hyperparameters with Optuna (pruning, resumable shared storage)"
 
 #: validation episodes per main scenario (hold; pulses, operator)
-DEFAULT_EPISODES = {"hold": 10, "pulses": 4, "operator": 6}
+DEFAULT_EPISODES = {"hold": 10, "pulses": 4, "operator": 6, "swingup": 10}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -149,11 +153,20 @@ def validation_sets(env_id: str, episodes: int | None = None) -> list:
     """The validation episodes of ``env_id``: its main scenarios with validation seeds.
 
     The options are the scenarios' own (:mod:`experiments.scenarios`); scenario k of the
-    env gets seeds ``VALIDATION_SEED + 10000·k`` onwards.
+    env gets seeds ``VALIDATION_SEED + 10000·k`` onwards. FurutaSwingUp-v0's is the
+    ``swingup`` scenario, from ``VALIDATION_SEED + 200000`` (the swing-up scenarios use
+    500 000 and 600 000 onwards).
     """
     from agents.tune import VALIDATION_SEED, ValidationSet
-    from experiments.scenarios import MAIN
+    from experiments.scenarios import MAIN, SWINGUP
 
+    if env_id == SWINGUP.env_id:
+        n = episodes or DEFAULT_EPISODES["swingup"]
+        return [
+            ValidationSet(
+                "swingup-validation", env_id, dict(SWINGUP.options), n, VALIDATION_SEED + 200_000
+            )
+        ]
     out = []
     for k, s in enumerate(x for x in MAIN if x.env_id == env_id):
         out.append(
@@ -168,11 +181,15 @@ def validation_sets(env_id: str, episodes: int | None = None) -> list:
     return out
 
 
-def evaluation_seeds() -> list[range]:
-    """The seeds of every evaluation scenario (what validation must not use)."""
-    from experiments.scenarios import SCENARIOS
+def evaluation_seeds(env_id: str | None = None) -> list[range]:
+    """The seeds of every evaluation scenario of ``env_id``'s task (what validation must not
+    use): the swing-up scenarios for FurutaSwingUp-v0, the holding and navigation ones
+    otherwise (an episode is its env and its seed: the same seed on the other task's env is
+    another episode)."""
+    from experiments.scenarios import SCENARIOS, SWINGUP_SCENARIOS
 
-    return [range(s.seed, s.seed + s.episodes) for s in SCENARIOS.values()]
+    chosen = SWINGUP_SCENARIOS if env_id == "FurutaSwingUp-v0" else SCENARIOS
+    return [range(s.seed, s.seed + s.episodes) for s in chosen.values()]
 
 
 def _config(args: argparse.Namespace):
@@ -198,7 +215,7 @@ def _config(args: argparse.Namespace):
         sampler=args.sampler,
         pruner=args.pruner,
         n_startup_trials=args.startup_trials,
-        forbidden_seeds=evaluation_seeds(),
+        forbidden_seeds=evaluation_seeds(args.env),
         progress_bar=not args.no_progress_bar,
     )
 
@@ -269,9 +286,14 @@ def run(args: argparse.Namespace) -> int:
         print("no trial completed: nothing written")
         return 1
     v = result.best_values
+    not_held = (
+        f"not swung up {v['not_swung_up']:.0f}"
+        if "not_swung_up" in v
+        else f"not held {v['not_held']:.0f}"
+    )
     print(
         f"best: trial {result.best_number}, score {result.best_score:.4f} "
-        f"(falls {v['falls']:.0f}, not held {v['not_held']:.0f}, cost {v['cost']:.4f}, "
+        f"(falls {v['falls']:.0f}, {not_held}, cost {v['cost']:.4f}, "
         f"trained in {v['wall_time_s']:.0f} s)"
     )
     print(f"wrote {result.out}")

@@ -253,3 +253,34 @@ def test_a_trial_with_a_history_entry_is_validated_on_raw_observations(tmp_path,
     result = tune(_config(tmp_path, hyperparams=base, n_trials=1))
     assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
     assert result.hyperparams["env_kwargs"] == {"mask_theta1": True, "history": 2}
+
+
+def _swing(up=1.0, fell=0.0, t_up=2.8, work=1.9, uptime=0.7):
+    return {
+        "swung_up": up,
+        "fell": fell,
+        "held": 0.0,
+        "time_to_upright": t_up if up else math.nan,
+        "work": math.nan if fell else work,
+        "uptime": uptime,
+    }
+
+
+def test_swing_up_validation_scores_swung_up_first_then_falls_then_the_cost():
+    from agents.tune import SWINGUP_REFERENCE, swingup_episode_cost
+
+    ref = _swing(t_up=SWINGUP_REFERENCE["time_to_upright"], work=SWINGUP_REFERENCE["work"])
+    assert swingup_episode_cost(ref) == pytest.approx(0.25)  # half of the survivors' 0.5
+    assert swingup_episode_cost(_swing(up=0.0, uptime=0.0)) == pytest.approx(1.0)
+    # Not swung up: being up longer (late) costs less, never below a swing-up's cost.
+    assert 0.5 < swingup_episode_cost(_swing(up=0.0, uptime=0.3)) < 1.0
+    slow = [_swing(t_up=7.9, work=9.0)] * 4
+    stuck = [_swing(t_up=1.0, work=0.1)] * 3 + [_swing(up=0.0, uptime=0.9)]
+    a, b = validation_score(slow, "swingup"), validation_score(stuck, "swingup")
+    assert a["not_swung_up"] == 0 and b["not_swung_up"] == 1 and a["score"] > b["score"]
+    assert b["swung_up_rate"] == pytest.approx(0.75)
+    # A fall (the cable) is never swung up, and with as many swung up it scores worse.
+    cable = [_swing(t_up=1.0, work=0.1)] * 3 + [_swing(up=0.0, fell=1.0, uptime=0.9)]
+    assert validation_score(cable, "swingup")["score"] < b["score"]
+    fast = validation_score([_swing(t_up=2.0, work=1.0)] * 4, "swingup")
+    assert fast["score"] > a["score"] and fast["falls"] == 0

@@ -88,3 +88,26 @@ def test_two_workers_share_one_journal_and_run_each_trial_once(tmp_path):
     # The best trial's entry was written in zoo format and reads as furuta train reads it.
     hp = resolve("ppo", "FurutaHold-v0", tmp_path / "best.yml")
     assert hp.n_envs == 2 and hp.n_timesteps == 640
+
+
+def test_a_swing_up_study_validates_on_the_swing_up_task(tmp_path, capsys):
+    """FurutaSwingUp-v0: validation on the swingup scenario's options, seeds apart from every
+    swing-up scenario, scored by the swing-up protocol."""
+    import yaml
+
+    from experiments.scenarios import SWINGUP_SCENARIOS
+
+    (sets,) = [validation_sets("FurutaSwingUp-v0")]
+    assert [v.name for v in sets] == ["swingup-validation"] and sets[0].episodes == 10
+    for s in SWINGUP_SCENARIOS.values():
+        assert not set(sets[0].seeds) & set(s.episode_seeds()), s.name
+    assert len(evaluation_seeds("FurutaSwingUp-v0")) == len(SWINGUP_SCENARIOS)
+    argv = _args(tmp_path)
+    base = tmp_path / "base.yml"
+    base.write_text(
+        yaml.safe_dump({"FurutaSwingUp-v0": yaml.safe_load(base.read_text())["FurutaHold-v0"]})
+    )
+    assert main([*argv, "--env", "FurutaSwingUp-v0", "--trials", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "not swung up 1" in out  # 128 steps do not swing up
+    assert "FurutaSwingUp-v0" in yaml.safe_load((tmp_path / "best.yml").read_text())
