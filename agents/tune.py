@@ -214,31 +214,13 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     if not episodes:
         raise ValueError("no validation episodes")
     n = len(episodes)
-    if task == "swingup":
-        not_up_rate, fall_rate, _, _ = protocol_score(episodes, "swingup")
-        not_up, falls = round(not_up_rate * n), round(fall_rate * n)
-        held_rate = float(np.mean([e["held"] for e in episodes]))
-        cost = float(np.mean([swingup_episode_cost(e) for e in episodes]))
-        if not math.isfinite(cost):
-            raise ValueError("a validation metric is not finite")
-        return {
-            "score": -((n + 1) * not_up + falls + cost),
-            "falls": float(falls),
-            "not_held": float(round((1.0 - held_rate) * n)),
-            "not_swung_up": float(not_up),
-            "fall_rate": fall_rate,
-            "held_rate": held_rate,
-            "swung_up_rate": 1.0 - not_up_rate,
-            "cost": cost,
-            "episodes": float(n),
-        }
+    swing = task == "swingup"
     fall_rate, not_held_rate, _, _ = protocol_score(episodes)
     falls, not_held = round(fall_rate * n), round(not_held_rate * n)
-    cost = float(np.mean([episode_cost(e) for e in episodes]))
+    cost = float(np.mean([(swingup_episode_cost if swing else episode_cost)(e) for e in episodes]))
     if not math.isfinite(cost):
         raise ValueError("a validation metric is not finite")
-    return {
-        "score": -((n + 1) * falls + not_held + cost),
+    out = {
         "falls": float(falls),
         "not_held": float(not_held),
         "fall_rate": fall_rate,
@@ -246,6 +228,12 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
         "cost": cost,
         "episodes": float(n),
     }
+    if not swing:
+        return {"score": -((n + 1) * falls + not_held + cost), **out}
+    not_up_rate = protocol_score(episodes, "swingup")[0]
+    not_up = round(not_up_rate * n)
+    out.update(not_swung_up=float(not_up), swung_up_rate=1.0 - not_up_rate)
+    return {"score": -((n + 1) * not_up + falls + cost), **out}
 
 
 def _evaluate(policy: Any, validation: Sequence[ValidationSet]) -> dict[str, float]:

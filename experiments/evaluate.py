@@ -26,6 +26,7 @@ of run directories of the same agent trained with different seeds
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -298,10 +299,23 @@ def policy_task(spec: PolicySpec) -> str | None:
         return None
     if spec.kind == "baseline":
         return "swingup" if spec.sources[0] in SWINGUP_BASELINES else "hold"
+    path = Path(spec.sources[0]) / "metadata.json"
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return None  # loading the run reports what is wrong with it
+    return _run_task(str(path), stamp)
+
+
+@functools.lru_cache(maxsize=1024)
+def _run_task(path: str, stamp: int) -> str | None:
+    """A run's task from its metadata's ``env_id`` (None if it cannot be read), read once per
+    version of the file (:func:`plays` asks for every policy × scenario pair)."""
     import json
 
+    del stamp  # the cache key: a rewritten metadata.json is read again
     try:
-        meta = json.loads((Path(spec.sources[0]) / "metadata.json").read_text(encoding="utf-8"))
+        meta = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None  # loading the run reports what is wrong with it
     if not isinstance(meta, dict):

@@ -801,26 +801,13 @@ def _swingup_leaderboard_section(
     """The swing-up leaderboard table and its rule."""
     from experiments.ranking import SWINGUP_RANKING_RULE
 
+    rates = (
+        ("swung-up rate", "not_swung_up_rate", True),
+        ("fall rate (cable)", "fall_rate", False),
+    )
     md = ["## Swing-up leaderboard", ""]
-    header = ["rank", "policy", "swung-up rate", "fall rate (cable)", "P(better than next)"]
-    present = [(s, m) for s, m in SWINGUP_LEADERBOARD_COLUMNS if s in names]
-    header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
-    lines = []
-    for e in board:
-        seeds = e["seeds"]
-        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
-        rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
-        up = dict(e["criteria"]["not_swung_up_rate"])
-        up["value"] = 1.0 - up["value"]
-        if up.get("ci_low") is not None:
-            up["ci_low"], up["ci_high"] = 1.0 - up["ci_high"], 1.0 - up["ci_low"]
-        p = e["p_better_than_next"]
-        line = [rank, policy, _interval_text(up), _interval_text(e["criteria"]["fall_rate"])]
-        line.append("" if p is None else f"{p:.2f}")
-        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
-        lines.append(line)
+    md += _board_table(board, names, rates, SWINGUP_LEADERBOARD_COLUMNS)
     conditions = board[0]["conditions"] if board else 0
-    md += [_md_table(header, lines), ""]
     md += [
         f"Columns: swung-up and fall rates over the {conditions} distinct swing-up conditions "
         "with 95 % intervals (Wilson, joined with the run-level bootstrap for learned "
@@ -834,6 +821,39 @@ def _swingup_leaderboard_section(
     return md
 
 
+def _board_table(
+    board: Sequence[Mapping[str, Any]],
+    names: Sequence[str],
+    rates: Sequence[tuple[str, str, bool]],
+    columns: Sequence[tuple[str, str]],
+) -> list[str]:
+    """A leaderboard as a Markdown table: rank, policy, the ranking's rates with their
+    intervals (``(header, criterion, complement)``: ``complement`` shows 1 − the criterion,
+    e.g. the held rate of ``not_held_rate``), P(better than next), then the evaluated
+    (scenario, metric) ``columns``."""
+    header = ["rank", "policy", *(h for h, _, _ in rates), "P(better than next)"]
+    present = [(s, m) for s, m in columns if s in names]
+    header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
+    lines = []
+    for e in board:
+        seeds = e["seeds"]
+        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
+        line = [rank, policy]
+        for _, criterion, complement in rates:
+            c = dict(e["criteria"][criterion])
+            if complement:
+                c["value"] = 1.0 - c["value"]
+                if c.get("ci_low") is not None:
+                    c["ci_low"], c["ci_high"] = 1.0 - c["ci_high"], 1.0 - c["ci_low"]
+            line.append(_interval_text(c))
+        p = e["p_better_than_next"]
+        line.append("" if p is None else f"{p:.2f}")
+        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
+        lines.append(line)
+    return [_md_table(header, lines), ""]
+
+
 def _interval_text(c: Mapping[str, Any]) -> str:
     text = format_value(c["value"])
     if c.get("ci_low") is not None:
@@ -845,26 +865,10 @@ def _leaderboard_section(board: Sequence[Mapping[str, Any]], names: Sequence[str
     """The leaderboard table and its two sentences (columns, ranking rule)."""
     from experiments.ranking import RANKING_RULE
 
+    rates = (("fall rate", "fall_rate", False), ("held rate", "not_held_rate", True))
     md = ["## Leaderboard", ""]
-    header = ["rank", "policy", "fall rate", "held rate", "P(better than next)"]
-    present = [(s, m) for s, m in LEADERBOARD_COLUMNS if s in names]
-    header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
-    lines = []
-    for e in board:
-        seeds = e["seeds"]
-        policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
-        rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
-        held = dict(e["criteria"]["not_held_rate"])
-        held["value"] = 1.0 - held["value"]
-        if held.get("ci_low") is not None:
-            held["ci_low"], held["ci_high"] = 1.0 - held["ci_high"], 1.0 - held["ci_low"]
-        p = e["p_better_than_next"]
-        line = [rank, policy, _interval_text(e["criteria"]["fall_rate"]), _interval_text(held)]
-        line.append("" if p is None else f"{p:.2f}")
-        line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
-        lines.append(line)
+    md += _board_table(board, names, rates, LEADERBOARD_COLUMNS)
     conditions = board[0]["conditions"] if board else 0
-    md += [_md_table(header, lines), ""]
     md += [
         f"Columns: fall and held rates over the {conditions} distinct conditions (each set of "
         "episodes once) with 95 % intervals (Wilson, joined with the run-level bootstrap for "

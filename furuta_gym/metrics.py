@@ -379,6 +379,20 @@ def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[f
     return delays
 
 
+def _columns(
+    episodes: Iterable[Mapping[str, float]], names: tuple[str, ...], who: str
+) -> list[np.ndarray]:
+    """The metrics ``names`` of the episodes as arrays; ValueError naming ``who`` on no
+    episode or a missing metric."""
+    rows = list(episodes)
+    if not rows:
+        raise ValueError(f"{who} needs at least one episode")
+    try:
+        return [np.array([float(r[n]) for r in rows]) for n in names]
+    except KeyError as exc:
+        raise ValueError(f"{who}: episode metrics lack {exc.args[0]!r}") from None
+
+
 #: the envs' tasks (furuta_gym.ENV_IDS)
 TASKS = ("hold", "nav", "swingup")
 
@@ -430,16 +444,9 @@ def protocol_score(
         raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
     if task == "swingup":
         return swingup_score(episodes)
-    rows = list(episodes)
-    if not rows:
-        raise ValueError("protocol_score needs at least one episode")
-    try:
-        fell = np.array([float(r["fell"]) for r in rows])
-        held = np.array([float(r["held"]) for r in rows])
-        track = np.array([float(r["rms_tracking"]) for r in rows])
-        steady = np.array([float(r["steady_rms_theta2"]) for r in rows])
-    except KeyError as exc:
-        raise ValueError(f"protocol_score: episode metrics lack {exc.args[0]!r}") from None
+    fell, held, track, steady = _columns(
+        episodes, ("fell", "held", "rms_tracking", "steady_rms_theta2"), "protocol_score"
+    )
     if np.all(fell > 0):
         tracking = math.inf
     else:
@@ -499,16 +506,9 @@ def swingup_score(episodes: Iterable[Mapping[str, float]]) -> tuple[float, float
     ValueError
         On no episodes, or a missing metric.
     """
-    rows = list(episodes)
-    if not rows:
-        raise ValueError("swingup_score needs at least one episode")
-    try:
-        up = np.array([float(r["swung_up"]) for r in rows])
-        fell = np.array([float(r["fell"]) for r in rows])
-        t_up = np.array([float(r["time_to_upright"]) for r in rows])
-        work = np.array([float(r["work"]) for r in rows])
-    except KeyError as exc:
-        raise ValueError(f"swingup_score: episode metrics lack {exc.args[0]!r}") from None
+    up, fell, t_up, work = _columns(
+        episodes, ("swung_up", "fell", "time_to_upright", "work"), "swingup_score"
+    )
     times = t_up[(up > 0) & np.isfinite(t_up)]
     works = work[(fell == 0) & np.isfinite(work)]
     return (

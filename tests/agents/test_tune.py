@@ -260,6 +260,8 @@ def _swing(up=1.0, fell=0.0, t_up=2.8, work=1.9, uptime=0.7):
         "swung_up": up,
         "fell": fell,
         "held": 0.0,
+        "rms_tracking": math.nan,
+        "steady_rms_theta2": 20.0,
         "time_to_upright": t_up if up else math.nan,
         "work": math.nan if fell else work,
         "uptime": uptime,
