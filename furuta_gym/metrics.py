@@ -1,4 +1,4 @@
-"""Episode metrics: upright-holding, disk-tracking and effort (scoring protocol v2).
+"""Episode metrics: upright-holding, navigation, disk-tracking and effort (scoring protocol v3).
 
 A metric is a property of one episode, computed from its trace: the values
 the environment reports in ``info`` after every step k = 1..T (true state,
@@ -40,6 +40,14 @@ Upright-holding (true angles, degrees)
                       settling time t_s = 1 s (:data:`SETTLING_TIME`), else 0.
                       A loop held in a limit cycle by the torque limit does not
                       fall but is not held.
+    ``navigated``     the task's success (protocol v3): 1 if the episode is held **and**
+                      the disk followed its commands, else 0. With a target (the
+                      operator, or any command source with a target): held and
+                      ``rms_tracking`` ≤ :data:`NAV_BOUND` (25°). With commands but no
+                      target (the pulse train): held and ``agreement`` ≥
+                      :data:`NAV_AGREEMENT` (0.8). Without commands (FurutaHold-v0, or
+                      a pulse-train episode that never pressed): equal to ``held``.
+                      So navigated ≤ held, and a fall is never navigated.
     ``rms_theta2``    sqrt( (1/H) [Σ_{k≤T} θ2_k² + (H - T) θ2_lim²] )
     ``max_theta2``    max_k |θ2_k| (a fall exceeds θ2_lim, so it is the worst)
     ``steady_rms_theta2``, ``steady_max_theta2``
@@ -62,8 +70,10 @@ Effort (surviving episodes only; NaN after a fall)
 
 The protocol's score of a set of episodes (:func:`protocol_score`), used by
 the leaderboard of ``furuta compare`` and by training's selection of its
-best model, is lexicographic, lower is better: (fall rate, 1 - held rate,
-mean RMS tracking over survivors, mean steady RMS θ2). The swing-up task has
+best model, is lexicographic, lower is better: (fall rate, 1 - navigated
+rate, mean RMS tracking over survivors, mean steady RMS θ2). Protocol v2 had
+1 - held rate in second place, so a policy upright while ignoring the
+operator (75-190° of tracking error) scored as a success; v3 counts the task. The swing-up task has
 its own (:func:`swingup_score`, ``protocol_score(..., task="swingup")``):
 (1 - swung-up rate, fall rate (the cable), mean time to upright over the
 episodes swung up, mean work over survivors).
@@ -94,6 +104,8 @@ import numpy as np
 __all__ = [
     "HELD_DEG",
     "METRICS",
+    "NAV_AGREEMENT",
+    "NAV_BOUND",
     "PROTOCOL_SCORE",
     "RANGES",
     "SETTLING_TIME",
@@ -114,6 +126,10 @@ __all__ = [
 METRICS: dict[str, tuple[str, str]] = {
     "fell": ("", "episode ended by a fall"),
     "held": ("", "no fall, and |θ2| < 1° after the 1 s settling time"),
+    "navigated": (
+        "",
+        "held, and the disk followed the commands (tracking ≤ 25°, or agreement ≥ 0.8)",
+    ),
     "rms_theta2": ("deg", "RMS pendulum angle (a fall counts θ2_lim to the horizon)"),
     "max_theta2": ("deg", "largest |pendulum angle|"),
     "steady_rms_theta2": ("deg", "RMS pendulum angle after the 1 s settling time"),
@@ -135,7 +151,7 @@ SURVIVOR_METRICS = frozenset(
 #: name -> (lowest, highest) value a metric can take (intervals are clipped to it)
 RANGES: dict[str, tuple[float, float]] = {
     name: (0.0, 1.0)
-    if name in ("fell", "held", "uptime", "agreement", "saturation")
+    if name in ("fell", "held", "navigated", "uptime", "agreement", "saturation")
     else (0.0, math.inf)
     for name in METRICS
 }
@@ -148,8 +164,18 @@ SETTLING_TIME = 1.0
 RESPONSE_RATE = 0.05  # rad/s
 #: the default fall threshold of the envs (FurutaConfig.theta2_limit), rad
 THETA2_LIMIT = 0.35
-#: the criteria of :func:`protocol_score`, in order
-PROTOCOL_SCORE = ("fall_rate", "not_held_rate", "rms_tracking", "steady_rms_theta2")
+#: The tracking bound of the "navigated" outcome, degrees: an episode with a target is
+#: navigated when held and its RMS tracking error is at most this. 1.5× the paper
+#: controller's (16) nominal operator tracking, 16.7° (README leaderboard, protocol v2),
+#: rounded to 25°; a fixed part of the protocol, never tuned per policy.
+NAV_BOUND = 25.0
+#: The agreement bound of "navigated" for episodes with commands but no target (the pulse
+#: train): held and the disk turning the commanded way over at least this fraction of
+#: the pressed time. The paper controller's nominal pulse agreement is 0.97; 0.8 leaves
+#: room for the delay of a response, not for a disk that ignores the presses.
+NAV_AGREEMENT = 0.8
+#: the criteria of :func:`protocol_score`, in order (protocol v3: navigated, not held)
+PROTOCOL_SCORE = ("fall_rate", "not_navigated_rate", "rms_tracking", "steady_rms_theta2")
 
 
 @dataclass
@@ -339,6 +365,7 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
     out.update(swingup_metrics(trace))
     if fell:
         out.update(dict.fromkeys(sorted(SURVIVOR_METRICS), math.nan))
+        out["navigated"] = 0.0
         return {name: out[name] for name in METRICS}
 
     has_target = np.isfinite(trace.target)
@@ -357,11 +384,23 @@ def episode_metrics(trace: EpisodeTrace) -> dict[str, float]:
         out["agreement"] = math.nan
         out["response_delay"] = math.nan
 
+    out["navigated"] = _navigated(out, has_target.any(), pressed.any())
     u = trace.torque
     out["rms_torque"] = float(np.sqrt(np.mean(u**2)))
     out["saturation"] = float(np.mean(np.abs(u) >= (1 - 1e-6) * trace.torque_limit))
     out["smoothness"] = float(np.std(np.diff(u))) if T >= 2 else 0.0
     return {name: out[name] for name in METRICS}
+
+
+def _navigated(m: Mapping[str, float], has_target: bool, pressed: bool) -> float:
+    """The ``navigated`` outcome of a surviving episode from its other metrics (0 or 1)."""
+    if not m["held"]:
+        return 0.0
+    if has_target:
+        return float(m["rms_tracking"] <= NAV_BOUND)  # NaN compares False
+    if pressed:
+        return float(m["agreement"] >= NAV_AGREEMENT)
+    return 1.0
 
 
 def _response_delays(command: np.ndarray, rate: np.ndarray, dt: float) -> list[float]:
@@ -413,9 +452,10 @@ def protocol_score(
     the holding and navigation tasks share the score below.
 
     Compare two scores as tuples (lexicographically): fewer falls first, then
-    more episodes held, then a smaller tracking error, then a smaller
-    steady-state pendulum angle. The leaderboard of ``furuta compare``
-    applies the same criteria with confidence intervals
+    more episodes navigated (held, and the disk followed the commands; on
+    episodes without commands the same as held), then a smaller tracking
+    error, then a smaller steady-state pendulum angle (protocol v3). The
+    leaderboard of ``furuta compare`` applies the same criteria with confidence intervals
     (:mod:`experiments.stats`), and training selects its ``best/`` model
     with this function.
 
@@ -423,14 +463,14 @@ def protocol_score(
     ----------
     episodes : iterable of mapping
         Per-episode metrics, as returned by :func:`episode_metrics` (at least
-        ``fell``, ``held``, ``rms_tracking``, ``steady_rms_theta2``).
+        ``fell``, ``navigated``, ``rms_tracking``, ``steady_rms_theta2``).
     task : {"hold", "nav", "swingup"}
         The env's task (the first item of its ``furuta_gym.ENV_IDS`` entry).
 
     Returns
     -------
-    (fall_rate, not_held_rate, rms_tracking, steady_rms_theta2) : tuple of float
-        The fraction of episodes that fell and that were not held; the mean
+    (fall_rate, not_navigated_rate, rms_tracking, steady_rms_theta2) : tuple of float
+        The fraction of episodes that fell and that were not navigated; the mean
         RMS tracking error over the surviving episodes with a target (deg;
         0 when no episode has a target, as on FurutaHold-v0; inf when every
         episode fell); the mean steady RMS θ2 (deg, falls counted at θ2_lim).
@@ -444,8 +484,8 @@ def protocol_score(
         raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
     if task == "swingup":
         return swingup_score(episodes)
-    fell, held, track, steady = _columns(
-        episodes, ("fell", "held", "rms_tracking", "steady_rms_theta2"), "protocol_score"
+    fell, navigated, track, steady = _columns(
+        episodes, ("fell", "navigated", "rms_tracking", "steady_rms_theta2"), "protocol_score"
     )
     if np.all(fell > 0):
         tracking = math.inf
@@ -455,7 +495,7 @@ def protocol_score(
     finite_steady = steady[np.isfinite(steady)]
     return (
         float(np.mean(fell)),
-        float(np.mean(1.0 - held)),
+        float(np.mean(1.0 - navigated)),
         tracking,
         float(np.mean(finite_steady)) if finite_steady.size else math.inf,
     )

@@ -8,6 +8,8 @@ import furuta_gym  # noqa: F401
 from furuta_gym.metrics import (
     HELD_DEG,
     METRICS,
+    NAV_AGREEMENT,
+    NAV_BOUND,
     RANGES,
     SURVIVOR_METRICS,
     EpisodeTrace,
@@ -105,6 +107,7 @@ def test_a_fall_never_improves_a_metric():
         for name in ("rms_theta2", "max_theta2", "steady_rms_theta2", "steady_max_theta2"):
             assert mf[name] >= ms[name], name
         assert mf["uptime"] <= ms["uptime"] and mf["held"] <= ms["held"]
+        assert mf["navigated"] == 0.0 and mf["navigated"] <= ms["navigated"]
         assert mf["fell"] > ms["fell"]
         for name in ("rms_tracking", "agreement", "rms_torque"):
             assert math.isnan(mf[name])  # no value, so no better value
@@ -118,11 +121,17 @@ def test_ranges_hold_on_real_metrics():
 
 
 def test_protocol_score_orders_falls_then_held_then_tracking():
-    up = {"fell": 0.0, "held": 1.0, "rms_tracking": 20.0, "steady_rms_theta2": 0.2}
-    cycle = {"fell": 0.0, "held": 0.0, "rms_tracking": 5.0, "steady_rms_theta2": 2.0}
-    fall = {"fell": 1.0, "held": 0.0, "rms_tracking": math.nan, "steady_rms_theta2": 20.0}
+    up = {"fell": 0.0, "held": 1.0, "navigated": 1.0, "rms_tracking": 20.0}
+    up["steady_rms_theta2"] = 0.2
+    cycle = {"fell": 0.0, "held": 0.0, "navigated": 0.0, "rms_tracking": 5.0}
+    cycle["steady_rms_theta2"] = 2.0
+    fall = {"fell": 1.0, "held": 0.0, "navigated": 0.0, "rms_tracking": math.nan}
+    fall["steady_rms_theta2"] = 20.0
+    # protocol v3: upright but the disk ran away (held, not navigated) is not a success
+    away = {**up, "navigated": 0.0, "rms_tracking": 70.0}
     assert protocol_score([up, up]) == (0.0, 0.0, 20.0, 0.2)
     assert protocol_score([up, up]) < protocol_score([up, cycle]) < protocol_score([up, fall])
+    assert protocol_score([up, up]) < protocol_score([up, away]) < protocol_score([up, fall])
     assert protocol_score([fall]) == (1.0, 1.0, math.inf, 20.0)
     assert protocol_score([fall, fall]) > protocol_score([cycle])  # however well it tracks
     # Without a target (FurutaHold-v0) the tracking criterion is neutral.
@@ -130,8 +139,82 @@ def test_protocol_score_orders_falls_then_held_then_tracking():
     assert protocol_score([hold])[2] == 0.0
     with pytest.raises(ValueError, match="at least one"):
         protocol_score([])
-    with pytest.raises(ValueError, match="held"):
+    with pytest.raises(ValueError, match="navigated"):
         protocol_score([{"fell": 0.0}])
+
+
+def test_navigated_by_hand():
+    # dt = 0.1 s, 13 steps: held (|θ2| < 1° after the 1 s transient) in every case below.
+    up = [5.0] * 10 + [0.2, -0.3, 0.1]
+    T = len(up)
+    # A target: navigated iff RMS tracking ≤ NAV_BOUND.
+    near = episode_metrics(trace(up, theta1=np.radians(NAV_BOUND - 1), target=np.zeros(T)))
+    far = episode_metrics(trace(up, theta1=np.radians(NAV_BOUND + 1), target=np.zeros(T)))
+    assert near["held"] == far["held"] == 1.0
+    assert near["navigated"] == 1.0 and far["navigated"] == 0.0
+    # Commands without a target (pulses): navigated iff agreement ≥ NAV_AGREEMENT.
+    command = np.ones(T)
+    good = np.ones(T)
+    bad = np.where(np.arange(T) < 4, -1.0, 1.0)  # 4 of the 13 acting steps the wrong way
+    m_good = episode_metrics(trace(up, rate1=good, command=command, command0=1.0))
+    m_bad = episode_metrics(trace(up, rate1=bad, command=command, command0=1.0))
+    assert m_good["agreement"] == 1.0 and m_good["navigated"] == 1.0
+    assert m_bad["agreement"] == pytest.approx(9 / 13) and 9 / 13 < NAV_AGREEMENT
+    assert m_bad["held"] == 1.0 and m_bad["navigated"] == 0.0
+    # No commands: navigated is held.
+    assert episode_metrics(trace(up))["navigated"] == 1.0
+    cycle = episode_metrics(trace([5.0] * 10 + [2.6, -2.6, 2.6], target=np.zeros(T)))
+    assert cycle["held"] == 0.0 and cycle["navigated"] == 0.0  # tracks perfectly, not held
+
+
+def test_navigated_never_exceeds_held():
+    rng = np.random.default_rng(11)
+    for _ in range(100):
+        T = int(rng.integers(1, 25))
+        target = rng.choice([np.nan, 0.0], size=1)[0] + np.zeros(T)
+        m = episode_metrics(
+            trace(
+                rng.uniform(-1.2, 1.2, T),
+                theta1=rng.normal(0, 0.5, T),
+                rate1=rng.normal(0, 1.0, T),
+                command=rng.choice([-1.0, 0.0, 1.0], T),
+                target=target,
+                horizon=int(rng.integers(0, 30)),
+                terminated=bool(rng.random() < 0.3),
+            )
+        )
+        assert m["navigated"] <= m["held"]
+
+
+def _operator_episode(bias: float, steps: int = 600) -> dict[str, float]:
+    """LQR on the operator task, its normalized action offset by ``bias`` (a constant
+    disk torque of bias·torque_limit)."""
+    from baselines.controllers import LQRController
+
+    env = gym.make("FurutaNav-v0", commands="operator", max_episode_steps=steps)
+    ctl = LQRController.for_env(env)
+    rec = TraceRecorder.for_env(env)
+    obs, info = env.reset(seed=3)
+    rec.begin(info)
+    while True:
+        action = np.clip(ctl.predict(obs)[0] + bias, -1.0, 1.0)
+        obs, _, terminated, truncated, info = env.step(action)
+        rec.record(info)
+        if terminated or truncated:
+            break
+    trace = rec.trace(terminated)
+    return {**episode_metrics(trace), "final_theta1": math.degrees(trace.state[-1, 0])}
+
+
+def test_a_disk_that_runs_away_is_held_but_not_navigated():
+    # A biased disk torque (0.06 N·m): LQR has no disk-angle feedback, so the disk turns
+    # away from the operator's target while the pendulum stays upright.
+    away = _operator_episode(0.3)
+    plain = _operator_episode(0.0)
+    assert away["fell"] == 0.0 and away["held"] == 1.0
+    assert away["rms_tracking"] > 2 * NAV_BOUND and away["navigated"] == 0.0
+    assert abs(away["final_theta1"]) > 90.0  # it ran away
+    assert plain["held"] == 1.0 and plain["rms_tracking"] < away["rms_tracking"] / 2
 
 
 def test_swingup_score_orders_swung_up_then_falls_then_time_then_work():
