@@ -1,4 +1,4 @@
-"""The leaderboard's ranking rule (scoring protocol v2).
+"""The leaderboard's ranking rule (scoring protocol v3).
 
 Conditions. Scenarios that play the same episodes (equal
 :meth:`experiments.scenarios.Scenario.key`: ``operator`` and the nominal
@@ -8,8 +8,13 @@ Criteria, in order (lower is better; the criteria of
 :func:`furuta_gym.metrics.protocol_score`, each condition weighing the same):
 
 1. ``fall_rate``: the mean over conditions of the fraction of episodes that fell;
-2. ``not_held_rate``: the mean over conditions of the fraction not held
-   (a fall, or |θ2| ≥ 1° after the 1 s settling time);
+2. ``not_navigated_rate``: the mean over conditions of the fraction not
+   navigated (:mod:`furuta_gym.metrics`: not held, i.e. a fall or |θ2| ≥ 1°
+   after the 1 s settling time, or, on a scenario with commands, a disk that
+   did not follow them: RMS tracking > 25° with a target, agreement < 0.8 on
+   pulses). Without commands navigated is held, so on FurutaHold-v0 this is
+   protocol v2's not-held rate. v2 ranked by held here, so a policy upright
+   while ignoring the operator counted as a success;
 3. ``rms_tracking``: the mean over the conditions with an operator target of
    the mean RMS tracking error of the surviving episodes (deg; a condition
    where the policy has no survivor counts as infinite, so a fall never
@@ -41,6 +46,12 @@ rates' intervals are the union of the Wilson interval (over all the
 episodes of the conditions) and the bootstrap interval (the swing-up's two
 rates likewise). The report's "best agent" is the first learned policy in
 this order.
+
+Seeds. For a policy with several sources (an agent's training seeds), an
+entry also gives each seed's success rate (the navigated rate, swing-up: the
+swung-up rate, as a mean over the same conditions; ``seed_success_rates``, in
+source order) and the worst of them (``worst_seed_success_rate``) beside the
+pooled value: a recipe is only as good as its worst seed.
 """
 
 from __future__ import annotations
@@ -78,8 +89,10 @@ CRITERIA = PROTOCOL_SCORE
 #: probability of being better under which two neighbours are tied
 P_DECIDED = 0.95
 RANKING_RULE = (
-    "Rank: fewer falls first, then more episodes held (no fall, |θ2| < 1° after 1 s), then a "
-    "smaller RMS tracking error of the surviving episodes, then a smaller steady-state RMS θ2; "
+    "Rank (protocol v3): fewer falls first, then more episodes navigated (held: no fall and "
+    "|θ2| < 1° after 1 s; and with commands, the disk following them: RMS tracking ≤ 25° with "
+    "a target, agreement ≥ 0.8 on pulses), then a smaller RMS tracking error of the surviving "
+    "episodes, then a smaller steady-state RMS θ2; "
     "each distinct condition (set of episodes) counts once, and a policy shares the rank of the "
     "one above it (a tie) unless the run-level bootstrap gives that one at least a 95 % "
     "probability of being better."
@@ -139,7 +152,7 @@ def _hold_condition(
     """The holding criteria of one condition (S × n metric matrices ``m``)."""
     out = {
         "fall_rate": _rate(m["fell"], resamples, seed),
-        "not_held_rate": _rate(1.0 - m["held"], resamples, seed),
+        "not_navigated_rate": _rate(1.0 - m["navigated"], resamples, seed),
     }
     if np.isfinite(m["steady_rms_theta2"]).any():
         out["steady_rms_theta2"] = _valid_mean(m["steady_rms_theta2"], resamples, seed)
@@ -166,9 +179,12 @@ def _swingup_condition(
     return out
 
 
+#: task -> the per-episode metric of success (per seed: ``seed_success_rates``)
+SUCCESS_METRIC = {"hold": "navigated", "swingup": "swung_up"}
+
 #: task -> (criteria in order, the per-condition criteria, the criteria that are rates)
 _PROTOCOLS = {
-    "hold": (PROTOCOL_SCORE, _hold_condition, ("fall_rate", "not_held_rate")),
+    "hold": (PROTOCOL_SCORE, _hold_condition, ("fall_rate", "not_navigated_rate")),
     "swingup": (SWINGUP_PROTOCOL_SCORE, _swingup_condition, ("not_swung_up_rate", "fall_rate")),
 }
 
@@ -185,12 +201,15 @@ def _criteria(
     criteria, per_condition, _ = _PROTOCOLS[task]
     point: dict[str, list[float]] = {c: [] for c in criteria}
     dist: dict[str, list[np.ndarray]] = {c: [] for c in criteria}
+    per_seed: list[np.ndarray] = []
+    success = SUCCESS_METRIC[task]
     episodes = 0
     for cond in conditions:
         group = groups.get(cond.name)
         if not group:
             continue
         m = {name: as_matrix([g.metrics[name] for g in group]) for name in group[0].metrics}
+        per_seed.append(np.mean(m[success], axis=1))
         episodes += m["fell"].size
         for c, (value, d) in per_condition(m, cond.name in tracked, resamples, seed).items():
             point[c].append(value)
@@ -203,7 +222,22 @@ def _criteria(
         c: np.mean(np.vstack(v), axis=0) if v else np.full(resamples, empty.get(c, 0.0))
         for c, v in dist.items()
     }
+    seeds = sorted({v.size for v in per_seed})
+    values["_seed_success"] = (
+        np.mean(np.vstack(per_seed), axis=0) if len(seeds) == 1 else np.array([])
+    )
     return values, dists, episodes
+
+
+def _held_rate(groups: dict[str, list[EpisodeSet]], conditions: Sequence[Scenario]) -> float:
+    """The mean over the conditions of the fraction of episodes held (protocol v2's
+    success; shown beside the navigated rate, no longer a criterion)."""
+    rates = [
+        float(np.mean(as_matrix([g.metrics["held"] for g in groups[c.name]])))
+        for c in conditions
+        if groups.get(c.name)
+    ]
+    return float(np.mean(rates)) if rates else 0.0
 
 
 def _interval(dist: np.ndarray, level: float) -> tuple[float | None, float | None]:
@@ -255,8 +289,11 @@ def rank_policies(
         ``position`` (1, 2, ...), ``policy``, ``kind``, ``seeds`` (agents),
         ``conditions`` (how many distinct conditions), ``episodes``,
         ``criteria`` ({name: {"value", "ci_low", "ci_high"}}),
-        ``fall_rate`` and ``held_rate`` (values; swing-up: ``fall_rate`` and
-        ``swung_up_rate``), ``p_better_than_next`` (None for the last) and
+        ``fall_rate``, ``held_rate`` and ``navigated_rate`` (values;
+        swing-up: ``fall_rate`` and ``swung_up_rate``), ``success_rate`` (the
+        navigated or swung-up rate), ``seed_success_rates`` (one per source, in
+        order) and ``worst_seed_success_rate`` (their minimum; both None for a
+        single source), ``p_better_than_next`` (None for the last) and
         ``tied_with_above``.
     """
     if task not in ("hold", "nav", "swingup"):
@@ -283,6 +320,8 @@ def rank_policies(
         if not groups:  # not evaluated on these scenarios (e.g. a policy of the other task)
             continue
         values, dists, episodes = _criteria(groups, conditions, tracked, resamples, seed, task)
+        seed_success = values.pop("_seed_success")
+        several = spec.kind != "baseline" and seed_success.size > 1
         criteria = {}
         for c in order:
             low, high = _interval(dists[c], level)
@@ -303,8 +342,14 @@ def rank_policies(
                 **(
                     {"swung_up_rate": 1.0 - values["not_swung_up_rate"]}
                     if task == "swingup"
-                    else {"held_rate": 1.0 - values["not_held_rate"]}
+                    else {
+                        "held_rate": _held_rate(groups, conditions),
+                        "navigated_rate": 1.0 - values["not_navigated_rate"],
+                    }
                 ),
+                "success_rate": 1.0 - values[order[0] if task == "swingup" else order[1]],
+                "seed_success_rates": [float(x) for x in seed_success] if several else None,
+                "worst_seed_success_rate": float(np.min(seed_success)) if several else None,
                 "_dists": dists,
                 "_key": tuple(values[c] if math.isfinite(values[c]) else math.inf for c in order),
             }

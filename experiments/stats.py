@@ -75,9 +75,9 @@ __all__ = [
 ]
 
 #: metrics for which a smaller value is worse; for every other metric, larger is worse
-LOWER_IS_WORSE = frozenset({"held", "uptime", "agreement", "swung_up"})
+LOWER_IS_WORSE = frozenset({"held", "navigated", "uptime", "agreement", "swung_up"})
 #: metrics that are 0/1 per episode: their intervals are binomial
-RATE_METRICS = frozenset({"fell", "held", "swung_up"})
+RATE_METRICS = frozenset({"fell", "held", "navigated", "swung_up"})
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 CI_LEVEL = 0.95

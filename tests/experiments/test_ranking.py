@@ -20,6 +20,8 @@ def episode_set(policy, scenario, source=None, **values):
         metrics[m] = np.full(n, v)
     for m, v in values.items():
         metrics[m] = np.asarray(v, dtype=float)
+    if "navigated" not in values:  # no commands: navigated is held
+        metrics["navigated"] = metrics["held"].copy()
     return EpisodeSet(
         scenario=scenario,
         policy=policy,
@@ -162,3 +164,55 @@ def test_swing_up_scenarios_rank_by_swung_up_then_cable_then_time():
     assert rank_policies(sets, specs, scenarios) == []
     with pytest.raises(ValueError, match="unknown task"):
         rank_policies(sets, specs, scenarios, task="cartpole")
+
+
+def test_upright_but_not_navigated_ranks_below_navigated_and_seeds_are_shown():
+    # protocol v3: on the operator scenario a policy that holds the pendulum but lets the
+    # disk run away (held, not navigated) is not a success, however well it holds.
+    scenarios = [get_scenario("operator"), get_scenario("hold")]
+    n = 20
+    sets, specs = [], []
+    plans = {
+        "steers": {"rms_tracking": np.full(n, 20.0), "steady_rms_theta2": np.full(n, 0.3)},
+        "ignores": {"rms_tracking": np.full(n, 80.0), "steady_rms_theta2": np.full(n, 0.01)},
+    }
+    for name, values in plans.items():
+        specs.append(PolicySpec(name, "baseline", (name,)))
+        for s in scenarios:
+            v = dict(values)
+            if name == "ignores" and s.name == "operator":
+                v["navigated"] = np.zeros(n)
+            sets.append(episode_set(name, s.name, **v))
+    # an agent of three seeds: seed 2 steers only half the operator episodes
+    seeds = ("a/seed0", "a/seed1", "a/seed2")
+    specs.append(PolicySpec("agent", "agent", seeds))
+    for i, src in enumerate(seeds):
+        for s in scenarios:
+            nav = np.ones(n)
+            if i == 2 and s.name == "operator":
+                nav[::2] = 0.0
+            sets.append(episode_set("agent", s.name, source=src, navigated=nav))
+    board = {e["policy"]: e for e in rank_policies(sets, specs, scenarios)}
+    order = [e["policy"] for e in rank_policies(sets, specs, scenarios)]
+    assert order.index("steers") < order.index("ignores")
+    ignores = board["ignores"]
+    assert ignores["held_rate"] == 1.0 and ignores["navigated_rate"] == pytest.approx(0.5)
+    assert ignores["success_rate"] == ignores["navigated_rate"]
+    assert ignores["criteria"]["not_navigated_rate"]["value"] == pytest.approx(0.5)
+    assert ignores["seed_success_rates"] is None and ignores["worst_seed_success_rate"] is None
+    agent = board["agent"]
+    assert agent["seed_success_rates"] == pytest.approx([1.0, 1.0, 0.75])
+    assert agent["worst_seed_success_rate"] == pytest.approx(0.75)
+    assert agent["navigated_rate"] == pytest.approx((1.0 + 5 / 6) / 2)  # pooled
+    assert agent["held_rate"] == 1.0
+
+
+def test_navigated_never_exceeds_held_on_real_episodes(evaluated):
+    specs, scenarios, sets = evaluated
+    for s in sets:
+        assert np.all(s.metrics["navigated"] <= s.metrics["held"]), (s.policy, s.scenario)
+        if s.scenario == "hold":  # no commands: navigated is held
+            assert np.array_equal(s.metrics["navigated"], s.metrics["held"])
+    board = rank_policies(sets, specs, scenarios)
+    for e in board:
+        assert e["navigated_rate"] <= e["held_rate"]
