@@ -22,11 +22,11 @@ lock, :func:`furuta_gym.runinfo.directory_lock`), the three side files first,
 then results.json with their SHA-256 (``sha256``); :func:`check_result_set`
 refuses a set whose files come from different writes.
 
-results.json schema (``"schema": "furuta-gym/results/2"``, ``"schema_version": 2``; the
+results.json schema (``"schema": "furuta-gym/results/3"``, ``"schema_version": 3``; the
 JSON Schema is experiments/results.schema.json)::
 
     {
-      "schema": "furuta-gym/results/2",
+      "schema": "furuta-gym/results/3",
       "created": "2025-01-01T00:00:00+00:00",   # UTC, ISO 8601
       "command": "furuta evaluate ...",          # the command line
       "wall_time_s": 12.3,                        # of the whole command
@@ -83,7 +83,15 @@ from experiments.stats import (
     summarize,
     worse_direction,
 )
-from furuta_gym.metrics import HELD_DEG, METRICS, RANGES, SETTLING_TIME, SURVIVOR_METRICS
+from furuta_gym.metrics import (
+    HELD_DEG,
+    METRICS,
+    NAV_AGREEMENT,
+    NAV_BOUND,
+    RANGES,
+    SETTLING_TIME,
+    SURVIVOR_METRICS,
+)
 
 __all__ = [
     "BASELINE",
@@ -98,9 +106,9 @@ __all__ = [
     "write_results",
 ]
 
-SCHEMA = "furuta-gym/results/2"
+SCHEMA = "furuta-gym/results/3"
 #: the version of the results.json layout (bumped on any incompatible change)
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 #: the policy every ratio is taken against
 BASELINE = "hinf"
 #: the policy the ratios of the swing-up scenarios are taken against
@@ -119,7 +127,7 @@ FAIRNESS = (
 CI_TEXT = (
     "95 % run-level percentile bootstrap of the mean (2000 resamples: training seeds with "
     "replacement, then the episode indices they share; seeded, see experiments.stats); "
-    "for fall and held rates, the Wilson score interval (joined with the run-level "
+    "for fall, held and navigated rates, the Wilson score interval (joined with the run-level "
     "bootstrap interval for learned policies)"
 )
 SUMMARY_COLUMNS = (
@@ -318,7 +326,8 @@ def _episode_rows(sets: Sequence[EpisodeSet]) -> list[dict[str, Any]]:
 
 
 def markdown_tables(rows: Sequence[dict[str, Any]], scenarios: Sequence[Scenario]) -> str:
-    """Per scenario, a table: policy, metric, mean, 95 % CI, CVaR10, ratio to hinf (swingup), n."""
+    """Per scenario, a table: policy, metric, mean, 95 % CI, CVaR10, ratio to hinf (swingup), n,
+    and for a policy of several training seeds each seed's mean and (the worst seed's)."""
     out = []
     for scenario in scenarios:
         chosen = [r for r in rows if r["scenario"] == scenario.name]
@@ -326,18 +335,32 @@ def markdown_tables(rows: Sequence[dict[str, Any]], scenarios: Sequence[Scenario
             continue
         out.append(f"### {scenario.name}\n\n{scenario.description}\n")
         ref = reference_baseline(scenario)
-        out.append(f"| policy | metric | mean | 95 % CI | CVaR 10 % | ×{ref} | n |")
-        out.append("| --- | --- | ---: | :---: | ---: | ---: | ---: |")
+        out.append(
+            f"| policy | metric | mean | 95 % CI | CVaR 10 % | ×{ref} | n | per seed (worst) |"
+        )
+        out.append("| --- | --- | ---: | :---: | ---: | ---: | ---: | ---: |")
         for r in chosen:
             unit = f" ({r['unit']})" if r["unit"] else ""
             ci = f"[{format_value(r['ci_low'])}, {format_value(r['ci_high'])}]"
             n = f"{r['n_valid']}/{r['n']}" if r["n_valid"] != r["n"] else str(r["n"])
             out.append(
                 f"| {r['policy']} | {r['metric']}{unit} | {format_value(r['mean'])} | {ci} | "
-                f"{format_value(r['cvar10'])} | {format_value(r['ratio'])} | {n} |"
+                f"{format_value(r['cvar10'])} | {format_value(r['ratio'])} | {n} | "
+                f"{_per_seed(r)} |"
             )
         out.append("")
     return "\n".join(out)
+
+
+def _per_seed(row: dict[str, Any]) -> str:
+    """A summary row's per-seed means and (the worst, in the metric's worse direction);
+    empty for a single source."""
+    means = row.get("seed_means") or []
+    finite = [m for m in means if m is not None and math.isfinite(m)]
+    if len(means) < 2 or not finite:
+        return ""
+    worst = min(finite) if row["worse"] == "lower" else max(finite)
+    return " / ".join(format_value(m, 2) for m in means) + f" ({format_value(worst, 2)})"
 
 
 def write_results(
@@ -436,6 +459,11 @@ def write_results(
             "tracking and effort metrics are over surviving episodes only (n_valid)",
             "settling_time_s": SETTLING_TIME,
             "held_bound_deg": HELD_DEG,
+            "nav_bound_deg": NAV_BOUND,
+            "nav_agreement": NAV_AGREEMENT,
+            "success": "protocol v3: navigated (held, and with commands the disk following "
+            f"them: RMS tracking <= {NAV_BOUND:g} deg with a target, agreement >= "
+            f"{NAV_AGREEMENT:g} on pulses; held without commands); swing-up: swung_up",
         },
         "fairness": FAIRNESS,
         "warnings": list(warnings),

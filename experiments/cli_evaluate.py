@@ -35,7 +35,15 @@ import sys
 HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf or swingup)"
 
 #: metrics printed by the command (all of them are in the files)
-SHOWN = ("fell", "held", "steady_max_theta2", "rms_tracking", "agreement", "rms_torque")
+SHOWN = (
+    "fell",
+    "held",
+    "navigated",
+    "steady_max_theta2",
+    "rms_tracking",
+    "agreement",
+    "rms_torque",
+)
 #: ... and on the swing-up scenarios ("fell" is the cable limit there)
 SWINGUP_SHOWN = ("swung_up", "time_to_upright", "fell", "max_theta1", "work", "rms_torque")
 

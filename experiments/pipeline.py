@@ -541,11 +541,18 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     cache.clear()  # the report holds everything now
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
     if board:
-        print("leaderboard (rank, fall rate and held rate over the distinct conditions):")
+        print(
+            "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
+            "conditions, the worst seed's navigated rate):"
+        )
     for e in board:
         rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        fall, held = e["fall_rate"], e["held_rate"]
-        text = f"fell {fall:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        fall, held, nav = e["fall_rate"], e["held_rate"], e["navigated_rate"]
+        text = (
+            f"fell {fall:.3f}, navigated {nav:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        )
+        worst = e.get("worst_seed_success_rate")
+        text += "" if worst is None else f", worst seed navigated {worst:.3f}"
         print(f"  {rank:>3s}. {e['policy']:12s} {text}")
     swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     if swing_board:

@@ -324,19 +324,20 @@ def plot_robustness(
 def plot_breaking_points(
     scores: Mapping[str, Mapping[str, Any]], families: Sequence[Any], path: str | Path
 ) -> Path:
-    """Where each policy breaks: per family, the held rate of each level, one row per policy.
+    """Where each policy breaks: per family, the success rate of each level, one row per policy.
 
-    ``scores`` is :func:`experiments.robustness.robustness_scores`. Green: held
-    (every episode held), red: none held; a black frame marks the levels that
-    count as held (at least 90 % of episodes), ▼ the nominal level. The title
-    of each panel gives the family; each row's label its score.
+    ``scores`` is :func:`experiments.robustness.robustness_scores`: the success
+    is navigated on FurutaNav-v0 levels, held on holding-only ones (protocol
+    v3). Green: every episode a success, red: none; a black frame marks the
+    levels that pass (at least 90 % of episodes), ▼ the nominal level. The
+    title of each panel gives the family; each row's label its score.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from experiments.robustness import LEVEL_HELD
+    from experiments.robustness import LEVEL_PASSED
 
     policies = list(scores)
     shown = [f for f in families if any(f.name in scores[p]["families"] for p in policies)]
@@ -360,10 +361,10 @@ def plot_breaking_points(
             if entry is None:
                 labels.append(p)
                 continue
-            grid[i, : len(entry["held_rate"])] = entry["held_rate"]
+            grid[i, : len(entry["success_rate"])] = entry["success_rate"]
             labels.append(f"{p} ({entry['score']:.2f})")
-            for j, rate in enumerate(entry["held_rate"]):
-                if np.isfinite(rate) and rate >= LEVEL_HELD:
+            for j, rate in enumerate(entry["success_rate"]):
+                if np.isfinite(rate) and rate >= LEVEL_PASSED:
                     ax.add_patch(
                         plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=0.6, ec="k")
                     )
@@ -387,8 +388,9 @@ def plot_breaking_points(
     for ax in list(axes.flat)[len(shown) :]:
         ax.axis("off")
     fig.suptitle(
-        "where each policy breaks: held rate per level (green 1, red 0; framed: held, ≥ 90 % "
-        "of episodes; ▼ nominal; (score): fraction of levels held)",
+        "where each policy breaks: success rate per level (navigated on FurutaNav-v0, else "
+        "held; green 1, red 0; framed: passed, ≥ 90 % of episodes; ▼ nominal; (score): "
+        "fraction of levels passed)",
         fontsize=9,
     )
     fig.tight_layout()

@@ -11,15 +11,21 @@
     timeseries_operator.png   the same on the operator scenario (θ1 with its target)
     bars.png                  main metrics per policy: mean, 95 % CI, CVaR 10 %
     robustness_<metric>.png   metric against each family's level, one line per policy
-    breaking_points.png       where each policy breaks: held rate per level and family
+    breaking_points.png       where each policy breaks: success rate per level and family
+                              (navigated on FurutaNav-v0, held on holding-only scenarios)
     episode_<policy>.gif      one operator episode (episode 0) per policy, rendered
                               from render_mode "rgb_array" (an agent: its median seed)
     episode_<policy>.mp4      the same frames as an H.264 video (linked from report.md)
 
 Leaderboard order (:func:`leaderboard`): the ranking rule of
-:mod:`experiments.ranking` (falls, then held, then tracking, then steady
-θ2, each distinct condition once, ties where the run-level bootstrap does
-not separate neighbours). The best agent is the first learned policy in
+:mod:`experiments.ranking` (protocol v3: falls, then navigated, i.e. held
+and following the commands, then tracking, then steady θ2, each distinct
+condition once, ties where the run-level bootstrap does not separate
+neighbours). Every leaderboard and main-scenario table gives an agent's
+success rate per training seed and its worst seed's beside the pooled
+value, and the "Seeds" section flags a seed more than
+:data:`SEED_FLAG_RATIO` (1.5×) worse than its median sibling
+(:func:`seed_flags`). The best agent is the first learned policy in
 that order. An agent's figures and GIF show its *median* training seed
 (:func:`median_source`: the middle of its seeds sorted by
 :func:`furuta_gym.metrics.protocol_score` on ``operator``), not its best.
@@ -52,6 +58,7 @@ __all__ = [
     "median_source",
     "render_episode",
     "render_gif",
+    "seed_flags",
     "write_report",
 ]
 
@@ -61,24 +68,28 @@ LEADERBOARD_COLUMNS = (
     ("hold", "steady_rms_theta2"),
     ("pulses", "steady_max_theta2"),
     ("pulses", "agreement"),
+    ("pulses", "navigated"),
     ("operator", "fell"),
     ("operator", "held"),
+    ("operator", "navigated"),
     ("operator", "rms_tracking"),
     ("operator", "rms_torque"),
     ("montecarlo", "fell"),
     ("montecarlo", "held"),
+    ("montecarlo", "navigated"),
 )
 #: metrics of the bar chart and the per-scenario tables
 MAIN_METRICS = (
     "fell",
     "held",
+    "navigated",
     "steady_max_theta2",
     "rms_tracking",
     "agreement",
     "rms_torque",
 )
 #: metrics with a robustness figure
-ROBUSTNESS_METRICS = ("fell", "held", "steady_max_theta2", "rms_tracking")
+ROBUSTNESS_METRICS = ("fell", "held", "navigated", "steady_max_theta2", "rms_tracking")
 #: (scenario, metric) columns of the swing-up leaderboard, when evaluated
 SWINGUP_LEADERBOARD_COLUMNS = (
     ("swingup", "time_to_upright"),
@@ -358,7 +369,7 @@ def write_report(
             tasks.append((f"robustness_{metric}.png", ("robustness", metric)))
         tasks.append(("breaking_points.png", ("breaking", None)))
         if BASELINE in {s.label for s in specs}:
-            tasks.append((f"robustness_held_vs_{BASELINE}.png", ("paired", "held")))
+            tasks.append((f"robustness_navigated_vs_{BASELINE}.png", ("paired", "navigated")))
     swing_families = [
         f for f in SWINGUP_FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2
     ]
@@ -554,6 +565,7 @@ def _report_text(
         md += _leaderboard_section(board, names)
     if swing_board:
         md += _swingup_leaderboard_section(swing_board, names)
+    md += _seeds_section(rows, specs, scenarios)
 
     md += ["## Policies", ""]
     from experiments.policies import BASELINES
@@ -613,7 +625,10 @@ def _report_text(
             continue  # the families' levels: the robustness sections
         md += [f"### {s.name}", "", f"{s.description}; {_episodes(rows, s.name)} episodes.", ""]
         metrics = SWINGUP_MAIN_METRICS if s.task == "swingup" else MAIN_METRICS
+        success = _success_metric(s)
+        seeded = any(len(spec.sources) > 1 and spec.kind != "baseline" for spec in specs)
         header = ["policy"] + [_metric_label(m) for m in metrics]
+        header += [f"{success} per seed (worst)"] if seeded else []
         lines = []
         for spec in specs:
             if not any((spec.label, s.name, m) in cells for m in metrics):
@@ -625,6 +640,9 @@ def _report_text(
                 if r is not None and r["cvar10"] is not None and text != "n/a":
                     text += f"; CVaR {format_value(r['cvar10'])}"
                 line.append(text)
+            if seeded:
+                r = cells.get((spec.label, s.name, success))
+                line.append(_seeds_text(r.get("seed_means") if r else None))
             lines.append(line)
         md += [_md_table(header, lines), ""]
 
@@ -707,18 +725,20 @@ def _robustness_section(
     families: Sequence[Any],
     figures: Mapping[str, Path],
 ) -> list[str]:
-    """Robustness scores per family and overall, held ranges, and the robustness figures."""
-    from experiments.robustness import LEVEL_HELD, robustness_scores
+    """Robustness scores per family and overall, passed ranges, and the robustness figures."""
+    from experiments.robustness import LEVEL_PASSED, robustness_scores
 
     scores = robustness_scores(rows, families, [s.label for s in specs])
     md = ["## Robustness", ""]
     md += [
         "One change at a time from the operator scenario (same episode seeds at every level), "
-        "swept until policies break. A level is held when at least "
-        f"{LEVEL_HELD:.0%} of its episodes are held (no fall, |θ2| < 1° after 1 s). Cells: "
-        "the fraction of the family's levels held, and the range of levels held around the "
-        "nominal one (the policy breaks beyond it; – : not even the nominal level). Overall: "
-        "the mean over families.",
+        "swept until policies break. Protocol v3: a level passes when at least "
+        f"{LEVEL_PASSED:.0%} of its episodes are navigated (held: no fall, |θ2| < 1° after "
+        "1 s; and the disk following the operator: RMS tracking ≤ 25°; a holding-only "
+        "scenario counts held). Protocol v2 counted held only, so a policy upright while its "
+        "disk ran 75-190° away from the target passed. Cells: the fraction of the family's "
+        "levels passed, and the range of levels passed around the nominal one (the policy "
+        "breaks beyond it; – : not even the nominal level). Overall: the mean over families.",
         "",
     ]
     header = ["policy", "overall"] + [f"{f.name} ({f.unit})" for f in families]
@@ -733,7 +753,7 @@ def _robustness_section(
             if fam is None:
                 line.append("")
                 continue
-            rng = fam["held_range"]
+            rng = fam["passed_range"]
             span = "–" if rng is None else f"[{rng[0]:g}, {rng[1]:g}]"
             line.append(f"{fam['score']:.2f} {span}")
         lines.append(line)
@@ -750,13 +770,13 @@ def _robustness_section(
         name = f"robustness_{metric}.png"
         if name in figures:
             md += [f"![robustness {metric}]({name})", ""]
-    name = f"robustness_held_vs_{BASELINE}.png"
+    name = f"robustness_navigated_vs_{BASELINE}.png"
     if name in figures:
         md += [
-            f"Paired per level: held rate minus {BASELINE}'s on the same episodes, with the "
-            "run-level bootstrap 95 % CI:",
+            f"Paired per level: navigated rate minus {BASELINE}'s on the same episodes, with "
+            "the run-level bootstrap 95 % CI:",
             "",
-            f"![held rate minus {BASELINE}'s]({name})",
+            f"![navigated rate minus {BASELINE}'s]({name})",
             "",
         ]
     return md
@@ -826,12 +846,18 @@ def _board_table(
     names: Sequence[str],
     rates: Sequence[tuple[str, str, bool]],
     columns: Sequence[tuple[str, str]],
+    extra: Sequence[tuple[str, str]] = (),
 ) -> list[str]:
     """A leaderboard as a Markdown table: rank, policy, the ranking's rates with their
     intervals (``(header, criterion, complement)``: ``complement`` shows 1 − the criterion,
-    e.g. the held rate of ``not_held_rate``), P(better than next), then the evaluated
-    (scenario, metric) ``columns``."""
-    header = ["rank", "policy", *(h for h, _, _ in rates), "P(better than next)"]
+    e.g. the navigated rate of ``not_navigated_rate``), the entries' ``extra`` values
+    (``(header, key)``), the success rate per training seed and the worst seed's (agents
+    of several seeds), P(better than next), then the evaluated (scenario, metric)
+    ``columns``."""
+    seeded = any(e.get("seed_success_rates") for e in board)
+    header = ["rank", "policy", *(h for h, _, _ in rates), *(h for h, _ in extra)]
+    header += ["success per seed (worst)"] if seeded else []
+    header += ["P(better than next)"]
     present = [(s, m) for s, m in columns if s in names]
     header += [f"{s}: {_metric_label(m)} {_arrow(m)}" for s, m in present]
     lines = []
@@ -847,11 +873,128 @@ def _board_table(
                 if c.get("ci_low") is not None:
                     c["ci_low"], c["ci_high"] = 1.0 - c["ci_high"], 1.0 - c["ci_low"]
             line.append(_interval_text(c))
+        line += [format_value(e.get(key)) for _, key in extra]
+        if seeded:
+            line.append(_seeds_text(e.get("seed_success_rates")))
         p = e["p_better_than_next"]
         line.append("" if p is None else f"{p:.2f}")
         line += [_cell(e["columns"].get(c), ci=False, ratio=True) for c in present]
         lines.append(line)
     return [_md_table(header, lines), ""]
+
+
+#: a seed is flagged when its success or tracking on a scenario is more than this many
+#: times worse than its median sibling's (:func:`seed_flags`)
+SEED_FLAG_RATIO = 1.5
+
+
+def _success_metric(scenario: Scenario) -> str:
+    """The per-episode success of a scenario: swung_up on the swing-up, else navigated."""
+    return "swung_up" if scenario.task == "swingup" else "navigated"
+
+
+def seed_flags(
+    rows: Sequence[Mapping[str, Any]],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    ratio: float = SEED_FLAG_RATIO,
+) -> list[dict[str, Any]]:
+    """The seeds of an agent that are more than ``ratio`` × worse than their median sibling.
+
+    For every agent with several training seeds and every scenario, each
+    seed's mean (the summary rows' ``seed_means``) is compared with the
+    median of its siblings' (the other seeds) in the metric's own worse
+    direction: the success rate (navigated; swing-up: swung_up) is flagged
+    when the median sibling's is more than ``ratio`` times the seed's (a seed
+    with no success beside siblings with some: always), the RMS tracking
+    error when the seed's is more than ``ratio`` times the median sibling's.
+
+    Returns
+    -------
+    list of dict
+        ``policy``, ``seed`` (the index in the policy's sources), ``source``,
+        ``scenario``, ``metric``, ``value``, ``siblings`` (the median
+        sibling's value) and ``times`` (how many times worse; inf when the
+        seed has no success and its siblings some), in the order of
+        ``specs`` × ``scenarios``.
+    """
+    cells = _cells(rows)
+    flags: list[dict[str, Any]] = []
+    for spec in specs:
+        if spec.kind == "baseline" or len(spec.sources) < 2:
+            continue
+        for s in scenarios:
+            for metric in (_success_metric(s), "rms_tracking"):
+                r = cells.get((spec.label, s.name, metric))
+                means = (r or {}).get("seed_means") or []
+                if len(means) != len(spec.sources):
+                    continue
+                for i, value in enumerate(means):
+                    others = [v for j, v in enumerate(means) if j != i and v is not None]
+                    others = [v for v in others if math.isfinite(v)]
+                    if value is None or not math.isfinite(value) or not others:
+                        continue
+                    median = float(np.median(others))
+                    if metric == "rms_tracking":
+                        worse, times = value > ratio * median, value / median if median else 0.0
+                    else:
+                        worse = median > ratio * value
+                        times = median / value if value else math.inf
+                    if worse:
+                        flags.append(
+                            {
+                                "policy": spec.label,
+                                "seed": i,
+                                "source": str(spec.sources[i]),
+                                "scenario": s.name,
+                                "metric": metric,
+                                "value": float(value),
+                                "siblings": median,
+                                "times": float(times),
+                            }
+                        )
+    return flags
+
+
+def _seeds_section(
+    rows: Sequence[Mapping[str, Any]], specs: Sequence[PolicySpec], scenarios: Sequence[Scenario]
+) -> list[str]:
+    """The "Seeds" section: the flags of :func:`seed_flags` (nothing without a multi-seed
+    agent)."""
+    if not any(spec.kind != "baseline" and len(spec.sources) > 1 for spec in specs):
+        return []
+    flags = seed_flags(rows, specs, scenarios)
+    md = ["## Seeds", ""]
+    md += [
+        "A recipe is only as good as its worst seed. An agent's seed is flagged when its "
+        "success rate (navigated; swing-up: swung up) or its RMS tracking error on a scenario "
+        f"is more than {SEED_FLAG_RATIO:g}× worse than the median of its sibling seeds'.",
+        "",
+    ]
+    if not flags:
+        return [*md, "No seed is flagged.", ""]
+    header = ["policy", "seed (run)", "scenario", "metric", "seed", "median sibling", "× worse"]
+    lines = [
+        [
+            f["policy"],
+            f"{f['seed']} (`{Path(f['source']).name}`)",
+            f["scenario"],
+            f["metric"],
+            format_value(f["value"]),
+            format_value(f["siblings"]),
+            "∞" if math.isinf(f["times"]) else f"{f['times']:.2f}",
+        ]
+        for f in flags
+    ]
+    return [*md, _md_table(header, lines), ""]
+
+
+def _seeds_text(values: Sequence[float] | None) -> str:
+    """Per-seed values and the worst (the smallest: a success rate), e.g. ``0.95 / 0.6
+    (0.6)``; empty for a single source."""
+    if not values or len(values) < 2:
+        return ""
+    return " / ".join(format_value(v, 2) for v in values) + f" ({format_value(min(values), 2)})"
 
 
 def _interval_text(c: Mapping[str, Any]) -> str:
@@ -865,14 +1008,18 @@ def _leaderboard_section(board: Sequence[Mapping[str, Any]], names: Sequence[str
     """The leaderboard table and its two sentences (columns, ranking rule)."""
     from experiments.ranking import RANKING_RULE
 
-    rates = (("fall rate", "fall_rate", False), ("held rate", "not_held_rate", True))
+    rates = (("fall rate", "fall_rate", False), ("success rate", "not_navigated_rate", True))
     md = ["## Leaderboard", ""]
-    md += _board_table(board, names, rates, LEADERBOARD_COLUMNS)
+    md += _board_table(board, names, rates, LEADERBOARD_COLUMNS, (("held rate", "held_rate"),))
     conditions = board[0]["conditions"] if board else 0
     md += [
-        f"Columns: fall and held rates over the {conditions} distinct conditions (each set of "
-        "episodes once) with 95 % intervals (Wilson, joined with the run-level bootstrap for "
-        "learned policies); then per scenario the mean, ×: the paired ratio to hinf's mean "
+        f"Columns: fall and success rates over the {conditions} distinct conditions (each set "
+        "of episodes once) with 95 % intervals (Wilson, joined with the run-level bootstrap "
+        "for learned policies); success is *navigated* (protocol v3: held, and where there "
+        "are commands the disk following them, RMS tracking ≤ 25° to the operator's target or "
+        "agreement ≥ 0.8 on pulses; without commands the same as held); the held rate "
+        "(protocol v2's success) beside it; an agent's success rate per training seed and "
+        "(its worst seed's); then per scenario the mean, ×: the paired ratio to hinf's mean "
         "over the episodes both have valid [run-level bootstrap 95 % CI] (↓: lower is better, "
         "↑: higher), and (k/n): only k of n episodes are valid, e.g. survivors for tracking "
         f"and effort, which are undefined after a fall. {RANKING_RULE}",

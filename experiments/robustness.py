@@ -1,19 +1,25 @@
-"""Robustness scores and breaking points of the robustness families (protocol v2).
+"""Robustness scores and breaking points of the robustness families (protocol v3).
 
-A policy **holds a level** of a family when at least :data:`LEVEL_HELD`
-(90 %) of that level's episodes are *held* (no fall, |θ2| < 1° after the
-1 s settling time; :mod:`furuta_gym.metrics`). Per policy and family:
+A policy **passes a level** of a family when at least :data:`LEVEL_PASSED`
+(90 %) of that level's episodes are a success (:func:`success_metric`): on a
+FurutaNav-v0 scenario *navigated* (held, and the disk followed the commands:
+RMS tracking ≤ 25° to the operator's target, agreement ≥ 0.8 on pulses), on a
+holding-only scenario *held* (no fall, |θ2| < 1° after the 1 s settling time;
+:mod:`furuta_gym.metrics`). Protocol v2 counted held everywhere, so a policy
+upright while its disk ran 75-190° away from the operator's target passed.
+The swing-up families keep their own rule (the swung-up rate per level,
+:mod:`experiments.report`). Per policy and family:
 
 ``score``
-    the fraction of the family's evaluated levels held;
-``held_range``
-    the levels held contiguously around the nominal one, (low, high) in the
+    the fraction of the family's evaluated levels passed;
+``passed_range``
+    the levels passed contiguously around the nominal one, (low, high) in the
     family's unit: the policy breaks just beyond each end (None when it does
-    not hold the nominal level).
+    not pass the nominal level).
 
 ``overall`` is the mean of the family scores (each family weighs the same,
 whatever its number of levels). :func:`experiments.plots.plot_breaking_points`
-draws the held rate of every level, per family and policy.
+draws the success rate of every level, per family and policy.
 """
 
 from __future__ import annotations
@@ -22,14 +28,20 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["LEVEL_HELD", "robustness_scores"]
+__all__ = ["LEVEL_PASSED", "robustness_scores", "success_metric"]
 
-#: fraction of a level's episodes that must be held for the level to count as held
-LEVEL_HELD = 0.9
+#: fraction of a level's episodes that must be a success for the level to pass
+LEVEL_PASSED = 0.9
 
 
-def _held_rate(cells: Mapping, policy: str, scenario: str) -> float:
-    r = cells.get((policy, scenario, "held"))
+def success_metric(scenario: Any) -> str:
+    """The per-episode success of a holding or navigation scenario: ``"navigated"`` on
+    FurutaNav-v0, ``"held"`` on a holding-only env (where the two are equal anyway)."""
+    return "navigated" if scenario.env_id == "FurutaNav-v0" else "held"
+
+
+def _rate(cells: Mapping, policy: str, scenario: Any) -> float:
+    r = cells.get((policy, scenario.name, success_metric(scenario)))
     if r is None or r["mean"] is None:
         return math.nan
     return float(r["mean"])
@@ -46,35 +58,37 @@ def robustness_scores(
     families : sequence of :class:`experiments.scenarios.Family`
     policies : labels, in order
 
-    Each family entry holds ``levels`` (evaluated level values), ``held_rate``
-    (per level), ``held`` (per level, bool), ``score``, ``held_range`` and
-    ``nominal`` (the nominal level's value, or None if it was not evaluated).
+    Each family entry holds ``levels`` (evaluated level values), ``metric``
+    (the success metric of its levels), ``success_rate`` (per level),
+    ``passed`` (per level, bool), ``score``, ``passed_range`` and ``nominal``
+    (the nominal level's value, or None if it was not evaluated).
     """
     cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
     out: dict[str, dict[str, Any]] = {}
     for p in policies:
         per_family: dict[str, Any] = {}
         for f in families:
-            levels = [s for s in f.levels if (p, s.name, "held") in cells]
+            levels = [s for s in f.levels if (p, s.name, success_metric(s)) in cells]
             if not levels:
                 continue
-            rates = [_held_rate(cells, p, s.name) for s in levels]
-            held = [math.isfinite(x) and x >= LEVEL_HELD for x in rates]
+            rates = [_rate(cells, p, s) for s in levels]
+            passed = [math.isfinite(x) and x >= LEVEL_PASSED for x in rates]
             nominal = next((i for i, s in enumerate(levels) if _is_nominal(s)), None)
-            held_range = None
-            if nominal is not None and held[nominal]:
+            passed_range = None
+            if nominal is not None and passed[nominal]:
                 lo = hi = nominal
-                while lo > 0 and held[lo - 1]:
+                while lo > 0 and passed[lo - 1]:
                     lo -= 1
-                while hi < len(levels) - 1 and held[hi + 1]:
+                while hi < len(levels) - 1 and passed[hi + 1]:
                     hi += 1
-                held_range = (float(levels[lo].level), float(levels[hi].level))
+                passed_range = (float(levels[lo].level), float(levels[hi].level))
             per_family[f.name] = {
                 "levels": [float(s.level) for s in levels],
-                "held_rate": rates,
-                "held": held,
-                "score": sum(held) / len(held),
-                "held_range": held_range,
+                "metric": success_metric(levels[0]),
+                "success_rate": rates,
+                "passed": passed,
+                "score": sum(passed) / len(passed),
+                "passed_range": passed_range,
                 "nominal": None if nominal is None else float(levels[nominal].level),
             }
         if per_family:

@@ -43,8 +43,10 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     assert "hold: FurutaHold-v0" in text and "wrote" in text
 
     doc = json.loads((out / "results.json").read_text())
-    assert doc["schema"] == "furuta-gym/results/2" and doc["schema_version"] == 2
+    assert doc["schema"] == "furuta-gym/results/3" and doc["schema_version"] == 3
     validate_against_the_schema(doc)
+    assert doc["statistics"]["nav_bound_deg"] == 25.0
+    assert doc["metrics"]["navigated"]["worse"] == "lower"
     assert doc["provenance"]["versions"]["numpy"] and "git_commit" in doc["provenance"]
     assert doc["statistics"]["baseline"] == "hinf" and "same episode seeds" in doc["fairness"]
     assert set(doc["scenarios"]) == {"hold", "m_w@+20%"}
@@ -72,6 +74,13 @@ def test_evaluate_writes_results_for_baselines_and_a_multi_seed_agent(tmp_path, 
     assert entries[0]["p_better_than_next"] >= 0.95
     ppo = by[("ppo", "hold", "rms_theta2")]
     assert ppo["n"] == 6 and len(ppo["seed_means"]) == 2 and ppo["sources"] == 2
+    # protocol v3: navigated is a rate (Wilson) like held, equal to it without commands
+    nav, held = by[("hinf", "hold", "navigated")], by[("hinf", "hold", "held")]
+    assert nav["mean"] == held["mean"] and nav["ci_method"] == held["ci_method"]
+    ppo_entry = next(e for e in entries if e["policy"] == "ppo")
+    assert len(ppo_entry["seed_success_rates"]) == 2
+    assert ppo_entry["worst_seed_success_rate"] == min(ppo_entry["seed_success_rates"])
+    assert entries[0]["seed_success_rates"] is None  # a baseline: one source
     assert by[("hinf", "hold", "rms_tracking")]["mean"] is None  # NaN -> null
 
     with open(out / "results.csv", newline="") as f:
@@ -102,6 +111,16 @@ def validate_against_the_schema(doc):
     broken = {k: v for k, v in doc.items() if k != "schema_version"}
     with pytest.raises(jsonschema.ValidationError, match="schema_version"):
         jsonschema.validate(broken, schema, cls=jsonschema.Draft202012Validator)
+    # ... and so is a version 2 document, and a leaderboard entry without its navigated rate.
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(
+            {**doc, "schema_version": 2}, schema, cls=jsonschema.Draft202012Validator
+        )
+    if doc["leaderboard"]["entries"]:
+        entry = {k: v for k, v in doc["leaderboard"]["entries"][0].items() if k != "navigated_rate"}
+        old = {**doc, "leaderboard": {**doc["leaderboard"], "entries": [entry]}}
+        with pytest.raises(jsonschema.ValidationError, match="navigated_rate"):
+            jsonschema.validate(old, schema, cls=jsonschema.Draft202012Validator)
 
 
 SCENARIO_FILE = """\
