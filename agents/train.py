@@ -611,7 +611,9 @@ def selection_key(summary: dict[str, Any]) -> tuple[float, ...]:
 
     The protocol's score of the evaluation's episodes
     (:func:`furuta_gym.metrics.protocol_score`, recorded in the summary as
-    ``protocol_score``): fall rate, then the rate of episodes not held, then
+    ``protocol_score``): fall rate, then the rate of episodes not navigated
+    (protocol v3: not held, or on FurutaNav-v0 a disk that did not follow the
+    commands; on FurutaHold-v0 the same as not held), then
     the RMS tracking error, then the steady RMS θ2; on FurutaSwingUp-v0 the
     swing-up score (:func:`furuta_gym.metrics.swingup_score`: episodes not
     swung up, falls, time to upright, work). Never the return, whose

@@ -20,8 +20,10 @@ Search spaces
 Validation score (maximized)
     :func:`validation_score`: the protocol's score
     (:func:`furuta_gym.metrics.protocol_score`: falls first, then episodes not
-    held, then tracking and the steady pendulum angle) as one number,
-    ``-((n + 1)·falls + not_held + cost)`` over the n validation episodes. The
+    navigated (protocol v3: not held, or on a scenario with commands a disk
+    that did not follow them; without commands the same as not held), then
+    tracking and the steady pendulum angle) as one number,
+    ``-((n + 1)·falls + not_navigated + cost)`` over the n validation episodes. The
     cost in [0, 1] is the mean per-episode :func:`episode_cost`: for a survivor
     the mean of x / (x + x_ref) over steady RMS θ2, RMS tracking (when there is
     a target) and RMS torque, with x_ref in :data:`REFERENCE` (about the H∞
@@ -184,11 +186,12 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     """The validation score of a policy from its episodes' metrics (maximized).
 
     The protocol's score (:func:`furuta_gym.metrics.protocol_score`: fall rate,
-    then not-held rate, then tracking and steady θ2) made one number for
-    Optuna: ``-((n + 1)·falls + not_held + cost)`` over the n episodes, so one
-    more fall always scores worse whatever else changes, then one more
-    episode not held, then the mean :func:`episode_cost` (in [0, 1]), which
-    also weighs the effort.
+    then not-navigated rate, then tracking and steady θ2) made one number for
+    Optuna: ``-((n + 1)·falls + not_navigated + cost)`` over the n episodes, so
+    one more fall always scores worse whatever else changes, then one more
+    episode not navigated (protocol v3; on FurutaHold-v0, without commands,
+    the same as not held), then the mean :func:`episode_cost` (in [0, 1]),
+    which also weighs the effort.
 
     With ``task="swingup"`` (FurutaSwingUp-v0) the swing-up protocol instead:
     ``-((n + 1)·not_swung_up + falls + cost)`` with :func:`swingup_episode_cost`
@@ -205,8 +208,9 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     Returns
     -------
     dict
-        ``score``, ``falls`` and ``not_held`` (counts), ``fall_rate``,
-        ``held_rate``, ``cost`` and ``episodes``; on the swing-up also
+        ``score``, ``falls``, ``not_navigated`` and ``not_held`` (counts),
+        ``fall_rate``, ``navigated_rate``, ``held_rate``, ``cost`` and
+        ``episodes``; on the swing-up also
         ``not_swung_up`` (count) and ``swung_up_rate``.
     """
     from furuta_gym.metrics import protocol_score
@@ -215,21 +219,25 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
         raise ValueError("no validation episodes")
     n = len(episodes)
     swing = task == "swingup"
-    fall_rate, not_held_rate, _, _ = protocol_score(episodes)
+    fall_rate, not_nav_rate, _, _ = protocol_score(episodes)
+    not_held_rate = float(np.mean([1.0 - float(e["held"]) for e in episodes]))
     falls, not_held = round(fall_rate * n), round(not_held_rate * n)
+    not_nav = round(not_nav_rate * n)
     cost = float(np.mean([(swingup_episode_cost if swing else episode_cost)(e) for e in episodes]))
     if not math.isfinite(cost):
         raise ValueError("a validation metric is not finite")
     out = {
         "falls": float(falls),
+        "not_navigated": float(not_nav),
         "not_held": float(not_held),
         "fall_rate": fall_rate,
+        "navigated_rate": 1.0 - not_nav_rate,
         "held_rate": 1.0 - not_held_rate,
         "cost": cost,
         "episodes": float(n),
     }
     if not swing:
-        return {"score": -((n + 1) * falls + not_held + cost), **out}
+        return {"score": -((n + 1) * falls + not_nav + cost), **out}
     not_up_rate = protocol_score(episodes, "swingup")[0]
     not_up = round(not_up_rate * n)
     out.update(not_swung_up=float(not_up), swung_up_rate=1.0 - not_up_rate)
@@ -844,7 +852,7 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
         if not callback.scores:  # pragma: no cover (the last evaluation falls on the budget)
             raise RuntimeError("trial finished without a validation score")
         last = callback.scores[-1]
-        for key in ("falls", "not_held", "fall_rate", "held_rate", "cost"):
+        for key in ("falls", "not_navigated", "not_held", "fall_rate", "held_rate", "cost"):
             trial.set_user_attr(key, last[key])
         for key in ("not_swung_up", "swung_up_rate"):  # the swing-up task's
             if key in last:
@@ -855,9 +863,12 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
 
 
 def _not_held_text(values: dict[str, Any]) -> str:
-    """``not held N``, or on the swing-up ``not swung up N``."""
+    """``not navigated N`` (an older study: ``not held N``), or on the swing-up
+    ``not swung up N``."""
     if "not_swung_up" in values:
         return f"not swung up {values['not_swung_up']:.0f}"
+    if "not_navigated" in values:
+        return f"not navigated {values['not_navigated']:.0f}"
     return f"not held {values.get('not_held', 0):.0f}"
 
 
@@ -1109,7 +1120,8 @@ def tune(
     if counts[TrialState.COMPLETE]:
         best, entry = write_best(config, study)
         best_number, best_score, out = best.number, float(best.value), config.out_path
-        keys = ("falls", "not_held", "fall_rate", "held_rate", "cost", "wall_time_s")
+        keys = ("falls", "not_navigated", "not_held", "fall_rate", "held_rate", "cost")
+        keys += ("wall_time_s",)
         values = {k: best.user_attrs.get(k) for k in keys}
         values.update(
             {

@@ -11,8 +11,9 @@ evaluation and from every `furuta evaluate` scenario of the task: that is checke
 before any trial.
 
 The score (maximized) is the scoring protocol's (furuta_gym.metrics.protocol_score: falls
-first, then episodes not held, then tracking and steady θ2) as one number:
--((n + 1)·falls + not_held + cost) over the n validation episodes, where the cost in
+first, then episodes not navigated (protocol v3; on FurutaHold-v0 not held), then tracking
+and steady θ2) as one number: -((n + 1)·falls + not_navigated + cost) over the n validation
+episodes, where the cost in
 [0, 1] is the mean per-episode cost: for a survivor the mean of x/(x + x_ref) over steady RMS θ2
 (x_ref 0.1°), RMS tracking (18°, with a target) and RMS torque (0.004 N·m), about the
 H∞ baseline's values (a cost near 0.5 is its level); for a fall 0.5 + 0.5·RMS θ2/θ2_lim
@@ -286,11 +287,9 @@ def run(args: argparse.Namespace) -> int:
         print("no trial completed: nothing written")
         return 1
     v = result.best_values
-    not_held = (
-        f"not swung up {v['not_swung_up']:.0f}"
-        if "not_swung_up" in v
-        else f"not held {v['not_held']:.0f}"
-    )
+    from agents.tune import _not_held_text
+
+    not_held = _not_held_text(v)
     print(
         f"best: trial {result.best_number}, score {result.best_score:.4f} "
         f"(falls {v['falls']:.0f}, {not_held}, cost {v['cost']:.4f}, "

@@ -34,6 +34,7 @@ def _metrics(fell=0.0, held=None, steady=0.1, rms_tracking=math.nan, torque=0.00
         "fell": fell,
         "rms_theta2": (20.05 if fell else 0.2) if rms is None else rms,
         "held": float(not fell) if held is None else held,
+        "navigated": float(not fell) if held is None else held,  # no commands: as held
         "steady_rms_theta2": steady,
         "rms_tracking": rms_tracking,
         "rms_torque": math.nan if fell else torque,
@@ -74,6 +75,15 @@ def test_falls_first_then_held_then_the_cost():
     assert validation_score([_metrics(fell=1.0, rms=10.0)] * 3)["score"] > early["score"]
     with pytest.raises(ValueError):
         validation_score([])
+
+
+def test_on_the_operator_task_an_episode_not_navigated_scores_like_one_not_held():
+    # protocol v3: held but the disk ran away (not navigated) costs a whole episode.
+    steers = [_metrics(rms_tracking=20.0)] * 5
+    away = [_metrics(rms_tracking=20.0)] * 4 + [{**_metrics(rms_tracking=70.0), "navigated": 0.0}]
+    a, b = validation_score(steers), validation_score(away)
+    assert b["not_held"] == 0 and b["not_navigated"] == 1 and b["navigated_rate"] == 0.8
+    assert a["score"] - b["score"] > 1.0  # more than any difference of cost
 
 
 def _config(tmp_path, **changes):
@@ -260,6 +270,7 @@ def _swing(up=1.0, fell=0.0, t_up=2.8, work=1.9, uptime=0.7):
         "swung_up": up,
         "fell": fell,
         "held": 0.0,
+        "navigated": 0.0,
         "rms_tracking": math.nan,
         "steady_rms_theta2": 20.0,
         "time_to_upright": t_up if up else math.nan,

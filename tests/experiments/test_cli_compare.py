@@ -29,9 +29,10 @@ def test_compare_writes_the_report(compared, capsys):
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
     expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
     expected |= {
+        "robustness_navigated.png",
         "robustness_rms_tracking.png",
         "breaking_points.png",
-        "robustness_held_vs_hinf.png",
+        "robustness_navigated_vs_hinf.png",
     }
     expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
     expected |= {"roa.png", "certificates.json"}
@@ -52,6 +53,8 @@ def test_compare_writes_the_report(compared, capsys):
 
     text = (report / "report.md").read_text()
     assert "## Leaderboard" in text and "| 1 | hinf |" in text
+    assert "| rank | policy | fall rate | success rate | held rate |" in text  # protocol v3
+    assert "## Seeds" not in text  # one seed: nothing to compare
     assert "same episode seeds" in text and "Wall time:" in text and "Git commit:" in text
     assert "K = [0.1202, 2.4531, 0.4280]" in text and "| ppo (1 seed) |" in text
     assert "![Pulse train (figs. 8-13 in simulation)](timeseries_pulses.png)" in text

@@ -104,3 +104,54 @@ def test_training_section_of_swing_up_agents_plots_their_uptime(tmp_path):
     assert "the fraction of time upright of the periodic evaluations" in text
     assert "swingup " in text and "hinf" not in text
     assert path is not None and path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_seed_flags_compare_each_seed_with_its_median_sibling():
+    from experiments.evaluate import PolicySpec
+    from experiments.report import _board_table, _seeds_section, seed_flags
+    from experiments.scenarios import get_scenario
+
+    op, swing = get_scenario("operator"), get_scenario("swingup")
+    agent = PolicySpec("agent", "agent", ("runs/s0", "runs/s1", "runs/s2", "runs/s3"))
+    base = PolicySpec("hinf", "baseline", ("hinf",))
+    rows = [
+        {**row("agent", "operator", "navigated", 0.8), "seed_means": [0.95, 0.9, 0.6, 1.0]},
+        {**row("agent", "operator", "rms_tracking", 20), "seed_means": [17.0, 48.0, 18.0, 25.0]},
+        {**row("agent", "swingup", "swung_up", 0.5), "seed_means": [0.0, 0.7, 0.6, 0.0]},
+        {**row("hinf", "operator", "navigated", 0.2), "seed_means": None},
+    ]
+    flags = seed_flags(rows, [agent, base], [op, swing])
+    got = {(f["scenario"], f["metric"], f["seed"]) for f in flags}
+    # navigated: seed 2's 0.6 against the median 0.95 of 0.95, 0.9, 1.0 is 1.58× worse;
+    # tracking: seed 1's 48° against the median 18° of 17, 18, 25 is 2.7× worse, seed 3's
+    # 25° against 18° only 1.39×; swung up: seeds 0 and 3 never, their siblings' median > 0.
+    assert got == {
+        ("operator", "navigated", 2),
+        ("operator", "rms_tracking", 1),
+        ("swingup", "swung_up", 0),
+        ("swingup", "swung_up", 3),
+    }
+    nav = next(f for f in flags if f["metric"] == "navigated")
+    assert nav["siblings"] == pytest.approx(0.95) and nav["times"] == pytest.approx(0.95 / 0.6)
+    assert nav["source"] == "runs/s2"
+    assert math.isinf(next(f for f in flags if f["metric"] == "swung_up")["times"])
+    text = "\n".join(_seeds_section(rows, [agent, base], [op, swing]))
+    assert "## Seeds" in text and "| agent | 1 (`s1`) | operator | rms_tracking | 48 | 18 |" in text
+    assert _seeds_section(rows, [base], [op]) == []  # no agent of several seeds
+    # The leaderboard shows each seed's success rate and the worst seed's.
+    criteria = {"value": 0.1, "ci_low": None, "ci_high": None}
+    entry = {
+        "rank": 1,
+        "policy": "agent",
+        "seeds": 4,
+        "tied_with_above": False,
+        "criteria": {"not_navigated_rate": criteria},
+        "held_rate": 1.0,
+        "seed_success_rates": [0.95, 0.9, 0.6, 1.0],
+        "p_better_than_next": None,
+        "columns": {},
+    }
+    rates = (("success rate", "not_navigated_rate", True),)
+    table = _board_table([entry], ["operator"], rates, (), (("held rate", "held_rate"),))[0]
+    assert "| success per seed (worst) |" in table
+    assert "| 1 | agent (4 seeds) | 0.9 | 1 | 0.95 / 0.9 / 0.6 / 1 (0.6) |" in table
