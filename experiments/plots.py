@@ -156,6 +156,10 @@ def _num(value: Any) -> float:
     return math.nan if value is None else float(value)
 
 
+#: the outcomes a policy that always fell still shows (at 0 or 1) in the bars and curves
+RATE_OUTCOMES = ("fell", "held", "navigated")
+
+
 def _always_fell(cells: Mapping[tuple[str, str, str], Any], policy: str, scenarios: Any) -> bool:
     """Whether ``policy`` fell in every episode of every listed (evaluated) scenario."""
     found = [cells[(policy, s, "fell")] for s in scenarios if (policy, s, "fell") in cells]
@@ -202,7 +206,7 @@ def plot_metric_bars(
                 cells[(p, scenario, metric)]
                 for p in policies
                 if (p, scenario, metric) in cells
-                and (metric in ("fell", "held") or not _always_fell(cells, p, [scenario]))
+                and (metric in RATE_OUTCOMES or not _always_fell(cells, p, [scenario]))
             ]
             x = np.arange(len(chosen))
             means = np.array([_num(r["mean"]) for r in chosen])
@@ -270,7 +274,7 @@ def plot_robustness(
     unit = METRICS[metric][0]
     for ax, family in zip(axes.flat, shown, strict=False):
         for p in policies:
-            if metric not in ("fell", "held") and _always_fell(
+            if metric not in RATE_OUTCOMES and _always_fell(
                 cells, p, [s.name for s in family.levels]
             ):
                 continue

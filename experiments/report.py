@@ -761,8 +761,8 @@ def _robustness_section(
     if "breaking_points.png" in figures:
         md += ["![where each policy breaks](breaking_points.png)", ""]
     md += [
-        "Robustness curves (mean and 95 % CI per level; outside the fell and held panels, a "
-        "policy that fell in every episode of a family is left out of its panel; paired "
+        "Robustness curves (mean and 95 % CI per level; outside the fell, held and navigated "
+        "panels, a policy that fell in every episode of a family is left out of its panel; paired "
         "differences to hinf and lqr per level are in results.json):",
         "",
     ]
