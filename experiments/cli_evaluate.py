@@ -34,19 +34,6 @@ import sys
 
 HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf or swingup)"
 
-#: metrics printed by the command (all of them are in the files)
-SHOWN = (
-    "fell",
-    "held",
-    "navigated",
-    "steady_max_theta2",
-    "rms_tracking",
-    "agreement",
-    "rms_torque",
-)
-#: ... and on the swing-up scenarios ("fell" is the cable limit there)
-SWINGUP_SHOWN = ("swung_up", "time_to_upright", "fell", "max_theta1", "work", "rms_torque")
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
@@ -144,8 +131,10 @@ def parse_policies(items: list[str]) -> list:
 
 
 def print_table(rows: list[dict], scenarios: list, out=None) -> None:
-    """Mean [95 % CI] of the SHOWN metrics, one line per policy and scenario."""
+    """Mean [95 % CI] of the report's main metrics (:data:`experiments.report.MAIN_METRICS`,
+    swing-up: ``SWINGUP_MAIN_METRICS``), one line per policy and scenario."""
     from experiments.aggregate import format_value
+    from experiments.report import MAIN_METRICS, SWINGUP_MAIN_METRICS
     from furuta_gym.metrics import METRICS
 
     out = out or sys.stdout
@@ -154,7 +143,7 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
     width = max([14, *(len(p) + 1 for p in policies)])
     for scenario in scenarios:
         print(f"{scenario.name}: {scenario.description}", file=out)
-        shown = SWINGUP_SHOWN if scenario.task == "swingup" else SHOWN
+        shown = SWINGUP_MAIN_METRICS if scenario.task == "swingup" else MAIN_METRICS
         header = " ".join(
             f"{m + (' ' + METRICS[m][0] if METRICS[m][0] else ''):>26s}" for m in shown
         )

@@ -319,9 +319,10 @@ def plot_robustness(
             "(mean difference, run-level bootstrap 95 % CI)"
         )
     fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.legend(
-        handles, labels, loc="lower center", fontsize=8, ncol=min(len(labels), 8), frameon=False
-    )
+    if labels:  # (no line at all: e.g. every policy but the paired baseline always fell)
+        fig.legend(
+            handles, labels, loc="lower center", fontsize=8, ncol=min(len(labels), 8), frameon=False
+        )
     return save_figure(fig, path)
 
 

@@ -75,3 +75,12 @@ def test_a_level_passes_on_navigated_not_on_held():
     assert fam["success_rate"][-1] == 0.0 and not fam["passed"][-1]
     assert success_metric(get_scenario("operator")) == "navigated"
     assert success_metric(get_scenario("hold")) == "held"
+
+
+def test_paired_curves_without_any_other_policy_still_draw(tmp_path):
+    from experiments.plots import plot_robustness
+
+    delay = FAMILIES["delay"]
+    rows = rows_for("hinf", delay, [1.0, 0.0, 0.0, 0.0, 0.0])  # nothing to pair with
+    path = plot_robustness(rows, [delay], "navigated", tmp_path / "p.png", paired="hinf")
+    assert path.read_bytes()[:4] == b"\x89PNG"
