@@ -97,6 +97,7 @@ __all__ = [
     "ValidationSet",
     "check_seeds",
     "episode_cost",
+    "not_success_text",
     "open_storage",
     "swingup_episode_cost",
     "tune",
@@ -862,7 +863,7 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
     return objective
 
 
-def _not_held_text(values: dict[str, Any]) -> str:
+def not_success_text(values: dict[str, Any]) -> str:
     """``not navigated N`` (an older study: ``not held N``), or on the swing-up
     ``not swung up N``."""
     if "not_swung_up" in values:
@@ -1011,7 +1012,7 @@ def write_best(config: TuneConfig, study: Any) -> tuple[Any, dict[str, Any]]:
     lines = [
         f"# {config.algo} on {config.env_id}: the best of `furuta tune` study {config.name!r}",
         f"# ({config.storage_text}), trial {best.number}: validation score {best.value:.4f}",
-        f"# (falls {best.user_attrs.get('falls', 0):.0f}, {_not_held_text(best.user_attrs)}, "
+        f"# (falls {best.user_attrs.get('falls', 0):.0f}, {not_success_text(best.user_attrs)}, "
         f"cost {best.user_attrs.get('cost', 0):.4f}",
         f"# on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
         f"{min(v.seed for v in config.validation)}), after {config.budget()} training steps"

@@ -287,9 +287,9 @@ def run(args: argparse.Namespace) -> int:
         print("no trial completed: nothing written")
         return 1
     v = result.best_values
-    from agents.tune import _not_held_text
+    from agents.tune import not_success_text
 
-    not_held = _not_held_text(v)
+    not_held = not_success_text(v)
     print(
         f"best: trial {result.best_number}, score {result.best_score:.4f} "
         f"(falls {v['falls']:.0f}, {not_held}, cost {v['cost']:.4f}, "

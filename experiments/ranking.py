@@ -196,8 +196,9 @@ def _criteria(
     resamples: int,
     seed: int,
     task: str = "hold",
-) -> tuple[dict[str, float], dict[str, np.ndarray], int]:
-    """Point values and (B,) bootstrap distributions of the criteria for one policy."""
+) -> tuple[dict[str, float], dict[str, np.ndarray], int, np.ndarray]:
+    """Point values and (B,) bootstrap distributions of the criteria for one policy, its
+    episode count, and each source's success rate (mean over the conditions)."""
     criteria, per_condition, _ = _PROTOCOLS[task]
     point: dict[str, list[float]] = {c: [] for c in criteria}
     dist: dict[str, list[np.ndarray]] = {c: [] for c in criteria}
@@ -222,11 +223,10 @@ def _criteria(
         c: np.mean(np.vstack(v), axis=0) if v else np.full(resamples, empty.get(c, 0.0))
         for c, v in dist.items()
     }
-    seeds = sorted({v.size for v in per_seed})
-    values["_seed_success"] = (
-        np.mean(np.vstack(per_seed), axis=0) if len(seeds) == 1 else np.array([])
-    )
-    return values, dists, episodes
+    # each source's success rate over the conditions (none when the sources differ in number)
+    sizes = {v.size for v in per_seed}
+    seed_success = np.mean(np.vstack(per_seed), axis=0) if len(sizes) == 1 else np.array([])
+    return values, dists, episodes, seed_success
 
 
 def _held_rate(groups: dict[str, list[EpisodeSet]], conditions: Sequence[Scenario]) -> float:
@@ -319,8 +319,9 @@ def rank_policies(
         groups = {s: g for (p, s), g in by_key.items() if p == spec.label and s in names}
         if not groups:  # not evaluated on these scenarios (e.g. a policy of the other task)
             continue
-        values, dists, episodes = _criteria(groups, conditions, tracked, resamples, seed, task)
-        seed_success = values.pop("_seed_success")
+        values, dists, episodes, seed_success = _criteria(
+            groups, conditions, tracked, resamples, seed, task
+        )
         several = spec.kind != "baseline" and seed_success.size > 1
         criteria = {}
         for c in order:
