@@ -868,7 +868,7 @@ def not_success_text(values: dict[str, Any]) -> str:
     ``not swung up N``."""
     if "not_swung_up" in values:
         return f"not swung up {values['not_swung_up']:.0f}"
-    if "not_navigated" in values:
+    if values.get("not_navigated") is not None:
         return f"not navigated {values['not_navigated']:.0f}"
     return f"not held {values.get('not_held', 0):.0f}"
 
