@@ -936,7 +936,8 @@ def seed_flags(
                         continue
                     median = float(np.median(others))
                     if metric == "rms_tracking":
-                        worse, times = value > ratio * median, value / median if median else 0.0
+                        worse = value > ratio * median
+                        times = value / median if median else math.inf
                     else:
                         worse = median > ratio * value
                         times = median / value if value else math.inf
