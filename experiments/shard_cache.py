@@ -4,7 +4,7 @@
 under ``OUT/.shards/`` as soon as it has them; a rerun after a kill loads the
 shards found there instead of playing them again, and the folder is removed
 once the report is written. A shard's file is named by a hash of everything
-its episodes depend on: the package version, the policy (a baseline's name,
+its episodes depend on: the package version, the metrics' names, the policy (a baseline's name,
 or the bytes of every file at the top of a run directory), each scenario's
 definition (:meth:`experiments.scenarios.Scenario.key`, name and episode
 count) and what is kept (traces, observer estimates). A changed policy or
@@ -49,6 +49,7 @@ class ShardCache:
         """The hash naming ``shard``'s file, or None when it cannot be cached (a custom
         policy, or a run directory that cannot be read)."""
         from furuta_gym import __version__
+        from furuta_gym.metrics import METRICS
 
         spec = shard.spec
         if spec.kind == "custom":
@@ -63,10 +64,9 @@ class ShardCache:
             [s.key(), s.name, s.episodes if shard.episodes is None else shard.episodes]
             for s in shard.scenarios
         ]
-        text = json.dumps(
-            [FORMAT, __version__, policy, scenarios, list(shard.keep), shard.estimates],
-            sort_keys=True,
-        )
+        # the metric names too: a shard of older code (no "navigated") is played again
+        what = [FORMAT, __version__, list(METRICS), policy, scenarios, list(shard.keep)]
+        text = json.dumps([*what, shard.estimates], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 
     def _path(self, key: str) -> Path:
