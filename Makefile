@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	# torch first, pinned to the CPU build: an unpinned torch pulls a CUDA build of several GB.
 	$(PIP) torch==2.13.0
-	$(PIP) -e ".[dev,render,tune,distributed]"
+	$(PIP) -e ".[dev,render,tune,distributed,deploy]"
 	touch $(STAMP)
 
 run: $(STAMP)

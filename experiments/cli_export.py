@@ -154,22 +154,23 @@ def _export_onnx(args: argparse.Namespace) -> int:
         except (RunError, TypeError, ValueError) as exc:
             raise UsageError(str(exc)) from None
         config = config_of(env)
-        if snapshot is None:
-            digest, files = controller_sha256(policy), None
-        else:
-            files = {f: sha256(snapshot / f) for f in ("policy.json", "policy.pt", "metadata.json")}
-            digest = files["policy.json"]
-        metadata: dict[str, Any] = {
-            "source": described,
-            "source_sha256": digest,
-            "env_id": env_id,
-            "env_options": env_kwargs,
-            "control_period_s": config.dt,
-            "torque_limit_nm": config.torque_limit,
-        }
-        if files is not None:
-            metadata["source_files_sha256"] = files
         try:
+            if snapshot is None:
+                digest, files = controller_sha256(policy), None
+            else:
+                names = ("policy.json", "policy.pt", "metadata.json")
+                files = {f: sha256(snapshot / f) for f in names}
+                digest = files["policy.json"]
+            metadata: dict[str, Any] = {
+                "source": described,
+                "source_sha256": digest,
+                "env_id": env_id,
+                "env_options": env_kwargs,
+                "control_period_s": config.dt,
+                "torque_limit_nm": config.torque_limit,
+            }
+            if files is not None:
+                metadata["source_files_sha256"] = files
             props = export_onnx(
                 policy, out, metadata=metadata, raw_size=env.observation_space.shape[0]
             )
