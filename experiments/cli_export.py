@@ -108,6 +108,10 @@ def _source(name: str) -> tuple[Path | None, str]:
     if path.is_file() and path.name in ("policy.json", "model.zip"):
         path = path.parent
     if path.is_dir():
+        from agents.pretrained import PRETRAINED_DIR
+
+        if path.resolve().parent == PRETRAINED_DIR.resolve():
+            return path, f"shipped agent seed {path.name}"
         return path, f"run {path}"
     raise UsageError(
         f"unknown SOURCE {name!r}: not a baseline ({', '.join(BASELINES)}), a shipped "
