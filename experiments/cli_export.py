@@ -134,6 +134,15 @@ def _export_onnx(args: argparse.Namespace) -> int:
 
     out = Path(args.onnx)
     _check_output(out, args.overwrite)
+    try:
+        import onnx  # noqa: F401
+    except ImportError:
+        print(
+            "furuta export-policy: error: --onnx needs onnx (the deploy extra: "
+            "pip install 'furuta-gym[deploy]')",
+            file=sys.stderr,
+        )
+        return 1
     snapshot, described = _source(args.source)
     env_kwargs: dict[str, Any] = parse_env_kwargs(args.env_kwargs)
     meta: dict[str, Any] = {}

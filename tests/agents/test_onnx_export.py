@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -195,6 +196,13 @@ def test_a_recurrent_policy_exits_1_naming_why(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("experiments.policies.make_policy", lambda name, env: lstm)
     assert main(["export-policy", str(run), "--onnx", str(tmp_path / "p.onnx")]) == 1
     assert "recurrent" in capsys.readouterr().err
+    assert not (tmp_path / "p.onnx").exists()
+
+
+def test_without_onnx_it_names_the_deploy_extra(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "onnx", None)  # import onnx fails
+    assert main(["export-policy", "lqr", "--onnx", str(tmp_path / "p.onnx")]) == 1
+    assert "deploy" in capsys.readouterr().err
     assert not (tmp_path / "p.onnx").exists()
 
 
