@@ -24,7 +24,9 @@ Everything ``predict`` does is inside the graph, in its order and precision:
    actions (kept in ``state``);
 2. the frozen VecNormalize statistics, in float64, as ``VecNormalize`` does;
 3. the network's deterministic action and SB3's action scaling or clipping
-   (:class:`agents.policy_format.ActorModule`);
+   (:class:`agents.policy_format.ActorModule`); for RecurrentPPO (``ppo_lstm``),
+   the actor's LSTM, its hidden and cell states kept in ``state`` (zeroed at a
+   start, as ``episode_start`` does);
 4. for a residual run, the base controller's action on the raw observation
    (float64, with its memory in ``state``), added and clipped to [-1, 1].
 
@@ -35,8 +37,7 @@ The classical controllers are rebuilt from their matrices: the state feedback
 and LQR, ``hinf-delay``), and ``swingup``'s energy pumping with its hysteresis
 switch to the catch controller, exported as graph logic (one state: catching
 or not). The env's velocity filter is part of the env, not of any policy: the
-observation already holds its estimates. A recurrent network (``ppo_lstm``) is
-not exported (:class:`ExportError`).
+observation already holds its estimates.
 
 The state's layout is written into the model's metadata (``state_layout``),
 with the env id and options it expects, the observation layout, the control
@@ -248,6 +249,51 @@ def _controller(controller: Any) -> _Controller:
 
 
 # --------------------------------------------------------------------------- the graph
+def _recurrent_actor(policy: Any, normalization: Any) -> torch.nn.Module:
+    """RecurrentPPO's actor as a step with memory (the LSTM's hidden and cell states)."""
+    from agents.policy_format import ActorModule
+
+    class RecurrentActor(ActorModule):
+        """(agent observation, memory (N, 2·layers·hidden), started) -> (action, next memory):
+        normalization -> features -> the actor's LSTM (states zeroed at a start, as
+        ``episode_start`` does) -> MLP -> deterministic action -> scaling."""
+
+        def __init__(self) -> None:
+            super().__init__(policy, normalization)
+            lstm = policy.lstm_actor
+            self.layers, self.hidden = int(lstm.num_layers), int(lstm.hidden_size)
+            self.size = 2 * self.layers * self.hidden
+            self.labels = tuple(
+                f"lstm {part}[{layer}][{j}]"
+                for part in ("h", "c")
+                for layer in range(self.layers)
+                for j in range(self.hidden)
+            )
+
+        def step(
+            self, obs: torch.Tensor, memory: torch.Tensor, started: torch.Tensor
+        ) -> tuple[torch.Tensor, torch.Tensor]:
+            p, half = self.policy, self.layers * self.hidden
+            keep = started.float()
+
+            def unpack(block: torch.Tensor) -> torch.Tensor:
+                x = (block.float() * keep).reshape(-1, self.layers, self.hidden)
+                return x.transpose(0, 1).contiguous()
+
+            h, c = unpack(memory[:, :half]), unpack(memory[:, half:])
+            features = p.pi_features_extractor(self.normalized(obs))
+            out, (h, c) = p.lstm_actor(features.unsqueeze(0), (h, c))
+            latent = p.mlp_extractor.forward_actor(out[0])
+            action = p._get_action_dist_from_latent(latent).get_actions(deterministic=True)
+
+            def pack(x: torch.Tensor) -> torch.Tensor:
+                return x.transpose(0, 1).reshape(-1, half)
+
+            return self.scaled(action), torch.cat([pack(h), pack(c)], dim=1).double()
+
+    return RecurrentActor()
+
+
 class PolicyGraph(torch.nn.Module):
     """One step of a policy: (observation, state) -> (action, next state), all in torch.
 
@@ -276,10 +322,14 @@ class PolicyGraph(torch.nn.Module):
         self.n_obs = self.raw_size * max(self.history, 1)
         self.agent_size = self.n_obs + self.history  # the agent's observation
         base_size = base.size if base is not None else 0
+        self.lstm_size = int(getattr(network, "size", 0))
         layout: list[str] = []
         if self.history:
             layout += [f"agent observation {i}" for i in range(self.agent_size)]
             layout.append("last action")
+        if self.lstm_size:
+            assert network is not None
+            layout += list(network.labels)
         if base is not None:
             layout += list(base.labels)
         self.memory = bool(layout)
@@ -288,6 +338,7 @@ class PolicyGraph(torch.nn.Module):
         self.state_layout = tuple(layout)
         self.state_size = len(layout)
         self._base_at = self.state_size - base_size
+        self._lstm_at = self._base_at - self.lstm_size
 
     def forward(
         self, observation: torch.Tensor, state: torch.Tensor
@@ -298,9 +349,15 @@ class PolicyGraph(torch.nn.Module):
         parts: list[torch.Tensor] = []
         action = None
         seen = None
+        next_lstm = state[:, :0]
         if self.network is not None:
             seen = self._agent_observation(obs, state, started)
-            action = self.network(seen).float()
+            if self.lstm_size:
+                assert started is not None
+                lstm = state[:, self._lstm_at : self._base_at]
+                action, next_lstm = self.network.step(seen, lstm, started)
+            else:
+                action = self.network(seen).float()
         if self.base is not None:
             mem = state[:, self._base_at :]
             if started is None:
@@ -316,7 +373,7 @@ class PolicyGraph(torch.nn.Module):
             if self.history:
                 assert seen is not None
                 parts += [seen.double(), torch.clamp(action, -1.0, 1.0).double()]
-            parts.append(next_mem)
+            parts += [next_lstm, next_mem]
             return action, torch.cat(parts, dim=1)
         return action, state
 
@@ -347,16 +404,15 @@ def policy_graph(policy: Any) -> PolicyGraph:
     Raises
     ------
     ExportError
-        For a recurrent network or a controller the export does not cover.
+        For a controller the export does not cover.
     """
     from agents.policy import LoadedPolicy
 
     if isinstance(policy, LoadedPolicy):
         if policy.recurrent:
-            raise ExportError(
-                "cannot export a recurrent policy (its LSTM state is not carried in the graph)"
-            )
-        network = policy.model.torch_module()
+            network = _recurrent_actor(_sb3_policy(policy), policy.normalizer)
+        else:
+            network = policy.model.torch_module()
         base = None if policy.residual is None else _controller(policy.residual)
         limit = float((policy.metadata.get("control") or {}).get("torque_limit", 0.2))
         if policy.residual is not None:
@@ -375,6 +431,14 @@ def policy_graph(policy: Any) -> PolicyGraph:
             base=_controller(policy),
         )
     return graph.eval()
+
+
+def _sb3_policy(policy: Any) -> Any:
+    """The SB3 policy module of a loaded recurrent agent (its actor's LSTM), or ExportError."""
+    module = getattr(policy.model, "policy", None)
+    if not hasattr(module, "lstm_actor"):
+        raise ExportError(f"cannot export {policy!r}: a recurrent policy without an actor LSTM")
+    return module
 
 
 def _raw_size(controller: Any) -> int:

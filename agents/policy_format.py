@@ -434,10 +434,18 @@ class ActorModule(torch.nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Actions (N, n_act) for raw observations (N, n_obs)."""
+        action = self.policy._predict(self.normalized(obs), deterministic=True)
+        return self.scaled(action)
+
+    def normalized(self, obs: torch.Tensor) -> torch.Tensor:
+        """What the network sees (float32): the frozen normalization, computed in float64."""
         x = obs
         if self.normalize:
             x = torch.clamp((x.double() - self.mean) / self.std, -self.clip, self.clip)
-        action = self.policy._predict(x.float(), deterministic=True)
+        return x.float()
+
+    def scaled(self, action: torch.Tensor) -> torch.Tensor:
+        """The network's deterministic action in the action bounds, as SB3's ``predict``."""
         if self.squash:
             return self.low + 0.5 * (action + 1.0) * (self.high - self.low)
         return torch.clamp(action, self.low, self.high)

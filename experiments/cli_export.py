@@ -6,7 +6,7 @@ snapshot in it), or a baseline by name (lqr, lqg, hinf, hinf-pole, swingup...)
 -- as one ONNX graph from the env's raw observation (and, for a policy with
 memory, a float64 `state`, all zeros after a reset) to the env's action (and
 the next state); see agents.onnx_export. It runs with onnxruntime alone.
-Recurrent (LSTM) policies cannot be exported (exit 1).
+A policy the export does not cover exits 1 naming why.
 
 Without --onnx, furuta export-policy DIR converts a run saved without the safe
 policy files. Evaluation (rollout, evaluate, play, compare, --replay) reads

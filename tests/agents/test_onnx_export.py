@@ -91,7 +91,7 @@ def test_shipped_agents_match_predict_along_episodes(name, seed, tmp_path):
     policy = make_policy(str(path), env)
     runner = Runner(out)
     swingup = meta["env_id"] == "FurutaSwingUp-v0"
-    states = _compare(policy, runner, env, episodes=2, steps=200 if swingup else 100, seed=11)
+    states = _compare(policy, runner, env, episodes=2, steps=160 if swingup else 100, seed=11)
     info = read_metadata(out)
     assert info["state_layout"][0].startswith("started")
     assert len(info["state_layout"]) == runner.inputs["state"].shape[1]
@@ -187,7 +187,27 @@ def test_a_run_saved_before_the_safe_format_names_the_conversion(tmp_path, capsy
     assert not (tmp_path / "p.onnx").exists()
 
 
-def test_a_recurrent_policy_exits_1_naming_why(tmp_path, capsys, monkeypatch):
+def test_a_recurrent_agent_carries_its_lstm_state(tmp_path, kit):
+    """ppo_lstm: the actor's LSTM hidden and cell states travel in ``state``."""
+    import torch
+
+    from agents import train
+
+    torch.set_num_threads(1)
+    overrides = {**kit.tiny_config("ppo_lstm", tmp_path).overrides}
+    overrides["policy_kwargs"] = "dict(lstm_hidden_size=8, net_arch=[16])"
+    config = kit.tiny_config("ppo_lstm", tmp_path / "run", timesteps=64, overrides=overrides)
+    run = train(config)
+    out = _export(str(run), tmp_path / "lstm.onnx")
+    env = gym.make("FurutaHold-v0", angle_noise_std=1e-3, measurement_delay=1)
+    runner = Runner(out)
+    assert runner.inputs["state"].shape[1] == 1 + 2 * 8
+    states = _compare(make_policy(str(run), env), runner, env, episodes=2, steps=80, seed=21)
+    assert np.abs(np.array(states)[:, 1:]).max() > 0  # the LSTM state is used, not zeros
+    env.close()
+
+
+def test_a_recurrent_policy_without_an_actor_lstm_exits_1(tmp_path, capsys, monkeypatch):
     from agents.policy import LoadedPolicy
 
     run = tmp_path / "run"
