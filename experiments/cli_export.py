@@ -44,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--onnx", metavar="FILE", help="write SOURCE as an ONNX graph to FILE")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
     add_env_arguments(parser, from_run=True)
+    for action in parser._actions:
+        if action.dest == "env":
+            action.help = (
+                "with --onnx: the env the policy is exported for (default: the env SOURCE "
+                "trained on, FurutaSwingUp-v0 for swingup, else FurutaNav-v0)"
+            )
 
 
 def run(args: argparse.Namespace) -> int:
