@@ -16,25 +16,37 @@ only in their output matrix C2.
 Synthesis: the discrete bounded-real lemma with the Gahinet-Apkarian / Scherer change of
 variables (Scherer, Gahinet & Chilali, "Multiobjective output-feedback control via LMI
 optimization", IEEE TAC 42(7), 1997), full order, in cvxpy with Clarabel, for the nominal
-delay; γ is minimized. The performance output is the paper's z (11), the disturbance the
-magnets' ω = [w, ẇ] of (10) plus reading noise of std ``noise_std`` (rad) on both
-readings. In those variables (X, Y, Â, B̂, Ĉ, D̂) the LMI is affine in C2 but the
-controller recovered from them is not, so one set of variables cannot serve several
-delays. Robustness over the range is therefore certified afterwards, for the one
-controller: at each delay vertex d the closed loop must be stable (eigenvalues) with a finite
-‖T_zω‖∞ measured independently (:func:`baselines.norms.hinf_norm_discrete`, a
-Hamiltonian test); the discrete bounded-real LMI of that closed loop at 1.05 × that norm is
-also solved for its own Lyapunov matrix P_d and rebuilt with numpy (``vertex_lmi``:
-whether Clarabel could certify it: the closed-loop poles lie close to the unit circle at
-100 Hz, and this LMI is often too ill-conditioned for it). ``feasible_delays`` lists the
-stable vertices; the env's loop is then certified by :mod:`baselines.loop`.
+delay. The performance output is the paper's z (11), the disturbance the magnets'
+ω = [w, ẇ] of (10) plus reading noise of std ``noise_std`` (rad) on both readings.
+
+The level γ: the shipped design (:data:`DEFAULT_DESIGN`) solves the LMI once, as a
+feasibility problem at the fixed level :data:`DELAY_GAMMA` = 7.25. Minimizing γ here is a
+marginal instance: its status and γ depend on the BLAS kernel (γ_min 5.577-5.581 on
+Haswell, Sandybridge, Nehalem and Prescott, and ``solver_error`` under OpenBLAS's SkylakeX
+kernel for ``DelayDesign(nominal=1, delays=(1, 1))``), so a design that carried γ_min's
+last digits would not be portable. Other designs (``gamma=None``) minimize γ (phase 1, an
+``optimal_inaccurate`` status accepted as an estimate), then solve at
+``(1 + backoff)·γ_min`` (phase 2). Either way only the solve at the final γ must end
+``optimal``, and its solution is accepted only after independent checks: the LMI rebuilt
+from the solution with numpy must be positive definite (margin/2), the recovered closed
+loop Schur stable, and its ‖T_zω‖∞, measured by :func:`baselines.norms.hinf_norm_discrete`
+(a Hamiltonian test, no solver), at most γ.
+
+In the changed variables (X, Y, Â, B̂, Ĉ, D̂) the LMI is affine in C2 but the controller
+recovered from them is not, so one set of variables cannot serve several delays.
+Robustness over the range is therefore checked afterwards, for the one controller, without
+an LMI: at each delay vertex d the closed loop must be Schur stable (spectral radius < 1)
+with a finite ‖T_zω‖∞, measured independently. (The discrete bounded-real LMI of a vertex's
+closed loop is not used: its eigenvector matrix has condition ~1e8-1e20, and Clarabel ends
+it in ``solver_error`` at every vertex.) ``feasible_delays`` lists the vertices that pass;
+the env's loop is then certified by :mod:`baselines.loop`.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -48,6 +60,7 @@ from furuta_gym.linear import published_model
 
 __all__ = [
     "DEFAULT_DESIGN",
+    "DELAY_GAMMA",
     "DelayDesign",
     "DelayResult",
     "HInfDelayController",
@@ -71,8 +84,12 @@ class DelayDesign:
     rho : float
         Weight of the torque in z (1 in the paper's (11)).
     backoff : float
-        γ is minimized (phase 1), then the LMI is solved at ``(1 + backoff)·γ_min`` with
-        as a feasibility problem (phase 2), whose solution is the one certified.
+        With ``gamma=None``: γ is minimized (phase 1), then the LMI is solved at
+        ``(1 + backoff)·γ_min`` as a feasibility problem (phase 2), whose solution is the
+        one certified.
+    gamma : float, optional
+        A fixed level: the LMI is solved once, at ``gamma``, without minimizing
+        (see the module notes); None minimizes γ and backs off.
     """
 
     nominal: int = 2
@@ -80,6 +97,7 @@ class DelayDesign:
     noise_std: float = 0.05
     rho: float = 10.0
     backoff: float = 0.3
+    gamma: float | None = None
 
     def __post_init__(self) -> None:
         lo, hi = self.delays
@@ -92,9 +110,16 @@ class DelayDesign:
             v = getattr(self, label)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{label} must be positive, got {v!r}")
+        g = self.gamma
+        if g is not None and (isinstance(g, bool) or not (math.isfinite(g) and g > 0)):
+            raise ValueError(f"gamma must be positive, got {g!r}")
 
 
-DEFAULT_DESIGN = DelayDesign()
+#: The shipped design's fixed level: 1.3 × the γ_min ≈ 5.58 of the nominal delay of 2 steps,
+#: rounded to 7.25 (the previous design's backed-off level, 7.2508 on Haswell).
+DELAY_GAMMA = 7.25
+
+DEFAULT_DESIGN = DelayDesign(gamma=DELAY_GAMMA)
 
 #: Bound on X and Y while γ is minimized (phase 1).
 BOUND = 1e4
@@ -102,18 +127,49 @@ BOUND = 1e4
 
 @dataclass(frozen=True)
 class DelayResult:
-    """A certified ``hinf-delay`` controller."""
+    """A certified ``hinf-delay`` controller.
+
+    Attributes
+    ----------
+    controller : DiscreteController
+        The controller on the env's observation.
+    gamma : float
+        The level certified by the LMI at the nominal delay.
+    hinf_norm : float
+        ‖T_zω‖∞ of the nominal closed loop, measured independently (≤ gamma).
+    nominal : int
+        The synthesis delay, steps.
+    vertex_gamma : dict of int to float or None
+        Per delay of the design plant (0 to its chain length), the measured ‖T_zω‖∞ of the
+        closed loop; None when it is not Schur stable.
+    vertex_radius : dict of int to float
+        Per delay, the closed loop's spectral radius (< 1: stable).
+    feasible_delays : list of int
+        The delays whose closed loop is stable with a finite ‖T_zω‖∞.
+    lmi_max_eig : float
+        Smallest eigenvalue of the nominal LMI rebuilt from the solution (> 0).
+    status : str
+        Solver status of the final solve (always ``"optimal"``).
+    solve_time : float
+        Wall time of the solves, s.
+    gamma_min : float or None
+        The minimized γ of phase 1 (None at a fixed ``gamma``).
+    phase1_status : str or None
+        Its solver status (None at a fixed ``gamma``).
+    """
 
     controller: DiscreteController
-    gamma: float  # certified at the nominal delay
+    gamma: float
     hinf_norm: float
     nominal: int
     vertex_gamma: dict[int, float | None]
+    vertex_radius: dict[int, float]
     feasible_delays: list[int]
     lmi_max_eig: float
     status: str
     solve_time: float
-    vertex_lmi: dict[int, bool] = field(default_factory=dict)
+    gamma_min: float | None = None
+    phase1_status: str | None = None
 
 
 def delay_plant(dt: float, delay: int, chain: int, design: DelayDesign = DEFAULT_DESIGN):
@@ -189,47 +245,6 @@ def _closed(A, B1, B2, C1, D11, D12, C2, D21, Ak, Bk, Ck, Dk):
     return Acl, Bcl, Ccl, Dcl
 
 
-def _vertex_gamma(plant, ctrl, margin: float, backoff: float = 0.05) -> float | None:
-    """The γ at which the discrete bounded-real LMI of one closed loop holds (its own P),
-    checked; None if the loop is not stable or the LMI cannot be certified.
-
-    γ is set to ``(1 + backoff)·‖T‖∞`` (measured by :func:`hinf_norm_discrete`) and the LMI
-    solved for P as a feasibility problem, then rebuilt with numpy and checked.
-    """
-    import cvxpy as cp
-
-    Acl, Bcl, Ccl, Dcl = _closed(*plant, *ctrl)
-    if np.max(np.abs(np.linalg.eigvals(Acl))) >= 1.0:
-        return None
-    gv = (1.0 + backoff) * hinf_norm_discrete(Acl, Bcl, Ccl, Dcl)
-    n, q, p = Acl.shape[0], Bcl.shape[1], Ccl.shape[0]
-    P = cp.Variable((n, n), symmetric=True)
-
-    def lmi(Pv):
-        bmat = np.block if isinstance(Pv, np.ndarray) else cp.bmat
-        return bmat(
-            [
-                [Pv, np.zeros((n, q)), Acl.T @ Pv, Ccl.T],
-                [np.zeros((q, n)), gv * np.eye(q), Bcl.T @ Pv, Dcl.T],
-                [Pv @ Acl, Pv @ Bcl, Pv, np.zeros((n, p))],
-                [Ccl, Dcl, np.zeros((p, n)), gv * np.eye(p)],
-            ]
-        )
-
-    M = lmi(P)
-    prob = cp.Problem(cp.Minimize(0), [0.5 * (M + M.T) >> margin * np.eye(M.shape[0])])
-    try:
-        status, _ = _solve(prob, "CLARABEL", None)
-    except SynthesisError:
-        return None
-    if status != cp.OPTIMAL or P.value is None:
-        return None
-    Mv = lmi(0.5 * (P.value + P.value.T))
-    if np.min(np.linalg.eigvalsh(0.5 * (Mv + Mv.T))) <= 0:
-        return None
-    return gv
-
-
 def synthesize_delay(
     design: DelayDesign = DEFAULT_DESIGN, *, dt: float = 0.01, margin: float = 1e-7
 ) -> DelayResult:
@@ -268,20 +283,25 @@ def synthesize_delay(
         obj = cp.Minimize(g) if g_fixed is None else cp.Minimize(0)
         return cp.Problem(obj, cons), (X, Y, Ah, Bh, Ch, Dh), g
 
-    prob, _, g = build(None)
-    status1, t1 = _solve(prob, "CLARABEL", None)
-    g1 = None if g.value is None else float(g.value)
-    if status1 not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or g1 is None or g1 <= 0:
-        raise SynthesisError(
-            f"hinf-delay: minimizing γ at delay {design.nominal} ended with status {status1!r}",
-            status1,
-            gamma_estimate=g1,
-        )
-    gv = (1.0 + design.backoff) * g1
+    g1 = status1 = None
+    t1 = 0.0
+    if design.gamma is None:
+        prob, _, g = build(None)
+        status1, t1 = _solve(prob, "CLARABEL", None)
+        g1 = None if g.value is None else float(g.value)
+        if status1 not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or g1 is None or not g1 > 0:
+            raise SynthesisError(
+                f"hinf-delay: minimizing γ at delay {design.nominal} ended with status {status1!r}",
+                status1,
+                gamma_estimate=g1,
+            )
+        gv = (1.0 + design.backoff) * g1
+    else:
+        gv = design.gamma
     prob, (X, Y, Ah, Bh, Ch, Dh), _ = build(gv)
     status, t2 = _solve(prob, "CLARABEL", None)
     elapsed = t1 + t2
-    if status != cp.OPTIMAL:
+    if status != cp.OPTIMAL or X.value is None:
         raise SynthesisError(
             f"hinf-delay: the output-feedback LMI at delay {design.nominal}, γ = {gv:.6g}, "
             f"ended with status {status!r}",
@@ -315,20 +335,18 @@ def synthesize_delay(
             gamma_estimate=gv,
         )
     vertex: dict[int, float | None] = {}
-    lmi_ok: dict[int, bool] = {}
+    radius: dict[int, float] = {}
     for d in range(0, chain + 1):
-        vp = delay_plant(dt, d, chain, design)
-        Acl_d, Bcl_d, Ccl_d, Dcl_d = _closed(*vp, *ctrl)
+        Acl_d, Bcl_d, Ccl_d, Dcl_d = _closed(*delay_plant(dt, d, chain, design), *ctrl)
+        radius[d] = float(np.max(np.abs(np.linalg.eigvals(Acl_d))))
         norm_d = hinf_norm_discrete(Acl_d, Bcl_d, Ccl_d, Dcl_d)  # inf when unstable
-        vertex[d] = None if not math.isfinite(norm_d) else norm_d
-        if vertex[d] is not None:
-            lmi_ok[d] = _vertex_gamma(vp, ctrl, margin) is not None
+        vertex[d] = norm_d if radius[d] < 1.0 and math.isfinite(norm_d) else None
     feasible = [d for d, gd in vertex.items() if gd is not None]
     missing = [d for d in range(lo, hi + 1) if vertex.get(d) is None]
     if missing:
         raise SynthesisError(
-            f"hinf-delay: designed for {design.nominal} steps, not certified at delays "
-            f"{missing} of the range {design.delays} (certified: {feasible})",
+            f"hinf-delay: designed for {design.nominal} steps, the closed loop is not stable "
+            f"at delays {missing} of the range {design.delays} (stable at: {feasible})",
             "delay_range_infeasible",
             gamma_estimate=gv,
         )
@@ -338,11 +356,13 @@ def synthesize_delay(
         hinf_norm=norm,
         nominal=design.nominal,
         vertex_gamma=vertex,
+        vertex_radius=radius,
         feasible_delays=feasible,
         lmi_max_eig=lam,
         status=status,
         solve_time=elapsed,
-        vertex_lmi=lmi_ok,
+        gamma_min=g1,
+        phase1_status=status1,
     )
 
 
@@ -391,9 +411,11 @@ def describe(result: DelayResult) -> dict[str, Any]:
         "hinf_norm": result.hinf_norm,
         "nominal_delay": result.nominal,
         "vertex_hinf_norm": {str(k): v for k, v in result.vertex_gamma.items()},
-        "vertex_lmi_certified": {str(k): v for k, v in result.vertex_lmi.items()},
+        "vertex_spectral_radius": {str(k): v for k, v in result.vertex_radius.items()},
         "feasible_delays": result.feasible_delays,
         "lmi_max_eig": result.lmi_max_eig,
         "status": result.status,
+        "gamma_min": result.gamma_min,
+        "phase1_status": result.phase1_status,
         "solve_time": result.solve_time,
     }

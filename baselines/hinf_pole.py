@@ -17,10 +17,10 @@ matrix Y with ``N = K Y``, which (13) does not give: its slack V makes ``K = N V
 conservative: γ ≈ 543 with poles near −1.3.) So the H∞ condition is the one (13) reduces to
 in its own proof, the bounded-real form (19) (:mod:`baselines.hinf`: a solution of (13)
 gives one of (19) with the same Y and K), with the region LMIs on the same Y, as Chilali and
-Gahinet do; γ is minimized under the region. The result is certified like Theorem 1's: the
-H∞ LMI and each region LMI are rebuilt from the solution with numpy and must be negative
-definite, the poles of A + B2 K must lie in the region, and ``‖T_zω‖∞ ≤ γ`` is measured
-independently (:func:`baselines.hinf.certify`).
+Gahinet do; γ is minimized under the region, or fixed (:data:`POLE_GAMMA`). The result is
+certified like Theorem 1's: the H∞ LMI and each region LMI are rebuilt from the solution
+with numpy and must be negative definite, the poles of A + B2 K must lie in the region, and
+``‖T_zω‖∞ ≤ γ`` is measured independently (:func:`baselines.hinf.certify`).
 The controller is the state feedback (15) on the env's velocity estimates
 (:class:`baselines.controllers.HInfStateFeedback`), designed on the published matrices.
 """
@@ -47,7 +47,15 @@ from baselines.hinf import (
 from baselines.paper import PAPER_C1, PAPER_D12
 from furuta_gym.linear import published_model
 
-__all__ = ["DEFAULT_REGION", "POLE_BACKOFF", "HInfPoleController", "PoleRegion", "synthesize_pole"]
+__all__ = [
+    "DEFAULT_REGION",
+    "POLE_BACKOFF",
+    "POLE_GAMMA",
+    "HInfPoleController",
+    "PoleRegion",
+    "design_gamma",
+    "synthesize_pole",
+]
 
 
 @dataclass(frozen=True)
@@ -133,8 +141,18 @@ def _region_rows(region: PoleRegion, Z: Any, Y: Any) -> list[Any]:
     return out
 
 
-#: the relative margin above the minimal γ at which hinf-pole is designed (see synthesize_pole)
+#: the relative margin above the minimal γ at which a custom region is designed (see
+#: synthesize_pole)
 POLE_BACKOFF = 1e-3
+
+#: The shipped design's fixed level (:data:`DEFAULT_REGION`), about 0.5 % above the
+#: infimum: fixed-level solves end ``infeasible`` at 2.520 and ``optimal`` at 2.525 (on the
+#: Haswell and Sandybridge kernels). Minimizing γ under this region ends
+#: ``optimal_inaccurate`` on every kernel, stopping above the infimum at a γ that moves with
+#: the kernel (2.5328 on Haswell and Zen, 2.5377 on Sandybridge); a level backed off from
+#: it would carry that spread, so the shipped design solves once, at this fixed γ (the
+#: previous design's level, 2.5353 on Haswell, to 4 decimals).
+POLE_GAMMA = 2.5354
 
 
 def synthesize_pole(
@@ -148,13 +166,15 @@ def synthesize_pole(
 ) -> tuple[SynthesisResult, PoleRegion]:
     """H∞ state feedback (the bounded-real form (19) of (13)) with the poles in ``region``.
 
-    Without ``gamma``, two phases: minimize γ, then solve the LMIs again at
-    γ = (1 + ``backoff``)·γ_min, where they are strictly feasible (the
-    default :data:`POLE_BACKOFF`, 0.1 %). At the infimum itself Clarabel
-    answers ``optimal`` on one CPU and ``optimal_inaccurate`` on another
-    (seen: γ_min = 2.5328 on both), so the design stops 0.1 % above it; the
-    gain moves by under 0.2 %. ``backoff=None`` keeps the one-phase design
-    and refuses anything but ``optimal``.
+    With ``gamma``, one feasibility solve at that level (the shipped ``hinf-pole`` uses
+    :data:`POLE_GAMMA`). Without it, two phases: minimize γ (an ``optimal_inaccurate``
+    status is accepted as an estimate), then solve the LMIs again at
+    γ = (1 + ``backoff``)·γ_min, where they are strictly feasible (the default
+    :data:`POLE_BACKOFF`, 0.1 %). At the infimum itself Clarabel answers ``optimal`` on
+    one CPU and ``optimal_inaccurate`` on another, so the design stops above it.
+    ``backoff=None`` keeps the one-phase design and refuses anything but ``optimal``.
+    Only the final solve must end ``optimal``, and its solution is accepted only after
+    the independent checks of the module notes.
 
     Returns the certified :class:`baselines.hinf.SynthesisResult` (``lmi="brl+dstab"``)
     and the region. Raises :class:`baselines.hinf.SynthesisError` naming the status when the
@@ -214,13 +234,20 @@ def synthesize_pole(
     return result, region
 
 
+def design_gamma(region: PoleRegion) -> float | None:
+    """The fixed level a region is designed at: :data:`POLE_GAMMA` for the shipped
+    :data:`DEFAULT_REGION`, None (minimize, then back off) for any other."""
+    return POLE_GAMMA if region == DEFAULT_REGION else None
+
+
 @functools.lru_cache(maxsize=8)
 def _cached(region: PoleRegion) -> SynthesisResult:
-    return synthesize_pole(region)[0]
+    return synthesize_pole(region, gamma=design_gamma(region))[0]
 
 
 class HInfPoleController(HInfStateFeedback):
-    """``hinf-pole``: the gain of :func:`synthesize_pole` (default region) as state feedback."""
+    """``hinf-pole``: the gain of :func:`synthesize_pole` (default region, at
+    :data:`POLE_GAMMA`) as state feedback."""
 
     name = "hinf-pole"
 

@@ -191,6 +191,32 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def delay_lines(result) -> list[str]:
+    """What ``--lmi delay`` prints about a :class:`baselines.hinf_delay.DelayResult`.
+
+    Two kinds of certificate, named apart: the LMI proves ‖T_zω‖∞ < γ at the nominal
+    delay only; each delay of the design plant is checked without an LMI, by the closed
+    loop's spectral radius and its ‖T_zω‖∞ measured by the Hamiltonian test.
+    """
+    if result.gamma_min is None:
+        level = "fixed (hinf-delay's design level)"
+    else:
+        level = f"(1 + backoff) × γ_min = {result.gamma_min:.5f} ({result.phase1_status})"
+    lines = [
+        f"LMI at {result.nominal} steps: status {result.status} at γ = {result.gamma:.5f}, {level}",
+        f"γ certified  = {result.gamma:.5f} at {result.nominal} steps (the LMI, rebuilt and "
+        f"checked); ‖T_zω‖∞ = {result.hinf_norm:.5f} (measured independently)",
+        "each delay of the design plant, the same controller (no LMI: spectral radius and "
+        "‖T_zω‖∞ by the Hamiltonian test):",
+    ]
+    for d, g in result.vertex_gamma.items():
+        rho = result.vertex_radius[d]
+        text = "unstable" if g is None else f"stable, ‖T_zω‖∞ = {g:.4f}"
+        lines.append(f"  delay {d}: spectral radius {rho:.5f}, {text}")
+    lines.append(f"stable with a finite ‖T_zω‖∞ at delays (design plant): {result.feasible_delays}")
+    return lines
+
+
 def _run_future_work(args: argparse.Namespace) -> int:
     """--lmi dstab / delay: design, certify, and print the loop certificate."""
     import dataclasses
@@ -205,7 +231,12 @@ def _run_future_work(args: argparse.Namespace) -> int:
     config = FurutaConfig()
     try:
         if args.lmi == "dstab":
-            from baselines.hinf_pole import DEFAULT_REGION, synthesize_pole
+            from baselines.hinf_pole import (
+                DEFAULT_REGION,
+                POLE_BACKOFF,
+                design_gamma,
+                synthesize_pole,
+            )
 
             changes = {
                 k: getattr(args, k)
@@ -214,9 +245,16 @@ def _run_future_work(args: argparse.Namespace) -> int:
             }
             region = dataclasses.replace(DEFAULT_REGION, **changes)
             print(f"H∞ LMI with the D-stability region {region.describe()}; solver: Clarabel")
-            result, _ = synthesize_pole(region)
+            result, _ = synthesize_pole(region, gamma=design_gamma(region))
             K = result.K.ravel()
             print(f"K = [{', '.join(f'{k:.4f}' for k in K)}]   (u = K·[θ̇1, θ2, θ̇2], N·m)")
+            if result.gamma_min is None:
+                print("γ fixed      = hinf-pole's design level (the infimum is 2.520-2.525)")
+            else:
+                print(
+                    f"γ minimized  = {result.gamma_min:.5f} (solver status "
+                    f"{result.phase1_status}), backed off by {100 * POLE_BACKOFF:g} %"
+                )
             print(f"γ certified  = {result.gamma:.5f}   ‖T_zω‖∞ = {result.hinf_norm:.5f}")
             poles = ", ".join(f"{p:.3f}" for p in result.closed_loop_poles)
             print(f"poles        = {poles}   (1/s, inside the region)")
@@ -235,19 +273,19 @@ def _run_future_work(args: argparse.Namespace) -> int:
                 changes["noise_std"] = args.noise_std
             if args.rho is not None:
                 changes["rho"] = args.rho
-            design = dataclasses.replace(DEFAULT_DESIGN, **changes)
+            # Another design than the shipped one minimizes its own γ, then backs off.
+            design = (
+                dataclasses.replace(DEFAULT_DESIGN, **changes, gamma=None)
+                if changes
+                else DEFAULT_DESIGN
+            )
             print(
-                f"discrete H∞ output feedback at {design.nominal} steps of delay, certified "
+                f"discrete H∞ output feedback at {design.nominal} steps of delay, checked "
                 f"over {design.delays[0]}-{design.delays[1]} steps; solver: Clarabel"
             )
             result = synthesize_delay(design, dt=config.dt)
-            print(f"γ certified  = {result.gamma:.5f} at {result.nominal} steps")
-            print(f"‖T_zω‖∞      = {result.hinf_norm:.5f}   (measured independently)")
-            for d, g in result.vertex_gamma.items():
-                lmi = result.vertex_lmi.get(d)
-                text = "unstable" if g is None else f"‖T‖∞ = {g:.4f}"
-                print(f"  delay {d}: {text}" + ("" if lmi is None else f", LMI certified {lmi}"))
-            print(f"certified delays (design plant): {result.feasible_delays}")
+            for line in delay_lines(result):
+                print(line)
             ctrl = result.controller
     except ValueError as exc:
         raise UsageError(str(exc)) from None

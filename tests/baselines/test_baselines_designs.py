@@ -9,7 +9,15 @@ import pytest
 
 from baselines.controllers import StateSpaceController
 from baselines.hinf import SynthesisError
-from baselines.hinf_pole import DEFAULT_REGION, HInfPoleController, PoleRegion, synthesize_pole
+from baselines.hinf_pole import (
+    DEFAULT_REGION,
+    POLE_BACKOFF,
+    POLE_GAMMA,
+    HInfPoleController,
+    PoleRegion,
+    design_gamma,
+    synthesize_pole,
+)
 from baselines.loop import certify_loop
 from baselines.lqg import DESIGN_DELAY, LQGController, lqg_design
 from experiments.policies import make_policy
@@ -63,9 +71,32 @@ def test_hinf_pole_is_certified_in_its_region() -> None:
     assert region.contains(result.closed_loop_poles)
     assert result.hinf_norm <= result.gamma * (1 + 1e-6)
     assert result.lmi_max_eig < 0
+    # Two phases: γ backed off from the minimized estimate by POLE_BACKOFF.
+    assert result.gamma == pytest.approx((1 + POLE_BACKOFF) * result.gamma_min, rel=1e-12)
     # The paper's (16) is unstable at one step; this design at up to 4 (40 ms).
     radii = _radii(HInfPoleController(dt=0.01).discrete_realization())
     assert max(radii) < 1.0
+
+
+def test_shipped_hinf_pole_solves_once_at_its_fixed_level(monkeypatch) -> None:
+    """The shipped design does not carry the minimization's kernel-dependent digits."""
+    import baselines.hinf as hinf
+
+    calls = []
+    real = hinf._solve
+
+    def solve(prob, solver, options):
+        calls.append(prob.objective.args[0].is_constant())  # a feasibility problem
+        return real(prob, solver, options)
+
+    monkeypatch.setattr(hinf, "_solve", solve)
+    assert design_gamma(DEFAULT_REGION) == POLE_GAMMA
+    assert design_gamma(PoleRegion(alpha=1.0)) is None
+    result, _ = synthesize_pole(DEFAULT_REGION, gamma=design_gamma(DEFAULT_REGION))
+    assert calls == [True]
+    assert result.gamma == POLE_GAMMA and result.gamma_min is None
+    assert result.status == "optimal" and result.hinf_norm <= POLE_GAMMA
+    np.testing.assert_allclose(result.K.ravel(), [0.03995, 0.90738, 0.14302], rtol=1e-4)
 
 
 def test_infeasible_level_raises() -> None:
@@ -88,14 +119,19 @@ def test_region_validation() -> None:
 def hinf_delay():
     from baselines.hinf_delay import DEFAULT_DESIGN, synthesize_delay
 
-    return synthesize_delay(DEFAULT_DESIGN)  # about a minute: one output-feedback SDP
+    return synthesize_delay(DEFAULT_DESIGN)  # one output-feedback SDP at the fixed level
 
 
 def test_hinf_delay_is_certified_over_its_range(hinf_delay) -> None:
+    from baselines.hinf_delay import DELAY_GAMMA
+
     r = hinf_delay
     assert r.status == "optimal" and r.lmi_max_eig > 0
+    assert r.gamma == DELAY_GAMMA and r.gamma_min is None and r.phase1_status is None
     assert r.hinf_norm <= r.gamma
     assert r.feasible_delays == [0, 1, 2]  # the design plant's vertices
+    assert all(r.vertex_radius[d] < 1.0 and r.vertex_gamma[d] is not None for d in (0, 1, 2))
+    assert r.vertex_gamma[2] == pytest.approx(r.hinf_norm, rel=1e-9)  # the nominal delay
     # In the env's loop (Table 2 plant, velocity filter): stable from 0 to 40 ms.
     cert = certify_loop(FurutaConfig(), r.controller, delays_listed=4)
     assert cert.free_disk_mode and cert.stable
@@ -103,28 +139,87 @@ def test_hinf_delay_is_certified_over_its_range(hinf_delay) -> None:
     assert cert.delay_margin_steps >= 5
 
 
-@pytest.mark.parametrize("failing_phase", [1, 2])
-def test_hinf_delay_failure_names_the_status(monkeypatch, failing_phase) -> None:
-    """A solve that does not end optimal raises, naming the status: no silent fallback.
-
-    (The failure is forced: whether Clarabel reaches ``optimal`` on a marginal instance
-    depends on the CPU, so a real marginal instance would not fail everywhere.)
-    """
+def _mocked_solves(monkeypatch, statuses):
+    """Replace hinf_delay's solver call: the i-th solve ends with ``statuses[i]``, and a
+    minimization (γ a variable) gets γ = 5.6, without solving anything."""
     import baselines.hinf_delay as hd
 
     calls = []
 
     def solve(prob, solver, options):
         calls.append(solver)
-        if len(calls) == failing_phase:
-            return "infeasible", 0.0
-        return real(prob, solver, options)
+        for v in prob.variables():
+            v.value = 5.6 if v.shape == () else np.zeros(v.shape)
+        return statuses[len(calls) - 1], 0.0
 
-    real = hd._solve
     monkeypatch.setattr(hd, "_solve", solve)
+    return calls
+
+
+@pytest.mark.parametrize("status", ["infeasible", "optimal_inaccurate", "solver_error"])
+def test_hinf_delay_at_a_fixed_level_names_the_failed_status(monkeypatch, status) -> None:
+    """A solve that does not end optimal raises, naming the status: no silent fallback.
+
+    (The failure is forced, so it happens on every CPU: whether Clarabel reaches
+    ``optimal`` on a marginal instance depends on the BLAS kernel.)
+    """
+    import baselines.hinf_delay as hd
+
+    calls = _mocked_solves(monkeypatch, [status])
+    with pytest.raises(SynthesisError, match=status) as exc:
+        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), gamma=7.0))
+    assert exc.value.status == status and exc.value.gamma_estimate == 7.0
+    assert len(calls) == 1  # one solve at the fixed level, no minimization
+
+
+@pytest.mark.parametrize("phase1", ["optimal", "optimal_inaccurate"])
+def test_hinf_delay_backs_off_from_the_minimized_level(monkeypatch, phase1) -> None:
+    import baselines.hinf_delay as hd
+
+    calls = _mocked_solves(monkeypatch, [phase1, "infeasible"])
     with pytest.raises(SynthesisError, match="infeasible") as exc:
+        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), backoff=0.3))
+    assert exc.value.gamma_estimate == pytest.approx(1.3 * 5.6, rel=1e-12)
+    assert len(calls) == 2
+
+
+@pytest.mark.parametrize("phase1", ["infeasible", "solver_error", "unbounded"])
+def test_hinf_delay_minimization_failure_names_the_status(monkeypatch, phase1) -> None:
+    import baselines.hinf_delay as hd
+
+    calls = _mocked_solves(monkeypatch, [phase1])
+    with pytest.raises(SynthesisError, match=phase1) as exc:
         hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1)))
-    assert exc.value.status == "infeasible" and len(calls) == failing_phase
+    assert exc.value.status == phase1 and len(calls) == 1
+
+
+def test_a_solver_exception_is_a_synthesis_error_naming_solver_error(monkeypatch) -> None:
+    """Clarabel raising (as it does under OpenBLAS's SkylakeX kernel on a marginal
+    instance) becomes SynthesisError("solver_error"), not a traceback."""
+    import cvxpy as cp
+
+    from baselines.hinf import _solve
+
+    prob = cp.Problem(cp.Minimize(cp.Variable()), [])
+
+    def fail(*args, **kwargs):
+        raise cp.error.SolverError("Solver 'CLARABEL' failed.")
+
+    monkeypatch.setattr(prob, "solve", fail)
+    with pytest.raises(SynthesisError) as exc:
+        _solve(prob, "CLARABEL", None)
+    assert exc.value.status == "solver_error"
+
+
+def test_hinf_delay_checks_its_recovered_controller(monkeypatch) -> None:
+    """An ``optimal`` status alone is not accepted: the rebuilt LMI is checked (here the
+    mocked solution X = Y = 0 ... is not a solution)."""
+    import baselines.hinf_delay as hd
+
+    _mocked_solves(monkeypatch, ["optimal"])
+    with pytest.raises(SynthesisError) as exc:
+        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), gamma=7.0))
+    assert exc.value.status == "lmi_not_negative"
 
 
 def test_delay_design_validation() -> None:
@@ -134,3 +229,6 @@ def test_delay_design_validation() -> None:
         DelayDesign(delays=(3, 1))
     with pytest.raises(ValueError, match="noise_std"):
         DelayDesign(noise_std=0.0)
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match="gamma"):
+            DelayDesign(gamma=bad)
