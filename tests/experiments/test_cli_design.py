@@ -78,3 +78,48 @@ def test_params_have_one_spelling_and_the_other_is_accepted_with_a_note(capsys):
     other = capsys.readouterr()
     assert "'paper-fit' is spelled 'paper_fit'" in other.err
     assert other.out.replace("solve time", "")[:400] == right.out.replace("solve time", "")[:400]
+
+
+def _delay_result(vertex, radius):
+    from baselines.hinf_delay import DelayResult
+    from baselines.loop import DiscreteController
+
+    return DelayResult(
+        controller=DiscreteController.static([[0.0, 1.0, 0.0, 0.0]], 0.01, "x"),
+        gamma=7.25,
+        hinf_norm=6.5,
+        nominal=2,
+        vertex_gamma=vertex,
+        vertex_radius=radius,
+        feasible_delays=[d for d, g in vertex.items() if g is not None],
+        lmi_max_eig=1e-7,
+        status="optimal",
+        solve_time=1.0,
+    )
+
+
+def test_delay_lines_say_what_is_certified_and_agree_with_each_other():
+    """Issue 21: no "LMI certified False" per delay followed by "certified delays [0, 1, 2]"."""
+    from experiments.cli_design import delay_lines
+
+    lines = delay_lines(_delay_result({0: 7.1, 1: None, 2: 6.5}, {0: 0.99, 1: 1.02, 2: 0.98}))
+    text = "\n".join(lines)
+    assert "γ certified  = 7.25000 at 2 steps (the LMI" in text and "fixed" in text
+    assert "  delay 0: spectral radius 0.99000, stable, ‖T_zω‖∞ = 7.1000" in lines
+    assert "  delay 1: spectral radius 1.02000, unstable" in lines
+    assert lines[-1] == "stable with a finite ‖T_zω‖∞ at delays (design plant): [0, 2]"
+    assert "LMI certified" not in text
+
+
+def test_design_delay_prints_one_consistent_certificate(capsys):
+    assert main(["design", "--lmi", "delay"]) == 0
+    out = capsys.readouterr().out
+    assert "status optimal at γ = 7.25000, fixed" in out
+    stable = [
+        int(line.split()[1].rstrip(":"))
+        for line in out.splitlines()
+        if line.startswith("  delay ") and ", stable," in line
+    ]
+    assert stable == [0, 1, 2]
+    assert "stable with a finite ‖T_zω‖∞ at delays (design plant): [0, 1, 2]" in out
+    assert "stable True" in out

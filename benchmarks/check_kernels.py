@@ -1,0 +1,398 @@
+"""``make check-kernels``: the numerics on every OpenBLAS kernel this CPU can run.
+
+A developer check, not part of ``make test`` or CI. For each kernel (Haswell, Zen and
+Sandybridge always; SkylakeX where ``/proc/cpuinfo`` lists ``avx512f``) it runs, in
+subprocesses whose environment alone sets ``OPENBLAS_CORETYPE``:
+
+1. the numerical tests: ``tests/baselines`` and the certificate tests
+   (``tests/experiments/test_cli_certify.py``, ``test_cli_design.py``,
+   ``test_cli_reproduce.py``);
+2. ``furuta reproduce --out …`` (the paper's claims);
+3. ``python -m benchmarks.check_kernels --dump FILE``, which writes every design's γ and
+   gain (or controller realization) as JSON.
+
+It then prints one table of the runs and one of the designs, and exits 1 if any run failed
+or if any design's γ, gain or claim value differs between two kernels by more than
+:data:`RTOL` relative (norm-wise: ``max|a − b| / max(max|a|, max|b|)``, see
+:func:`relative_difference`). Where the machine already sets ``OPENBLAS_CORETYPE`` or
+``OPENBLAS_L2_SIZE`` (some processors need them), they are left alone and the check says so;
+with ``OPENBLAS_CORETYPE`` set it runs once, on that kernel. Each run also asks OpenBLAS
+which core it loaded (``OPENBLAS_VERBOSE=2``): Zen, for example, runs the Haswell kernels.
+
+Usage::
+
+    python -m benchmarks.check_kernels              # all kernels (minutes)
+    python -m benchmarks.check_kernels --kernel Haswell --kernel Sandybridge
+    python -m benchmarks.check_kernels --dump designs.json   # one process, no subprocess
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "RTOL",
+    "compare",
+    "dump_designs",
+    "kernels_for",
+    "main",
+    "preset_variables",
+    "relative_difference",
+]
+
+#: Largest relative difference of a γ, a gain or a claim value between two kernels.
+RTOL = 1e-6
+
+#: Kernels checked on every x86-64 CPU; SkylakeX is added where AVX-512 exists.
+BASE_KERNELS = ("Haswell", "Zen", "Sandybridge")
+
+#: The variables that choose or tune OpenBLAS's kernel; never changed where already set.
+OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")
+
+#: The numerical tests rerun per kernel.
+TESTS = (
+    "tests/baselines",
+    "tests/experiments/test_cli_certify.py",
+    "tests/experiments/test_cli_design.py",
+    "tests/experiments/test_cli_reproduce.py",
+)
+
+#: OPENBLAS_CORETYPE values of a DYNAMIC_ARCH x86-64 OpenBLAS that ``--kernel`` accepts.
+KNOWN_KERNELS = (
+    "Prescott",
+    "Core2",
+    "Penryn",
+    "Dunnington",
+    "Nehalem",
+    "Sandybridge",
+    "Haswell",
+    "SkylakeX",
+    "CooperLake",
+    "SapphireRapids",
+    "Atom",
+    "Barcelona",
+    "Bobcat",
+    "Bulldozer",
+    "Piledriver",
+    "Steamroller",
+    "Excavator",
+    "Zen",
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def kernels_for(cpuinfo: str) -> list[str]:
+    """The kernels to check on a CPU whose ``/proc/cpuinfo`` text is ``cpuinfo``.
+
+    Parameters
+    ----------
+    cpuinfo : str
+        The text of ``/proc/cpuinfo`` ("" where there is none).
+
+    Returns
+    -------
+    list of str
+        :data:`BASE_KERNELS`, plus ``"SkylakeX"`` if a ``flags`` line lists ``avx512f``.
+    """
+    avx512 = any(
+        line.startswith("flags") and "avx512f" in line.split(":", 1)[-1].split()
+        for line in cpuinfo.splitlines()
+    )
+    return [*BASE_KERNELS, *(["SkylakeX"] if avx512 else [])]
+
+
+def preset_variables(environ: Mapping[str, str]) -> dict[str, str]:
+    """The OpenBLAS variables (:data:`OPENBLAS_VARIABLES`) the environment already sets."""
+    return {k: environ[k] for k in OPENBLAS_VARIABLES if environ.get(k, "") != ""}
+
+
+def relative_difference(a: Any, b: Any) -> float:
+    """Norm-wise relative difference of two numbers or (nested) arrays.
+
+    ``max|a − b| / max(max|a|, max|b|)``; 0 when both are zero; ``inf`` when the shapes
+    differ, one is None and the other not, or either holds a NaN.
+
+    Parameters
+    ----------
+    a, b : float, array_like or None
+        The two values.
+
+    Returns
+    -------
+    float
+        The relative difference (≥ 0).
+    """
+    import numpy as np
+
+    if a is None or b is None:
+        return 0.0 if a is None and b is None else math.inf
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.shape != y.shape or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        return math.inf
+    scale = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(np.abs(y), initial=0.0)))
+    diff = float(np.max(np.abs(x - y), initial=0.0))
+    return 0.0 if diff == 0.0 else diff / scale
+
+
+def _flatten(design: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"gamma": g, "K": {"Ac": …}}`` → ``{"gamma": g, "K.Ac": …}``."""
+    out: dict[str, Any] = {}
+    for key, value in design.items():
+        if isinstance(value, Mapping):
+            out.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            out[key] = value
+    return out
+
+
+def compare(
+    dumps: Mapping[str, Mapping[str, Mapping[str, Any]]], rtol: float = RTOL
+) -> list[dict[str, Any]]:
+    """Compare the designs dumped by each kernel.
+
+    Parameters
+    ----------
+    dumps : mapping
+        ``{kernel: {design: {quantity: value or {name: array}}}}``, as written by
+        :func:`dump_designs` (one entry per kernel).
+    rtol : float
+        The largest accepted :func:`relative_difference`.
+
+    Returns
+    -------
+    list of dict
+        One row per design and quantity: ``design``, ``quantity``, ``max_rel`` (the largest
+        difference between any kernel and the first), ``worst`` (that kernel) and ``ok``.
+        A design or quantity missing from one kernel's dump is a row with ``max_rel = inf``.
+    """
+    kernels = list(dumps)
+    if not kernels:
+        return []
+    ref_kernel = kernels[0]
+    designs: dict[str, None] = {}
+    for k in kernels:
+        designs.update(dict.fromkeys(dumps[k]))
+    rows = []
+    for name in designs:
+        flat = {k: _flatten(dumps[k][name]) if name in dumps[k] else None for k in kernels}
+        quantities: dict[str, None] = {}
+        for f in flat.values():
+            quantities.update(dict.fromkeys(f or {}))
+        for q in quantities:
+            worst, max_rel = ref_kernel, 0.0
+            ref = flat[ref_kernel]
+            for k in kernels[1:]:
+                other = flat[k]
+                if ref is None or other is None or q not in ref or q not in other:
+                    d = math.inf
+                else:
+                    d = relative_difference(ref[q], other[q])
+                if d > max_rel or (math.isinf(d) and not math.isinf(max_rel)):
+                    worst, max_rel = k, d
+            if len(kernels) == 1 and (ref is None or q not in ref):
+                max_rel = math.inf
+            rows.append(
+                {
+                    "design": name,
+                    "quantity": q,
+                    "max_rel": max_rel,
+                    "worst": worst,
+                    "ok": max_rel <= rtol,
+                }
+            )
+    return rows
+
+
+# ------------------------------------------------------------------------------ designs
+def dump_designs() -> dict[str, dict[str, Any]]:
+    """Every design's γ and gain (static K, or the controller realization), as computed by
+    the code the policies and ``furuta design`` / ``furuta reproduce`` run."""
+    import numpy as np
+
+    from baselines.hinf import certify, synthesize, synthesize_brl
+    from baselines.hinf_delay import HInfDelayController
+    from baselines.hinf_pole import HInfPoleController
+    from baselines.lqg import LQGController
+    from baselines.lqr import lqr_gain
+    from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
+    from furuta_gym.linear import published_model
+
+    A, B1, B2 = published_model()
+    plant = (A, B1, B2, PAPER_C1, PAPER_D12)
+
+    def static(gamma: float | None, K: Any) -> dict[str, Any]:
+        return {"gamma": gamma, "K": np.asarray(K, dtype=float).tolist()}
+
+    def realization(gamma: float | None, c: Any) -> dict[str, Any]:
+        mats = {m: np.asarray(getattr(c, m), dtype=float).tolist() for m in ("Ac", "Bc", "Cc")}
+        return {"gamma": gamma, "K": {**mats, "Dc": np.asarray(c.Dc, dtype=float).tolist()}}
+
+    paper = certify(*plant, PAPER_K, PAPER_GAMMA)
+    thm1 = synthesize(*plant)
+    fixed = synthesize(*plant, gamma=PAPER_GAMMA)
+    brl = synthesize_brl(*plant, backoff=0.02)
+    pole = HInfPoleController().synthesis
+    delay = HInfDelayController().synthesis
+    return {
+        "hinf (the paper's K, its ‖T_zω‖∞)": static(paper.hinf_norm, PAPER_K),
+        "theorem1, γ minimized (reproduce, design)": static(thm1.gamma, thm1.K),
+        "theorem1 at γ = 4.9139": static(fixed.gamma, fixed.K),
+        "brl, backoff 0.02 (design --lmi brl)": static(brl.gamma, brl.K),
+        "hinf-pole": static(pole.gamma, pole.K),
+        "hinf-delay": realization(delay.gamma, delay.controller),
+        "lqr": static(None, lqr_gain(A, B2)),
+        "lqg": realization(None, LQGController().discrete_realization()),
+    }
+
+
+# ------------------------------------------------------------------------------ runs
+def _core(env: Mapping[str, str]) -> str:
+    """The core OpenBLAS reports loading under ``env`` (``OPENBLAS_VERBOSE=2``)."""
+    probe = subprocess.run(
+        [sys.executable, "-c", "import numpy, scipy.linalg"],
+        env={**env, "OPENBLAS_VERBOSE": "2"},
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    cores = sorted(
+        {
+            line.split(":", 1)[1].strip()
+            for line in (probe.stdout + probe.stderr).splitlines()
+            if line.startswith("Core:")
+        }
+    )
+    return "/".join(cores) or "?"
+
+
+def _run(argv: Sequence[str], env: Mapping[str, str], log: Path) -> tuple[bool, float]:
+    start = time.perf_counter()
+    with log.open("a") as fh:
+        fh.write(f"$ {' '.join(argv)}\n")
+        fh.flush()
+        proc = subprocess.run(
+            list(argv), env=dict(env), cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT, check=False
+        )
+    return proc.returncode == 0, time.perf_counter() - start
+
+
+def _claims(path: Path) -> dict[str, Any]:
+    doc = json.loads(path.read_text())
+    return {c["name"]: c["value"] for c in doc["claims"]}
+
+
+def check(kernels: Sequence[str], workdir: Path) -> int:
+    """Run every kernel, print the tables; 0 if all pass and agree, else 1."""
+    preset = preset_variables(os.environ)
+    for name, value in preset.items():
+        print(f"check-kernels: {name}={value} is set by this machine; left alone")
+    if "OPENBLAS_CORETYPE" in preset:
+        kernels = [f"{preset['OPENBLAS_CORETYPE']} (preset)"]
+        print("check-kernels: one run, on the preset kernel; nothing to compare between kernels")
+    py = sys.executable
+    runs, dumps = [], {}
+    for kernel in kernels:
+        env = dict(os.environ)
+        if "OPENBLAS_CORETYPE" not in preset:
+            env["OPENBLAS_CORETYPE"] = kernel  # this subprocess only
+        log = workdir / f"{kernel.split()[0]}.log"
+        dump, claims = (
+            workdir / f"{kernel.split()[0]}.json",
+            workdir / f"{kernel.split()[0]}-r.json",
+        )
+        core = _core(env)
+        print(f"check-kernels: {kernel} (OpenBLAS core {core}) ...", flush=True)
+        tests_ok, t_tests = _run(
+            [py, "-m", "pytest", "-q", "-p", "no:cacheprovider", *TESTS], env, log
+        )
+        repro_ok, t_repro = _run(
+            [py, "-m", "experiments.cli", "reproduce", "--out", str(claims)], env, log
+        )
+        dump_ok, t_dump = _run(
+            [py, "-m", "benchmarks.check_kernels", "--dump", str(dump)], env, log
+        )
+        if dump_ok:
+            dumps[kernel] = json.loads(dump.read_text())
+            if claims.exists():
+                dumps[kernel]["furuta reproduce (claim values)"] = _claims(claims)
+        runs.append((kernel, core, tests_ok, repro_ok, dump_ok, t_tests + t_repro + t_dump, log))
+    print()
+    print("| kernel | OpenBLAS core | tests | reproduce | designs | time (s) |")
+    print("|---|---|---|---|---|---|")
+    for kernel, core, a, b, c, t, _ in runs:
+        verdict = ["pass" if ok else "FAIL" for ok in (a, b, c)]
+        print(f"| {kernel} | {core} | {' | '.join(verdict)} | {t:.0f} |")
+    rows = compare(dumps)
+    print()
+    print(f"| design | quantity | max relative difference | kernel | within {RTOL:g} |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        mark = "yes" if r["ok"] else "NO"
+        print(f"| {r['design']} | {r['quantity']} | {r['max_rel']:.2e} | {r['worst']} | {mark} |")
+    failed_runs = [(k, log) for k, _, a, b, c, _, log in runs if not (a and b and c)]
+    differing = [r for r in rows if not r["ok"]]
+    print()
+    for kernel, log in failed_runs:
+        print(f"check-kernels: {kernel} failed; its log: {log} (kept with --keep DIR)")
+    if differing:
+        names = sorted({r["design"] for r in differing})
+        print(f"check-kernels: {len(differing)} quantities differ by more than {RTOL:g}: {names}")
+    if failed_runs or differing or not dumps:
+        print("check-kernels: FAILED")
+        return 1
+    print(f"check-kernels: {len(runs)} kernels pass and agree within {RTOL:g}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.check_kernels", description=__doc__)
+    parser.add_argument(
+        "--kernel",
+        action="append",
+        help="an OPENBLAS_CORETYPE to check (repeatable; default: "
+        "Haswell, Zen, Sandybridge, and SkylakeX with AVX-512)",
+    )
+    parser.add_argument("--dump", metavar="FILE.json", help="only write this process's designs")
+    parser.add_argument("--keep", metavar="DIR", help="keep the logs and dumps in DIR")
+    args = parser.parse_args(argv)
+    if args.dump:
+        from furuta_gym.runinfo import atomic_write_json
+
+        atomic_write_json(args.dump, dump_designs())
+        return 0
+    if args.kernel:
+        unknown = [k for k in args.kernel if k not in KNOWN_KERNELS]
+        if unknown:
+            parser.error(f"unknown kernel(s) {unknown}; known: {', '.join(KNOWN_KERNELS)}")
+        kernels = list(dict.fromkeys(args.kernel))
+    else:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            cpuinfo = ""
+        kernels = kernels_for(cpuinfo)
+    start = time.perf_counter()
+    if args.keep:
+        workdir = Path(args.keep)
+        workdir.mkdir(parents=True, exist_ok=True)
+        rc = check(kernels, workdir)
+    else:
+        with tempfile.TemporaryDirectory(prefix="check-kernels-") as tmp:
+            rc = check(kernels, Path(tmp))
+    print(f"check-kernels: {time.perf_counter() - start:.0f} s")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
