@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 # Every version installed here is pinned in requirements/constraints.txt.
 PIP    := $(BIN)/pip install --disable-pip-version-check -q -c requirements/constraints.txt
 
-.PHONY: run test lint format bench install clean
+.PHONY: run test lint format bench check-kernels install clean
 
 install: $(STAMP)
 
@@ -34,6 +34,11 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/furuta bench
+
+# A developer check, not part of `make test` or CI: the numerical tests, `furuta reproduce`
+# and every design once per OpenBLAS kernel this CPU runs (benchmarks/check_kernels.py).
+check-kernels: $(STAMP)
+	$(BIN)/python -m benchmarks.check_kernels
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -22,9 +22,10 @@ delay. The performance output is the paper's z (11), the disturbance the magnets
 The level γ: the shipped design (:data:`DEFAULT_DESIGN`) solves the LMI once, as a
 feasibility problem at the fixed level :data:`DELAY_GAMMA` = 7.25. Minimizing γ here is a
 marginal instance: its status and γ depend on the BLAS kernel (γ_min 5.577-5.581 on
-Haswell, Sandybridge, Nehalem and Prescott, and ``solver_error`` under OpenBLAS's SkylakeX
-kernel for ``DelayDesign(nominal=1, delays=(1, 1))``), so a design that carried γ_min's
-last digits would not be portable. Other designs (``gamma=None``) minimize γ (phase 1, an
+OpenBLAS's Haswell, Sandybridge, Nehalem and Prescott kernels; for
+``DelayDesign(nominal=1, delays=(1, 1))``, ``solver_error`` under its SkylakeX kernel, as
+reported in issue 21 from an AVX-512 CPU), so a design that carried γ_min's last digits
+would not be portable. Other designs (``gamma=None``) minimize γ (phase 1, an
 ``optimal_inaccurate`` status accepted as an estimate), then solve at
 ``(1 + backoff)·γ_min`` (phase 2). Either way only the solve at the final γ must end
 ``optimal``, and its solution is accepted only after independent checks: the LMI rebuilt
