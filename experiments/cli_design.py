@@ -79,7 +79,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     region.add_argument("--radius", type=float, help="disk radius, rad/s (default 9.5)")
     region.add_argument("--center", type=float, help="the disk is centred at −CENTER (0)")
     region.add_argument("--zeta", type=float, help="minimum damping ratio (default 0.7)")
-    delay = parser.add_argument_group("--lmi delay: the delays (defaults: hinf-delay's)")
+    delay = parser.add_argument_group(
+        "--lmi delay: the delays (defaults: hinf-delay's, at its fixed γ; any of these "
+        "minimizes γ instead and backs off 30 %)"
+    )
     delay.add_argument("--nominal-delay", type=int, help="synthesis delay, control steps")
     delay.add_argument(
         "--delays", type=int, nargs=2, metavar=("LO", "HI"), help="range to certify, steps"
