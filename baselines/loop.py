@@ -53,10 +53,16 @@ Certificate
   whole step beyond ``delay_margin_s``.
 * ``equilibrium_torque``: the policy's output at the upright, zero-command observation (N·m),
   supplied by the caller (0 for a linear baseline).
+* ``command_response``: for a controller that uses the command (``lqg-track``, given as a
+  :class:`CommandPath`), the loop from a held command c = 1 to the disk velocity θ̇1
+  (:func:`command_response`): its DC gain (rad/s per unit command), and the step response's
+  rise time, overshoot, settling time and largest |θ2|. The feedback loop, hence every other
+  entry, is the controller's without the command.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -71,11 +77,14 @@ from furuta_gym.config import FurutaConfig
 from furuta_gym.linear import reduced_model
 
 __all__ = [
+    "CommandPath",
+    "CommandResponse",
     "DiscreteController",
     "Loop",
     "LoopCertificate",
     "build_loop",
     "certify_loop",
+    "command_response",
     "plant_model",
     "zoh",
 ]
@@ -345,6 +354,9 @@ class LoopCertificate:
     delay: int
     order: int
     notes: list[str]
+    #: the command-to-disk-velocity loop (:class:`CommandResponse` as a dict) of a policy that
+    #: uses the command (``lqg-track``); None for the others
+    command_response: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict (inf as None)."""
@@ -527,4 +539,117 @@ def certify_loop(
         delay=loop.delay,
         order=controller.order,
         notes=notes,
+    )
+
+
+@dataclass(frozen=True)
+class CommandPath:
+    """A linear controller with the command as a second input (``lqg-track``).
+
+    ``u_k = Cc ξ_k + Dc o_k + Dcmd c_k``, ``ξ_{k+1} = Ac ξ_k + Bc o_k + Bcmd c_k``, with
+    ``(Ac, Bc, Cc, Dc)`` the :class:`DiscreteController` ``controller`` and ``c`` the command.
+
+    Parameters
+    ----------
+    controller : DiscreteController
+        The controller from the measured observation (its states include the command's).
+    Bcmd, Dcmd : ndarray
+        Shapes (nc, 1) and (1, 1): the command's entry, N·m per unit command for Dcmd.
+    """
+
+    controller: DiscreteController
+    Bcmd: np.ndarray
+    Dcmd: np.ndarray
+
+    def __post_init__(self) -> None:
+        nc = self.controller.order
+        object.__setattr__(self, "Bcmd", as_matrix(self.Bcmd, "Bcmd", (nc, 1)))
+        object.__setattr__(self, "Dcmd", as_matrix(self.Dcmd, "Dcmd", (1, 1)))
+
+
+@dataclass(frozen=True)
+class CommandResponse:
+    """The linear loop from a held command c = 1 to the disk velocity θ̇1.
+
+    ``dc_gain`` is the steady θ̇1 per unit command (rad/s); the step response of the true θ̇1
+    to c stepping 0 → 1 at k = 0 gives ``rise_time_s`` (10 % to 90 % of the DC gain),
+    ``overshoot`` (peak over DC gain, minus 1; 0 if none) and ``settling_time_s`` (last time
+    outside ±5 % of the DC gain). ``step`` lists θ̇1 every ``step_every`` steps.
+    """
+
+    dc_gain: float
+    rise_time_s: float | None
+    overshoot: float
+    settling_time_s: float | None
+    peak_theta2: float
+    step: list[float]
+    step_every: int
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (inf as None)."""
+        return {
+            k: None if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in self.__dict__.items()
+        }
+
+
+def command_response(
+    config: FurutaConfig,
+    path: CommandPath,
+    *,
+    model: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    seconds: float = 5.0,
+    step_every: int = 10,
+) -> CommandResponse:
+    """The command-to-disk-velocity loop of ``path`` in the env ``config``'s loop.
+
+    The loop of :func:`build_loop` (nominal plant, the env's delay and velocity filter) with the
+    command entering the controller through ``(Bcmd, Dcmd)``; the free disk angle is factored
+    out as in :func:`certify_loop` (θ̇1 does not see it). ``peak_theta2`` is the largest |θ2|
+    of the step response, rad per unit command.
+
+    Raises
+    ------
+    ValueError
+        If the loop is unstable (no steady state to report).
+    """
+    loop = build_loop(config, path.controller, model=model)
+    n, nc = loop.A.shape[0], path.controller.order
+    G = loop.Bu @ path.Dcmd
+    G[n - nc :] += path.Bcmd
+    out = np.zeros((2, n))
+    out[0, 1] = out[1, 2] = 1.0  # θ̇1, θ2
+    red = dataclasses.replace(loop, Bw=G, Cz=out, Dzu=np.zeros((2, 1))).reduced()
+    Acl, Gr, Cr = red.closed
+    if _rho(Acl) >= 1.0:
+        raise ValueError(f"the loop of {path.controller.name} is unstable: no command response")
+    dc = float((Cr @ np.linalg.solve(np.eye(Acl.shape[0]) - Acl, Gr))[0, 0])
+    steps = max(2, round(seconds / loop.dt))
+    x = np.zeros(Acl.shape[0])
+    y = np.zeros((steps, 2))
+    for k in range(steps):
+        x = Acl @ x + Gr[:, 0]
+        y[k] = Cr @ x
+    v = y[:, 0]
+    t = loop.dt * np.arange(1, steps + 1)
+    rise: float | None = None
+    if dc != 0.0:
+        s = v / dc
+        hi, lo = np.flatnonzero(s >= 0.9), np.flatnonzero(s >= 0.1)
+        rise = float(t[hi[0]] - t[lo[0]]) if hi.size and lo.size else None
+        outside = np.flatnonzero(np.abs(s - 1.0) > 0.05)
+        settle = float(t[outside[-1]]) if outside.size else 0.0
+        if outside.size and outside[-1] == steps - 1:
+            settle = None
+        overshoot = max(0.0, float(np.max(s)) - 1.0)
+    else:
+        settle, overshoot = None, 0.0
+    return CommandResponse(
+        dc_gain=dc,
+        rise_time_s=rise,
+        overshoot=overshoot,
+        settling_time_s=settle,
+        peak_theta2=float(np.max(np.abs(y[:, 1]))),
+        step=[float(x) for x in v[step_every - 1 :: step_every]],
+        step_every=step_every,
     )

@@ -55,7 +55,13 @@ def certify_policy(name: str, env: Any, policy: Any = None) -> Any:
     ctrl = dataclasses.replace(ctrl, name=name)
     config = env.unwrapped.config
     cert = certify_loop(config, ctrl, equilibrium_torque=u_star)
-    return dataclasses.replace(cert, notes=[*cert.notes, *notes])
+    extra: dict[str, Any] = {}
+    if hasattr(policy, "command_path") and cert.stable:
+        from baselines.loop import command_response
+
+        extra["command_response"] = command_response(config, policy.command_path()).as_dict()
+        notes.append("command_response: the loop from a held command c = 1 to the disk velocity")
+    return dataclasses.replace(cert, notes=[*cert.notes, *notes], **extra)
 
 
 def certify_specs(

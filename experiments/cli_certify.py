@@ -14,6 +14,8 @@ Prints (or, with --json, writes to stdout as one JSON object):
   delay_margin_steps        whole steps of extra measurement delay that destabilize
   delay_margin_s            extra loop delay tolerated, s (frequency response)
   equilibrium_torque        the policy's torque at upright, zero command (N·m)
+  command_response          a policy that uses the command (lqg-track): the loop from a held
+                            command c = 1 to the disk velocity (DC gain rad/s, step response)
 --roa N also samples the region of attraction of the nonlinear env on an N×N grid of
 initial (θ2, θ̇2), 5 s each (recovered = |θ2| < 0.1° over the last second).
 
@@ -135,6 +137,14 @@ def _print(c: dict) -> None:
     print(f"  delay margin       {_fmt(c['delay_margin_steps'], ' steps')}, ", end="")
     print(f"{_fmt(c['delay_margin_s'] and 1e3 * c['delay_margin_s'], ' ms')}")
     print(f"  equilibrium torque {_fmt(c['equilibrium_torque'], ' N·m')}")
+    cr = c.get("command_response")
+    if cr:
+        print(
+            f"  command → θ̇1      DC gain {_fmt(cr['dc_gain'], ' rad/s')} per unit command, "
+            f"rise {_fmt(cr['rise_time_s'], ' s')}, overshoot {100 * cr['overshoot']:.1f} %, "
+            f"settles (5 %) in {_fmt(cr['settling_time_s'], ' s')}, "
+            f"peak |θ2| {math.degrees(cr['peak_theta2']):.3f}°"
+        )
     if "roa_fraction" in c:
         print(f"  region of attraction (sampled): {c['roa_fraction']:.3f} of the grid")
     poles = ", ".join(f"{re:.4f}{im:+.4f}j" if im else f"{re:.4f}" for re, im in c["poles"][:6])

@@ -23,6 +23,7 @@ from baselines.controllers import (
 from baselines.hinf_delay import HInfDelayController
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
+from baselines.lqg_track import LQGTrackController
 from baselines.swingup import SwingUpController
 
 __all__ = ["BASELINES", "DEFAULT_ENV", "default_env", "list_policies", "make_policy"]
@@ -34,6 +35,10 @@ BASELINES: dict[str, tuple[type, str]] = {
     "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),
     "zero": (ZeroController, "no torque"),
     "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
+    "lqg-track": (
+        LQGTrackController,
+        "lqg + command feedforward: the command sets a disk-velocity reference (0.25 rad/s)",
+    ),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
     "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
     "swingup": (
