@@ -9,15 +9,16 @@ noise; it reads the measured angles and the command only.
 
 Reference
 ---------
-1. **Shaping.** The command sets the target speed ``c·v`` (``v`` = :data:`TRACK_SPEED` rad/s;
-   c = +1 turns the disk clockwise, +θ1, the way the right coil's pull does, fig. 11). The
-   reference speed ``r`` follows it through a first-order lag of time constant τ::
+1. **Shaping.** The command sets the target speed ``v·c`` (``v`` = :data:`TRACK_SPEED` rad/s;
+   c = +1 turns the disk clockwise, +θ1, the way the right coil's pull does, fig. 11), through
+   a lead of strength β (:data:`TRACK_BOOST`) and time constant τ_b (:data:`TRACK_BOOST_TAU`)::
 
-       r_k = a r_{k−1} + (1 − a) v c_k,    a = exp(−Δt/τ)   (τ = 0: a = 0, r_k = v c_k)
+       r_k = v (c_k + β (c_k − f_k)),    f_k = a f_{k−1} + (1 − a) c_k,    a = exp(−Δt/τ_b)
 
-   with ``τ = τ_press`` (:data:`TRACK_TAU`) while the target speed moves away from zero
-   (``|v c_k| ≥ |r_{k−1}|``, same sign) and ``τ = τ_release`` (:data:`RELEASE_TAU`) otherwise
-   (a release or a reversal: "braking on release").
+   (``f`` a low-pass of the command; β = 0 or τ_b = 0: ``r_k = v c_k``). A press kicks the
+   reference to ``v (1 + β a)`` and lets it decay to v in about τ_b; a release sends it to
+   ``−β a v`` first ("braking on release") and then back to 0. It is linear, so ``furuta
+   certify`` covers the whole path.
 2. **Reference state, solved from (10).** A steady disk speed ``θ̇1 = r`` with the pendulum
    still (``θ̇2 = 0``, θ̈1 = θ̈2 = 0) needs, from the rows θ̈1 and θ̈2 of ``A x + B2 u = 0``::
 
@@ -36,13 +37,12 @@ Reference
 The feedback loop (from the measurements to the torque) is exactly ``lqg``'s, so its
 stability, margins and delay margin are ``lqg``'s; ``furuta certify`` adds the loop from the
 command to the disk velocity (its DC gain and step response,
-:func:`baselines.loop.command_response`) on the press shaping τ_press (the release lag only
-changes how a press ends).
+:func:`baselines.loop.command_response`).
 
-The design parameters (``v``, τ_press, τ_release) were chosen on the validation seeds of
-``furuta tune`` (the operator scenario's options from seed 510 000 on, disjoint from every
-evaluation scenario's), never on the evaluation seeds: see the README (the ``lqg-track``
-section) for the search and its command.
+The design parameters (v, β, τ_b) were chosen on the validation episodes of ``furuta tune``
+(the operator scenario's options from seed 510 000 on, disjoint from every evaluation
+scenario's; :mod:`experiments.track_design`), never on the evaluation seeds: the lowest mean
+RMS tracking among the grid points whose RMS torque stays within 1.8× ``hinf``'s there.
 """
 
 from __future__ import annotations
@@ -66,11 +66,11 @@ __all__ = [
 ]
 
 #: Disk-velocity reference per unit command, rad/s (chosen on validation seeds).
-TRACK_SPEED = 0.25
+TRACK_SPEED = 0.15
 #: Lead β of the reference shaping: a kick of β·v on a press, a brake of β·v on a release.
-TRACK_BOOST = 0.0
+TRACK_BOOST = 1.0
 #: Time constant τ_b of the lead's decay, s.
-TRACK_BOOST_TAU = 0.0
+TRACK_BOOST_TAU = 0.2
 
 
 def reference_state(speed: float, model: tuple | None = None) -> tuple[float, float]:
@@ -161,9 +161,9 @@ class LQGTrackController(StateSpaceController):
     ) -> None:
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"speed must be a positive number of rad/s, got {speed!r}")
-        for label, value in (("boost", boost), ("boost_tau", boost_tau)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{label} must be a number >= 0, got {value!r}")
+        for label, value, low in (("boost", boost, -1.0), ("boost_tau", boost_tau, 0.0)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= low):
+                raise ValueError(f"{label} must be a number >= {low:g}, got {value!r}")
         ctrl, self._Br, self._Dr = lqg_track_design(dt, delay=delay)
         super().__init__(ctrl, torque_limit=torque_limit, dt=dt)
         self.speed, self.boost, self.boost_tau = float(speed), float(boost), float(boost_tau)

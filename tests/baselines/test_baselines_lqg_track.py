@@ -12,7 +12,13 @@ import furuta_gym  # noqa: F401  (registers the envs)
 from agents.evaluation import evaluate
 from baselines.loop import build_loop, certify_loop, command_response
 from baselines.lqg import LQGController
-from baselines.lqg_track import TRACK_SPEED, LQGTrackController, reference_state
+from baselines.lqg_track import (
+    TRACK_BOOST,
+    TRACK_BOOST_TAU,
+    TRACK_SPEED,
+    LQGTrackController,
+    reference_state,
+)
 from experiments.cli import main
 from experiments.cli_tune import evaluation_seeds, validation_sets
 from experiments.policies import list_policies, make_policy
@@ -40,10 +46,10 @@ def test_reference_state_rejects_a_bad_speed() -> None:
         reference_state(float("nan"))
 
 
-def _disk_speed(command: float, seconds: float = 4.0) -> tuple[float, float]:
+def _disk_speed(command: float, name: str = "lqg-track", seconds: float = 4.0):
     """(mean θ̇1 over the last second rad/s, largest |θ2| rad) under a held command."""
     env = gym.make("FurutaNav-v0", commands="manual")
-    policy = make_policy("lqg-track", env)
+    policy = make_policy(name, env)
     obs, _ = env.reset(seed=510_000)
     env.unwrapped.set_command(command)
     steps = int(seconds / env.unwrapped.config.dt)
@@ -60,12 +66,15 @@ def _disk_speed(command: float, seconds: float = 4.0) -> tuple[float, float]:
 
 
 def test_a_command_turns_the_disk_the_right_way() -> None:
-    # c = +1 (right coil) turns the disk clockwise, +θ1, at about the reference speed
-    # (the magnets push the same way, so a bit faster than v).
+    # c = +1 (right coil) turns the disk clockwise, +θ1. The magnets alone (lqg) already
+    # drift it that way; the reference adds about v on top.
     plus, peak = _disk_speed(1.0)
     minus, _ = _disk_speed(-1.0)
-    assert TRACK_SPEED * 0.8 < plus < TRACK_SPEED * 2.0
-    assert -TRACK_SPEED * 2.0 < minus < -TRACK_SPEED * 0.8
+    magnets_plus, _ = _disk_speed(1.0, "lqg")
+    magnets_minus, _ = _disk_speed(-1.0, "lqg")
+    assert magnets_plus > 0.0 > magnets_minus
+    assert 0.8 * TRACK_SPEED < plus - magnets_plus < 1.2 * TRACK_SPEED
+    assert 0.8 * TRACK_SPEED < magnets_minus - minus < 1.2 * TRACK_SPEED
     assert peak < np.radians(3.0)
 
 
@@ -100,7 +109,7 @@ def test_predict_and_reset_contract() -> None:
     with pytest.raises(ValueError, match="speed"):
         LQGTrackController(speed=0.0)
     with pytest.raises(ValueError, match="boost"):
-        LQGTrackController(boost=-1.0)
+        LQGTrackController(boost=-1.5)
 
 
 def test_command_path_is_what_the_policy_runs() -> None:
@@ -123,6 +132,29 @@ def test_command_path_is_what_the_policy_runs() -> None:
     assert ref[50] == pytest.approx(track.speed * (1 + 0.5 * np.exp(-0.01 / 0.2)))
     assert ref[99] == pytest.approx(track.speed, rel=0.1)
     assert ref[100] < -0.4 * track.speed
+    # β = -1 is a first-order lag of τ_b
+    lag = LQGTrackController(boost=-1.0, boost_tau=0.2).reference(np.ones(21))
+    a = np.exp(-0.01 / 0.2)
+    assert lag[0] == pytest.approx(track.speed * (1 - a))
+    assert lag[20] == pytest.approx(track.speed * (1 - a**21))
+
+
+def test_track_design_choice_rule() -> None:
+    from experiments.track_design import GRID, TORQUE_CAP, choose
+
+    assert (TRACK_SPEED, TRACK_BOOST, TRACK_BOOST_TAU) in GRID
+    ref = {"rms_tracking": 17.0, "rms_torque": 0.004, "held": 1.0, "falls": 0.0}
+    rows = [
+        {"speed": 0.3, "falls": 1.0, "rms_tracking": 10.0, "rms_torque": 0.004, "held": 1.0},
+        {"speed": 0.4, "falls": 0.0, "rms_tracking": 11.0, "rms_torque": 0.008, "held": 1.0},
+        {"speed": 0.2, "falls": 0.0, "rms_tracking": 14.0, "rms_torque": 0.006, "held": 0.5},
+        {"speed": 0.1, "falls": 0.0, "rms_tracking": 16.0, "rms_torque": 0.005, "held": 1.0},
+    ]
+    assert TORQUE_CAP * ref["rms_torque"] < 0.008
+    assert choose(ref, rows)["speed"] == 0.2  # the fall and the torque hog are out
+    assert choose(ref, rows, held=True)["speed"] == 0.1
+    with pytest.raises(ValueError, match="constraints"):
+        choose(ref, rows[:2])
 
 
 def test_command_response_dc_gain_and_step() -> None:
@@ -132,11 +164,17 @@ def test_command_response_dc_gain_and_step() -> None:
     # the model is the published one, the plant the env's nominal: within 1 % of v
     assert cr.dc_gain == pytest.approx(TRACK_SPEED, rel=0.01)
     assert cr.step[-1] == pytest.approx(cr.dc_gain, rel=1e-3)
-    assert 0.1 < cr.rise_time_s < 1.0 and cr.overshoot < 0.1
+    # a plain step reference: the lqg loop's own response, no overshoot to speak of
+    plain = command_response(config, LQGTrackController(boost=0.0).command_path())
+    assert plain.dc_gain == pytest.approx(cr.dc_gain, rel=1e-9)
+    assert 0.2 < plain.rise_time_s < 1.0 and plain.overshoot < 0.02
     # the pendulum leans the way the disk is to go (non-minimum phase: the disk backs off first)
-    assert cr.step[0] < 0.0
+    assert plain.step[0] < 0.0
+    # the lead rises faster, at the price of overshoot and a larger lean
+    assert cr.rise_time_s < plain.rise_time_s and cr.overshoot > plain.overshoot
+    assert cr.peak_theta2 > plain.peak_theta2
     # a faster reference scales the loop linearly
-    fast = command_response(config, LQGTrackController(speed=0.5).command_path())
+    fast = command_response(config, LQGTrackController(speed=2 * TRACK_SPEED).command_path())
     assert fast.dc_gain == pytest.approx(2 * cr.dc_gain, rel=1e-9)
     # the feedback loop is lqg's
     a = certify_loop(config, track.discrete_realization())
