@@ -66,11 +66,11 @@ __all__ = [
 ]
 
 #: Disk-velocity reference per unit command, rad/s (chosen on validation seeds).
-TRACK_SPEED = 0.15
+TRACK_SPEED = 0.18
 #: Lead β of the reference shaping: a kick of β·v on a press, a brake of β·v on a release.
 TRACK_BOOST = 1.0
 #: Time constant τ_b of the lead's decay, s.
-TRACK_BOOST_TAU = 0.2
+TRACK_BOOST_TAU = 0.1
 
 
 def reference_state(speed: float, model: tuple | None = None) -> tuple[float, float]:

@@ -142,7 +142,7 @@ def test_command_path_is_what_the_policy_runs() -> None:
 def test_track_design_choice_rule() -> None:
     from experiments.track_design import GRID, TORQUE_CAP, choose
 
-    assert (TRACK_SPEED, TRACK_BOOST, TRACK_BOOST_TAU) in GRID
+    assert (TRACK_SPEED, TRACK_BOOST, TRACK_BOOST_TAU) in GRID  # the chosen point
     ref = {"rms_tracking": 17.0, "rms_torque": 0.004, "held": 1.0, "falls": 0.0}
     rows = [
         {"speed": 0.3, "falls": 1.0, "rms_tracking": 10.0, "rms_torque": 0.004, "held": 1.0},
