@@ -67,7 +67,8 @@ __all__ = [
 
 #: Disk-velocity reference per unit command, rad/s (chosen on validation seeds).
 TRACK_SPEED = 0.18
-#: Lead β of the reference shaping: a kick of β·v on a press, a brake of β·v on a release.
+#: Lead β of the reference shaping: a kick of about β·v on a press, a brake of about β·v on a
+#: release.
 TRACK_BOOST = 1.0
 #: Time constant τ_b of the lead's decay, s.
 TRACK_BOOST_TAU = 0.1
@@ -140,7 +141,8 @@ class LQGTrackController(StateSpaceController):
     speed : float
         Reference disk speed per unit command v, rad/s (> 0; default :data:`TRACK_SPEED`).
     boost : float
-        Lead β of the reference shaping (≥ 0; default :data:`TRACK_BOOST`).
+        Lead β of the reference shaping (≥ −1; default :data:`TRACK_BOOST`); β < 0 blends the
+        step with a lag (β = −1: a first-order lag of τ_b).
     boost_tau : float
         Time constant τ_b of the lead, s (≥ 0; default :data:`TRACK_BOOST_TAU`).
     delay : int
