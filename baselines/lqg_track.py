@@ -41,8 +41,13 @@ command to the disk velocity (its DC gain and step response,
 
 The design parameters (v, β, τ_b) were chosen on the validation episodes of ``furuta tune``
 (the operator scenario's options from seed 510 000 on, disjoint from every evaluation
-scenario's; :mod:`experiments.track_design`), never on the evaluation seeds: the lowest mean
-RMS tracking among the grid points whose RMS torque stays within 1.8× ``hinf``'s there.
+scenario's; :mod:`experiments.track_design`), never on the evaluation seeds, by the protocol's
+own order (fewest falls, then most episodes navigated, then the lowest RMS tracking) among the
+grid points whose RMS torque stays within 1.8× ``hinf``'s there. The choice is the plain step
+v = 0.12 rad/s (no lead): 15.9° against ``hinf``'s 17.5° on those episodes (0.905×), every
+episode navigated. Faster or lead-shaped references track up to 0.86× ``hinf`` but tilt the
+pendulum past the held bound of 1° (0.18 rad/s with β = 1: held in none of the episodes), so
+the protocol counts them as not navigated.
 """
 
 from __future__ import annotations
@@ -66,12 +71,12 @@ __all__ = [
 ]
 
 #: Disk-velocity reference per unit command, rad/s (chosen on validation seeds).
-TRACK_SPEED = 0.18
+TRACK_SPEED = 0.12
 #: Lead β of the reference shaping: a kick of about β·v on a press, a brake of about β·v on a
-#: release.
-TRACK_BOOST = 1.0
-#: Time constant τ_b of the lead's decay, s.
-TRACK_BOOST_TAU = 0.1
+#: release (0: the plain step v·c, the validation choice).
+TRACK_BOOST = 0.0
+#: Time constant τ_b of the lead's decay, s (no effect with β = 0).
+TRACK_BOOST_TAU = 0.0
 
 
 def reference_state(speed: float, model: tuple | None = None) -> tuple[float, float]:

@@ -4,10 +4,13 @@ Every grid point (v rad/s, β, τ_b s) of :class:`baselines.lqg_track.LQGTrackCo
 the operator scenario's validation episodes of ``furuta tune``
 (:func:`experiments.cli_tune.validation_sets`: the operator scenario's options, seeds from
 510 000 on), checked disjoint from every evaluation scenario's seeds
-(:func:`experiments.cli_tune.evaluation_seeds`). ``hinf`` plays them too. The chosen point
-has the lowest mean RMS tracking among those with no fall and a mean RMS torque within
-:data:`TORQUE_CAP` × ``hinf``'s (the issue's budget is 2×; the cap keeps a margin for other
-episodes).
+(:func:`experiments.cli_tune.evaluation_seeds`). ``hinf`` plays them too. Among the points
+whose mean RMS torque is within :data:`TORQUE_CAP` × ``hinf``'s (the issue's budget is 2×;
+the cap keeps a margin for other episodes), the chosen one is the best by the protocol's own
+order (:data:`furuta_gym.metrics.PROTOCOL_SCORE`, v3): fewest falls, then most episodes
+navigated (held, |θ2| < 1° after 1 s, and tracking ≤ 25°), then the lowest RMS tracking. A
+faster reference tracks better but tilts the pendulum past 1° and so is never held: the
+protocol, not the tracking alone, decides.
 
 Run: ``python -m experiments.track_design [--episodes 50]`` (about 2 minutes on one core).
 """
@@ -42,6 +45,7 @@ def _summary(episodes: list[dict[str, float]]) -> dict[str, float]:
         "rms_tracking": mean("rms_tracking"),
         "rms_torque": mean("rms_torque"),
         "held": float(np.mean([e["held"] for e in episodes])),
+        "navigated": float(np.mean([e["navigated"] for e in episodes])),
     }
 
 
@@ -72,21 +76,13 @@ def score_grid(
     return ref, rows
 
 
-def choose(
-    ref: dict[str, float], rows: list[dict[str, Any]], *, held: bool = False
-) -> dict[str, Any]:
-    """The row with the lowest RMS tracking, no fall and torque ≤ TORQUE_CAP × hinf's (and,
-    with ``held``, a held rate at least hinf's: the pendulum under 1°)."""
-    ok = [
-        r
-        for r in rows
-        if r["falls"] == 0
-        and r["rms_torque"] <= TORQUE_CAP * ref["rms_torque"]
-        and (not held or r["held"] >= ref["held"])
-    ]
+def choose(ref: dict[str, float], rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The row best by the protocol's order (falls, then navigated rate, then RMS tracking)
+    among those with a mean RMS torque ≤ :data:`TORQUE_CAP` × hinf's."""
+    ok = [r for r in rows if r["rms_torque"] <= TORQUE_CAP * ref["rms_torque"]]
     if not ok:
-        raise ValueError("no grid point meets the constraints")
-    return min(ok, key=lambda r: r["rms_tracking"])
+        raise ValueError("no grid point meets the torque cap")
+    return min(ok, key=lambda r: (r["falls"], -r["navigated"], r["rms_tracking"]))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,22 +94,18 @@ def main(argv: list[str] | None = None) -> int:
     ref, rows = score_grid(episodes=args.episodes)
     print(
         f"hinf: tracking {ref['rms_tracking']:.2f}°, torque {ref['rms_torque']:.5f} N·m, "
-        f"held {ref['held']:.2f}"
+        f"held {ref['held']:.2f}, navigated {ref['navigated']:.2f}"
     )
-    print("speed  boost  tau   falls  held  tracking  ×hinf  torque ×hinf")
+    print("speed  boost  tau   falls  held  navigated  tracking  ×hinf  torque ×hinf")
     for r in rows:
         print(
             f"{r['speed']:5.2f}  {r['boost']:5.1f}  {r['boost_tau']:4.1f}  {r['falls']:5.0f}  "
-            f"{r['held']:4.2f}  "
+            f"{r['held']:4.2f}  {r['navigated']:9.2f}  "
             f"{r['rms_tracking']:8.2f}  {r['rms_tracking'] / ref['rms_tracking']:5.3f}  "
             f"{r['rms_torque'] / ref['rms_torque']:5.2f}"
         )
-    for held in (False, True):
-        best = choose(ref, rows, held=held)
-        print(
-            f"chosen{' (held ≥ hinf)' if held else ''}: speed {best['speed']}, "
-            f"boost {best['boost']}, boost_tau {best['boost_tau']}"
-        )
+    best = choose(ref, rows)
+    print(f"chosen: speed {best['speed']}, boost {best['boost']}, boost_tau {best['boost_tau']}")
     return 0
 
 

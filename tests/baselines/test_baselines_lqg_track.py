@@ -143,18 +143,21 @@ def test_track_design_choice_rule() -> None:
     from experiments.track_design import GRID, TORQUE_CAP, choose
 
     assert (TRACK_SPEED, TRACK_BOOST, TRACK_BOOST_TAU) in GRID  # the chosen point
-    ref = {"rms_tracking": 17.0, "rms_torque": 0.004, "held": 1.0, "falls": 0.0}
+    ref = {"rms_tracking": 17.0, "rms_torque": 0.004, "navigated": 1.0, "falls": 0.0}
     rows = [
-        {"speed": 0.3, "falls": 1.0, "rms_tracking": 10.0, "rms_torque": 0.004, "held": 1.0},
-        {"speed": 0.4, "falls": 0.0, "rms_tracking": 11.0, "rms_torque": 0.008, "held": 1.0},
-        {"speed": 0.2, "falls": 0.0, "rms_tracking": 14.0, "rms_torque": 0.006, "held": 0.5},
-        {"speed": 0.1, "falls": 0.0, "rms_tracking": 16.0, "rms_torque": 0.005, "held": 1.0},
+        {"speed": 0.3, "falls": 1.0, "rms_tracking": 10.0, "rms_torque": 0.004, "navigated": 0.0},
+        {"speed": 0.4, "falls": 0.0, "rms_tracking": 11.0, "rms_torque": 0.008, "navigated": 1.0},
+        {"speed": 0.2, "falls": 0.0, "rms_tracking": 14.0, "rms_torque": 0.006, "navigated": 0.5},
+        {"speed": 0.1, "falls": 0.0, "rms_tracking": 16.0, "rms_torque": 0.005, "navigated": 1.0},
+        {"speed": 0.15, "falls": 0.0, "rms_tracking": 15.0, "rms_torque": 0.005, "navigated": 1.0},
     ]
     assert TORQUE_CAP * ref["rms_torque"] < 0.008
-    assert choose(ref, rows)["speed"] == 0.2  # the fall and the torque hog are out
-    assert choose(ref, rows, held=True)["speed"] == 0.1
-    with pytest.raises(ValueError, match="constraints"):
-        choose(ref, rows[:2])
+    # the fall and the torque hog are out; navigated beats tracking; then tracking decides
+    assert choose(ref, rows)["speed"] == 0.15
+    assert choose(ref, rows[:4])["speed"] == 0.1
+    assert choose(ref, rows[:3])["speed"] == 0.2
+    with pytest.raises(ValueError, match="torque cap"):
+        choose(ref, rows[1:2])
 
 
 def test_command_response_dc_gain_and_step() -> None:
@@ -164,15 +167,19 @@ def test_command_response_dc_gain_and_step() -> None:
     # the model is the published one, the plant the env's nominal: within 1 % of v
     assert cr.dc_gain == pytest.approx(TRACK_SPEED, rel=0.01)
     assert cr.step[-1] == pytest.approx(cr.dc_gain, rel=1e-3)
-    # a plain step reference: the lqg loop's own response, no overshoot to speak of
-    plain = command_response(config, LQGTrackController(boost=0.0).command_path())
-    assert plain.dc_gain == pytest.approx(cr.dc_gain, rel=1e-9)
+    # the shipped reference is the plain step (TRACK_BOOST = 0): the lqg loop's own response,
+    # no overshoot to speak of
+    assert TRACK_BOOST == 0.0
+    plain = cr
     assert 0.2 < plain.rise_time_s < 1.0 and plain.overshoot < 0.02
     # the pendulum leans the way the disk is to go (non-minimum phase: the disk backs off first)
     assert plain.step[0] < 0.0
-    # the lead rises faster, at the price of overshoot and a larger lean
-    assert cr.rise_time_s < plain.rise_time_s and cr.overshoot > plain.overshoot
-    assert cr.peak_theta2 > plain.peak_theta2
+    # a lead (β = 1, τ_b = 0.1 s) keeps the DC gain, rises faster, at the price of overshoot and
+    # a larger lean
+    lead = command_response(config, LQGTrackController(boost=1.0, boost_tau=0.1).command_path())
+    assert lead.dc_gain == pytest.approx(plain.dc_gain, rel=1e-9)
+    assert lead.rise_time_s < plain.rise_time_s and lead.overshoot > plain.overshoot
+    assert lead.peak_theta2 > plain.peak_theta2
     # a faster reference scales the loop linearly
     fast = command_response(config, LQGTrackController(speed=2 * TRACK_SPEED).command_path())
     assert fast.dc_gain == pytest.approx(2 * cr.dc_gain, rel=1e-9)
