@@ -19,10 +19,51 @@ from agents.errors import ConfigError
 from agents.hyperparams import ALGOS
 from agents.residual import RESIDUALS
 
-__all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig", "run_dir_name"]
+__all__ = [
+    "PROJECT_ROOT",
+    "RUNS_DIR",
+    "VEC_ENVS",
+    "TrainConfig",
+    "portable_path",
+    "project_file",
+    "run_dir_name",
+]
 
 #: Where runs go unless ``out`` says otherwise.
 RUNS_DIR = Path("runs")
+#: The directory holding the ``agents`` package: the repository (or site-packages), so a
+#: recipe recorded as ``agents/hyperparams/ppo.yml`` names the same file on every machine.
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+
+def portable_path(path: str | Path | None) -> str | None:
+    """A path as a run records it: no machine's absolute path where it can be avoided.
+
+    Relative to :data:`PROJECT_ROOT` when inside it (the shipped recipes:
+    ``agents/hyperparams/ppo.yml``), else relative to the working directory when
+    inside it, else as given (a user's own file elsewhere). POSIX separators.
+    """
+    if path is None:
+        return None
+    given = Path(path)
+    if not given.is_absolute():
+        return given.as_posix()
+    resolved = given.resolve()
+    for base in (PROJECT_ROOT, Path.cwd().resolve()):
+        try:
+            return resolved.relative_to(base).as_posix()
+        except ValueError:
+            continue
+    return given.as_posix()
+
+
+def project_file(path: str | Path) -> Path:
+    """Where a recorded relative path is: under :data:`PROJECT_ROOT` when it exists there
+    (how :func:`portable_path` records the project's files), else as given."""
+    given = Path(path)
+    if not given.is_absolute() and (PROJECT_ROOT / given).exists():
+        return PROJECT_ROOT / given
+    return given
 
 
 def run_dir_name(

@@ -43,6 +43,7 @@ __all__ = [
     "CHECKPOINT_DIR",
     "METADATA",
     "METADATA_KEYS",
+    "OPTIONAL_METADATA_KEYS",
     "MODEL",
     "REPLAY_BUFFER",
     "SCHEMA",
@@ -77,7 +78,7 @@ METADATA_KEYS = {
     "control": "{'dt': control period s, 'torque_limit': N·m} of that env",
     "residual": "null, or the base controller ('hinf') the policy's action is added to",
     "hyperparams": "the hyperparameter entry as written (rl-baselines3-zoo format)",
-    "hyperparams_source": "file#key it came from",
+    "hyperparams_source": "file#key it came from (the file relative to the project)",
     "n_envs": "parallel environments",
     "normalize": "VecNormalize options, or null without normalization",
     "seed": "the training seed",
@@ -91,6 +92,11 @@ METADATA_KEYS = {
     "provenance": "package versions, python, platform, git commit (furuta_gym.runinfo)",
     "created": "UTC time the run started",
     "updated": "UTC time of this snapshot",
+}
+#: Keys newer runs add (older runs lack them; read_metadata does not require them):
+OPTIONAL_METADATA_KEYS = {
+    "command": "the portable `furuta train ...` command line that repeats the run "
+    "(agents.train.train_command; `furuta reproduce --agent` runs it)",
 }
 
 

@@ -42,6 +42,7 @@ import contextlib
 import json
 import math
 import os
+import shlex
 import shutil
 import time
 from dataclasses import dataclass
@@ -53,7 +54,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents import rundir
-from agents.config import TrainConfig
+from agents.config import CHECKPOINT_SECONDS, TrainConfig, portable_path
 from agents.errors import ConfigError, RunError, TrainingDiverged, TrainingInterrupted
 from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
@@ -76,7 +77,7 @@ from furuta_gym.runinfo import (
 )
 from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
 
-__all__ = ["saved_config", "selection_key", "train"]
+__all__ = ["saved_config", "selection_key", "train", "train_command"]
 
 EVALUATIONS = "evaluations.json"
 
@@ -325,7 +326,8 @@ class _Run:
             "observation": observation_options(plan.env_kwargs),
             "residual": cfg.residual,
             "hyperparams": _entry_ran(plan),
-            "hyperparams_source": plan.hp.source,
+            "hyperparams_source": _portable_source(plan.hp.source),
+            "command": shlex.join(train_command(cfg, plan.hp, plan.timesteps)),
             "n_envs": plan.n_envs,
             "normalize": plan.hp.normalize,
             "seed": cfg.seed,
@@ -335,7 +337,7 @@ class _Run:
             "steps_per_s": round(done / wall, 1) if wall > 0 else None,
             "evaluation": self.last_eval,
             "best": self.best,
-            "config": cfg.to_dict(),
+            "config": _portable_config(cfg),
             "provenance": self.provenance,
             "created": self.created,
             "updated": _now(),
@@ -688,6 +690,81 @@ def _entry_ran(plan: _Plan) -> dict[str, Any]:
     if plan.env_kwargs:
         entry["env_kwargs"] = plan.env_kwargs
     return entry
+
+
+def _portable_source(source: str) -> str:
+    """``file#entry`` of a recipe, the file as :func:`~agents.config.portable_path` has it."""
+    path, sep, key = source.rpartition("#")
+    return f"{portable_path(path)}{sep}{key}" if sep else str(portable_path(source))
+
+
+def _portable_config(cfg: TrainConfig) -> dict[str, Any]:
+    """The recorded config: paths portable, ``out`` only when given relative (a machine's
+    absolute run directory is of no use elsewhere; the run directory is where this file is)."""
+    out = cfg.to_dict()
+    out["hyperparams"] = portable_path(cfg.hyperparams)
+    out["resume"] = portable_path(cfg.resume)
+    out["out"] = None if cfg.out is None or Path(cfg.out).is_absolute() else Path(cfg.out).as_posix()
+    return out
+
+
+def train_command(config: TrainConfig, hp: Hyperparams, timesteps: int) -> list[str]:
+    """The ``furuta train`` command line that repeats a run, portable (no machine path).
+
+    The recipe file (``--hyperparams``, relative to the project) and its entry
+    (``--env``), the seed, the full budget (``--timesteps``), and every other
+    option that differs from the command's default. Left out: the run
+    directory, ``--overwrite``, the progress bar and verbosity (they do not
+    change what is trained), and ``eval_seed``, which the command line cannot
+    set. ``experiments.cli_train`` parses it back into the same configuration
+    (tests/experiments/test_reproduce_agent.py checks it on every shipped agent).
+
+    Parameters
+    ----------
+    config : TrainConfig
+        The run's configuration.
+    hp : Hyperparams
+        The entry it resolved to (its ``source`` names the file).
+    timesteps : int
+        The training budget, env steps.
+
+    Returns
+    -------
+    list of str
+        ``["furuta", "train", "--algo", ...]``.
+    """
+    source = hp.source.rpartition("#")[0] or hp.source
+    argv = ["furuta", "train", "--algo", config.algo, "--env", config.env_id]
+    argv += ["--hyperparams", str(portable_path(source))]
+    argv += ["--seed", str(config.seed), "--timesteps", str(int(timesteps))]
+    if config.n_envs is not None:
+        argv += ["--n-envs", str(config.n_envs)]
+    if config.residual is not None:
+        argv += ["--residual", config.residual]
+    changed = {
+        k: v
+        for k, v in config.env_kwargs.items()
+        if k not in hp.env_kwargs or hp.env_kwargs[k] != v
+    }
+    if changed:
+        argv += ["--env-kwargs", *(f"{k}={v!r}" for k, v in changed.items())]
+    if config.overrides:
+        argv += ["--override", *(f"{k}={v!r}" for k, v in config.overrides.items())]
+    if config.eval_freq is not None:
+        argv += ["--eval-freq", str(config.eval_freq)]
+    if config.n_eval_episodes != 5:
+        argv += ["--eval-episodes", str(config.n_eval_episodes)]
+    if config.checkpoint_freq is not None:
+        argv += ["--checkpoint-freq", str(config.checkpoint_freq)]
+    if config.checkpoint_seconds != CHECKPOINT_SECONDS:
+        argv += ["--checkpoint-minutes", str(config.checkpoint_seconds / 60)]
+    if not config.tensorboard:
+        argv.append("--no-tensorboard")
+    if config.vec_env != "native":
+        argv += ["--vec-env", config.vec_env]
+    if config.torch_threads != 1:
+        argv += ["--threads", str(config.torch_threads)]
+    return argv
 
 
 def _write_hyperparams(plan: _Plan) -> None:
