@@ -704,7 +704,9 @@ def _portable_config(cfg: TrainConfig) -> dict[str, Any]:
     out = cfg.to_dict()
     out["hyperparams"] = portable_path(cfg.hyperparams)
     out["resume"] = portable_path(cfg.resume)
-    out["out"] = None if cfg.out is None or Path(cfg.out).is_absolute() else Path(cfg.out).as_posix()
+    out["out"] = (
+        None if cfg.out is None or Path(cfg.out).is_absolute() else Path(cfg.out).as_posix()
+    )
     return out
 
 

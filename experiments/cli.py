@@ -101,4 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m experiments.cli`: run the imported module's main, so that the commands'
+    # `from experiments.cli import UsageError` is the class main catches (exit 2, one line)
+    from experiments.cli import main as _main
+
+    sys.exit(_main())

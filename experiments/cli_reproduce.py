@@ -23,10 +23,20 @@ initial tilt U(±0.005 rad), 100 Hz, 16000-count encoders) with seed --seed.
 
 Exit status: 0 if every claim holds, 1 if one fails, 2 on bad arguments.
 
+--agent NAME [--seed K]: instead, retrain shipped agent NAME (every seed, or
+training seed K) from the portable command its metadata.json records (recipe
+file and entry, seed, full budget) in a temporary directory, with the
+training's progress bar on a terminal, and compare the new policy.pt's SHA-256
+with the shipped one. Prints "identical" (exit 0), or else the metric means of
+both on the nominal scenarios (hold, pulses, operator; swingup for a swing-up
+agent) and exits 1. An unknown name or seed exits 2 listing the shipped ones.
+One seed of ppo-residual-lqr takes about 2-5 min on one core.
+
 Examples:
   furuta reproduce
   furuta reproduce --plot figs8-13.png --out reproduce.json
   furuta reproduce --env-kwargs measurement_delay=1
+  furuta reproduce --agent ppo-residual-lqr --seed 0
 """
 
 from __future__ import annotations
@@ -67,7 +77,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seed",
         type=non_negative_int,
         default=None,
-        help="episode seed, >= 0 (default: the pulses scenario's, 200000)",
+        help="episode seed, >= 0 (default: the pulses scenario's, 200000); with --agent, "
+        "the training seed to retrain (default: every shipped seed)",
+    )
+    parser.add_argument(
+        "--agent",
+        metavar="NAME",
+        help="retrain this shipped agent from its recorded command and check that policy.pt "
+        "is identical (`furuta evaluate --list-policies` lists them)",
     )
     parser.add_argument(
         "--env-kwargs",
@@ -225,6 +242,21 @@ def run(args: argparse.Namespace) -> int:
     from experiments.evaluate import PolicySource, parse_policy, run_episodes
     from experiments.scenarios import get_scenario
 
+    if args.agent is not None:
+        given = [
+            f
+            for f, v in (
+                ("--env-kwargs", args.env_kwargs),
+                ("--plot", args.plot),
+                ("--out", args.out),
+            )
+            if v
+        ]
+        if given:
+            raise UsageError(f"{', '.join(given)}: not with --agent (it retrains and compares)")
+        from experiments import reproduce_agent
+
+        return reproduce_agent.run(args)
     base = get_scenario("pulses")
     extra = parse_env_kwargs(args.env_kwargs)
     scenario = dataclasses.replace(
