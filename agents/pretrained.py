@@ -4,8 +4,11 @@ Each shipped agent is one or more training seeds of one recipe, stored under
 ``agents/pretrained/<name>-seed<k>/`` in the safe policy format (weights and
 JSON, never a pickle: ``policy.json``, ``policy.pt``) with the run's
 ``metadata.json`` (recipe and hyperparameters, env options, steps, training
-wall time, seed, git commit) and its ``evaluations.json`` (the learning
-curve). ``furuta evaluate --policy ppo`` pools the seeds;
+wall time, seed, git commit, and ``command``: the portable ``furuta train``
+command line that made it) and its ``evaluations.json`` (the learning
+curve). Each is a complete run of its command: ``furuta reproduce --agent
+NAME`` retrains it and checks that ``policy.pt`` comes out identical.
+``furuta evaluate --policy ppo-residual-lqr`` pools the seeds;
 ``furuta evaluate --list-policies`` lists them; :func:`shipped` finds them.
 
 :func:`ship` copies the safe files of trained run snapshots into the

@@ -20,8 +20,8 @@ Examples:
   furuta evaluate --policy hinf --scenario delay --scenario montecarlo
   furuta evaluate --policy hinf --policy lqr --scenario-file my_scenarios.yaml
   furuta evaluate --policy swingup --scenario swingup --scenario swingup-montecarlo
-  furuta evaluate --policy hinf --policy ppo --scenario all --jobs 2      # two processes
-  furuta evaluate --policy hinf --policy ppo --scenario all --ray auto    # a Ray cluster
+  furuta evaluate --policy hinf --policy ppo-residual-lqr --scenario all --jobs 2  # 2 processes
+  furuta evaluate --policy hinf --policy ppo-residual-lqr --scenario all --ray auto  # Ray
 
 --jobs N and --ray ADDRESS spread the (policy source × scenario) shards over
 local processes or Ray workers; the numbers are the same bit for bit.
@@ -45,9 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--policy",
         action="append",
         metavar="POLICY",
-        help="a baseline (hinf, hinf-ideal, lqr, zero, swingup, ...), a shipped agent (ppo, ...: "
-        "--list-policies), a run directory, or LABEL=DIR1,DIR2,... (one agent, several "
-        "training seeds); repeat for more",
+        help="a baseline (hinf, hinf-ideal, lqr, zero, swingup, ...), a shipped agent "
+        "(ppo-residual-lqr, ...: --list-policies), a run directory, or LABEL=DIR1,DIR2,... "
+        "(one agent, several training seeds); repeat for more",
     )
     parser.add_argument(
         "--scenario",

@@ -9,7 +9,7 @@ def policies_and_scenarios():
     from experiments.evaluate import PolicySpec, parse_policy
     from experiments.scenarios import resolve_scenarios
 
-    ppo = parse_policy("ppo")
+    ppo = parse_policy("ppo-residual-lqr")
     specs = [parse_policy("hinf"), parse_policy("lqr"), PolicySpec("ppo", "agent", ppo.sources[:1])]
     scenarios = resolve_scenarios(["hold", "m_w@+20%", "m_w@-20%"])
     return specs, scenarios, 2

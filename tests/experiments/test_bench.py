@@ -85,14 +85,15 @@ def test_the_ablation_scores_variants_beside_hinf_and_lqr(tmp_path, capsys):
     from agents.pretrained import shipped
     from benchmarks.ablation import main as ablation
 
-    seed0 = shipped()["ppo"][0]
+    seed0 = shipped()["ppo-residual-lqr"][0]
     md = tmp_path / "ablation.md"
-    argv = [f"full={seed0}", "--out", str(tmp_path / "e"), "--episodes", "1", "--md", str(md)]
+    argv = [f"residual-lqr={seed0}", "--out", str(tmp_path / "e"), "--episodes", "1"]
+    argv += ["--md", str(md)]
     assert ablation(argv) == 0
     lines = md.read_text().strip().splitlines()
     assert lines[0].startswith("| agent | what changes | hold: falls |")
-    assert [line.split(" | ")[0] for line in lines[2:]] == ["| full", "| hinf", "| lqr"]
-    assert "the recipe of ppo.yml" in lines[2]
+    assert [line.split(" | ")[0] for line in lines[2:]] == ["| residual-lqr", "| hinf", "| lqr"]
+    assert "the recipe as a residual on LQR" in lines[2]
     assert lines[-1] in capsys.readouterr().out  # printed too
 
 

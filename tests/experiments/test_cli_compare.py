@@ -135,10 +135,11 @@ def test_compare_pretrained_evaluates_the_shipped_agents_with_learning_curves(tm
     argv = ["compare", "--pretrained", "--baselines", "hinf", "--scenario", "hold"]
     argv += ["--episodes", "1", "--no-gif", "--no-progress", "--out", str(out)]
     assert main(argv) == 0
-    assert "shipped pretrained agents: ppo (3 seeds)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "shipped pretrained agents: ppo-residual-lqr (3 seeds), ppo-residual-swingup" in printed
     doc = json.loads((out / "results.json").read_text())
-    assert doc["policies"]["ppo"]["kind"] == "agent"
-    assert len(doc["policies"]["ppo"]["sources"]) == 3
+    assert doc["policies"]["ppo-residual-lqr"]["kind"] == "agent"
+    assert len(doc["policies"]["ppo-residual-lqr"]["sources"]) == 3
     text = (out / "report.md").read_text()
     assert "## Training" in text and (out / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
 

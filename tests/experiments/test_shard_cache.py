@@ -14,7 +14,7 @@ from experiments.shard_cache import ShardCache
 @pytest.fixture
 def case(tmp_path):
     run = tmp_path / "ppo-run"  # a copy: the test changes a file of it
-    shutil.copytree(parse_policy("ppo").sources[0], run)
+    shutil.copytree(parse_policy("ppo-residual-lqr").sources[0], run)
     specs = [parse_policy("hinf"), PolicySpec("ppo", "agent", (str(run),))]
     scenarios = resolve_scenarios(["hold", "m_w@+20%", "m_w@-20%"])
     return specs, scenarios, run
