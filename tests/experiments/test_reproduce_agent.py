@@ -122,12 +122,15 @@ def test_train_records_a_portable_command_that_parses_back(tmp_path, monkeypatch
     """The writer: an absolute --out is not recorded, the recipe is relative to the
     project, and the command means the same run."""
     out = tmp_path / "run"
-    assert main(["train", "--algo", "ppo", "--seed", "3", "--out", str(out), *TINY]) == 0
+    noisy = ["--env-kwargs", "angle_noise_std=0.001", "commands='pulses'"]
+    argv = ["train", "--algo", "ppo", "--env", "FurutaNav-v0", "--seed", "3", *noisy]
+    assert main([*argv, "--out", str(out), *TINY]) == 0
     meta = json.loads((out / "metadata.json").read_text(encoding="utf-8"))
     assert _path_free(meta) == []
     assert meta["config"]["out"] is None
-    assert meta["hyperparams_source"] == "agents/hyperparams/ppo.yml#FurutaHold-v0"
+    assert meta["hyperparams_source"] == "agents/hyperparams/ppo.yml#FurutaNav-v0"
     parsed = recorded_config(meta)
+    assert parsed.env_kwargs == {"angle_noise_std": 0.001, "commands": "pulses"}
     assert parsed.seed == 3 and parsed.timesteps == 256 and parsed.n_envs == 2
     assert parsed.overrides == {"n_steps": 32, "batch_size": 32, "n_epochs": 2}
     saved = TrainConfig.from_dict(meta["config"])
