@@ -259,13 +259,14 @@ def run(args: argparse.Namespace) -> int:
     """``furuta reproduce --agent NAME [--seed K]``: 0 if every seed is identical, else 1."""
     import sys
 
+    from agents import TrainingDiverged
     from experiments.cli import UsageError
 
     try:
         outcomes = reproduce(args.agent, args.seed, progress_bar=sys.stderr.isatty())
     except LookupError as exc:
         raise UsageError(str(exc.args[0])) from None
-    except ValueError as exc:
+    except (ValueError, TrainingDiverged) as exc:  # a bad recorded command, a failed run
         print(f"furuta reproduce: error: {exc}", file=sys.stderr)
         return 1
     same = sum(o.identical for o in outcomes)

@@ -176,3 +176,17 @@ def test_reproduce_retrains_identically_and_reports_a_difference(tmp_path, monke
     assert any(m == "rms_theta2" and x != y for _, m, x, y in rows)
     printed = capsys.readouterr().out
     assert "tiny-seed1: DIFFERENT policy.pt" in printed and "rms_theta2" in printed
+
+
+@pytest.mark.parametrize(
+    "meta, message",
+    [
+        ({}, "records no command"),
+        ({"command": "rm -rf runs"}, "is not `furuta train ...`"),
+        ({"command": "furuta train --algo nope"}, "invalid choice: 'nope'"),
+        ({"command": "furuta train --algo ppo --env-kwargs x"}, "--env-kwargs expects key=value"),
+    ],
+)
+def test_a_recorded_command_that_is_not_a_train_command_is_refused(meta, message):
+    with pytest.raises(ValueError, match=message):
+        recorded_config(meta)
