@@ -14,7 +14,8 @@ A run directory (``furuta train --out DIR``) holds::
       best/                the best evaluated model (model.zip, vecnormalize.pkl, metadata.json)
       checkpoints/<N>/     periodic checkpoints after N env steps, the newest with the
                            replay buffer (off-policy algorithms); --resume starts there.
-                           Each is written whole in checkpoints/.<N>.tmp-<pid>/, then renamed
+                           Each is written whole in checkpoints/.<N>.furuta-<pid>-<token>.tmp/,
+                           then renamed
       .lock                while training: the writer's pid and host (furuta_gym.runinfo)
       tb/                  TensorBoard logs
 

@@ -73,6 +73,7 @@ from furuta_gym.runinfo import (
     provenance,
     remove_orphan_temp_files,
     sigterm_interrupts,
+    temp_path,
 )
 from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
 
@@ -364,11 +365,10 @@ class _Run:
         directory = self.plan.run_dir / rundir.CHECKPOINT_DIR / str(steps)
         replay = self.plan.config.algo in OFF_POLICY
         with deferred_interrupts():
-            tmp = directory.with_name(f".{steps}.tmp-{os.getpid()}")
-            shutil.rmtree(tmp, ignore_errors=True)
+            tmp = temp_path(directory)
             self.snapshot(tmp, model, "checkpoint", replay=replay)
             if directory.exists():  # a second checkpoint at the same step (the final one)
-                old = directory.with_name(f".{steps}.old.tmp-{os.getpid()}")
+                old = temp_path(directory)
                 os.replace(directory, old)
                 os.replace(tmp, directory)
                 shutil.rmtree(old, ignore_errors=True)
@@ -537,7 +537,8 @@ def train(config: TrainConfig) -> Path:
             f"cannot write the run directory {run_dir}: {exc.strerror or exc}"
         ) from None
     with lock:
-        remove_orphan_temp_files(run_dir)  # of a writer that was killed
+        for d in (run_dir, run_dir / rundir.CHECKPOINT_DIR, run_dir / rundir.BEST_DIR):
+            remove_orphan_temp_files(d)  # of a writer that was killed (ours only, not below)
         return _train(config)
 
 

@@ -18,8 +18,10 @@ policy's training seeds are pooled). :func:`write_results` writes, atomically:
     A Markdown table per scenario (rows: policy × metric).
 
 A set is one generation: written by one process at a time (the directory's
-lock, :func:`furuta_gym.runinfo.directory_lock`), the three side files first,
-then results.json with their SHA-256 (``sha256``); :func:`check_result_set`
+lock, :func:`furuta_gym.runinfo.directory_lock`), all four files to temporary
+files first, then renamed into place together, results.json last with the
+SHA-256 of the others (``sha256``; :func:`furuta_gym.runinfo.atomic_write_set`):
+a failed write (a full disk) leaves the previous set whole. :func:`check_result_set`
 refuses a set whose files come from different writes.
 
 results.json schema (``"schema": "furuta-gym/results/2"``, ``"schema_version": 2``; the
@@ -60,6 +62,7 @@ baseline mean of 0) are ``null`` in JSON and empty in CSV.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import math
 import time
@@ -391,13 +394,13 @@ def write_results(
     )
     from experiments.scenarios import jsonable
     from furuta_gym.runinfo import (
-        atomic_write,
-        atomic_write_json,
+        atomic_write_set,
+        check_output_path,
         deferred_interrupts,
         directory_lock,
+        json_text,
         provenance,
         remove_orphan_temp_files,
-        sha256,
     )
 
     out = Path(out_dir)
@@ -507,12 +510,19 @@ def write_results(
     }
     # One generation: one writer at a time (a lock), the side files first, then
     # results.json with their SHA-256 (check_result_set finds a mixed set).
+    # The whole set is written to temporary files first, then renamed in (a full
+    # disk leaves the previous set as it was: atomic_write_set).
+    for name in (*(name for name, _ in texts.values()), "results.json"):
+        check_output_path(out / name)  # before the lock creates the directory
+    doc["sha256"] = {
+        name: hashlib.sha256(text.encode("utf-8")).hexdigest() for name, text in texts.values()
+    }
+    files = {name: text for name, text in texts.values()}
+    files["results.json"] = json_text(doc)
     with directory_lock(out, "a result set"), deferred_interrupts():
         remove_orphan_temp_files(out)
-        paths = {key: atomic_write(out / name, text) for key, (name, text) in texts.items()}
-        doc["sha256"] = {name: sha256(out / name) for name, _ in texts.values()}
-        paths = {"json": atomic_write_json(out / "results.json", doc), **paths}
-    return paths
+        written = atomic_write_set(out, files)
+    return {"json": written["results.json"], **{k: written[n] for k, (n, _) in texts.items()}}
 
 
 def check_result_set(out_dir: str | Path) -> dict[str, Any]:

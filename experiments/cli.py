@@ -77,14 +77,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from experiments.executors import JobFailed
-    from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
+    from furuta_gym.runinfo import DirectoryLocked, OutputRefused, Terminated, sigterm_interrupts
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         with sigterm_interrupts():  # SIGTERM saves and exits like Ctrl-C (status 143)
             return int(args._module.run(args) or 0)
-    except (UsageError, DirectoryLocked) as exc:
+    except (UsageError, DirectoryLocked, OutputRefused) as exc:
         parser.exit(2, f"furuta {args.command}: error: {exc}\n")
     except JobFailed as exc:  # the work failed in a worker: which job, and why
         print(f"furuta {args.command}: error: {exc}", file=sys.stderr)
@@ -94,7 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return Terminated.exit_code if isinstance(exc, Terminated) else 130
     except OSError as exc:  # a full disk, a vanished directory: files are written atomically
         print(
-            f"furuta {args.command}: error: {exc} (files already written are intact)",
+            f"furuta {args.command}: error: {exc} (each output file, and each result set, "
+            "is as it was before or complete: nothing is left half-written)",
             file=sys.stderr,
         )
         return 1

@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from furuta_gym.runinfo import atomic_open
+
 __all__ = ["ShardCache"]
 
 #: bump when the file layout changes
@@ -95,12 +97,8 @@ class ShardCache:
             return
         self.directory.mkdir(parents=True, exist_ok=True)
         arrays = _encode(sets)
-        tmp = self._path(key).with_suffix(".tmp.npz")
-        with open(tmp, "wb") as f:
+        with atomic_open(self._path(key), "wb") as f:
             np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self._path(key))
 
     def clear(self) -> None:
         """Remove the folder."""

@@ -1,9 +1,13 @@
 """Atomic result files and run provenance, shared by the agents and the experiments.
 
 Every result file of the project is written through :func:`atomic_write`:
-the bytes go to a temporary file in the same directory, are flushed to disk,
+the bytes go to a temporary file in the same directory (named by
+:func:`temp_path`, with our pid and a random token), are flushed to disk,
 then renamed over the target, so an interrupted run leaves either the old
-file or the new one, never a truncated one.
+file or the new one, never a truncated one. A target that exists and is not
+a regular file (a FIFO, device node, socket or symlink) is refused
+(:class:`OutputRefused`), never replaced. :func:`atomic_write_set` writes
+several files as one set: all of them or none.
 
 :func:`provenance` records what produced a result: package versions, the
 Python and platform, and the git commit of the working tree (with a flag if
@@ -17,7 +21,7 @@ everything that saves its work on Ctrl-C saves it on SIGTERM too;
 :func:`directory_lock` makes one process at a time the writer of a directory
 (a ``.lock`` file with its pid and host; a lock whose process is gone is
 taken over), and :func:`remove_orphan_temp_files` deletes the temporary files
-a killed writer left.
+a killed writer left (only names of ours, only in that directory).
 """
 
 from __future__ import annotations
@@ -28,8 +32,11 @@ import json
 import math
 import os
 import platform
+import re
+import secrets
 import signal
 import socket
+import stat
 import subprocess
 import sys
 import tempfile
@@ -42,16 +49,21 @@ from typing import IO, Any
 
 __all__ = [
     "DirectoryLocked",
+    "OutputRefused",
     "Terminated",
     "atomic_open",
     "atomic_write",
     "atomic_write_json",
+    "atomic_write_set",
+    "check_output_path",
     "deferred_interrupts",
     "directory_lock",
+    "json_text",
     "provenance",
     "remove_orphan_temp_files",
     "sha256",
     "sigterm_interrupts",
+    "temp_path",
 ]
 
 PACKAGES = (
@@ -68,20 +80,92 @@ PACKAGES = (
 )
 
 
+#: Every temporary name of ours is ``.<name>.furuta-<pid>-<token>.tmp`` (:func:`temp_path`):
+#: :func:`remove_orphan_temp_files` removes only names of this form, of dead processes.
+TEMP_MARKER = "furuta"
+_TEMP_NAME = re.compile(r"^\.(?P<name>.+)\.furuta-(?P<pid>[0-9]+)-(?P<token>[a-z0-9_]{8,})\.tmp$")
+
+
+class OutputRefused(ValueError):
+    """An output path exists and is not a regular file (a FIFO, device, socket or symlink).
+
+    The writers never replace such a node nor write through it: the CLI exits with status 2.
+    """
+
+
+def temp_path(target: str | os.PathLike) -> Path:
+    """A fresh temporary name for ``target``, beside it: ``.<name>.furuta-<pid>-<token>.tmp``.
+
+    The pid and the random token mark it as ours: :func:`remove_orphan_temp_files`
+    deletes nothing else.
+    """
+    target = Path(target)
+    return target.with_name(
+        f".{target.name}.{TEMP_MARKER}-{os.getpid()}-{secrets.token_hex(6)}.tmp"
+    )
+
+
+def check_output_path(path: str | os.PathLike) -> Path:
+    """``path`` if it does not exist or is a regular file; else :class:`OutputRefused`.
+
+    A symlink (even to a regular file), FIFO, device node or socket is refused, as is
+    a directory (a file was asked for): the write-to-temp-then-rename of
+    :func:`atomic_open` would replace the node by a regular file.
+    """
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return path
+    except OSError as exc:
+        raise OutputRefused(
+            f"{path}: cannot check the output path ({exc.strerror or exc})"
+        ) from None
+    if stat.S_ISREG(st.st_mode):
+        return path
+    kind = (
+        "a symbolic link"
+        if stat.S_ISLNK(st.st_mode)
+        else "a directory"
+        if stat.S_ISDIR(st.st_mode)
+        else "a FIFO"
+        if stat.S_ISFIFO(st.st_mode)
+        else "a device node"
+        if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+        else "a socket"
+        if stat.S_ISSOCK(st.st_mode)
+        else "not a regular file"
+    )
+    raise OutputRefused(
+        f"{path} exists and is {kind}: the writers replace only regular files "
+        "(give a new path, or remove it first)"
+    )
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO[Any]]:
-    """Open a temporary file that replaces ``path`` when the block exits without error."""
+    """Open a temporary file that replaces ``path`` when the block exits without error.
+
+    Raises
+    ------
+    OutputRefused
+        ``path`` exists and is not a regular file (:func:`check_output_path`), before
+        anything is written.
+    """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes only ('w' or 'wb'), got mode {mode!r}")
-    target = Path(path)
+    target = check_output_path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{target.name}.{TEMP_MARKER}-{os.getpid()}-", suffix=".tmp", dir=target.parent
+    )
     try:
         with os.fdopen(fd, mode, **({"encoding": "utf-8"} if mode == "w" else {})) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give a normal file's mode
+        check_output_path(target)  # a node made while we wrote is not replaced either
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -115,9 +199,14 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def json_text(obj: Any) -> str:
+    """``obj`` as the indented JSON text of :func:`atomic_write_json` (NaN and inf: null)."""
+    return json.dumps(_jsonable(obj), indent=2, allow_nan=False) + "\n"
+
+
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
     """Write ``obj`` as indented JSON, atomically. NaN and inf become null."""
-    return atomic_write(path, json.dumps(_jsonable(obj), indent=2, allow_nan=False) + "\n")
+    return atomic_write(path, json_text(obj))
 
 
 def _git(*args: str) -> str | None:
@@ -310,23 +399,90 @@ def directory_lock(directory: str | os.PathLike, what: str = "directory") -> Ite
 
 
 def remove_orphan_temp_files(directory: str | os.PathLike) -> list[Path]:
-    """Delete the temporary files of :func:`atomic_open` (and temporary snapshot directories)
-    that an interrupted writer left under ``directory``; returns what was removed.
+    """Delete the temporary files and folders our writers left in ``directory``; returns them.
 
-    Call it only while holding the directory's lock: a live writer's
-    temporary files look the same.
+    Only names of the form :func:`temp_path` makes (``.<name>.furuta-<pid>-<token>.tmp``)
+    whose pid is no live process are removed, and only in ``directory`` itself, never
+    below it: a user's ``.draft.tmp``, or a folder of ours' look-alikes, is left alone.
+    A symlink of that name is unlinked, never followed. Call it while holding the
+    directory's lock.
     """
     import shutil
 
-    removed = []
+    removed: list[Path] = []
     root = Path(directory)
     if not root.is_dir():
         return removed
-    for p in sorted(root.rglob(".*.tmp*"), key=lambda p: len(p.parts), reverse=True):
-        if (p.is_dir() and p.name.endswith(".tmp")) or (p.is_dir() and ".tmp-" in p.name):
+    for p in sorted(root.iterdir()):
+        m = _TEMP_NAME.match(p.name)
+        if m is None or int(m["pid"]) == os.getpid() or _alive(int(m["pid"])):
+            continue  # not ours, or a live writer's (this process's included)
+        if p.is_dir() and not p.is_symlink():
             shutil.rmtree(p, ignore_errors=True)
-            removed.append(p)
-        elif p.is_file() and p.name.endswith(".tmp"):
+        else:
             p.unlink(missing_ok=True)
-            removed.append(p)
+        removed.append(p)
     return removed
+
+
+def atomic_write_set(
+    directory: str | os.PathLike, files: dict[str, bytes | str]
+) -> dict[str, Path]:
+    """Write the files ``{name: data}`` into ``directory`` as one set: all of them, or none.
+
+    Every file is first written whole to a temporary file (a full disk fails
+    here, with the previous set untouched); then each previous file is renamed
+    aside, each new one renamed into place, in the order given, and the
+    previous ones deleted. If a rename fails, the previous set is renamed back.
+    Hold the directory's lock around it; readers check a set with a hash list
+    of its own (e.g. ``experiments.aggregate.check_result_set``).
+
+    Raises
+    ------
+    OutputRefused
+        One of the names exists and is not a regular file (nothing is written).
+    OSError
+        The set could not be written; the previous set (if any) is as it was.
+    """
+    root = Path(directory)
+    targets = {name: check_output_path(root / name) for name in files}
+    root.mkdir(parents=True, exist_ok=True)
+    temps: dict[str, Path] = {}
+    aside: dict[str, Path] = {}
+    placed: list[str] = []
+    try:
+        for name, data in files.items():
+            temps[name] = tmp = temp_path(targets[name])
+            binary = isinstance(data, bytes)
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            with os.fdopen(
+                fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})
+            ) as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+        for name in files:
+            if os.path.lexists(targets[name]):
+                aside[name] = temp_path(targets[name])
+                os.replace(targets[name], aside[name])
+        for name in files:
+            os.replace(temps[name], targets[name])
+            del temps[name]
+            placed.append(name)
+    except BaseException:
+        for name in placed:  # new files back out
+            with contextlib.suppress(OSError):
+                os.unlink(targets[name])
+        for name, old in aside.items():  # the previous set back in
+            with contextlib.suppress(OSError):
+                os.replace(old, targets[name])
+        aside.clear()
+        for tmp in temps.values():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+    finally:
+        for old in aside.values():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(old)
+    return targets

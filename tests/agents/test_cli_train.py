@@ -203,10 +203,13 @@ def test_a_second_writer_exits_2_naming_the_holder(tmp_path, capsys):
         holder.wait()
     # The holder is gone: the lock is stale, the run goes ahead, and cleans a killed
     # writer's temporary files.
-    (out / ".model.zip.x1y2.tmp").write_bytes(b"half")
+    orphan = out / f".model.zip.furuta-{holder.pid}-0123456789ab.tmp"
+    orphan.write_bytes(b"half")
+    (out / ".user.tmp").write_bytes(b"not ours")
     argv = ["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), *TINY]
     assert main([*argv, "--checkpoint-freq", "0"]) == 0
-    assert not (out / ".lock").exists() and not list(out.rglob("*.tmp"))
+    assert not (out / ".lock").exists() and not orphan.exists()
+    assert [p.name for p in out.rglob("*.tmp")] == [".user.tmp"]
     capsys.readouterr()
     # Killed before its final save: readers name the last checkpoint, not "not a run".
     (out / "metadata.json").unlink()

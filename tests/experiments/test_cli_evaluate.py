@@ -1,5 +1,7 @@
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -241,9 +243,18 @@ def test_a_result_set_is_one_generation(tmp_path, capsys):
     out = tmp_path / "eval"
     argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "2"]
     assert main([*argv, "--out", str(out), "--no-progress"]) == 0
-    (out / ".results.csv.abc.tmp").write_text("a killed writer's")
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (out / f".results.csv.furuta-{dead.pid}-0123456789ab.tmp").write_text("a killed writer's")
+    # The reproduction: a user's files below --out, and one beside ours, survive.
+    (out / "p" / "s").mkdir(parents=True)
+    (out / "p" / "s" / ".draft.tmp").write_text("user")
+    (out / ".build.tmp").mkdir()
+    (out / ".notes.abc.tmp").write_text("user")
     assert main([*argv, "--out", str(out), "--no-progress"]) == 0
-    assert not list(out.glob("*.tmp")) and not (out / ".lock").exists()
+    assert sorted(p.name for p in out.glob(".*.tmp")) == [".build.tmp", ".notes.abc.tmp"]
+    assert (out / "p" / "s" / ".draft.tmp").read_text() == "user"
+    assert not (out / ".lock").exists()
     doc = check_result_set(out)
     assert set(doc["sha256"]) == {"results.csv", "episodes.csv", "results.md"}
     # A side file of another write (as an interrupted save would leave) is found out.
@@ -269,3 +280,55 @@ def test_a_policy_of_another_task_is_skipped_or_refused(tmp_path, capsys):
         main(["evaluate", "--policy", "hinf", "--scenario", "swingup", "--out", str(out)])
     assert exit_.value.code == 2
     assert "none of the scenarios is of its task" in capsys.readouterr().err
+
+
+def test_a_full_disk_mid_set_leaves_the_previous_set_whole(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import furuta_gym.runinfo
+    from experiments.aggregate import check_result_set
+
+    out = tmp_path / "o"
+    argv = ["evaluate", "--scenario", "hold", "--episodes", "2", "--out", str(out), "--no-progress"]
+    assert main(["evaluate", "--policy", "hinf", *argv[1:]]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    capsys.readouterr()
+    real_fsync = furuta_gym.runinfo.os.fsync
+    calls = []
+
+    def full(fd):  # the disk fills up at the second file of the set
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(furuta_gym.runinfo.os, "fsync", full)
+    assert main(["evaluate", "--policy", "lqr", *argv[1:]]) == 1
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "as it was before or complete" in err
+    assert len(err.strip().splitlines()) == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    doc = check_result_set(out)  # consistent, and all hinf
+    assert list(doc["policies"]) == ["hinf"]
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink"])
+def test_a_result_file_that_is_a_fifo_or_symlink_is_refused(tmp_path, capsys, kind):
+    import os
+
+    out = tmp_path / "o"
+    out.mkdir()
+    elsewhere = tmp_path / "elsewhere.csv"
+    elsewhere.write_text("user")
+    if kind == "fifo":
+        os.mkfifo(out / "results.csv")
+    else:
+        (out / "results.csv").symlink_to(elsewhere)
+    argv = ["evaluate", "--policy", "zero", "--scenario", "hold", "--episodes", "1"]
+    with pytest.raises(SystemExit) as code:
+        main([*argv, "--out", str(out), "--no-progress"])
+    assert code.value.code == 2
+    err = capsys.readouterr().err
+    assert f"{out / 'results.csv'} exists and is a" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv"]
+    assert elsewhere.read_text() == "user"

@@ -83,14 +83,120 @@ def test_directory_lock_excludes_a_live_writer_and_takes_over_a_dead_ones(tmp_pa
             pass
 
 
-def test_orphan_temp_files_are_removed(tmp_path):
+def _dead_pid():
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_orphan_temp_files_are_removed_only_if_ours_and_only_in_the_directory(tmp_path):
+    from furuta_gym.runinfo import remove_orphan_temp_files, temp_path
+
+    dead = _dead_pid()
+    ours = tmp_path / f".model.zip.furuta-{dead}-0123456789ab.tmp"
+    ours.write_text("a killed writer's")
+    ours_dir = tmp_path / f".64.furuta-{dead}-ba9876543210.tmp"
+    (ours_dir / "sub").mkdir(parents=True)
+    (ours_dir / "sub" / "model.zip").write_text("x")
+    live = temp_path(tmp_path / "live.csv")  # this process's: a live writer's
+    live.write_text("being written")
+    assert str(os.getpid()) in live.name and live.name.endswith(".tmp")
+    # The reproduction: a user's files, and look-alikes of ours below DIR.
+    (tmp_path / "p" / "s").mkdir(parents=True)
+    (tmp_path / "p" / "s" / ".draft.tmp").write_text("user")
+    (tmp_path / ".build.tmp").mkdir()
+    (tmp_path / ".build.tmp" / "x").write_text("user")
+    (tmp_path / ".notes.txt.abc123.tmp").write_text("user")  # the old pattern, not ours
+    (tmp_path / "p" / f".x.furuta-{dead}-0123456789ab.tmp").write_text("below DIR: untouched")
+    (tmp_path / "model.zip").write_text("keep")
+    removed = remove_orphan_temp_files(tmp_path)
+    assert sorted(removed) == sorted([ours, ours_dir])
+    assert not ours.exists() and not ours_dir.exists()
+    assert live.read_text() == "being written"
+    assert (tmp_path / "p" / "s" / ".draft.tmp").read_text() == "user"
+    assert (tmp_path / ".build.tmp" / "x").read_text() == "user"
+    assert (tmp_path / ".notes.txt.abc123.tmp").exists()
+    assert (tmp_path / "p" / f".x.furuta-{dead}-0123456789ab.tmp").exists()
+
+
+def test_a_symlinked_orphan_name_is_unlinked_not_followed(tmp_path):
     from furuta_gym.runinfo import remove_orphan_temp_files
 
-    (tmp_path / "checkpoints" / ".64.tmp-123").mkdir(parents=True)
-    (tmp_path / "checkpoints" / ".64.tmp-123" / "model.zip").write_text("x")
-    (tmp_path / ".model.zip.abc123.tmp").write_text("x")
-    (tmp_path / "model.zip").write_text("keep")
-    (tmp_path / "checkpoints" / "64").mkdir()
-    removed = remove_orphan_temp_files(tmp_path)
-    assert len(removed) == 2
-    assert sorted(p.name for p in tmp_path.rglob("*")) == ["64", "checkpoints", "model.zip"]
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "precious").write_text("user")
+    run = tmp_path / "run"
+    run.mkdir()
+    link = run / f".x.furuta-{_dead_pid()}-0123456789ab.tmp"
+    link.symlink_to(outside, target_is_directory=True)
+    assert remove_orphan_temp_files(run) == [link]
+    assert not os.path.lexists(link) and (outside / "precious").read_text() == "user"
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink", "directory"])
+def test_an_output_that_is_not_a_regular_file_is_refused_not_replaced(tmp_path, kind):
+    from furuta_gym.runinfo import OutputRefused, atomic_write_set
+
+    target = tmp_path / "out.png"
+    real = tmp_path / "real.png"
+    real.write_text("user")
+    if kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "symlink":
+        target.symlink_to(real)
+    else:
+        target.mkdir()
+    before = os.lstat(target)
+    with pytest.raises(OutputRefused, match=f"{target} exists and is a"):
+        atomic_write(target, b"png")
+    with pytest.raises(OutputRefused):
+        atomic_write_set(tmp_path, {"a.csv": "x", "out.png": b"png"})
+    after = os.lstat(target)
+    assert (after.st_ino, after.st_mode) == (before.st_ino, before.st_mode)
+    assert real.read_text() == "user"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "real.png"]
+
+
+def test_a_file_set_is_written_whole_or_the_old_one_stays(tmp_path, monkeypatch):
+    import errno
+
+    import furuta_gym.runinfo as runinfo
+
+    runinfo.atomic_write_set(tmp_path, {"a.csv": "old a", "b.csv": "old b", "c.json": b"old c"})
+    calls = []
+    real_fsync = os.fsync
+
+    def full(fd):  # the disk fills up at the second file
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_fsync(fd)
+
+    monkeypatch.setattr(runinfo.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
+    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert read == {"a.csv": "old a", "b.csv": "old b", "c.json": "old c"}
+    # A rename that fails half-way through the swap puts the old set back.
+    monkeypatch.setattr(runinfo.os, "fsync", real_fsync)
+    real_replace = os.replace
+    moves = []
+
+    def flaky(src, dst):
+        moves.append(dst)
+        if len(moves) == 5:  # 3 old files aside, the first new one in, then a failure
+            raise OSError(errno.EIO, "Input/output error")
+        real_replace(src, dst)
+
+    monkeypatch.setattr(runinfo.os, "replace", flaky)
+    with pytest.raises(OSError, match="Input/output"):
+        runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
+    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert read == {"a.csv": "old a", "b.csv": "old b", "c.json": "old c"}
+    monkeypatch.setattr(runinfo.os, "replace", real_replace)
+    runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
+    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert read == {"a.csv": "new a", "b.csv": "new b", "c.json": "new"}
