@@ -102,4 +102,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # python -m experiments.cli: run the imported module's main, so that its UsageError
+    # is the class the subcommands raise (not a second copy in __main__).
+    from experiments.cli import main as _main
+
+    sys.exit(_main())

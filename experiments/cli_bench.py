@@ -447,6 +447,10 @@ def table(results: dict[str, Any], checks: list[dict[str, Any]]) -> str:
 
 # ----------------------------------------------------------------------- run
 def run(args: argparse.Namespace) -> int:
+    from experiments.cli_common import check_out_file
+
+    check_out_file(args.out, "--out")  # a FIFO, device or symlink: refused, before the work
+
     from experiments.cli import UsageError
 
     repeat = args.repeat if args.repeat is not None else (1 if args.quick else 3)

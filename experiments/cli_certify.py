@@ -32,7 +32,7 @@ import argparse
 import json
 import math
 
-from experiments.cli_common import add_env_arguments, make_env, parse_env_kwargs
+from experiments.cli_common import add_env_arguments, check_out_file, make_env, parse_env_kwargs
 
 HELP = "the linear certificate of a policy (stability, H∞ norm, margins, delay margin, ROA)"
 
@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--roa must be 0 (skip) or a grid size >= 2, got {args.roa}")
     if args.roa_plot and not args.roa:
         raise UsageError("--roa-plot needs --roa N")
+    check_out_file(args.roa_plot, "--roa-plot")
     env_kwargs = parse_env_kwargs(args.env_kwargs)
     env = make_env(args.env, env_kwargs)
     try:

@@ -9,6 +9,7 @@ from typing import Any
 __all__ = [
     "add_env_arguments",
     "check_out_dir",
+    "check_out_file",
     "make_env",
     "non_negative_int",
     "parse_env_kwargs",
@@ -43,6 +44,23 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
         raise UsageError(f"{option} {path}: {existing} is a file, not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise UsageError(f"{option} {path}: {existing} is not writable")
+
+
+def check_out_file(path: Any, option: str) -> None:
+    """Raise UsageError (exit 2) if the output file ``path`` exists and is not a regular file.
+
+    A FIFO, device node, socket, directory or symlink is refused, never replaced
+    (:func:`furuta_gym.runinfo.check_output_path`); checked before the work.
+    """
+    from experiments.cli import UsageError
+    from furuta_gym.runinfo import OutputRefused, check_output_path
+
+    if path is None:
+        return
+    try:
+        check_output_path(path)
+    except OutputRefused as exc:
+        raise UsageError(f"{option} {exc}") from None
 
 
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:

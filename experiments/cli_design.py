@@ -115,6 +115,10 @@ def design_model(params: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.cli_common import check_out_file
+
+    check_out_file(args.out, "--out")  # a FIFO, device or symlink: refused, before the work
+
     import numpy as np
 
     from baselines.hinf import (

@@ -134,6 +134,10 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.cli_common import check_out_file
+
+    check_out_file(args.record, "--record")  # a FIFO, device or symlink: refused, before the work
+
     from experiments.cli import UsageError
     from experiments.play import (
         NUDGE_IMPULSE,

@@ -218,6 +218,10 @@ def episode_claims(trace: Any, estimates: np.ndarray) -> list[Claim]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.cli_common import check_out_file
+
+    check_out_file(args.out, "--out")  # a FIFO, device or symlink: refused, before the work
+
     import dataclasses
 
     from experiments.cli import UsageError

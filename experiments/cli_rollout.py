@@ -42,6 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from experiments.cli_common import check_out_file
+
+    check_out_file(args.plot, "--plot")  # a FIFO, device or symlink: refused, before the work
+
     import numpy as np
 
     from experiments.cli import UsageError

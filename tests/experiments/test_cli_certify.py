@@ -97,3 +97,23 @@ def test_usage_errors(argv, capsys) -> None:
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink"])
+def test_a_roa_plot_that_is_a_fifo_or_symlink_is_refused_before_the_work(tmp_path, capsys, kind):
+    import os
+    import stat
+
+    plot = tmp_path / "roa.png"
+    real = tmp_path / "real.png"
+    real.write_bytes(b"user")
+    os.mkfifo(plot) if kind == "fifo" else plot.symlink_to(real)
+    with pytest.raises(SystemExit) as code:
+        main(["certify", "--policy", "lqr", "--roa", "2", "--roa-plot", str(plot)])
+    assert code.value.code == 2
+    captured = capsys.readouterr()
+    assert f"--roa-plot {plot} exists and is a" in captured.err
+    assert captured.out == ""  # refused before the certificate's work
+    mode = os.lstat(plot).st_mode
+    assert stat.S_ISFIFO(mode) if kind == "fifo" else stat.S_ISLNK(mode)
+    assert real.read_bytes() == b"user"

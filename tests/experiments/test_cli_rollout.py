@@ -63,3 +63,22 @@ def test_rollout_and_play_default_to_the_env_the_run_trained_on(tmp_path, capsys
     argv = ["play", "--headless", "--duration", "0.2", "--policy", "hinf", "--policy", str(run)]
     assert main(argv) == 0
     assert "furuta play: FurutaHold-v0, policies 1 hinf" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kind", ["fifo", "symlink"])
+def test_a_plot_path_that_is_a_fifo_or_symlink_is_refused_not_replaced(tmp_path, capsys, kind):
+    import os
+
+    plot = tmp_path / "r.png"
+    real = tmp_path / "real.png"
+    real.write_bytes(b"user")
+    os.mkfifo(plot) if kind == "fifo" else plot.symlink_to(real)
+    argv = ["rollout", "--policy", "hinf", "--steps", "10", "--plot", str(plot)]
+    with pytest.raises(SystemExit) as code:
+        main(argv)
+    assert code.value.code == 2
+    err = capsys.readouterr().err
+    assert f"--plot {plot} exists and is a" in err and len(err.strip().splitlines()) == 1
+    assert os.path.islink(plot) if kind == "symlink" else not plot.is_file()
+    assert real.read_bytes() == b"user"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.png", "real.png"]
