@@ -50,6 +50,14 @@ environment's ``np_random`` at reset:
 Scripted and random schedules are drawn for the first ``horizon`` seconds of
 an episode (120 s by default); after it the switches stay released and the
 operator's target stays where it is.
+
+Bounds (:func:`check_bounds`, checked when the env is made): ``horizon`` at
+most :data:`MAX_HORIZON` (3600 s); every press, pause and hold at least one
+control step (``mean_pause``, the shortest telegraph press, the shortest
+pulse and pulse period, the shortest operator hold); the operator's
+``reaction_delay`` at most :data:`MAX_REACTION_DELAY` (2 s, a ring buffer of
+that many steps); and the longest schedule these allow at most
+:data:`MAX_SCHEDULE_ROWS` rows. So one reset draws a bounded schedule.
 """
 
 from __future__ import annotations
@@ -66,16 +74,34 @@ from furuta_gym.params import FurutaParams
 
 __all__ = [
     "COMMAND_SOURCES",
+    "MAX_HORIZON",
+    "MAX_REACTION_DELAY",
+    "MAX_SCHEDULE_ROWS",
     "MDCParams",
     "OperatorConfig",
     "PulsesConfig",
     "TelegraphConfig",
+    "check_bounds",
     "command_config",
     "draw_schedule",
     "uniform",
 ]
 
 COMMAND_SOURCES = ("none", "pulses", "telegraph", "operator", "manual")
+
+#: Longest command ``horizon``, s: an hour (the registered episodes last 10 to 20 s).
+MAX_HORIZON = 3600.0
+#: Longest operator ``reaction_delay``, s (the kernel keeps that many steps of readings).
+MAX_REACTION_DELAY = 2.0
+#: Most rows a schedule may have in the worst case its options allow (16 MB).
+MAX_SCHEDULE_ROWS = 1_000_000
+
+
+def _check_horizon(obj: Any) -> None:
+    if obj.horizon > MAX_HORIZON:
+        raise ValueError(
+            f"{type(obj).__name__}.horizon must be at most {MAX_HORIZON:g} s, got {obj.horizon:g}"
+        )
 
 
 def _check_fields(obj: Any, positive: tuple[str, ...] = (), skip: tuple[str, ...] = ()) -> None:
@@ -216,6 +242,7 @@ class PulsesConfig:
         _check_fields(self, positive=("press", "horizon"), skip=("pattern",))
         if self.jitter >= min(self.press, self.pause if self.pause > 0 else self.press):
             raise ValueError("PulsesConfig.jitter must be smaller than press and pause")
+        _check_horizon(self)
 
 
 @dataclass(frozen=True)
@@ -231,6 +258,7 @@ class TelegraphConfig:
         _check_fields(self, positive=("mean_pause", "horizon"))
         if self.press[0] <= 0.0:
             raise ValueError("TelegraphConfig.press durations must be positive")
+        _check_horizon(self)
 
 
 @dataclass(frozen=True)
@@ -263,6 +291,12 @@ class OperatorConfig:
             raise ValueError("OperatorConfig.hold durations must be positive")
         if self.step[1] > self.max_excursion:
             raise ValueError("OperatorConfig.step must not exceed max_excursion")
+        _check_horizon(self)
+        if self.reaction_delay > MAX_REACTION_DELAY:
+            raise ValueError(
+                f"OperatorConfig.reaction_delay must be at most {MAX_REACTION_DELAY:g} s, "
+                f"got {self.reaction_delay!r}"
+            )
 
 
 _CONFIGS: dict[str, type | None] = {
@@ -303,6 +337,50 @@ def command_config(source: str, options: Mapping[str, Any] | Any | None = None):
         )
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
     return cls(**kwargs)
+
+
+def check_bounds(source: str, config: Any, dt: float) -> None:
+    """Refuse command options whose schedule would be too long to draw (ValueError).
+
+    Every press, pause and hold must last at least one control step ``dt`` (s),
+    and the most rows the options allow (each loop of :func:`draw_schedule`
+    moves time on by at least its shortest cycle) at most
+    :data:`MAX_SCHEDULE_ROWS`. The message names the option and the bound.
+    """
+    if config is None:
+        return
+    name = type(config).__name__
+    shortest: list[tuple[str, float]] = []
+    if source == "pulses":
+        shortest = [
+            ("press - jitter (the shortest press)", config.press - config.jitter),
+            (
+                "press + pause - 2 jitter (the shortest period)",
+                config.press + config.pause - 2.0 * config.jitter,
+            ),
+        ]
+        cycles = 2, shortest[1][1]
+    elif source == "telegraph":
+        shortest = [("mean_pause", config.mean_pause), ("press[0]", config.press[0])]
+        cycles = 2, config.press[0]
+    elif source == "operator":
+        shortest = [("hold[0]", config.hold[0])]
+        cycles = 1, config.hold[0]
+    else:
+        return
+    for what, value in shortest:
+        if value < dt * (1.0 - 1e-9):
+            raise ValueError(
+                f"{name}.{what} must be at least one control step ({dt:g} s), got {value:g}"
+            )
+    per_cycle, cycle = cycles  # rows a loop of draw_schedule adds, and its shortest time
+    rows = per_cycle * (math.ceil(config.horizon / cycle) + 1)
+    if rows > MAX_SCHEDULE_ROWS:
+        raise ValueError(
+            f"{name}: horizon {config.horizon:g} s with presses or holds as short as these "
+            f"allows a schedule of {rows} rows, more than {MAX_SCHEDULE_ROWS}: shorten the "
+            "horizon or lengthen the presses"
+        )
 
 
 def uniform(rng: np.random.Generator, low: float, high: float, r: float | None = None) -> float:

@@ -17,14 +17,23 @@ from typing import Any
 
 import numpy as np
 
-from furuta_gym.commands import MDCParams, command_config
+from furuta_gym.commands import MDCParams, check_bounds, command_config
 from furuta_gym.params import FurutaParams
 from furuta_gym.sensors import MAX_DELAY, SensorConfig
 
-__all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights", "params_name"]
+__all__ = [
+    "MAX_SUBSTEPS",
+    "SENSOR_RANGE_NAMES",
+    "TASKS",
+    "FurutaConfig",
+    "RewardWeights",
+    "params_name",
+]
 
 TASKS = ("hold", "nav", "swingup")
 _DEFAULT_COMMANDS = {"hold": "none", "nav": "operator", "swingup": "none"}
+#: Most RK4 substeps per control step (``1 / (control_hz * sim_dt)``; 10 by default).
+MAX_SUBSTEPS = 1000
 #: Default disk-angle (cable) limit per task, rad; see ``theta1_limit``.
 _DEFAULT_THETA1_LIMIT = {"hold": math.inf, "nav": math.inf, "swingup": 2.0 * math.pi}
 _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
@@ -121,12 +130,14 @@ class FurutaConfig:
         Command source; default "none" for hold and "operator" for nav.
     command_options : mapping, optional
         Fields of the source's config (PulsesConfig, TelegraphConfig,
-        OperatorConfig).
+        OperatorConfig), within the bounds of
+        :func:`furuta_gym.commands.check_bounds` (horizon <= 3600 s, presses
+        and pauses >= one control step).
     control_hz : float
         Control (step) rate [Hz], 100 by default.
     sim_dt : float
         RK4 substep [s], 1 ms by default; 1/control_hz must be a whole
-        number of substeps.
+        number of substeps, at most :data:`MAX_SUBSTEPS` (1000).
     torque_limit : float
         Motor torque at action ±1 [N·m] (0.2 by default).
     torque_noise_std : float
@@ -230,6 +241,13 @@ class FurutaConfig:
                 f"1/control_hz = {1 / self.control_hz} s must be a whole number of "
                 f"sim_dt = {self.sim_dt} s substeps"
             )
+        if round(ratio) > MAX_SUBSTEPS:
+            raise ValueError(
+                f"sim_dt = {self.sim_dt} s makes {round(ratio)} RK4 substeps a control step; "
+                f"at most {MAX_SUBSTEPS} (sim_dt >= {1 / (self.control_hz * MAX_SUBSTEPS):g} s "
+                f"at control_hz = {self.control_hz:g})"
+            )
+        check_bounds(commands, self.command_options, 1.0 / self.control_hz)
         set_(self, "torque_limit", _positive("torque_limit", self.torque_limit))
         set_(self, "torque_noise_std", _non_negative("torque_noise_std", self.torque_noise_std))
         set_(self, "init_tilt", _non_negative("init_tilt", self.init_tilt))

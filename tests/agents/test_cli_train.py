@@ -118,6 +118,15 @@ def bad(text: str) -> list[str]:
         (["--algo", "ppo", "--override", "n_steps=2.5"], "n_steps must be an integer, got 2.5"),
         (["--algo", "sac", "--override", "tau=fast"], "tau must be a number, got 'fast'"),
         (["--algo", "ppo", "--override", "use_sde=1"], "use_sde must be true or false, got 1"),
+        # Options whose cost has no bound are refused, naming the bound.
+        (
+            [
+                *["--algo", "ppo", "--env", "FurutaNav-v0"],
+                *["--env-kwargs", "commands=telegraph", "command_options={'horizon': 1e15}"],
+            ],
+            "TelegraphConfig.horizon must be at most 3600 s",
+        ),
+        (["--algo", "ppo", "--env-kwargs", "sim_dt=1e-9"], "at most 1000 (sim_dt >= 1e-05 s"),
     ],
 )
 def test_usage_errors_exit_2_with_a_clear_message(argv, message, tmp_path, capsys):

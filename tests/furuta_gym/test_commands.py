@@ -184,3 +184,50 @@ def test_unknown_source_lists_the_valid_ones():
 def test_bad_mdc_params(kwargs):
     with pytest.raises(ValueError):
         MDCParams(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"commands": "telegraph", "command_options": {"horizon": 1e15}},
+         "TelegraphConfig.horizon must be at most 3600 s, got 1e+15"),
+        ({"commands": "pulses", "command_options": {"horizon": 3600.5}},
+         "PulsesConfig.horizon must be at most 3600 s"),
+        ({"commands": "operator", "command_options": {"horizon": 1e6}},
+         "OperatorConfig.horizon must be at most 3600 s"),
+        ({"commands": "telegraph", "command_options": {"mean_pause": 1e-9}},
+         "TelegraphConfig.mean_pause must be at least one control step (0.01 s), got 1e-09"),
+        ({"commands": "telegraph", "command_options": {"press": [1e-9, 1.0]}},
+         "TelegraphConfig.press[0] must be at least one control step (0.01 s)"),
+        ({"commands": "pulses", "command_options": {"press": 0.005, "jitter": 0.0}},
+         "PulsesConfig.press - jitter (the shortest press) must be at least one control step"),
+        ({"commands": "pulses", "command_options": {"press": 0.05, "pause": 0.0, "jitter": 0.025}},
+         "the shortest period) must be at least one control step"),
+        ({"commands": "operator", "command_options": {"hold": [1e-4, 1.0]}},
+         "OperatorConfig.hold[0] must be at least one control step"),
+        ({"commands": "operator", "command_options": {"reaction_delay": 1e9}},
+         "OperatorConfig.reaction_delay must be at most 2 s"),
+        # At 10 kHz one step is 0.1 ms: the step bound holds, the count limit does not.
+        ({"commands": "telegraph", "control_hz": 1e4, "sim_dt": 1e-4,
+          "command_options": {"mean_pause": 1e-3, "press": [1e-3, 2e-3], "horizon": 3600.0}},
+         "schedule of 7200002 rows, more than 1000000"),
+        ({"sim_dt": 1e-9}, "10000000 RK4 substeps a control step; at most 1000"),
+    ],
+)  # fmt: skip
+def test_unbounded_options_are_refused_through_gym_make_naming_the_bound(kwargs, message):
+    with pytest.raises(ValueError) as exc:
+        gym.make("FurutaNav-v0", **kwargs)
+    assert message in str(exc.value)
+
+
+def test_options_at_the_bounds_are_accepted_and_draw_a_bounded_schedule():
+    from furuta_gym.commands import MAX_SCHEDULE_ROWS, check_bounds
+
+    cfg = TelegraphConfig(mean_pause=0.01, press=(0.01, 0.01), horizon=3600.0)
+    check_bounds("telegraph", cfg, 0.01)  # at the bounds: accepted
+    events = draw_schedule("telegraph", cfg, np.random.default_rng(0))
+    assert 2 * 3600 / 0.02 * 0.9 < len(events) <= MAX_SCHEDULE_ROWS  # ~360 000 rows
+    env = gym.make("FurutaNav-v0", commands="pulses", command_options={"horizon": 3600.0})
+    env.reset(seed=0)
+    assert env.unwrapped.config.substeps == 10
+    env.close()
