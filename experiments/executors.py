@@ -14,7 +14,10 @@ Three executors:
 * :class:`SequentialExecutor` -- in this process, in order (the default);
 * :class:`ProcessExecutor` -- ``--jobs N`` local processes
   (:class:`concurrent.futures.ProcessPoolExecutor`, spawned, so no state of
-  this process leaks into a worker);
+  this process leaks into a worker). A worker whose parent dies (even by
+  SIGKILL) exits within about a second (:func:`_watch_parent`: a
+  parent-death signal on Linux, and a thread polling the parent's pid),
+  instead of waiting forever to send a result nobody reads;
 * :class:`RayExecutor` -- ``--ray ADDRESS``: ``local`` starts an embedded
   single-node Ray on this machine, ``auto`` or ``HOST:PORT`` joins a running
   cluster (every node needs furuta-gym installed). A worker killed mid-job is
@@ -82,6 +85,61 @@ class JobFailed(RuntimeError):
 def _error_text(exc: BaseException) -> str:
     text = str(exc).strip()
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+#: How often a process worker checks that its parent is alive, s.
+PARENT_POLL_S = 0.5
+
+
+def _process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover (another user's pid: it exists)
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except (OSError, IndexError):  # no /proc (not Linux): os.kill's answer
+        return True
+
+
+def _watch_parent(executor: int, spawned: bool) -> None:
+    """Worker initializer: exit when the executor's process ``executor`` is gone.
+
+    A ``spawn`` worker is the executor's child: on Linux the kernel sends it SIGKILL
+    at the parent's death (``prctl(PR_SET_PDEATHSIG)``). Everywhere (and for a
+    ``forkserver`` worker, whose parent is the fork server, which may outlive the
+    executor), a daemon thread checks every :data:`PARENT_POLL_S` s that the parent
+    is the same and the executor's process runs, and ends the worker with
+    ``os._exit`` once not. Either way a worker blocked writing a result to a dead
+    executor's queue does not live on.
+    """
+    import sys
+    import threading
+    import time
+
+    if spawned and sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):  # pragma: no cover (no prctl: the thread suffices)
+            pass
+    ppid = os.getppid()
+    if spawned and ppid != executor:  # died before the signal was armed
+        os._exit(1)
+
+    def poll() -> None:
+        while os.getppid() == ppid and _process_alive(executor):
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=poll, name="furuta-parent-watch", daemon=True).start()
 
 
 def _run_job(job: Job) -> Any:
@@ -207,7 +265,10 @@ class ProcessExecutor(Executor):
             from concurrent.futures import ProcessPoolExecutor
 
             self._pool = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context(self.context)
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context(self.context),
+                initializer=_watch_parent,
+                initargs=(os.getpid(), self.context == "spawn"),
             )
         return self._pool
 

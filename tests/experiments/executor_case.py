@@ -86,3 +86,12 @@ def _same_trace(a, b):
             assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=True), f.name
         else:
             assert va == vb, f.name
+
+
+def slow_big_result(seconds):
+    """A job that sleeps, then returns 4 MB: more than a pipe holds, so its worker blocks
+    sending it until the parent reads it (the orphaned-worker test)."""
+    import time
+
+    time.sleep(seconds)
+    return b"x" * (4 << 20)

@@ -97,6 +97,60 @@ def test_process_job_error_carries_the_worker_exception_type(processes):
     assert processes.run([Job("after a failure", math.sqrt, (4.0,))]) == [2.0]
 
 
+ORPHAN_PARENT = """
+import os, sys, time
+sys.path.insert(0, sys.argv[2])
+from experiments.executors import Job, ProcessExecutor
+from executor_case import slow_big_result
+executor = ProcessExecutor(2, context=sys.argv[1])
+pool = executor._ensure_pool()
+futures = [pool.submit(slow_big_result, 1.0) for _ in range(4)]
+while len(pool._processes) < 2:
+    time.sleep(0.05)
+print(" ".join(str(pid) for pid in pool._processes), flush=True)
+time.sleep(600)
+"""
+
+
+def _gone(pid):
+    """No such process, or a zombie (exited, waiting to be reaped by whoever adopted it)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("context", ["spawn", "forkserver"])
+def test_workers_of_a_sigkilled_parent_exit_within_seconds(context):
+    import time
+
+    parent = subprocess.Popen(
+        [sys.executable, "-c", ORPHAN_PARENT, context, str(HERE)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
+    workers = []
+    try:
+        workers = [int(pid) for pid in parent.stdout.readline().split()]
+        assert len(workers) == 2
+        time.sleep(1.5)  # the jobs are done: the workers are sending 4 MB to the parent
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not all(_gone(pid) for pid in workers):
+            time.sleep(0.1)
+        assert all(_gone(pid) for pid in workers), f"orphaned workers {workers} still run"
+    finally:
+        parent.kill()
+        parent.wait()
+        for pid in workers:
+            if not _gone(pid):
+                os.kill(pid, signal.SIGKILL)  # only the workers this test started
+
+
 def test_cli_evaluate_jobs_writes_the_sequential_files(tmp_path):
     from experiments.cli import main
 
