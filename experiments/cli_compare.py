@@ -233,7 +233,7 @@ def run(args: argparse.Namespace) -> int:
     from experiments.cli_common import parse_env_kwargs
     from experiments.cli_evaluate import parse_policies
     from experiments.policies import BASELINES
-    from experiments.scenarios import resolve_scenarios
+    from experiments.scenarios import check_episode_count, resolve_scenarios
 
     args.argv_text = " ".join(
         f"--{k.replace('_', '-')}={v}" for k, v in vars(args).items() if not k.startswith("_")
@@ -304,15 +304,16 @@ def run(args: argparse.Namespace) -> int:
     default = ["quick"] if quick else ["all"]
     if swings:
         default.append("swingup" if quick else "swingup-all")
+    episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
     try:
         scenarios = resolve_scenarios(args.scenario or default)
+        check_episode_count(scenarios, episodes)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     if args.baselines is None:
         args.baselines = [b for b in BASELINES if b != "swingup"]
         if any(s.task == "swingup" for s in scenarios):
             args.baselines.append("swingup")
-    episodes = args.episodes if args.episodes is not None else (QUICK_EPISODES if quick else None)
     out = Path(args.out or ("report/quick" if quick else "report"))
     from experiments.cli_common import check_out_dir
 

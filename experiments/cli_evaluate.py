@@ -188,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give at least one --policy (a baseline such as hinf, or a run directory)")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
-    from experiments.scenarios import load_scenario_file
+    from experiments.scenarios import check_episode_count, load_scenario_file
 
     try:
         scenarios = resolve_scenarios(args.scenario) if args.scenario else []
@@ -196,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
             scenarios += load_scenario_file(path)
         if not scenarios:
             scenarios = resolve_scenarios(["main"])
+        check_episode_count(scenarios, args.episodes)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     names = [s.name for s in scenarios]

@@ -95,7 +95,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -108,6 +108,7 @@ from furuta_gym.seeds import check_evaluation_seeds
 __all__ = [
     "FAMILIES",
     "MAIN",
+    "MAX_EPISODES",
     "MONTECARLO",
     "QUICK_SCENARIOS",
     "SCENARIOS",
@@ -118,11 +119,16 @@ __all__ = [
     "Family",
     "Scenario",
     "ScenarioFileError",
+    "check_episode_count",
     "get_scenario",
     "jsonable",
     "load_scenario_file",
     "resolve_scenarios",
 ]
+
+#: Most episodes a scenario may play (``--episodes``, a scenario file's ``episodes``): the
+#: per-episode metrics and episodes.csv are held in memory (about 1 kB an episode).
+MAX_EPISODES = 100_000
 
 #: Height of the MDC's ferromagnetic attachment above the pivot, m (MDCParams.arm).
 ATTACHMENT_HEIGHT = 0.30
@@ -176,6 +182,11 @@ class Scenario:
             raise ValueError(f"scenario {self.name!r}: unknown env id {self.env_id!r}")
         if self.episodes < 1:
             raise ValueError(f"scenario {self.name!r}: episodes must be >= 1")
+        if self.episodes > MAX_EPISODES:
+            raise ValueError(
+                f"scenario {self.name!r}: episodes must be at most {MAX_EPISODES}, "
+                f"got {self.episodes}"
+            )
         check_evaluation_seeds(self.seed, self.episodes, f"scenario {self.name!r}:")
 
     @property
@@ -291,7 +302,23 @@ def jsonable(value: Any) -> Any:
 def _check_episodes(episodes: Any) -> int:
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+    if episodes > MAX_EPISODES:
+        raise ValueError(f"episodes must be at most {MAX_EPISODES}, got {episodes}")
     return int(episodes)
+
+
+def check_episode_count(scenarios: Sequence[Scenario], episodes: int | None) -> None:
+    """Raise ValueError unless ``episodes`` (``--episodes``; None: each scenario's own) is at
+    most :data:`MAX_EPISODES` and keeps every scenario's seeds in the evaluation range
+    (the checks a scenario file's ``episodes`` gets), before anything is allocated."""
+    if episodes is None:
+        return
+    try:
+        n = _check_episodes(episodes)
+    except ValueError as exc:
+        raise ValueError(f"--episodes: {exc}") from None
+    for s in scenarios:
+        check_evaluation_seeds(s.seed, n, f"--episodes {n}: scenario {s.name!r}:")
 
 
 # ----------------------------------------------------------------------- definitions
@@ -632,6 +659,10 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
             raise ScenarioFileError(
                 f"{where}: key {key!r} must be an integer >= {low}, got {value!r}"
             )
+    if entry["episodes"] > MAX_EPISODES:
+        raise ScenarioFileError(
+            f"{where}: key 'episodes' must be at most {MAX_EPISODES}, got {entry['episodes']}"
+        )
     description = entry.get("description", f"{env_id}, from a scenario file")
     if not isinstance(description, str):
         raise ScenarioFileError(f"{where}: key 'description' must be a string")

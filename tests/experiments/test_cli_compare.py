@@ -113,6 +113,7 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--algos", "dqn"], "unknown algorithm 'dqn'"),
         (["--seeds", "0"], "--seeds must be at least 1"),
         (["--episodes", "0"], "--episodes must be at least 1"),
+        (["--episodes", "1000000"], "--episodes: episodes must be at most 100000"),
         (["--scenario", "windy"], "unknown scenario 'windy'"),
         (["--timesteps", "ppo=abc"], "--timesteps expects N or ALGO=N"),
         (["--baselines", "pid"], "unknown baseline 'pid'"),

@@ -193,17 +193,53 @@ def test_list_shows_scenarios(capsys):
     assert "montecarlo" in out and "delay@20ms" in out and "operator" in out
 
 
+def _scenario_file(tmp_path, change: str) -> str:
+    """A scenario file 'mine' (FurutaHold-v0, 2 episodes, seed 1 000 000), ``change`` applied:
+    ``key: value`` replaces a top-level key, or ``option: value`` adds an env option."""
+    import yaml
+
+    entry = {"name": "mine", "env_id": "FurutaHold-v0", "episodes": 2, "seed": 1_000_000}
+    key, value = (part.strip() for part in change.split(":", 1))
+    if key in entry:
+        entry[key] = yaml.safe_load(value)
+    else:
+        entry["options"] = {key: yaml.safe_load(value)}
+    path = tmp_path / "mine.yml"
+    path.write_text(yaml.safe_dump(entry))
+    return str(path)
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
         (["evaluate", "--policy", "runs/does-not-exist"], "unknown policy 'runs/does-not-exist'"),
         (["evaluate", "--policy", "hinf", "--scenario", "windy"], "unknown scenario 'windy'"),
         (["evaluate", "--policy", "hinf", "--episodes", "0"], "--episodes must be at least 1"),
+        (
+            ["evaluate", "--policy", "hinf", "--scenario", "hold", "--episodes", "1000000000"],
+            "--episodes: episodes must be at most 100000, got 1000000000",
+        ),
+        (
+            [
+                *["evaluate", "--policy", "hinf", "--scenario-file", "FILE:seed: 2147480000"],
+                *["--episodes", "5000"],
+            ],
+            "--episodes 5000: scenario 'mine': seeds 2147480000..2147484999 leave the evaluation",
+        ),
+        (
+            ["evaluate", "--policy", "hinf", "--scenario-file", "FILE:episodes: 1000000000"],
+            "key 'episodes' must be at most 100000, got 1000000000",
+        ),
+        (
+            ["evaluate", "--policy", "hinf", "--scenario-file", "FILE:sim_dt: 1.0e-9"],
+            "at most 1000 (sim_dt >= 1e-05 s",
+        ),
         (["evaluate"], "at least one --policy"),
         (["evaluate", "--policy", "hinf", "--policy", "hinf"], "two policies are labelled"),
     ],
 )
 def test_bad_arguments_exit_2(argv, message, capsys, tmp_path):
+    argv = [_scenario_file(tmp_path, a[5:]) if a.startswith("FILE:") else a for a in argv]
     with pytest.raises(SystemExit) as exc:
         main([*argv, "--out", str(tmp_path / "x")])
     assert exc.value.code == 2
