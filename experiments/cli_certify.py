@@ -55,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         default=0,
         help="also sample the region of attraction on an N×N grid of initial θ2 in ±15° and "
-        "θ̇2 in ±60°/s (nonlinear env, 5 s each; 0 = skip, the default)",
+        "θ̇2 in ±60°/s (nonlinear env, 5 s each; 0 = skip, the default; at most 201)",
     )
     parser.add_argument("--roa-plot", metavar="FILE.png", help="save the ROA map (with --roa)")
 
@@ -67,10 +67,13 @@ def run(args: argparse.Namespace) -> int:
     from experiments.certificates import certify_policy
     from experiments.cli import UsageError
     from experiments.policies import make_policy
+    from experiments.roa import MAX_ROA_GRID
     from furuta_gym.runinfo import provenance
 
-    if args.roa < 0 or args.roa == 1:
-        raise UsageError(f"--roa must be 0 (skip) or a grid size >= 2, got {args.roa}")
+    if args.roa < 0 or args.roa == 1 or args.roa > MAX_ROA_GRID:
+        raise UsageError(
+            f"--roa must be 0 (skip) or a grid size from 2 to {MAX_ROA_GRID}, got {args.roa}"
+        )
     if args.roa_plot and not args.roa:
         raise UsageError("--roa-plot needs --roa N")
     check_out_file(args.roa_plot, "--roa-plot")

@@ -251,8 +251,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
     if args.first_seed < 0:
         raise UsageError(f"--first-seed must be >= 0, got {args.first_seed}")
-    if args.roa_grid is not None and (args.roa_grid < 0 or args.roa_grid == 1):
-        raise UsageError(f"--roa-grid must be 0 or at least 2, got {args.roa_grid}")
+    from experiments.roa import MAX_ROA_GRID
+
+    if args.roa_grid is not None and (
+        args.roa_grid < 0 or args.roa_grid == 1 or args.roa_grid > MAX_ROA_GRID
+    ):
+        raise UsageError(f"--roa-grid must be 0 or from 2 to {MAX_ROA_GRID}, got {args.roa_grid}")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     if args.train_eval_freq is not None and args.train_eval_freq < 0:

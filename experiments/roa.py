@@ -22,7 +22,11 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SETTLE_TOL_DEG", "ROAResult", "region_of_attraction", "settle"]
+__all__ = ["MAX_ROA_GRID", "SETTLE_TOL_DEG", "ROAResult", "region_of_attraction", "settle"]
+
+#: Largest grid side of :func:`region_of_attraction`: 201 × 201 = 40 401 episodes of 5 s,
+#: stepped at once (about a minute and 0.5 GB here; ``furuta certify --roa``, ``--roa-grid``).
+MAX_ROA_GRID = 201
 
 #: |θ2| below which the pendulum counts as settled, degrees.
 SETTLE_TOL_DEG = 0.1
@@ -158,6 +162,8 @@ def region_of_attraction(
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
         raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    if n > MAX_ROA_GRID:
+        raise ValueError(f"n must be at most {MAX_ROA_GRID} (a {MAX_ROA_GRID}² grid), got {n}")
     th = np.linspace(-theta2_max_deg, theta2_max_deg, n)
     om = np.linspace(-dtheta2_max_deg_s, dtheta2_max_deg_s, n)
     TH, OM = np.meshgrid(th, om)

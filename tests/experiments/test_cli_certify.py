@@ -89,6 +89,8 @@ def test_unknown_layout_is_refused(run_dir, tmp_path, capsys) -> None:
     [
         ["certify", "--policy", "nonsense"],
         ["certify", "--policy", "hinf", "--roa", "1"],
+        ["certify", "--policy", "hinf", "--roa", "400"],
+        ["certify", "--policy", "hinf", "--roa", "100000"],
         ["certify", "--policy", "hinf", "--roa-plot", "x.png"],
         ["certify", "--policy", "hinf", "--env-kwargs", "bogus=1"],
     ],
@@ -117,3 +119,20 @@ def test_a_roa_plot_that_is_a_fifo_or_symlink_is_refused_before_the_work(tmp_pat
     mode = os.lstat(plot).st_mode
     assert stat.S_ISFIFO(mode) if kind == "fifo" else stat.S_ISLNK(mode)
     assert real.read_bytes() == b"user"
+
+
+@pytest.mark.parametrize("n", ["400", "100000"])
+def test_a_roa_grid_past_the_limit_is_one_line_naming_it(n, capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["certify", "--policy", "hinf", "--roa", n])
+    assert exc.value.code == 2
+    captured = capsys.readouterr()
+    assert f"--roa must be 0 (skip) or a grid size from 2 to 201, got {n}" in captured.err
+    assert len(captured.err.strip().splitlines()) == 1 and captured.out == ""
+
+
+def test_region_of_attraction_refuses_a_grid_past_the_limit() -> None:
+    from experiments.roa import MAX_ROA_GRID, region_of_attraction
+
+    with pytest.raises(ValueError, match="n must be at most 201"):
+        region_of_attraction(lambda env: None, n=MAX_ROA_GRID + 1)

@@ -114,6 +114,7 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--seeds", "0"], "--seeds must be at least 1"),
         (["--episodes", "0"], "--episodes must be at least 1"),
         (["--episodes", "1000000"], "--episodes: episodes must be at most 100000"),
+        (["--roa-grid", "400"], "--roa-grid must be 0 or from 2 to 201, got 400"),
         (["--scenario", "windy"], "unknown scenario 'windy'"),
         (["--timesteps", "ppo=abc"], "--timesteps expects N or ALGO=N"),
         (["--baselines", "pid"], "unknown baseline 'pid'"),
