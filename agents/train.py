@@ -100,6 +100,24 @@ class _Plan:
     clear: bool = False  # remove the previous run's files (overwrite) before writing
 
 
+#: A first rollout (on-policy: n_steps × n_envs env steps; off-policy: one step of every
+#: env) may be at most this many times the budget: SB3 collects it whole before it looks
+#: at the budget, so a larger one spends the run far past what was asked.
+ROLLOUT_BUDGET_RATIO = 10
+
+
+def _first_rollout(algo: str, hp: Hyperparams, n_envs: int) -> tuple[int, str]:
+    """Env steps SB3 takes before it first checks the budget, and how they are counted."""
+    import inspect
+
+    if algo in OFF_POLICY:
+        return n_envs, f"one step of each of the {n_envs} envs"
+    n_steps = hp.algo_kwargs.get("n_steps")
+    if n_steps is None:
+        n_steps = inspect.signature(algo_class(algo)).parameters["n_steps"].default
+    return int(n_steps) * n_envs, f"n_steps × n_envs = {n_steps} × {n_envs}"
+
+
 def _plan(config: TrainConfig) -> _Plan:
     checkpoint = previous = None
     if config.resume is not None:
@@ -119,6 +137,13 @@ def _plan(config: TrainConfig) -> _Plan:
         raise ConfigError(
             f"{run_dir} has trained {previous['timesteps_done']} of {timesteps} steps: "
             "nothing to resume (pass a larger --timesteps to train on)"
+        )
+    rollout, how = _first_rollout(config.algo, hp, n_envs)
+    if rollout > ROLLOUT_BUDGET_RATIO * timesteps:
+        raise ConfigError(
+            f"one rollout of {config.algo} ({how} = {rollout} env steps) is more than "
+            f"{ROLLOUT_BUDGET_RATIO}× the budget of {timesteps} steps (SB3 collects it whole): "
+            "lower --n-envs or n_steps, or raise --timesteps"
         )
     eval_freq = max(timesteps // 10, 1) if config.eval_freq is None else config.eval_freq
     ckpt_freq = max(timesteps // 5, 1) if config.checkpoint_freq is None else config.checkpoint_freq

@@ -127,6 +127,15 @@ def bad(text: str) -> list[str]:
             "TelegraphConfig.horizon must be at most 3600 s",
         ),
         (["--algo", "ppo", "--env-kwargs", "sim_dt=1e-9"], "at most 1000 (sim_dt >= 1e-05 s"),
+        (
+            ["--algo", "ppo", "--n-envs", "65536", "--timesteps", "2048"],
+            "one rollout of ppo (n_steps × n_envs = 256 × 65536 = 16777216 env steps) is more "
+            "than 10× the budget of 2048 steps",
+        ),
+        (
+            ["--algo", "sac", "--n-envs", "65536", "--timesteps", "2048"],
+            "one step of each of the 65536 envs = 65536 env steps) is more than 10×",
+        ),
     ],
 )
 def test_usage_errors_exit_2_with_a_clear_message(argv, message, tmp_path, capsys):
