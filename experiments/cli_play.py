@@ -89,7 +89,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--keys", metavar="SCRIPT", help='scripted keys, e.g. "right@1:3 space@4 2@5 q@8"'
     )
     parser.add_argument(
-        "--duration", type=float, metavar="S", help="stop after S simulated seconds"
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S simulated seconds (at most 3600; a session ends there anyway)",
     )
     parser.add_argument(
         "--headless",
@@ -105,8 +108,14 @@ def _check(args: argparse.Namespace) -> None:
 
     if not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED):
         raise UsageError(f"--speed must be in (0, {MAX_SPEED:g}], got {args.speed}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise UsageError(f"--duration must be positive, got {args.duration}")
+    from experiments.play import MAX_SESSION_SECONDS
+
+    if args.duration is not None and not (
+        math.isfinite(args.duration) and 0 < args.duration <= MAX_SESSION_SECONDS
+    ):
+        raise UsageError(
+            f"--duration must be in (0, {MAX_SESSION_SECONDS:g}] s, got {args.duration:g}"
+        )
     if args.nudge is not None and not (math.isfinite(args.nudge) and args.nudge >= 0):
         raise UsageError(f"--nudge must be >= 0 N·m·s, got {args.nudge}")
     if args.record and not args.record.lower().endswith((".npz", ".csv")):

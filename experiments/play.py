@@ -58,6 +58,7 @@ import numpy as np
 
 __all__ = [
     "KEYS",
+    "MAX_SESSION_SECONDS",
     "NUDGE_IMPULSE",
     "Controls",
     "FixedClock",
@@ -78,6 +79,9 @@ NUDGE_IMPULSE = 0.002
 #: Key names of KeyEvent and KeyScript.
 KEYS = ("left", "right", "space", "shift+space", "r", "q", *"123456789")
 MAX_POLICIES = 9
+#: Longest session, simulated s (an hour: 360 000 rows of the record, about 150 MB); the
+#: loop ends there, and ``--duration`` may not ask for more.
+MAX_SESSION_SECONDS = 3600.0
 MAX_CATCH_UP = 0.1  # s of real time one frame may catch up before the debt is dropped
 MESSAGE_TIME = 2.0  # s (simulated) that a message stays on screen
 FORMAT = "furuta-play"
@@ -753,7 +757,7 @@ class LoopStats:
     frames: int = 0
     lagging_frames: int = 0  # frames that dropped simulated time (could not keep up)
     slowest: float = math.inf  # lowest simulated/real speed ratio seen over a second
-    ended: str = ""  # "quit", "steps", "replay"
+    ended: str = ""  # "quit", "steps", "replay", "limit" (MAX_SESSION_SECONDS)
 
 
 class _Pace:
@@ -812,7 +816,8 @@ def run_loop(
     notify: Callable[[str], None] = lambda text: print(text, file=sys.stderr),
 ) -> LoopStats:
     """Run ``session`` from ``source`` (:class:`Controls` or :class:`ReplayInput`) until
-    quit, ``max_steps`` session steps, or the end of the replay.
+    quit, ``max_steps`` session steps, the end of the replay, or
+    :data:`MAX_SESSION_SECONDS` of session (the record is held in memory).
 
     Parameters
     ----------
@@ -831,6 +836,7 @@ def run_loop(
         Told once each time the loop falls behind real time.
     """
     stats = LoopStats()
+    limit = round(MAX_SESSION_SECONDS / session.dt)
     pace = _Pace(session.dt, speed)
     was_behind = False
     after_step = getattr(source, "after_step", None)
@@ -867,6 +873,13 @@ def run_loop(
                     after_step(session)
                 if max_steps is not None and session.steps >= max_steps:
                     stats.ended, done = "steps", True
+                    break
+                if session.steps >= limit:
+                    notify(
+                        f"furuta play: the session reached its limit of "
+                        f"{MAX_SESSION_SECONDS:g} s (simulated); stopping"
+                    )
+                    stats.ended, done = "limit", True
                     break
             pace.ran(ran)
             stats.slowest = min(stats.slowest, pace.ratio)

@@ -25,7 +25,7 @@ import numpy as np
 __all__ = ["MAX_ROA_GRID", "SETTLE_TOL_DEG", "ROAResult", "region_of_attraction", "settle"]
 
 #: Largest grid side of :func:`region_of_attraction`: 201 × 201 = 40 401 episodes of 5 s,
-#: stepped at once (about a minute and 0.5 GB here; ``furuta certify --roa``, ``--roa-grid``).
+#: stepped at once (106 s and 0.46 GB on 2 shared cores; ``furuta certify --roa``, ``--roa-grid``).
 MAX_ROA_GRID = 201
 
 #: |θ2| below which the pendulum counts as settled, degrees.

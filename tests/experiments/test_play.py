@@ -308,6 +308,8 @@ def test_without_pygame_a_one_line_message_says_how_to_install_it(monkeypatch, c
         ["play", "--speed", "0"],
         ["play", "--speed", "nan"],
         ["play", "--duration", "-1"],
+        ["play", "--headless", "--duration", "1e12"],
+        ["play", "--headless", "--duration", "3600.5"],
         ["play", "--nudge", "-1"],
         ["play", "--headless"],
         ["play", "--record", "session.txt"],
@@ -449,3 +451,21 @@ def test_play_swingup_headless_defaults_to_the_swingup_policy(tmp_path, capsys):
     state = Recording.load(path)["state"]
     assert abs(math.cos(state[0, 2]) + 1) < 0.01  # it started hanging ...
     assert math.cos(state[-1, 2]) > math.cos(math.radians(2))  # ... and is up after 4 s
+
+
+def test_a_session_ends_at_its_limit_and_duration_cannot_ask_for_more(monkeypatch, capsys):
+    import experiments.play
+
+    monkeypatch.setattr(experiments.play, "MAX_SESSION_SECONDS", 0.5)
+    said = []
+    session = PlaySession(policies=["hinf"])
+    stats = run_loop(session, Controls(), clock=FixedClock(), notify=said.append)
+    assert stats.ended == "limit" and session.steps == 50 and len(session.rows) == 50
+    assert said == ["furuta play: the session reached its limit of 0.5 s (simulated); stopping"]
+    monkeypatch.undo()
+    with pytest.raises(SystemExit) as exc:
+        main(["play", "--headless", "--duration", "1e12"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--duration must be in (0, 3600] s, got 1e+12" in err
+    assert len(err.strip().splitlines()) == 1
