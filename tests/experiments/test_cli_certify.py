@@ -109,7 +109,10 @@ def test_a_roa_plot_that_is_a_fifo_or_symlink_is_refused_before_the_work(tmp_pat
     plot = tmp_path / "roa.png"
     real = tmp_path / "real.png"
     real.write_bytes(b"user")
-    os.mkfifo(plot) if kind == "fifo" else plot.symlink_to(real)
+    if kind == "fifo":
+        os.mkfifo(plot)
+    else:
+        plot.symlink_to(real)
     with pytest.raises(SystemExit) as code:
         main(["certify", "--policy", "lqr", "--roa", "2", "--roa-plot", str(plot)])
     assert code.value.code == 2

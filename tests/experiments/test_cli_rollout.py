@@ -72,7 +72,10 @@ def test_a_plot_path_that_is_a_fifo_or_symlink_is_refused_not_replaced(tmp_path,
     plot = tmp_path / "r.png"
     real = tmp_path / "real.png"
     real.write_bytes(b"user")
-    os.mkfifo(plot) if kind == "fifo" else plot.symlink_to(real)
+    if kind == "fifo":
+        os.mkfifo(plot)
+    else:
+        plot.symlink_to(real)
     argv = ["rollout", "--policy", "hinf", "--steps", "10", "--plot", str(plot)]
     with pytest.raises(SystemExit) as code:
         main(argv)

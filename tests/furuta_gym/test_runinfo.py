@@ -165,9 +165,19 @@ def test_a_file_set_is_written_whole_or_the_old_one_stays(tmp_path, monkeypatch)
 
     import furuta_gym.runinfo as runinfo
 
-    runinfo.atomic_write_set(tmp_path, {"a.csv": "old a", "b.csv": "old b", "c.json": b"old c"})
+    old = {"a.csv": "old a", "b.csv": "old b", "c.json": "old c"}
+    new = {"a.csv": "new a", "b.csv": "new b", "c.json": "new"}
+    runinfo.atomic_write_set(tmp_path, {**old, "c.json": b"old c"})
+
+    def fails(name, bad):  # write the new set with os.<name> replaced by ``bad``
+        monkeypatch.setattr(runinfo.os, name, bad)
+        with pytest.raises(OSError):
+            runinfo.atomic_write_set(tmp_path, new)
+        monkeypatch.undo()
+        assert {p.name: p.read_text() for p in tmp_path.iterdir()} == old
+
+    real_fsync, real_replace = os.fsync, os.replace
     calls = []
-    real_fsync = os.fsync
 
     def full(fd):  # the disk fills up at the second file
         calls.append(fd)
@@ -175,28 +185,16 @@ def test_a_file_set_is_written_whole_or_the_old_one_stays(tmp_path, monkeypatch)
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 
-    monkeypatch.setattr(runinfo.os, "fsync", full)
-    with pytest.raises(OSError, match="No space"):
-        runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
-    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
-    assert read == {"a.csv": "old a", "b.csv": "old b", "c.json": "old c"}
-    # A rename that fails half-way through the swap puts the old set back.
-    monkeypatch.setattr(runinfo.os, "fsync", real_fsync)
-    real_replace = os.replace
+    fails("fsync", full)
     moves = []
 
-    def flaky(src, dst):
+    def flaky(src, dst):  # 3 old files aside, the first new one in, then a failure
         moves.append(dst)
-        if len(moves) == 5:  # 3 old files aside, the first new one in, then a failure
+        if len(moves) == 5:
             raise OSError(errno.EIO, "Input/output error")
         real_replace(src, dst)
 
-    monkeypatch.setattr(runinfo.os, "replace", flaky)
-    with pytest.raises(OSError, match="Input/output"):
-        runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
-    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
-    assert read == {"a.csv": "old a", "b.csv": "old b", "c.json": "old c"}
-    monkeypatch.setattr(runinfo.os, "replace", real_replace)
-    runinfo.atomic_write_set(tmp_path, {"a.csv": "new a", "b.csv": "new b", "c.json": "new"})
-    read = {p.name: p.read_text() for p in tmp_path.iterdir()}
-    assert read == {"a.csv": "new a", "b.csv": "new b", "c.json": "new"}
+    fails("replace", flaky)  # a rename that fails half-way through puts the old set back
+    assert len(moves) > 5  # the old set was renamed back
+    runinfo.atomic_write_set(tmp_path, new)
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == new
