@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from furuta_gym.runinfo import atomic_open
+from furuta_gym.runinfo import atomic_open, remove_orphan_temp_files
 
 __all__ = ["ShardCache"]
 
@@ -46,6 +46,7 @@ class ShardCache:
 
     def __init__(self, directory: str | os.PathLike[str]) -> None:
         self.directory = Path(directory)
+        remove_orphan_temp_files(self.directory)  # a killed save's (ours only, of dead pids)
 
     def key(self, shard: Any) -> str | None:
         """The hash naming ``shard``'s file, or None when it cannot be cached (a custom

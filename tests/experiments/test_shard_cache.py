@@ -73,3 +73,16 @@ def test_the_key_follows_the_policy_files_and_the_scenarios(case, tmp_path):
     custom = PolicySpec.custom("mine", Zero())
     (mine,), _ = plan_shards([custom], scenarios[:1], 1)
     assert cache.key(mine) is None
+
+
+def test_a_killed_saves_temporary_file_is_removed_and_nothing_else(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    orphan = tmp_path / f".0123abcd.npz.furuta-{dead.pid}-0123456789ab.tmp"
+    orphan.write_bytes(b"half")
+    (tmp_path / ".mine.tmp").write_bytes(b"user")
+    ShardCache(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".mine.tmp"]
