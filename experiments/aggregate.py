@@ -508,10 +508,10 @@ def write_results(
             "mean over the baseline's.\n\n" + markdown_tables(rows, scenarios),
         ),
     }
-    # One generation: one writer at a time (a lock), the side files first, then
-    # results.json with their SHA-256 (check_result_set finds a mixed set).
-    # The whole set is written to temporary files first, then renamed in (a full
-    # disk leaves the previous set as it was: atomic_write_set).
+    # One generation: one writer at a time (a lock); the whole set written to temporary
+    # files first, then renamed in, results.json last with the SHA-256 of the others (a
+    # full disk leaves the previous set as it was: atomic_write_set; check_result_set
+    # finds a mixed set).
     for name in (*(name for name, _ in texts.values()), "results.json"):
         check_output_path(out / name)  # before the lock creates the directory
     doc["sha256"] = {
