@@ -36,7 +36,10 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
 
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise UsageError(f"{option} {path}: it is a file, not a directory")
+        from furuta_gym.runinfo import node_kind
+
+        kind = node_kind(path.stat().st_mode)
+        raise UsageError(f"{option} {path}: it is {kind}, not a directory")
     existing = path
     while not existing.exists():
         existing = existing.parent

@@ -59,6 +59,7 @@ __all__ = [
     "deferred_interrupts",
     "directory_lock",
     "json_text",
+    "node_kind",
     "provenance",
     "remove_orphan_temp_files",
     "sha256",
@@ -105,6 +106,20 @@ def temp_path(target: str | os.PathLike) -> Path:
     )
 
 
+def node_kind(mode: int) -> str:
+    """What a file of ``st_mode`` ``mode`` is, for messages: ``"a file"``, ``"a FIFO"``..."""
+    kinds = (
+        (stat.S_ISREG, "a file"),
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a device node"),
+        (stat.S_ISBLK, "a device node"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((text for test, text in kinds if test(mode)), "not a regular file")
+
+
 def check_output_path(path: str | os.PathLike) -> Path:
     """``path`` if it does not exist or is a regular file; else :class:`OutputRefused`.
 
@@ -123,19 +138,7 @@ def check_output_path(path: str | os.PathLike) -> Path:
         ) from None
     if stat.S_ISREG(st.st_mode):
         return path
-    kind = (
-        "a symbolic link"
-        if stat.S_ISLNK(st.st_mode)
-        else "a directory"
-        if stat.S_ISDIR(st.st_mode)
-        else "a FIFO"
-        if stat.S_ISFIFO(st.st_mode)
-        else "a device node"
-        if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-        else "a socket"
-        if stat.S_ISSOCK(st.st_mode)
-        else "not a regular file"
-    )
+    kind = node_kind(st.st_mode)
     raise OutputRefused(
         f"{path} exists and is {kind}: the writers replace only regular files "
         "(give a new path, or remove it first)"
