@@ -103,7 +103,7 @@ class _Plan:
 #: A first rollout (on-policy: n_steps × n_envs env steps; off-policy: one step of every
 #: env) may be at most this many times the budget: SB3 collects it whole before it looks
 #: at the budget, so a larger one spends the run far past what was asked.
-ROLLOUT_BUDGET_RATIO = 10
+ROLLOUT_BUDGET_RATIO = 100
 
 
 def _first_rollout(algo: str, hp: Hyperparams, n_envs: int) -> tuple[int, str]:

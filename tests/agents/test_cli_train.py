@@ -130,11 +130,11 @@ def bad(text: str) -> list[str]:
         (
             ["--algo", "ppo", "--n-envs", "65536", "--timesteps", "2048"],
             "one rollout of ppo (n_steps × n_envs = 256 × 65536 = 16777216 env steps) is more "
-            "than 10× the budget of 2048 steps",
+            "than 100× the budget of 2048 steps",
         ),
         (
-            ["--algo", "sac", "--n-envs", "65536", "--timesteps", "2048"],
-            "one step of each of the 65536 envs = 65536 env steps) is more than 10×",
+            ["--algo", "sac", "--n-envs", "65536", "--timesteps", "512"],
+            "one step of each of the 65536 envs = 65536 env steps) is more than 100× the budget",
         ),
     ],
 )
