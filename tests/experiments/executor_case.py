@@ -1,4 +1,5 @@
-"""The small evaluation the executor tests run everywhere (in-process, processes, Ray)."""
+"""Shared helpers of tests/experiments: the small evaluation the executor tests run everywhere
+(in-process, processes, Ray), and a few more."""
 
 import numpy as np
 
@@ -95,3 +96,17 @@ def slow_big_result(seconds):
 
     time.sleep(seconds)
     return b"x" * (4 << 20)
+
+
+def special_output(directory, name, kind):
+    """``directory/name`` made a FIFO or a symlink to ``directory/real.png`` (which holds
+    b"user"), for the tests of outputs that must be refused, not replaced; returns both."""
+    import os
+
+    path, real = directory / name, directory / "real.png"
+    real.write_bytes(b"user")
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(real)
+    return path, real

@@ -106,13 +106,9 @@ def test_a_roa_plot_that_is_a_fifo_or_symlink_is_refused_before_the_work(tmp_pat
     import os
     import stat
 
-    plot = tmp_path / "roa.png"
-    real = tmp_path / "real.png"
-    real.write_bytes(b"user")
-    if kind == "fifo":
-        os.mkfifo(plot)
-    else:
-        plot.symlink_to(real)
+    from executor_case import special_output  # tests/experiments
+
+    plot, real = special_output(tmp_path, "roa.png", kind)
     with pytest.raises(SystemExit) as code:
         main(["certify", "--policy", "lqr", "--roa", "2", "--roa-plot", str(plot)])
     assert code.value.code == 2

@@ -69,13 +69,9 @@ def test_rollout_and_play_default_to_the_env_the_run_trained_on(tmp_path, capsys
 def test_a_plot_path_that_is_a_fifo_or_symlink_is_refused_not_replaced(tmp_path, capsys, kind):
     import os
 
-    plot = tmp_path / "r.png"
-    real = tmp_path / "real.png"
-    real.write_bytes(b"user")
-    if kind == "fifo":
-        os.mkfifo(plot)
-    else:
-        plot.symlink_to(real)
+    from executor_case import special_output  # tests/experiments
+
+    plot, real = special_output(tmp_path, "r.png", kind)
     argv = ["rollout", "--policy", "hinf", "--steps", "10", "--plot", str(plot)]
     with pytest.raises(SystemExit) as code:
         main(argv)
