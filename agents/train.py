@@ -74,6 +74,7 @@ from furuta_gym.runinfo import (
     provenance,
     remove_orphan_temp_files,
     sigterm_interrupts,
+    temp_path,
 )
 from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
 
@@ -100,6 +101,24 @@ class _Plan:
     clear: bool = False  # remove the previous run's files (overwrite) before writing
 
 
+#: A first rollout (on-policy: n_steps × n_envs env steps; off-policy: one step of every
+#: env) may be at most this many times the budget: SB3 collects it whole before it looks
+#: at the budget, so a larger one spends the run far past what was asked.
+ROLLOUT_BUDGET_RATIO = 100
+
+
+def _first_rollout(algo: str, hp: Hyperparams, n_envs: int) -> tuple[int, str]:
+    """Env steps SB3 takes before it first checks the budget, and how they are counted."""
+    import inspect
+
+    if algo in OFF_POLICY:
+        return n_envs, f"one step of each of the {n_envs} envs"
+    n_steps = hp.algo_kwargs.get("n_steps")
+    if n_steps is None:
+        n_steps = inspect.signature(algo_class(algo)).parameters["n_steps"].default
+    return int(n_steps) * n_envs, f"n_steps × n_envs = {n_steps} × {n_envs}"
+
+
 def _plan(config: TrainConfig) -> _Plan:
     checkpoint = previous = None
     if config.resume is not None:
@@ -119,6 +138,13 @@ def _plan(config: TrainConfig) -> _Plan:
         raise ConfigError(
             f"{run_dir} has trained {previous['timesteps_done']} of {timesteps} steps: "
             "nothing to resume (pass a larger --timesteps to train on)"
+        )
+    rollout, how = _first_rollout(config.algo, hp, n_envs)
+    if rollout > ROLLOUT_BUDGET_RATIO * timesteps:
+        raise ConfigError(
+            f"one rollout of {config.algo} ({how} = {rollout} env steps) is more than "
+            f"{ROLLOUT_BUDGET_RATIO}× the budget of {timesteps} steps (SB3 collects it whole): "
+            "lower --n-envs or n_steps, or raise --timesteps"
         )
     eval_freq = max(timesteps // 10, 1) if config.eval_freq is None else config.eval_freq
     ckpt_freq = max(timesteps // 5, 1) if config.checkpoint_freq is None else config.checkpoint_freq
@@ -366,11 +392,10 @@ class _Run:
         directory = self.plan.run_dir / rundir.CHECKPOINT_DIR / str(steps)
         replay = self.plan.config.algo in OFF_POLICY
         with deferred_interrupts():
-            tmp = directory.with_name(f".{steps}.tmp-{os.getpid()}")
-            shutil.rmtree(tmp, ignore_errors=True)
+            tmp = temp_path(directory)
             self.snapshot(tmp, model, "checkpoint", replay=replay)
             if directory.exists():  # a second checkpoint at the same step (the final one)
-                old = directory.with_name(f".{steps}.old.tmp-{os.getpid()}")
+                old = temp_path(directory)
                 os.replace(directory, old)
                 os.replace(tmp, directory)
                 shutil.rmtree(old, ignore_errors=True)
@@ -539,7 +564,8 @@ def train(config: TrainConfig) -> Path:
             f"cannot write the run directory {run_dir}: {exc.strerror or exc}"
         ) from None
     with lock:
-        remove_orphan_temp_files(run_dir)  # of a writer that was killed
+        for d in (run_dir, run_dir / rundir.CHECKPOINT_DIR, run_dir / rundir.BEST_DIR):
+            remove_orphan_temp_files(d)  # of a writer that was killed (ours only, not below)
         return _train(config)
 
 

@@ -9,6 +9,7 @@ from typing import Any
 __all__ = [
     "add_env_arguments",
     "check_out_dir",
+    "check_out_file",
     "make_env",
     "non_negative_int",
     "parse_env_kwargs",
@@ -35,7 +36,10 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
 
     path = Path(path)
     if path.exists() and not path.is_dir():
-        raise UsageError(f"{option} {path}: it is a file, not a directory")
+        from furuta_gym.runinfo import node_kind
+
+        kind = node_kind(path.stat().st_mode)
+        raise UsageError(f"{option} {path}: it is {kind}, not a directory")
     existing = path
     while not existing.exists():
         existing = existing.parent
@@ -43,6 +47,23 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
         raise UsageError(f"{option} {path}: {existing} is a file, not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise UsageError(f"{option} {path}: {existing} is not writable")
+
+
+def check_out_file(path: Any, option: str) -> None:
+    """Raise UsageError (exit 2) if the output file ``path`` exists and is not a regular file.
+
+    A FIFO, device node, socket, directory or symlink is refused, never replaced
+    (:func:`furuta_gym.runinfo.check_output_path`); checked before the work.
+    """
+    from experiments.cli import UsageError
+    from furuta_gym.runinfo import OutputRefused, check_output_path
+
+    if path is None:
+        return
+    try:
+        check_output_path(path)
+    except OutputRefused as exc:
+        raise UsageError(f"{option} {exc}") from None
 
 
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:

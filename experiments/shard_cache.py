@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from furuta_gym.runinfo import atomic_open, remove_orphan_temp_files
+
 __all__ = ["ShardCache"]
 
 #: bump when the file layout changes
@@ -44,6 +46,7 @@ class ShardCache:
 
     def __init__(self, directory: str | os.PathLike[str]) -> None:
         self.directory = Path(directory)
+        remove_orphan_temp_files(self.directory)  # a killed save's (ours only, of dead pids)
 
     def key(self, shard: Any) -> str | None:
         """The hash naming ``shard``'s file, or None when it cannot be cached (a custom
@@ -95,12 +98,8 @@ class ShardCache:
             return
         self.directory.mkdir(parents=True, exist_ok=True)
         arrays = _encode(sets)
-        tmp = self._path(key).with_suffix(".tmp.npz")
-        with open(tmp, "wb") as f:
+        with atomic_open(self._path(key), "wb") as f:
             np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self._path(key))
 
     def clear(self) -> None:
         """Remove the folder."""

@@ -118,6 +118,24 @@ def bad(text: str) -> list[str]:
         (["--algo", "ppo", "--override", "n_steps=2.5"], "n_steps must be an integer, got 2.5"),
         (["--algo", "sac", "--override", "tau=fast"], "tau must be a number, got 'fast'"),
         (["--algo", "ppo", "--override", "use_sde=1"], "use_sde must be true or false, got 1"),
+        # Options whose cost has no bound are refused, naming the bound.
+        (
+            [
+                *["--algo", "ppo", "--env", "FurutaNav-v0"],
+                *["--env-kwargs", "commands=telegraph", "command_options={'horizon': 1e15}"],
+            ],
+            "TelegraphConfig.horizon must be at most 3600 s",
+        ),
+        (["--algo", "ppo", "--env-kwargs", "sim_dt=1e-9"], "at most 1000 (sim_dt >= 1e-05 s"),
+        (
+            ["--algo", "ppo", "--n-envs", "65536", "--timesteps", "2048"],
+            "one rollout of ppo (n_steps × n_envs = 256 × 65536 = 16777216 env steps) is more "
+            "than 100× the budget of 2048 steps",
+        ),
+        (
+            ["--algo", "sac", "--n-envs", "65536", "--timesteps", "512"],
+            "one step of each of the 65536 envs = 65536 env steps) is more than 100× the budget",
+        ),
     ],
 )
 def test_usage_errors_exit_2_with_a_clear_message(argv, message, tmp_path, capsys):
@@ -203,10 +221,13 @@ def test_a_second_writer_exits_2_naming_the_holder(tmp_path, capsys):
         holder.wait()
     # The holder is gone: the lock is stale, the run goes ahead, and cleans a killed
     # writer's temporary files.
-    (out / ".model.zip.x1y2.tmp").write_bytes(b"half")
+    orphan = out / f".model.zip.furuta-{holder.pid}-0123456789ab.tmp"
+    orphan.write_bytes(b"half")
+    (out / ".user.tmp").write_bytes(b"not ours")
     argv = ["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), *TINY]
     assert main([*argv, "--checkpoint-freq", "0"]) == 0
-    assert not (out / ".lock").exists() and not list(out.rglob("*.tmp"))
+    assert not (out / ".lock").exists() and not orphan.exists()
+    assert [p.name for p in out.rglob("*.tmp")] == [".user.tmp"]
     capsys.readouterr()
     # Killed before its final save: readers name the last checkpoint, not "not a run".
     (out / "metadata.json").unlink()

@@ -1,4 +1,5 @@
-"""The small evaluation the executor tests run everywhere (in-process, processes, Ray)."""
+"""Shared helpers of tests/experiments: the small evaluation the executor tests run everywhere
+(in-process, processes, Ray), and a few more."""
 
 import numpy as np
 
@@ -86,3 +87,26 @@ def _same_trace(a, b):
             assert va.dtype == vb.dtype and np.array_equal(va, vb, equal_nan=True), f.name
         else:
             assert va == vb, f.name
+
+
+def slow_big_result(seconds):
+    """A job that sleeps, then returns 4 MB: more than a pipe holds, so its worker blocks
+    sending it until the parent reads it (the orphaned-worker test)."""
+    import time
+
+    time.sleep(seconds)
+    return b"x" * (4 << 20)
+
+
+def special_output(directory, name, kind):
+    """``directory/name`` made a FIFO or a symlink to ``directory/real.png`` (which holds
+    b"user"), for the tests of outputs that must be refused, not replaced; returns both."""
+    import os
+
+    path, real = directory / name, directory / "real.png"
+    real.write_bytes(b"user")
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(real)
+    return path, real
