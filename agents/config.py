@@ -18,6 +18,7 @@ from typing import Any
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS
 from agents.residual import RESIDUALS
+from furuta_gym.safeio import short
 
 __all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig", "run_dir_name"]
 
@@ -225,4 +226,4 @@ def _check_int(name: str, value: Any, *, minimum: int, optional: bool = False) -
     ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
     if not ok or value < minimum:
         kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
-        raise ConfigError(f"{name} must be {kind}, got {value!r}")
+        raise ConfigError(f"{name} must be {kind}, got {short(value)}")

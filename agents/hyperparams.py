@@ -44,9 +44,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from agents.errors import HyperparamError
+from furuta_gym.safeio import InputError, load_yaml, read_text, short
 
 __all__ = [
     "ALGOS",
@@ -168,7 +168,7 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
             )
             if not ok:
                 raise HyperparamError(
-                    f"{what}: {text!r} names {value!r}; only torch module and optimizer "
+                    f"{what}: {short(text)} names {short(value)}; only torch module and optimizer "
                     "classes may be named"
                 )
             return value
@@ -196,17 +196,17 @@ def read_entry(path: str | Path, env_id: str) -> tuple[dict[str, Any], str]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise HyperparamError(f"cannot read hyperparameter file {path}: {reason}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        text = read_text(path, what="hyperparameter file")
+    except FileNotFoundError:
         raise HyperparamError(
-            f"malformed hyperparameter file {path}: not valid YAML ({detail})"
+            f"cannot read hyperparameter file {path}: No such file or directory"
         ) from None
+    except InputError as exc:
+        raise HyperparamError(str(exc)) from None
+    try:
+        data = load_yaml(text, path)
+    except InputError as exc:
+        raise HyperparamError(f"malformed hyperparameter file {exc}") from None
     if not isinstance(data, dict):
         raise HyperparamError(
             f"malformed hyperparameter file {path}: expected a mapping of env ids to "
@@ -283,11 +283,11 @@ def algo_class(algo: str) -> type:
 
 def _positive_int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     if isinstance(value, float) and not (math.isfinite(value) and value == int(value)):
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     if int(value) < 1:
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     return int(value)
 
 
@@ -302,12 +302,12 @@ def _schedule(value: Any, what: str) -> Any:
             start = None
         if start is None or not math.isfinite(start):
             raise HyperparamError(
-                f"{what}: {value!r} is not a schedule; write lin_<value> (linear decay to 0) "
+                f"{what}: {short(value)} is not a schedule; write lin_<value> (linear decay to 0) "
                 "or a number (YAML reads 3e-4 as a string: write !!float 3e-4 or 0.0003)"
             )
         return LinearSchedule(start, 0.0, 1.0)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise HyperparamError(f"{what} must be a number or lin_<value>, got {value!r}")
+        raise HyperparamError(f"{what} must be a number or lin_<value>, got {short(value)}")
     # Negative clip ranges mean "off" in SB3, as in the zoo.
     return float(value) if value < 0 else ConstantSchedule(float(value))
 
@@ -316,7 +316,7 @@ def _mapping(value: Any, what: str) -> dict[str, Any]:
     if isinstance(value, str):
         value = safe_eval(value, what=what)
     if not isinstance(value, dict):
-        raise HyperparamError(f"{what} must be a mapping or a dict(...) string, got {value!r}")
+        raise HyperparamError(f"{what} must be a mapping or a dict(...) string, got {short(value)}")
     return dict(value)
 
 
@@ -366,15 +366,15 @@ def _check_types(cls: type, entry: dict[str, Any], where: str) -> None:
         number = not isinstance(value, bool) and isinstance(value, (int, float))
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                raise HyperparamError(f"{where}: {name} must be true or false, got {value!r}")
+                raise HyperparamError(f"{where}: {name} must be true or false, got {short(value)}")
         elif isinstance(default, int):
             if isinstance(value, (tuple, list)) and name == "train_freq":
                 continue
             if not (number and math.isfinite(value) and value == int(value)):
-                raise HyperparamError(f"{where}: {name} must be an integer, got {value!r}")
+                raise HyperparamError(f"{where}: {name} must be an integer, got {short(value)}")
             entry[name] = int(value)
         elif isinstance(default, float) and not (number and math.isfinite(value)):
-            raise HyperparamError(f"{where}: {name} must be a number, got {value!r}")
+            raise HyperparamError(f"{where}: {name} must be a number, got {short(value)}")
 
 
 def resolve(

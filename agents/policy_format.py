@@ -62,6 +62,8 @@ normalized observations, plus :meth:`SafePolicy.torch_module`, a
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import math
 from collections.abc import Callable
@@ -74,6 +76,7 @@ import torch
 
 from agents.errors import RunError
 from furuta_gym.runinfo import atomic_open, atomic_write, sha256
+from furuta_gym.safeio import InputError, load_json, read_bytes, read_text, short
 
 __all__ = [
     "CLASS_NAMESPACES",
@@ -503,6 +506,49 @@ def write_policy(
     return {POLICY_WEIGHTS: weights_hash, POLICY_JSON: sha256(directory / POLICY_JSON)}
 
 
+#: bytes of policy.pt read at most (the shipped networks take under 100 kB)
+MAX_WEIGHTS_BYTES = 256 * 2**20
+
+
+def _sizes(value: Any) -> list[int]:
+    """Every integer in ``policy_kwargs`` (layer widths, counts), booleans aside."""
+    stack, out = [value], []
+    while stack:
+        item = stack.pop()
+        if isinstance(item, dict):
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
+        elif isinstance(item, int) and not isinstance(item, bool):
+            out.append(item)
+    return out
+
+
+def _check_sizes(kwargs: dict[str, Any], state: dict[str, Any], where: str, weights: Path) -> None:
+    """Refuse ``policy_kwargs`` whose sizes the weights in ``state`` cannot hold, before
+    any network is built: every width of ``net_arch`` must be a dimension of some weight
+    tensor, ``net_arch`` can have no more layers than there are tensors, and no integer
+    option (``n_critics``, ``lstm_hidden_size``, ...) may exceed the largest dimension."""
+    dims = {d for t in state.values() for d in t.shape}
+    largest = max(dims, default=0)
+    widths = _sizes(kwargs.get("net_arch"))
+    if len(widths) > len(state):
+        raise RunError(
+            f"{where}: net_arch has {len(widths)} layers, {weights.name} {len(state)} tensors"
+        )
+    missing = sorted({n for n in widths if n not in dims})
+    if missing:
+        raise RunError(
+            f"{where}: net_arch width {missing[0]} is no dimension of the weights in {weights.name}"
+        )
+    for n in _sizes(kwargs):
+        if n < 0 or n > largest:
+            raise RunError(
+                f"{where}: size {n} does not fit the weights in {weights.name} "
+                f"(their largest dimension is {largest})"
+            )
+
+
 def read_policy(directory: Path) -> SafePolicy:
     """Rebuild the policy in ``directory`` from policy.json and policy.pt: no pickle is run.
 
@@ -516,25 +562,21 @@ def read_policy(directory: Path) -> SafePolicy:
     directory = Path(directory)
     where = directory / POLICY_JSON
     try:
-        spec = json.loads(where.read_text(encoding="utf-8"))
+        spec = load_json(read_text(where, what="policy file"), f"malformed {where}")
     except FileNotFoundError:
         raise RunError(f"{directory} has no {POLICY_JSON}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RunError(f"cannot read {where}: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise RunError(
-            f"malformed {where}: not valid JSON ({exc.msg}, line {exc.lineno})"
-        ) from None
+    except InputError as exc:
+        raise RunError(str(exc)) from None
     if not isinstance(spec, dict) or spec.get("format") != FORMAT:
         raise RunError(f"{where} is not a {FORMAT} file")
     if spec.get("format_version") != FORMAT_VERSION:
         raise RunError(
-            f"{where} has format version {spec.get('format_version')!r}; "
+            f"{where} has format version {short(spec.get('format_version'))}; "
             f"this version reads {FORMAT_VERSION}"
         )
     name = spec.get("policy_class")
-    if name not in POLICY_CLASSES:
-        raise RunError(f"{where}: policy class {name!r} is not registered")
+    if not isinstance(name, str) or name not in POLICY_CLASSES:
+        raise RunError(f"{where}: key 'policy_class' {short(name)} is not a registered class")
     obs_space = _decode_space(spec.get("observation_space"), str(where))
     act_space = _decode_space(spec.get("action_space"), str(where))
     kwargs = _decode(spec.get("policy_kwargs"), str(where))
@@ -550,16 +592,18 @@ def read_policy(directory: Path) -> SafePolicy:
     if weights.parent != directory:
         raise RunError(f"{where}: 'weights' must name a file beside it")
     try:
-        actual = sha256(weights)
+        blob = read_bytes(weights, MAX_WEIGHTS_BYTES, what="weights file")
     except FileNotFoundError:
         raise RunError(f"{directory} has no {weights.name}") from None
-    if actual != spec.get("weights_sha256"):
+    except InputError as exc:
+        raise RunError(str(exc)) from None
+    if hashlib.sha256(blob).hexdigest() != spec.get("weights_sha256"):
         raise RunError(
             f"{weights} does not match {where} (its SHA-256 differs): "
             "the files come from different saves"
         )
     try:
-        state = torch.load(weights, map_location="cpu", weights_only=True)
+        state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
     except Exception as exc:  # weights_only refuses pickled objects; a damaged file
         detail = str(exc).splitlines()[0] if str(exc) else ""
         raise RunError(f"cannot load {weights}: {type(exc).__name__}: {detail[:200]}") from None
@@ -567,10 +611,13 @@ def read_policy(directory: Path) -> SafePolicy:
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
         raise RunError(f"{weights} is not a mapping of names to tensors")
+    _check_sizes(kwargs, state, f"{where}: key 'policy_kwargs'", weights)
     try:
         policy = POLICY_CLASSES[name]()(obs_space, act_space, _zero_rate, **kwargs)
     except Exception as exc:  # bad constructor arguments
-        raise RunError(f"{where}: cannot build {name}: {type(exc).__name__}: {exc}") from None
+        raise RunError(
+            f"{where}: cannot build {name}: {type(exc).__name__}: {short(str(exc), 200)}"
+        ) from None
     try:
         policy.load_state_dict(state, strict=True)
     except RuntimeError as exc:

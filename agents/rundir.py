@@ -37,6 +37,7 @@ from typing import Any
 from agents.errors import RunError
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, sha256, write_policy
 from furuta_gym.runinfo import atomic_open, atomic_write_json
+from furuta_gym.safeio import InputError, load_json, read_text, short
 
 __all__ = [
     "BEST_DIR",
@@ -184,15 +185,11 @@ def read_metadata(directory: Path) -> dict[str, Any]:
         raise RunError(f"{directory} is not a run directory")
     path = directory / METADATA
     try:
-        text = path.read_text(encoding="utf-8")
+        meta = load_json(read_text(path, what="metadata file"), f"malformed {path}")
     except FileNotFoundError:
         raise RunError(_no_metadata(directory)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RunError(f"cannot read {path}: {exc}") from None
-    try:
-        meta = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise RunError(f"malformed {path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except InputError as exc:
+        raise RunError(str(exc)) from None
     if not isinstance(meta, dict):
         raise RunError(f"malformed {path}: expected a JSON object, got {type(meta).__name__}")
     # (runs saved before the safe policy format lack the hashes: load_policy explains)
@@ -200,8 +197,25 @@ def read_metadata(directory: Path) -> dict[str, Any]:
     if missing:
         raise RunError(f"malformed {path}: missing {', '.join(missing)}")
     if meta["schema"] != SCHEMA:
-        raise RunError(f"{path} has schema {meta['schema']!r}; this version reads {SCHEMA!r}")
+        raise RunError(f"{path} has schema {short(meta['schema'])}; this version reads {SCHEMA!r}")
+    for key, types, kind in _METADATA_TYPES:
+        if key in meta and not isinstance(meta[key], types):
+            raise RunError(f"malformed {path}: key {key!r} must be {kind}, got {short(meta[key])}")
     return meta
+
+
+#: (key, accepted types, wording) of the metadata.json keys a reader relies on
+_METADATA_TYPES = (
+    ("algorithm", str, "a string"),
+    ("env_id", str, "a string"),
+    ("env_kwargs", dict, "an object"),
+    ("control", dict, "an object"),
+    ("observation", (dict, type(None)), "an object or null"),
+    ("residual", (str, type(None)), "a string or null"),
+    ("normalize", (dict, bool, type(None)), "an object, a boolean or null"),
+    ("files", dict, "an object"),
+    ("sha256", dict, "an object"),
+)
 
 
 def _no_metadata(directory: Path) -> str:

@@ -84,6 +84,7 @@ from agents.config import TrainConfig
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS, default_file, read_entry, resolve
 from furuta_gym.runinfo import atomic_write, provenance
+from furuta_gym.safeio import short
 
 __all__ = [
     "REFERENCE",
@@ -556,7 +557,7 @@ class TuneConfig:
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-                raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+                raise ConfigError(f"{name} must be an integer >= {minimum}, got {short(value)}")
         if self.timesteps is not None and (
             isinstance(self.timesteps, bool) or not isinstance(self.timesteps, int)
         ):

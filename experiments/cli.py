@@ -101,4 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # ``python -m experiments.cli`` runs this file as __main__, a second copy of the module:
+    # call the imported one, whose UsageError is the class the subcommands raise.
+    from experiments.cli import main as _main
+
+    sys.exit(_main())

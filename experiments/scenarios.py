@@ -602,13 +602,14 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
     """
     import furuta_gym
     from furuta_gym.config import FurutaConfig
+    from furuta_gym.safeio import short
 
     if not isinstance(entry, Mapping):
         raise ScenarioFileError(f"{where}: must be a mapping of {', '.join(SCENARIO_FILE_KEYS)}")
     unknown = [k for k in entry if k not in SCENARIO_FILE_KEYS]
     if unknown:
         raise ScenarioFileError(
-            f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(SCENARIO_FILE_KEYS)}"
+            f"{where}: unknown key {short(unknown[0])}; valid keys: {', '.join(SCENARIO_FILE_KEYS)}"
         )
     for key in _REQUIRED_KEYS:
         if key not in entry:
@@ -616,21 +617,22 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
     name = entry["name"]
     if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
         raise ScenarioFileError(f"{where}: key 'name' must be a non-empty string without spaces")
-    where = f"{where} {name!r}"
+    where = f"{where} {short(name)}"
     builtin = name in SCENARIOS or name in FAMILIES or name in SWINGUP_SCENARIOS
     if builtin or name in SWINGUP_FAMILIES or name in ("main", "quick", "all", "swingup-all"):
         raise ScenarioFileError(f"{where}: key 'name' is a built-in scenario's name; pick another")
     env_id = entry["env_id"]
-    if env_id not in furuta_gym.ENV_IDS:
+    if not isinstance(env_id, str) or env_id not in furuta_gym.ENV_IDS:
         raise ScenarioFileError(
-            f"{where}: key 'env_id' must be one of {', '.join(furuta_gym.ENV_IDS)}, got {env_id!r}"
+            f"{where}: key 'env_id' must be one of {', '.join(furuta_gym.ENV_IDS)}, "
+            f"got {short(env_id)}"
         )
     for key in ("episodes", "seed"):
         value = entry[key]
         if isinstance(value, bool) or not isinstance(value, int) or value < (key == "episodes"):
             low = 1 if key == "episodes" else 0
             raise ScenarioFileError(
-                f"{where}: key {key!r} must be an integer >= {low}, got {value!r}"
+                f"{where}: key {key!r} must be an integer >= {low}, got {short(value)}"
             )
     description = entry.get("description", f"{env_id}, from a scenario file")
     if not isinstance(description, str):
@@ -682,15 +684,15 @@ def load_scenario_file(path: str | Any) -> list[Scenario]:
     """
     from pathlib import Path
 
-    import yaml
+    from furuta_gym.safeio import InputError, load_yaml, read_text
 
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioFileError(f"{path}: not valid YAML: {exc}") from None
+        doc = load_yaml(read_text(path, what="scenario file"), path)
+    except FileNotFoundError:
+        raise ScenarioFileError(f"{path}: cannot read: no such file") from None
+    except InputError as exc:
+        raise ScenarioFileError(str(exc)) from None
     entries = doc if isinstance(doc, list) else [doc]
     if not entries or doc is None:
         raise ScenarioFileError(f"{path}: no scenario in the file")

@@ -19,6 +19,7 @@ import numpy as np
 
 from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
+from furuta_gym.safeio import short
 from furuta_gym.sensors import MAX_DELAY, SensorConfig
 
 __all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights", "params_name"]
@@ -85,17 +86,17 @@ class RewardWeights:
 
 def _positive(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {short(value)}")
     if value <= 0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
+        raise ValueError(f"{name} must be positive, got {short(value)}")
     return float(value)
 
 
 def _non_negative(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {short(value)}")
     if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
+        raise ValueError(f"{name} must be >= 0, got {short(value)}")
     return float(value)
 
 

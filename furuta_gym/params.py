@@ -21,6 +21,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from furuta_gym.safeio import short
+
 __all__ = ["FurutaParams", "fit_to_published"]
 
 # Fields that must be strictly positive; the others must be >= 0.
@@ -93,13 +95,13 @@ class FurutaParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-                raise ValueError(f"FurutaParams.{f.name} must be a real number, got {value!r}")
+                raise ValueError(f"FurutaParams.{f.name} must be a real number, got {short(value)}")
             if not math.isfinite(value):
-                raise ValueError(f"FurutaParams.{f.name} must be finite, got {value!r}")
+                raise ValueError(f"FurutaParams.{f.name} must be finite, got {short(value)}")
             if f.name in _POSITIVE and value <= 0.0:
-                raise ValueError(f"FurutaParams.{f.name} must be positive, got {value!r}")
+                raise ValueError(f"FurutaParams.{f.name} must be positive, got {short(value)}")
             if value < 0.0:
-                raise ValueError(f"FurutaParams.{f.name} must be non-negative, got {value!r}")
+                raise ValueError(f"FurutaParams.{f.name} must be non-negative, got {short(value)}")
             object.__setattr__(self, f.name, float(value))
         if self.l_cg <= 0.0:
             raise ValueError(
