@@ -312,6 +312,31 @@ def _schedule(value: Any, what: str) -> Any:
     return float(value) if value < 0 else ConstantSchedule(float(value))
 
 
+#: widest layer and most layers a net_arch may ask for (the shipped agents use 2 × 64-256)
+MAX_LAYER_WIDTH, MAX_LAYERS = 4096, 16
+
+
+def _check_net_arch(value: Any, what: str) -> None:
+    """net_arch: a list of layer widths, or a mapping of such lists (pi, vf, qf), each
+    width an integer in [1, MAX_LAYER_WIDTH], at most MAX_LAYERS layers."""
+    lists = list(value.values()) if isinstance(value, dict) else [value]
+    for layers in lists:
+        if not isinstance(layers, list | tuple) or len(layers) > MAX_LAYERS:
+            raise HyperparamError(
+                f"{what} must be a list of at most {MAX_LAYERS} layer widths (or a mapping "
+                f"of such lists), got {short(value)}"
+            )
+        for width in layers:
+            if isinstance(width, bool) or not isinstance(width, int):
+                raise HyperparamError(
+                    f"{what}: a layer width must be an integer, got {short(width)}"
+                )
+            if not 1 <= width <= MAX_LAYER_WIDTH:
+                raise HyperparamError(
+                    f"{what}: a layer width must be in [1, {MAX_LAYER_WIDTH}], got {width}"
+                )
+
+
 def _mapping(value: Any, what: str) -> dict[str, Any]:
     if isinstance(value, str):
         value = safe_eval(value, what=what)
@@ -434,6 +459,8 @@ def resolve(
     for name in KWARGS_KEYS:
         if name in entry:
             entry[name] = _mapping(entry[name], f"{where}: {name}")
+    if "net_arch" in entry.get("policy_kwargs", {}):
+        _check_net_arch(entry["policy_kwargs"]["net_arch"], f"{where}: policy_kwargs.net_arch")
     if isinstance(entry.get("train_freq"), list):
         entry["train_freq"] = tuple(entry["train_freq"])
     has_type, has_std = "noise_type" in entry, "noise_std" in entry

@@ -74,7 +74,13 @@ from furuta_gym.runinfo import (
     remove_orphan_temp_files,
     sigterm_interrupts,
 )
-from furuta_gym.seeds import check_evaluation_seeds, check_training_seeds, training_seed
+from furuta_gym.safeio import short
+from furuta_gym.seeds import (
+    MAX_TRAINING_ENVS,
+    check_evaluation_seeds,
+    check_training_seeds,
+    training_seed,
+)
 
 __all__ = ["saved_config", "selection_key", "train"]
 
@@ -107,6 +113,9 @@ def _plan(config: TrainConfig) -> _Plan:
     hp = resolve(config.algo, config.env_id, config.hyperparams, config.overrides)
     timesteps = config.timesteps if config.timesteps is not None else hp.n_timesteps
     n_envs = config.n_envs if config.n_envs is not None else hp.n_envs
+    if n_envs > MAX_TRAINING_ENVS:
+        where = "--n-envs" if config.n_envs is not None else f"{hp.source}: n_envs"
+        raise ConfigError(f"{where} must be at most {MAX_TRAINING_ENVS}, got {n_envs}")
     run_dir = config.run_dir()
     taken = (run_dir / rundir.METADATA).exists() or rundir.latest_checkpoint(run_dir) is not None
     if checkpoint is None and taken and not config.overwrite:
@@ -243,9 +252,9 @@ def _make_model(plan: _Plan, env: Any) -> Any:
                 tensorboard_log=tb,
                 **plan.hp.algo_kwargs,
             )
-        except (TypeError, ValueError, AssertionError, KeyError) as exc:
+        except (TypeError, ValueError, AssertionError, KeyError, RuntimeError) as exc:
             raise ConfigError(
-                f"{plan.hp.source}: rejected by {ALGOS[plan.config.algo]}: {exc}"
+                f"{plan.hp.source}: rejected by {ALGOS[plan.config.algo]}: {short(str(exc), 200)}"
             ) from None
     try:
         model = cls.load(

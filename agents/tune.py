@@ -64,6 +64,7 @@ Storage and workers
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import multiprocessing
 import os
@@ -546,6 +547,10 @@ class TuneConfig:
 
     def validate(self) -> None:
         """Check the fields and the seeds; :class:`ConfigError` naming the first bad one."""
+        if self.storage is not None and not str(self.storage).strip():
+            raise ConfigError(
+                "storage (--storage) must be a journal file path or an RDB URL, got ''"
+            )
         if self.algo not in ALGOS or self.algo not in SAMPLERS:
             raise ConfigError(f"unknown algorithm {self.algo!r}; valid: {', '.join(SAMPLERS)}")
         for name, minimum in (
@@ -643,6 +648,17 @@ def open_storage(text: str) -> Any:
         return JournalStorage(JournalFileBackend(str(path)))
     except OSError as exc:
         raise ConfigError(f"cannot open journal {path}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # json.JSONDecodeError: Optuna replays the journal here
+        raise ConfigError(_damaged(path, exc)) from None
+
+
+def _damaged(path: Any, exc: ValueError) -> str:
+    """The one line for a journal with a line that is not Optuna's JSON."""
+    detail = exc.msg if isinstance(exc, json.JSONDecodeError) else short(str(exc))
+    return (
+        f"cannot read journal {path}: a line is not a valid journal entry ({detail}); "
+        "it was not written by Optuna, or was edited"
+    )
 
 
 def _fingerprint(config: TuneConfig) -> dict[str, Any]:
@@ -669,7 +685,10 @@ def _open_study(config: TuneConfig, *, create: bool) -> Any:
     import optuna
 
     storage = open_storage(config.storage_text)
-    names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
+    try:
+        names = [s.study_name for s in optuna.get_all_study_summaries(storage)]
+    except ValueError as exc:  # a damaged journal line, met while replaying
+        raise ConfigError(_damaged(config.storage_text, exc)) from None
     exists = config.name in names
     fingerprint = _json(_fingerprint(config))
     if create and not config.resume:

@@ -164,6 +164,12 @@ class SwingUpController(Controller):
         super().reset()
         self.catching = np.zeros(0, dtype=bool)
 
+    def discrete_realization(self) -> Any:
+        """The catch controller's realization: near upright (|θ2| < catch_angle, where a
+        linear certificate applies) this controller is its catch controller, which is
+        memoryless, so the switch adds no state (``furuta certify --policy swingup``)."""
+        return self.catch.discrete_realization()
+
     def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
         if self.catching.shape != (obs.shape[0],):
             self.catching = np.zeros(obs.shape[0], dtype=bool)

@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from experiments.cli_common import add_env_arguments, make_env, parse_env_kwargs
 
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from agents.linearize import LayoutError
     from experiments.certificates import certify_policy
     from experiments.cli import UsageError
-    from experiments.policies import make_policy
+    from experiments.policies import default_env, make_policy
     from furuta_gym.runinfo import provenance
 
     if args.roa < 0 or args.roa == 1:
@@ -74,12 +75,21 @@ def run(args: argparse.Namespace) -> int:
     if args.roa_plot and not args.roa:
         raise UsageError("--roa-plot needs --roa N")
     env_kwargs = parse_env_kwargs(args.env_kwargs)
+    trained_on, why = default_env([args.policy])
+    if why is not None and trained_on == "FurutaSwingUp-v0":
+        print(
+            f"furuta certify: cannot certify {args.policy}: it trained on FurutaSwingUp-v0, "
+            "whose observation (7 values, with sin θ2 and cos θ2) the linear model of the "
+            "loop does not cover",
+            file=sys.stderr,
+        )
+        return 1
     env = make_env(args.env, env_kwargs)
     try:
         policy = make_policy(args.policy, env)
         cert = certify_policy(args.policy, env, policy)
     except LayoutError as exc:
-        print(f"furuta certify: cannot certify {args.policy}: {exc}")
+        print(f"furuta certify: cannot certify {args.policy}: {exc}", file=sys.stderr)
         return 1
     except ValueError as exc:
         raise UsageError(str(exc)) from None

@@ -6,6 +6,8 @@ import argparse
 import ast
 from typing import Any
 
+from furuta_gym.safeio import short
+
 __all__ = [
     "add_env_arguments",
     "check_out_dir",
@@ -45,19 +47,19 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
         raise UsageError(f"{option} {path}: {existing} is not writable")
 
 
-def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
+def parse_env_kwargs(items: list[str] | None, option: str = "--env-kwargs") -> dict[str, Any]:
     """``["key=value", ...]`` -> dict; values are Python literals (numbers, tuples, dicts...)
-    or else plain strings. Raises UsageError on an item without ``=``."""
+    or else plain strings. Raises UsageError (naming ``option``) on an item without ``=``."""
     from experiments.cli import UsageError
 
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, raw = item.partition("=")
         if not sep or not key.strip():
-            raise UsageError(f"--env-kwargs expects key=value, got {item!r}")
+            raise UsageError(f"{option} expects key=value, got {short(item)}")
         try:
             value = ast.literal_eval(raw)
-        except (ValueError, SyntaxError):
+        except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):
             value = raw
         out[key.strip()] = value
     return out

@@ -158,7 +158,7 @@ def _config(args: argparse.Namespace):
     from agents import ConfigError, TrainConfig, saved_config
     from experiments.cli import UsageError
 
-    overrides = parse_env_kwargs(args.override) if args.override else {}
+    overrides = parse_env_kwargs(args.override, "--override") if args.override else {}
     if args.resume:
         try:
             saved = saved_config(args.resume)

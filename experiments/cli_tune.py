@@ -264,6 +264,8 @@ def run(args: argparse.Namespace) -> int:
     from agents.tune import tune
     from experiments.cli import UsageError
 
+    if args.storage is not None and not args.storage.strip():
+        raise UsageError("--storage must be a journal file path or an RDB URL, got ''")
     if args.out and not args.out.endswith((".yml", ".yaml")):
         raise UsageError(f"--out must be a .yml file, got {args.out!r}")
     if args.jobs is not None and args.n_jobs > 1 and args.ray is None:

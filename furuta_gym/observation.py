@@ -30,11 +30,15 @@ from collections.abc import Sequence
 import numpy as np
 from gymnasium import spaces
 
+from furuta_gym.safeio import short
+
 __all__ = ["OBSERVATION_OPTIONS", "OBS_SIZE", "AgentObservation", "observation_options"]
 
 OBS_SIZE = 5  # the raw observation [θ1, θ2, θ̇1, θ̇2, command]
 #: The env options that change what an agent observes (not what the sensors measure).
 OBSERVATION_OPTIONS = ("mask_theta1", "history")
+#: longest history (steps) an agent may observe: 6000 floats per env at most
+MAX_HISTORY = 1000
 
 
 def observation_options(options: dict | None) -> dict[str, object]:
@@ -67,7 +71,9 @@ class AgentObservation:
         raw_size: int = OBS_SIZE,
     ) -> None:
         if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or history < 0:
-            raise ValueError(f"history must be a whole number >= 0, got {history!r}")
+            raise ValueError(f"history must be a whole number >= 0, got {short(history)}")
+        if history > MAX_HISTORY:
+            raise ValueError(f"history must be at most {MAX_HISTORY} steps, got {history}")
         self.num_envs = int(num_envs)
         self.mask_theta1 = bool(mask_theta1)
         self.history = int(history)

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from furuta_gym.safeio import short
+
 __all__ = ["MAX_DELAY", "SensorConfig", "quantize"]
 
 #: The longest measurement delay, control steps (10 s at 100 Hz): each step of delay is a
@@ -71,9 +73,14 @@ class SensorConfig:
         if isinstance(noise, (int, float, np.floating)) and not isinstance(noise, bool):
             noise = (float(noise), float(noise))
         try:
+            if isinstance(noise, str | bytes):
+                raise TypeError
             noise = tuple(float(v) for v in noise)
-        except TypeError:
-            raise ValueError(f"angle_noise_std must be a number or a pair, got {noise!r}") from None
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"angle_noise_std must be a number or a (low, high) pair of numbers, "
+                f"got {short(noise)}"
+            ) from None
         if len(noise) != 2 or not all(math.isfinite(v) and v >= 0.0 for v in noise):
             raise ValueError(f"angle_noise_std must be >= 0 and finite, got {self.noise_std!r}")
         object.__setattr__(self, "noise_std", noise)
