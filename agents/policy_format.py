@@ -588,9 +588,15 @@ def read_policy(directory: Path) -> SafePolicy:
         if norm_data is None
         else ObsNormalization.from_json(norm_data, obs_space.shape, str(where))
     )
-    weights = directory / str(spec.get("weights", POLICY_WEIGHTS))
+    name_of_weights = spec.get("weights", POLICY_WEIGHTS)
+    if not isinstance(name_of_weights, str) or not name_of_weights:
+        raise RunError(
+            f"{where}: key 'weights' must name the weights file beside it, "
+            f"got {short(name_of_weights)}"
+        )
+    weights = directory / name_of_weights
     if weights.parent != directory:
-        raise RunError(f"{where}: 'weights' must name a file beside it")
+        raise RunError(f"{where}: key 'weights' must name a file beside it")
     try:
         blob = read_bytes(weights, MAX_WEIGHTS_BYTES, what="weights file")
     except FileNotFoundError:

@@ -28,7 +28,6 @@ interrupted save) refuses them (:func:`check_files`).
 
 from __future__ import annotations
 
-import json
 import pickle
 import shutil
 from pathlib import Path
@@ -220,16 +219,27 @@ _METADATA_TYPES = (
 
 def _no_metadata(directory: Path) -> str:
     """Why a directory has no metadata.json: training now, killed, or not a run at all."""
-    from furuta_gym.runinfo import LOCK_FILE
+    import socket
+
+    from furuta_gym.runinfo import LOCK_FILE, _alive
 
     latest = latest_checkpoint(directory)
     lock = directory / LOCK_FILE
     if lock.is_file():
         try:
-            holder = json.loads(lock.read_text(encoding="utf-8"))
-            who = f" (pid {holder['pid']} on {holder['host']})"
-        except (OSError, ValueError, KeyError, TypeError):
-            who = ""
+            holder = load_json(read_text(lock, 4096, "lock file"), lock)
+            who = f" (pid {short(holder['pid'])} on {short(holder['host'])})"
+            dead = holder["host"] == socket.gethostname() and not _alive(holder["pid"])
+        except (OSError, InputError, KeyError, TypeError):
+            who, dead = "", False
+        if dead:  # killed (SIGKILL, a crash) while training: its lock was left behind
+            resume = (
+                f"last checkpoint at {latest.name} steps: load {latest}, or continue with: "
+                f"furuta train --resume {directory}"
+                if latest is not None
+                else "no snapshot was saved: train it again with --overwrite"
+            )
+            return f"{directory}: its trainer{who} is not running (killed?); {resume}"
         if latest is None:
             return f"{directory} is still training{who}: no snapshot yet"
         return (

@@ -239,7 +239,13 @@ def test_an_old_run_names_export_policy_which_converts_it(copy, kit, capsys):
             (snapshot / "metadata.json").write_text(json.dumps(meta))
     with pytest.raises(RunError, match=f"convert it with: furuta export-policy {copy}$"):
         load_policy(copy)
-    assert main(["export-policy", str(copy)]) == 0
+    with pytest.raises(SystemExit) as code:  # stdin is no terminal here: --yes is needed
+        main(["export-policy", str(copy)])
+    assert code.value.code == 2
+    err = capsys.readouterr().err
+    assert "will unpickle" in err and "pass --yes" in err
+    assert not (copy / "policy.json").exists()
+    assert main(["export-policy", "--yes", str(copy)]) == 0
     assert "policy.json" in capsys.readouterr().out
     np.testing.assert_array_equal(load_policy(copy).predict(obs)[0], expected)
     with pytest.raises(SystemExit) as code:

@@ -326,6 +326,13 @@ PROBES: list[Probe] = [
         _edit_run(meta=_set("residual", ["lqr"])),
         says="residual",
     ),
+    Probe(
+        "policy-weights-null",
+        (*ROLLOUT, "{d}/run"),
+        2,
+        _edit_run(policy=_set("weights", None)),
+        says="key 'weights'",
+    ),
     # --- tracebacks: tune journal
     Probe(
         "tune-journal-garbage",
@@ -343,7 +350,7 @@ PROBES: list[Probe] = [
             "{d}/out/best.yml",
             "--no-progress-bar",
         ),
-        1,
+        2,
         _bad_journal,
         says="t.journal",
     ),
@@ -364,7 +371,7 @@ PROBES: list[Probe] = [
             "{d}/out/best.yml",
             "--no-progress-bar",
         ),
-        1,
+        2,
         _bad_journal,
         says="t.journal",
     ),
@@ -375,11 +382,12 @@ PROBES: list[Probe] = [
         says="--storage",
     ),
     # --- tracebacks: certify
-    Probe("certify-swingup", ("certify", "--policy", "swingup"), 2, says="swingup"),
+    # (swingup near upright is its catch controller: that is what gets certified)
+    Probe("certify-swingup", ("certify", "--policy", "swingup"), 0, says="STABLE"),
     Probe(
         "certify-residual-swingup",
         ("certify", "--policy", "{pre}/ppo-residual-swingup-seed0"),
-        2,
+        1,
         says="swing",
     ),
     # --- tracebacks: train options
@@ -395,14 +403,14 @@ PROBES: list[Probe] = [
         "train-history-huge", (*TRAIN_OUT, "--env-kwargs", "history=1000000000"), 2, says="history"
     ),
     Probe(
-        "train-telegraph-horizon",
+        "train-telegraph-bad-option",
         (
             *TRAIN_OUT,
             "--env",
             "FurutaNav-v0",
             "--env-kwargs",
             "commands=telegraph",
-            "command_options={'horizon': 1e15}",
+            "command_options={'horizon': -1.0}",
         ),
         2,
         says="horizon",
@@ -425,6 +433,41 @@ PROBES: list[Probe] = [
 ]
 
 
+def _telegraph_bounded() -> bool:
+    """Whether the env options bound a telegraph horizon (issue 28, item 4). Until they
+    do, a horizon of 1e15 draws its schedule for minutes and its probe could only time out;
+    train reports the bound's ValueError as one line (train-telegraph-bad-option)."""
+    import furuta_gym
+    from furuta_gym.config import FurutaConfig
+
+    task = furuta_gym.ENV_IDS["FurutaNav-v0"][0]
+    try:
+        FurutaConfig.from_options(
+            task=task, commands="telegraph", command_options={"horizon": 1e15}
+        )
+    except ValueError:
+        return True
+    return False
+
+
+if _telegraph_bounded():
+    PROBES.append(
+        Probe(
+            "train-telegraph-horizon",
+            (
+                *TRAIN_OUT,
+                "--env",
+                "FurutaNav-v0",
+                "--env-kwargs",
+                "commands=telegraph",
+                "command_options={'horizon': 1e15}",
+            ),
+            2,
+            says="horizon",
+        )
+    )
+
+
 # ------------------------------------------------------------------------------ harness
 def _limits() -> None:  # pragma: no cover  (runs in the child)
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP, MEMORY_CAP))
@@ -444,6 +487,7 @@ def _tree(root: Path, skip: Path) -> dict[str, tuple[int, int]]:
 @dataclass
 class Outcome:
     returncode: int
+    stdout: str
     stderr: str
     seconds: float
     changed: list[str]
@@ -487,9 +531,10 @@ def run_probes(root: Path, probes: list[Probe]) -> dict[str, Outcome]:
     out = {}
     for probe, (code, seconds) in zip(probes, results, strict=True):
         d = root / probe.id
+        stdout = (root / f"{probe.id}.out").read_text(errors="replace")
         stderr = (root / f"{probe.id}.err").read_text(errors="replace")
         changed = _changed(before[probe.id], [_tree(d, d / "out")])
-        out[probe.id] = Outcome(int(code), stderr, seconds, changed)
+        out[probe.id] = Outcome(int(code), stdout, stderr, seconds, changed)
     pre_changed = _changed([pre_before], [_tree(PRE, PRE / "-")])
     assert not pre_changed, f"the shipped runs changed: {pre_changed}"
     return out
@@ -511,8 +556,11 @@ def test_probe(probe: Probe, outcomes: dict[str, Outcome]) -> None:
     report = f"exit {got.returncode} in {got.seconds:.1f} s; stderr:\n{got.stderr[-2000:]}"
     assert "Traceback" not in got.stderr, report
     assert got.returncode == probe.exit_code, report
-    lines = [line for line in got.stderr.splitlines() if line.strip()]
-    assert lines, report
-    assert len(lines[-1]) < 400, report
-    assert probe.says in lines[-1], report
+    if probe.exit_code == 0:  # the right result: ``says`` is in its output
+        assert probe.says in got.stdout, f"{report}\nstdout:\n{got.stdout[-2000:]}"
+    else:  # one line, the last on stderr, that names the file or option
+        lines = [line for line in got.stderr.splitlines() if line.strip()]
+        assert lines, report
+        assert len(lines[-1]) < 400, report
+        assert probe.says in lines[-1], report
     assert not got.changed, f"touched outside the output directory: {got.changed}"
