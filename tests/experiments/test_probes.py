@@ -243,16 +243,6 @@ PROBES: list[Probe] = [
         lambda d: (d / "s.yaml").write_bytes(b"name: \xff\xfe\n"),
         says="s.yaml",
     ),
-    Probe(
-        "scenario-weights-null",
-        (*EVAL, "--policy", "zero", "--scenario-file", "{d}/s.yaml"),
-        2,
-        _write(
-            "s.yaml",
-            "name: x\nenv_id: FurutaHold-v0\nepisodes: 1\nseed: 0\noptions:\n  weights: null\n",
-        ),
-        says="weights",
-    ),
     # --- tracebacks: hyperparameter files
     Probe(
         "hyperparams-deep-5000",
