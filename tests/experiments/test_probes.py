@@ -152,7 +152,16 @@ def _dead_lock(d: Path) -> None:
 
 
 ROLLOUT = ("rollout", "--steps", "5", "--policy")
+
+
+def _bad_run(name: str, setup: Callable[[Path], None], says: str) -> Probe:
+    """A rollout of the run folder ``{d}/run`` that ``setup`` damaged: exit 2, naming ``says``."""
+    return Probe(name, (*ROLLOUT, "{d}/run"), 2, setup, says=says)
+
+
 EVAL = ("evaluate", "--episodes", "1", "--no-progress", "--out", "{d}/out")
+TUNE = ("tune", "--algo", "ppo", "--env", "FurutaHold-v0", "--trials", "1", "--no-progress-bar")
+TUNE = (*TUNE, "--storage", "{d}/t.journal", "--out", "{d}/out/best.yml")
 TRAIN = ("train", "--algo", "ppo", "--env", "FurutaHold-v0", "--timesteps", "64")
 TRAIN_OUT = (*TRAIN, "--out", "{d}/out", "--no-progress-bar", "--no-tensorboard")
 
@@ -180,33 +189,23 @@ PROBES: list[Probe] = [
         says="h.yml",
     ),
     # --- item 6: policy folders
-    Probe(
-        "metadata-fifo",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _replace_file("metadata.json", lambda p: os.mkfifo(p)),
-        says="metadata.json",
+    _bad_run(
+        "metadata-fifo", _replace_file("metadata.json", lambda p: os.mkfifo(p)), "metadata.json"
     ),
-    Probe(
+    _bad_run(
         "metadata-dev-zero",
-        (*ROLLOUT, "{d}/run"),
-        2,
         _replace_file("metadata.json", lambda p: p.symlink_to("/dev/zero")),
-        says="metadata.json",
+        "metadata.json",
     ),
-    Probe(
+    _bad_run(
         "policy-json-dev-zero",
-        (*ROLLOUT, "{d}/run"),
-        2,
         _replace_file("policy.json", lambda p: p.symlink_to("/dev/zero")),
-        says="policy.json",
+        "policy.json",
     ),
-    Probe(
+    _bad_run(
         "net-arch-huge",
-        (*ROLLOUT, "{d}/run"),
-        2,
         _edit_run(policy=_set("policy_kwargs.net_arch", [16000, 16000])),
-        says="net_arch",
+        "net_arch",
     ),
     # --- tracebacks: scenario files
     Probe(
@@ -260,111 +259,18 @@ PROBES: list[Probe] = [
     ),
     Probe("hyperparams-dev-zero", (*TRAIN_OUT, "--hyperparams", "/dev/zero"), 2, says="/dev/zero"),
     # --- tracebacks: metadata and policy files
-    Probe(
-        "metadata-deep-5000",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _deep_json("metadata.json", 5000),
-        says="metadata.json",
-    ),
-    Probe(
-        "metadata-deep-100000",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _deep_json("metadata.json", 100_000),
-        says="metadata.json",
-    ),
-    Probe(
-        "policy-deep-100000",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _deep_json("policy.json", 100_000),
-        says="policy.json",
-    ),
-    Probe(
-        "policy-class-list",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(policy=_set("policy_class", ["x"])),
-        says="policy_class",
-    ),
-    Probe(
-        "env-kwargs-string",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(meta=_set("env_kwargs", "garbage")),
-        says="env_kwargs",
-    ),
-    Probe(
-        "observation-string",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(meta=_set("observation", "x")),
-        says="observation",
-    ),
-    Probe(
-        "algorithm-list",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(meta=_set("algorithm", ["ppo"])),
-        says="algorithm",
-    ),
-    Probe(
-        "residual-list",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(meta=_set("residual", ["lqr"])),
-        says="residual",
-    ),
-    Probe(
-        "policy-weights-null",
-        (*ROLLOUT, "{d}/run"),
-        2,
-        _edit_run(policy=_set("weights", None)),
-        says="key 'weights'",
-    ),
+    _bad_run("metadata-deep-5000", _deep_json("metadata.json", 5000), "metadata.json"),
+    _bad_run("metadata-deep-100000", _deep_json("metadata.json", 100_000), "metadata.json"),
+    _bad_run("policy-deep-100000", _deep_json("policy.json", 100_000), "policy.json"),
+    _bad_run("policy-class-list", _edit_run(policy=_set("policy_class", ["x"])), "policy_class"),
+    _bad_run("env-kwargs-string", _edit_run(meta=_set("env_kwargs", "garbage")), "env_kwargs"),
+    _bad_run("observation-string", _edit_run(meta=_set("observation", "x")), "observation"),
+    _bad_run("algorithm-list", _edit_run(meta=_set("algorithm", ["ppo"])), "algorithm"),
+    _bad_run("residual-list", _edit_run(meta=_set("residual", ["lqr"])), "residual"),
+    _bad_run("policy-weights-null", _edit_run(policy=_set("weights", None)), "key 'weights'"),
     # --- tracebacks: tune journal
-    Probe(
-        "tune-journal-garbage",
-        (
-            "tune",
-            "--algo",
-            "ppo",
-            "--env",
-            "FurutaHold-v0",
-            "--trials",
-            "1",
-            "--storage",
-            "{d}/t.journal",
-            "--out",
-            "{d}/out/best.yml",
-            "--no-progress-bar",
-        ),
-        2,
-        _bad_journal,
-        says="t.journal",
-    ),
-    Probe(
-        "tune-journal-garbage-resume",
-        (
-            "tune",
-            "--algo",
-            "ppo",
-            "--env",
-            "FurutaHold-v0",
-            "--trials",
-            "1",
-            "--storage",
-            "{d}/t.journal",
-            "--resume",
-            "--out",
-            "{d}/out/best.yml",
-            "--no-progress-bar",
-        ),
-        2,
-        _bad_journal,
-        says="t.journal",
-    ),
+    Probe("tune-journal-garbage", TUNE, 2, _bad_journal, says="t.journal"),
+    Probe("tune-journal-garbage-resume", (*TUNE, "--resume"), 2, _bad_journal, says="t.journal"),
     Probe(
         "tune-storage-empty",
         ("tune", "--algo", "ppo", "--storage", "", "--trials", "1"),
