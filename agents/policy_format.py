@@ -510,8 +510,12 @@ def write_policy(
 MAX_WEIGHTS_BYTES = 256 * 2**20
 
 
+#: policy_kwargs that size a network besides net_arch (SAC/TD3/TQC critics, RecurrentPPO)
+SIZE_KEYS = ("n_critics", "n_quantiles", "lstm_hidden_size", "n_lstm_layers", "features_dim")
+
+
 def _sizes(value: Any) -> list[int]:
-    """Every integer in ``policy_kwargs`` (layer widths, counts), booleans aside."""
+    """Every integer in ``value`` (nested lists and mappings), booleans aside."""
     stack, out = [value], []
     while stack:
         item = stack.pop()
@@ -526,27 +530,25 @@ def _sizes(value: Any) -> list[int]:
 
 def _check_sizes(kwargs: dict[str, Any], state: dict[str, Any], where: str, weights: Path) -> None:
     """Refuse ``policy_kwargs`` whose sizes the weights in ``state`` cannot hold, before
-    any network is built: every width of ``net_arch`` must be a dimension of some weight
-    tensor, ``net_arch`` can have no more layers than there are tensors, and no integer
-    option (``n_critics``, ``lstm_hidden_size``, ...) may exceed the largest dimension."""
+    any network is built (a crafted ``net_arch`` would otherwise allocate it): every width
+    of ``net_arch`` must be a dimension of some weight tensor, ``net_arch`` can have no
+    more layers than there are tensors, and no option of :data:`SIZE_KEYS` may exceed the
+    largest dimension."""
     dims = {d for t in state.values() for d in t.shape}
     largest = max(dims, default=0)
+    head = f"{weights} does not fit the architecture in {where}"
     widths = _sizes(kwargs.get("net_arch"))
     if len(widths) > len(state):
-        raise RunError(
-            f"{where}: net_arch has {len(widths)} layers, {weights.name} {len(state)} tensors"
-        )
+        raise RunError(f"{head}: net_arch has {len(widths)} layers, it {len(state)} tensors")
     missing = sorted({n for n in widths if n not in dims})
     if missing:
-        raise RunError(
-            f"{where}: net_arch width {missing[0]} is no dimension of the weights in {weights.name}"
-        )
-    for n in _sizes(kwargs):
-        if n < 0 or n > largest:
-            raise RunError(
-                f"{where}: size {n} does not fit the weights in {weights.name} "
-                f"(their largest dimension is {largest})"
-            )
+        raise RunError(f"{head}: net_arch width {missing[0]} is no dimension of its weights")
+    for key in SIZE_KEYS:
+        for n in _sizes(kwargs.get(key)):
+            if not 0 <= n <= largest:
+                raise RunError(
+                    f"{head}: {key} {n} exceeds the largest dimension of its weights, {largest}"
+                )
 
 
 def read_policy(directory: Path) -> SafePolicy:
@@ -576,7 +578,7 @@ def read_policy(directory: Path) -> SafePolicy:
         )
     name = spec.get("policy_class")
     if not isinstance(name, str) or name not in POLICY_CLASSES:
-        raise RunError(f"{where}: key 'policy_class' {short(name)} is not a registered class")
+        raise RunError(f"{where}: key 'policy_class' {short(name)} is not registered")
     obs_space = _decode_space(spec.get("observation_space"), str(where))
     act_space = _decode_space(spec.get("action_space"), str(where))
     kwargs = _decode(spec.get("policy_kwargs"), str(where))
@@ -617,7 +619,7 @@ def read_policy(directory: Path) -> SafePolicy:
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
         raise RunError(f"{weights} is not a mapping of names to tensors")
-    _check_sizes(kwargs, state, f"{where}: key 'policy_kwargs'", weights)
+    _check_sizes(kwargs, state, str(where), weights)
     try:
         policy = POLICY_CLASSES[name]()(obs_space, act_space, _zero_rate, **kwargs)
     except Exception as exc:  # bad constructor arguments

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         policy = make_policy(args.policy, env)
         cert = certify_policy(args.policy, env, policy)
     except LayoutError as exc:
-        print(f"furuta certify: cannot certify {args.policy}: {exc}", file=sys.stderr)
+        print(f"furuta certify: cannot certify {args.policy}: {exc}")
         return 1
     except ValueError as exc:
         raise UsageError(str(exc)) from None
