@@ -26,7 +26,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 PRE = REPO / "agents" / "pretrained"
-MEMORY_CAP = 3 * 2**30  # bytes of address space per probe (torch maps ~1.5 GB at import)
+MEMORY_CAP = 2 * 2**30  # bytes of address space per probe (torch and SB3 map 0.8 GB at import)
 TIME_CAP = float(
     os.environ.get("PROBE_TIME_CAP", 60)
 )  # s of wall time per probe (a hang would be cut here, and fail)
