@@ -118,7 +118,7 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        raise HyperparamError(f"{what}: cannot parse {text!r} ({exc.msg})") from None
+        raise HyperparamError(f"{what}: cannot parse {short(text)} ({exc.msg})") from None
     names = _allowed_names()
 
     def ev(node: ast.AST) -> Any:
@@ -127,7 +127,7 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             value = ev(node.operand)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise HyperparamError(f"{what}: sign applied to a non-number in {text!r}")
+                raise HyperparamError(f"{what}: sign applied to a non-number in {short(text)}")
             return -value if isinstance(node.op, ast.USub) else value
         if isinstance(node, ast.List):
             return [ev(e) for e in node.elts]
@@ -135,15 +135,15 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
             return tuple(ev(e) for e in node.elts)
         if isinstance(node, ast.Dict):
             if any(k is None for k in node.keys):
-                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+                raise HyperparamError(f"{what}: ** is not allowed in {short(text)}")
             return {ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True)}
         if isinstance(node, ast.Call):
             if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args:
                 raise HyperparamError(
-                    f"{what}: only dict(key=value, ...) calls are allowed, in {text!r}"
+                    f"{what}: only dict(key=value, ...) calls are allowed, in {short(text)}"
                 )
             if any(k.arg is None for k in node.keywords):
-                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+                raise HyperparamError(f"{what}: ** is not allowed in {short(text)}")
             return {k.arg: ev(k.value) for k in node.keywords}
         if isinstance(node, (ast.Name, ast.Attribute)):
             path = []
@@ -151,17 +151,20 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
                 path.append(node.attr)
                 node = node.value
             if not isinstance(node, ast.Name):
-                raise HyperparamError(f"{what}: unsupported expression in {text!r}")
+                raise HyperparamError(f"{what}: unsupported expression in {short(text)}")
             if node.id in ("True", "False", "None"):  # pragma: no cover (Constant in py3.8+)
                 return {"True": True, "False": False, "None": None}[node.id]
             if node.id not in names:
                 raise HyperparamError(
-                    f"{what}: unknown name {node.id!r} in {text!r} (allowed: {', '.join(names)})"
+                    f"{what}: unknown name {short(node.id)} in {short(text)} "
+                    f"(allowed: {', '.join(names)})"
                 )
             value = names[node.id]
             for attr in reversed(path):
                 if attr.startswith("_") or not hasattr(value, attr):
-                    raise HyperparamError(f"{what}: unknown attribute {attr!r} in {text!r}")
+                    raise HyperparamError(
+                        f"{what}: unknown attribute {short(attr)} in {short(text)}"
+                    )
                 value = getattr(value, attr)
             ok = isinstance(value, type) and (
                 issubclass(value, (torch.nn.Module, torch.optim.Optimizer))
@@ -172,7 +175,9 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
                     "classes may be named"
                 )
             return value
-        raise HyperparamError(f"{what}: unsupported expression {ast.dump(node)[:60]} in {text!r}")
+        raise HyperparamError(
+            f"{what}: unsupported expression {ast.dump(node)[:60]} in {short(text)}"
+        )
 
     return ev(tree.body)
 
@@ -222,7 +227,7 @@ def read_entry(path: str | Path, env_id: str) -> tuple[dict[str, Any], str]:
     entry = data[key]
     if not isinstance(entry, dict):
         raise HyperparamError(
-            f"malformed hyperparameter file {path}: the entry {key!r} must be a mapping, "
+            f"malformed hyperparameter file {path}: the entry {short(key)} must be a mapping, "
             f"got {type(entry).__name__}"
         )
     return dict(entry), key
@@ -273,7 +278,7 @@ def algo_class(algo: str) -> type:
         ``algo`` is not a key of :data:`ALGOS`.
     """
     if algo not in ALGOS:
-        raise HyperparamError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+        raise HyperparamError(f"unknown algorithm {short(algo)}; valid: {', '.join(ALGOS)}")
     if algo in CONTRIB:
         import sb3_contrib as package
     else:
@@ -363,14 +368,14 @@ def _action_noise(noise_type: Any, noise_std: Any, where: str) -> Any:
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     if isinstance(noise_std, bool) or not isinstance(noise_std, (int, float)) or noise_std < 0:
-        raise HyperparamError(f"{where}: noise_std must be a number >= 0, got {noise_std!r}")
+        raise HyperparamError(f"{where}: noise_std must be a number >= 0, got {short(noise_std)}")
     kind = str(noise_type).strip()
     cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}.get(
         kind
     )
     if cls is None:
         raise HyperparamError(
-            f"{where}: unknown noise_type {noise_type!r}; valid: normal, ornstein-uhlenbeck"
+            f"{where}: unknown noise_type {short(noise_type)}; valid: normal, ornstein-uhlenbeck"
         )
     return cls(mean=np.zeros(1), sigma=float(noise_std) * np.ones(1))
 
@@ -435,10 +440,10 @@ def resolve(
 
     for name in UNSUPPORTED:
         if name in entry:
-            raise HyperparamError(f"{where}: {name!r} is not supported by furuta train")
+            raise HyperparamError(f"{where}: {short(name)} is not supported by furuta train")
     for name in RESERVED:
         if name in entry:
-            raise HyperparamError(f"{where}: {name!r} is set by furuta train, not by the file")
+            raise HyperparamError(f"{where}: {short(name)} is set by furuta train, not by the file")
     if "n_timesteps" not in entry:
         raise HyperparamError(f"{where}: n_timesteps is missing")
     n_timesteps = _positive_int(entry.pop("n_timesteps"), f"{where}: n_timesteps")
@@ -447,7 +452,7 @@ def resolve(
         raise HyperparamError(f"{where}: policy is missing (e.g. policy: MlpPolicy)")
     if entry["policy"] not in cls.policy_aliases:
         raise HyperparamError(
-            f"{where}: unknown policy {entry['policy']!r} for {algo}; "
+            f"{where}: unknown policy {short(entry['policy'])} for {algo}; "
             f"valid: {', '.join(cls.policy_aliases)}"
         )
     env_kwargs = _mapping(entry.pop("env_kwargs", {}) or {}, f"{where}: env_kwargs")

@@ -50,6 +50,7 @@ from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_options
+from furuta_gym.safeio import short
 
 __all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
@@ -292,7 +293,7 @@ def _load_safe(directory: Path, meta: dict[str, Any], obs_size: int = OBS_SIZE) 
         raise RunError(
             f"{directory / POLICY_JSON}: normalization statistics "
             f"{'missing' if meta['normalize'] else 'present'}, but metadata.json says "
-            f"normalize={meta['normalize']!r}"
+            f"normalize={short(meta['normalize'])}"
         )
     return safe
 
@@ -335,7 +336,7 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     meta = read_metadata(directory)
     algo = meta["algorithm"]
     if algo not in ALGOS:
-        raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {algo!r}")
+        raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {short(algo)}")
     try:
         observation = run_observation(meta)
         size = AgentObservation(1, **observation, raw_size=raw_observation_size(meta)).size
@@ -347,7 +348,7 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     residual = None
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:
-            raise RunError(f"{directory}: unknown residual base {meta['residual']!r}")
+            raise RunError(f"{directory}: unknown residual base {short(meta['residual'])}")
         control = meta["control"] if env is None else _control_of(env, meta, safe)
         try:
             residual = make_residual(
@@ -372,7 +373,7 @@ def _control_of(env: Any, meta: dict[str, Any], model: Any) -> dict[str, float]:
     raw = (raw_observation_size(meta),)
     if getattr(observation, "shape", None) != raw or getattr(action, "shape", None) != (1,):
         raise TypeError(
-            f"{env!r} does not have the agent's spaces: observation {observation}, action "
+            f"{short(env)} does not have the agent's spaces: observation {observation}, action "
             f"{action}; the agent takes raw observations of shape {raw} and acts in shape (1,)"
         )
     control = {"dt": config.dt, "torque_limit": config.torque_limit}

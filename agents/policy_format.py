@@ -193,7 +193,7 @@ def _encode(value: Any) -> Any:
         return bool(value)
     if value is None or isinstance(value, (bool, int, str)):
         return value
-    raise ValueError(f"cannot write a {type(value).__name__} into {POLICY_JSON}: {value!r}")
+    raise ValueError(f"cannot write a {type(value).__name__} into {POLICY_JSON}: {short(value)}")
 
 
 def _decode(value: Any, where: str) -> Any:
@@ -215,7 +215,7 @@ def _resolve_class(name: Any, where: str) -> type:
     allowed = (torch.nn.Module, torch.optim.Optimizer, BaseFeaturesExtractor)
     if not (isinstance(cls, type) and issubclass(cls, allowed)):
         raise RunError(
-            f"{where}: class {name!r} is not allowed (only modules and optimizers of "
+            f"{where}: class {short(name)} is not allowed (only modules and optimizers of "
             f"{', '.join(CLASS_NAMESPACES)})"
         )
     return cls

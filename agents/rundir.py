@@ -196,10 +196,14 @@ def read_metadata(directory: Path) -> dict[str, Any]:
     if missing:
         raise RunError(f"malformed {path}: missing {', '.join(missing)}")
     if meta["schema"] != SCHEMA:
-        raise RunError(f"{path} has schema {short(meta['schema'])}; this version reads {SCHEMA!r}")
+        raise RunError(
+            f"{path} has schema {short(meta['schema'])}; this version reads {short(SCHEMA)}"
+        )
     for key, types, kind in _METADATA_TYPES:
         if key in meta and not isinstance(meta[key], types):
-            raise RunError(f"malformed {path}: key {key!r} must be {kind}, got {short(meta[key])}")
+            raise RunError(
+                f"malformed {path}: key {short(key)} must be {kind}, got {short(meta[key])}"
+            )
     return meta
 
 
@@ -317,7 +321,7 @@ def export_policy(directory: Path) -> Path:
     meta = read_metadata(directory)
     algo = meta["algorithm"]
     if algo not in ALGOS:
-        raise RunError(f"{directory / METADATA}: unknown algorithm {algo!r}")
+        raise RunError(f"{directory / METADATA}: unknown algorithm {short(algo)}")
     cls = algo_class(algo)
     if not (directory / MODEL).is_file():
         raise RunError(f"{directory} has no {MODEL}")

@@ -103,6 +103,7 @@ import numpy as np
 
 from furuta_gym.commands import PulsesConfig
 from furuta_gym.params import FurutaParams
+from furuta_gym.safeio import short
 from furuta_gym.seeds import check_evaluation_seeds
 
 __all__ = [
@@ -173,10 +174,10 @@ class Scenario:
         import furuta_gym
 
         if self.env_id not in furuta_gym.ENV_IDS:
-            raise ValueError(f"scenario {self.name!r}: unknown env id {self.env_id!r}")
+            raise ValueError(f"scenario {short(self.name)}: unknown env id {short(self.env_id)}")
         if self.episodes < 1:
-            raise ValueError(f"scenario {self.name!r}: episodes must be >= 1")
-        check_evaluation_seeds(self.seed, self.episodes, f"scenario {self.name!r}:")
+            raise ValueError(f"scenario {short(self.name)}: episodes must be >= 1")
+        check_evaluation_seeds(self.seed, self.episodes, f"scenario {short(self.name)}:")
 
     @property
     def max_episode_steps(self) -> int:
@@ -195,7 +196,7 @@ class Scenario:
     def episode_seeds(self, episodes: int | None = None) -> np.ndarray:
         """Seeds ``seed + i`` of episodes ``i = 0..episodes-1`` (default ``self.episodes``)."""
         n = self.episodes if episodes is None else _check_episodes(episodes)
-        check_evaluation_seeds(self.seed, n, f"scenario {self.name!r}:")
+        check_evaluation_seeds(self.seed, n, f"scenario {short(self.name)}:")
         return self.seed + np.arange(n)
 
     def episode_groups(
@@ -290,7 +291,7 @@ def jsonable(value: Any) -> Any:
 
 def _check_episodes(episodes: Any) -> int:
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        raise ValueError(f"episodes must be a positive integer, got {short(episodes)}")
     return int(episodes)
 
 
@@ -543,7 +544,8 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name] if name in SCENARIOS else SWINGUP_SCENARIOS[name]
     except KeyError:
         raise ValueError(
-            f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
+            f"unknown scenario {short(name)}; valid: {', '.join(s.name for s in MAIN)}, "
+            "montecarlo, "
             f"a family ({', '.join(FAMILIES)}) for all its levels, a level such as "
             f"'m_w@+20%' (see `furuta evaluate --list`), 'main', 'quick', 'all', 'swingup' "
             f"or 'swingup-all'"
@@ -602,7 +604,6 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
     """
     import furuta_gym
     from furuta_gym.config import FurutaConfig
-    from furuta_gym.safeio import short
 
     if not isinstance(entry, Mapping):
         raise ScenarioFileError(f"{where}: must be a mapping of {', '.join(SCENARIO_FILE_KEYS)}")
@@ -613,7 +614,7 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
         )
     for key in _REQUIRED_KEYS:
         if key not in entry:
-            raise ScenarioFileError(f"{where}: missing key {key!r}")
+            raise ScenarioFileError(f"{where}: missing key {short(key)}")
     name = entry["name"]
     if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
         raise ScenarioFileError(f"{where}: key 'name' must be a non-empty string without spaces")
@@ -632,7 +633,7 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
         if isinstance(value, bool) or not isinstance(value, int) or value < (key == "episodes"):
             low = 1 if key == "episodes" else 0
             raise ScenarioFileError(
-                f"{where}: key {key!r} must be an integer >= {low}, got {short(value)}"
+                f"{where}: key {short(key)} must be an integer >= {low}, got {short(value)}"
             )
     description = entry.get("description", f"{env_id}, from a scenario file")
     if not isinstance(description, str):
@@ -700,7 +701,9 @@ def load_scenario_file(path: str | Any) -> list[Scenario]:
     for i, entry in enumerate(entries):
         scenario = scenario_from_mapping(entry, f"{path}: scenario {i + 1}")
         if any(s.name == scenario.name for s in out):
-            raise ScenarioFileError(f"{path}: scenario {i + 1}: key 'name' {scenario.name!r} twice")
+            raise ScenarioFileError(
+                f"{path}: scenario {i + 1}: key 'name' {short(scenario.name)} twice"
+            )
         out.append(scenario)
     return out
 

@@ -46,10 +46,11 @@ def params_name(name: str, names: tuple[str, ...] = tuple(_NAMED_PARAMS)) -> str
     respelled = name.replace("-", "_")
     if respelled in names:
         warnings.warn(
-            f"params {name!r} is spelled {respelled!r}; using {respelled!r}", stacklevel=3
+            f"params {short(name)} is spelled {short(respelled)}; using {short(respelled)}",
+            stacklevel=3,
         )
         return respelled
-    raise ValueError(f"unknown params={name!r}; valid: {', '.join(names)}")
+    raise ValueError(f"unknown params={short(name)}; valid: {', '.join(names)}")
 
 
 @dataclass(frozen=True)
@@ -79,9 +80,13 @@ class RewardWeights:
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"reward_weights[{f.name!r}] must be a finite number, got {v!r}")
+                raise ValueError(
+                    f"reward_weights[{short(f.name)}] must be a finite number, got {short(v)}"
+                )
             if v < 0 or (f.name.endswith("_scale") and v == 0):
-                raise ValueError(f"reward_weights[{f.name!r}] must be positive, got {v!r}")
+                raise ValueError(
+                    f"reward_weights[{short(f.name)}] must be positive, got {short(v)}"
+                )
 
 
 def _positive(name: str, value: Any) -> float:
@@ -206,18 +211,18 @@ class FurutaConfig:
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         if self.task not in TASKS:
-            raise ValueError(f"unknown task={self.task!r}; valid tasks: {', '.join(TASKS)}")
+            raise ValueError(f"unknown task={short(self.task)}; valid tasks: {', '.join(TASKS)}")
         params = self.params
         if isinstance(params, str):
             params = _NAMED_PARAMS[params_name(params)]()
         if not isinstance(params, FurutaParams):
-            raise ValueError(f"params must be FurutaParams or a name, got {params!r}")
+            raise ValueError(f"params must be FurutaParams or a name, got {short(params)}")
         set_(self, "params", params)
         mdc = self.mdc
         if isinstance(mdc, Mapping):
             mdc = dataclasses.replace(MDCParams(), **dict(mdc))
         if not isinstance(mdc, MDCParams):
-            raise ValueError(f"mdc must be MDCParams or a mapping, got {mdc!r}")
+            raise ValueError(f"mdc must be MDCParams or a mapping, got {short(mdc)}")
         set_(self, "mdc", mdc)
         set_(self, "param_ranges", self._check_ranges(self.param_ranges))
         commands = self.commands if self.commands is not None else _DEFAULT_COMMANDS[self.task]
@@ -261,17 +266,17 @@ class FurutaConfig:
                 raise ValueError(f"unknown reward_weights {unknown}; valid: {valid}")
             weights = dataclasses.replace(base, **weights) if base else RewardWeights(**weights)
         if not isinstance(weights, RewardWeights):
-            raise ValueError(f"reward_weights must be a mapping, got {weights!r}")
+            raise ValueError(f"reward_weights must be a mapping, got {short(weights)}")
         set_(self, "reward_weights", weights)
         # Validates the sensor options (raises ValueError naming them).
         self.sensors  # noqa: B018
         set_(self, "sensor_ranges", self._check_sensor_ranges(self.sensor_ranges))
         if not isinstance(self.mask_theta1, (bool, np.bool_)):
-            raise ValueError(f"mask_theta1 must be a bool, got {self.mask_theta1!r}")
+            raise ValueError(f"mask_theta1 must be a bool, got {short(self.mask_theta1)}")
         set_(self, "mask_theta1", bool(self.mask_theta1))
         history = self.history
         if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or history < 0:
-            raise ValueError(f"history must be a whole number of steps >= 0, got {history!r}")
+            raise ValueError(f"history must be a whole number of steps >= 0, got {short(history)}")
         set_(self, "history", int(history))
 
     def _check_sensor_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
@@ -284,18 +289,20 @@ class FurutaConfig:
                 name, (low, high) = item
             except (TypeError, ValueError):
                 raise ValueError(
-                    f"sensor_ranges entries must be name: (low, high), got {item!r}"
+                    f"sensor_ranges entries must be name: (low, high), got {short(item)}"
                 ) from None
             if name not in SENSOR_RANGE_NAMES:
                 raise ValueError(
-                    f"unknown sensor_ranges key {name!r}; valid: {list(SENSOR_RANGE_NAMES)}"
+                    f"unknown sensor_ranges key {short(name)}; valid: {list(SENSOR_RANGE_NAMES)}"
                 )
             if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in (low, high)):
-                raise ValueError(f"sensor_ranges[{name!r}] must be two numbers, got {item!r}")
+                raise ValueError(
+                    f"sensor_ranges[{short(name)}] must be two numbers, got {short(item)}"
+                )
             low, high = float(low), float(high)
             if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
                 raise ValueError(
-                    f"sensor_ranges[{name!r}] must be finite with 0 <= low <= high, "
+                    f"sensor_ranges[{short(name)}] must be finite with 0 <= low <= high, "
                     f"got ({low}, {high})"
                 )
             if name == "measurement_delay" and high > MAX_DELAY:
@@ -308,7 +315,7 @@ class FurutaConfig:
                     f"sensor_ranges['measurement_delay'] must be whole steps, got ({low}, {high})"
                 )
             if any(name == n for n, _, _ in out):
-                raise ValueError(f"sensor_ranges names {name!r} twice")
+                raise ValueError(f"sensor_ranges names {short(name)} twice")
             out.append((name, low, high))
         return tuple(out)
 
@@ -323,13 +330,13 @@ class FurutaConfig:
                 name, (low, high) = item
             except (TypeError, ValueError):
                 raise ValueError(
-                    f"param_ranges entries must be name: (low, high), got {item!r}"
+                    f"param_ranges entries must be name: (low, high), got {short(item)}"
                 ) from None
             if name not in valid:
-                raise ValueError(f"unknown param_ranges key {name!r}; valid: {valid}")
+                raise ValueError(f"unknown param_ranges key {short(name)}; valid: {valid}")
             low, high = float(low), float(high)
             if not (math.isfinite(low) and math.isfinite(high) and low <= high):
-                raise ValueError(f"param_ranges[{name!r}] must be finite with low <= high")
+                raise ValueError(f"param_ranges[{short(name)}] must be finite with low <= high")
             out.append((name, low, high))
         # Check that both ends give valid parameters (raises ValueError naming the field).
         for end in (1, 2):
