@@ -161,7 +161,10 @@ def check_files(directory: Path, meta: dict[str, Any], names: tuple[str, ...]) -
     for name in names:
         path = directory / name
         if not path.is_file():
-            raise RunError(f"{directory} has no {name}")
+            there = path.exists() or path.is_symlink()
+            raise RunError(
+                f"{path} is not a regular file" if there else f"{directory} has no {name}"
+            )
         if hashes.get(name) != sha256(path):
             raise RunError(
                 f"{path} is not the file {METADATA} describes (its SHA-256 differs): "

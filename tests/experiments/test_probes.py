@@ -200,7 +200,12 @@ PROBES: list[Probe] = [
     _bad_run(
         "policy-json-dev-zero",
         _replace_file("policy.json", lambda p: p.symlink_to("/dev/zero")),
-        "policy.json",
+        "policy.json is not a regular file",
+    ),
+    _bad_run(
+        "weights-fifo",
+        _replace_file("policy.pt", lambda p: os.mkfifo(p)),
+        "policy.pt is not a regular file",
     ),
     _bad_run(
         "net-arch-huge",
