@@ -18,7 +18,9 @@ Prints (or, with --json, writes to stdout as one JSON object):
 initial (θ2, θ̇2), 5 s each (recovered = |θ2| < 0.1° over the last second).
 
 Exit status: 0 when the certificate was computed (stable or not: read `stable`), 1 when
-the policy cannot be certified (an observation layout it does not model), 2 bad arguments.
+the policy cannot be certified (an observation layout it does not model, or a run trained
+on FurutaSwingUp-v0), 2 bad arguments. --policy swingup is certified as its catch
+controller, which it is near upright.
 
 Examples:
   furuta certify --policy hinf --json
