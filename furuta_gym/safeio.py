@@ -53,7 +53,7 @@ def short(value: Any, limit: int = SHORT) -> str:
     huge value costs no more than a short one.
     """
     if isinstance(value, list | tuple) and len(value) > limit:
-        value = type(value)(value[:limit])
+        value = tuple(value[:limit]) if isinstance(value, tuple) else list(value[:limit])
     elif isinstance(value, dict) and len(value) > limit:
         value = dict(list(value.items())[:limit])
     try:
