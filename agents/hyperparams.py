@@ -44,9 +44,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from agents.errors import HyperparamError
+from furuta_gym.safeio import InputError, load_yaml, read_text, short
 
 __all__ = [
     "ALGOS",
@@ -118,7 +118,7 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        raise HyperparamError(f"{what}: cannot parse {text!r} ({exc.msg})") from None
+        raise HyperparamError(f"{what}: cannot parse {short(text)} ({exc.msg})") from None
     names = _allowed_names()
 
     def ev(node: ast.AST) -> Any:
@@ -127,7 +127,7 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             value = ev(node.operand)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise HyperparamError(f"{what}: sign applied to a non-number in {text!r}")
+                raise HyperparamError(f"{what}: sign applied to a non-number in {short(text)}")
             return -value if isinstance(node.op, ast.USub) else value
         if isinstance(node, ast.List):
             return [ev(e) for e in node.elts]
@@ -135,15 +135,15 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
             return tuple(ev(e) for e in node.elts)
         if isinstance(node, ast.Dict):
             if any(k is None for k in node.keys):
-                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+                raise HyperparamError(f"{what}: ** is not allowed in {short(text)}")
             return {ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True)}
         if isinstance(node, ast.Call):
             if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args:
                 raise HyperparamError(
-                    f"{what}: only dict(key=value, ...) calls are allowed, in {text!r}"
+                    f"{what}: only dict(key=value, ...) calls are allowed, in {short(text)}"
                 )
             if any(k.arg is None for k in node.keywords):
-                raise HyperparamError(f"{what}: ** is not allowed in {text!r}")
+                raise HyperparamError(f"{what}: ** is not allowed in {short(text)}")
             return {k.arg: ev(k.value) for k in node.keywords}
         if isinstance(node, (ast.Name, ast.Attribute)):
             path = []
@@ -151,28 +151,33 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
                 path.append(node.attr)
                 node = node.value
             if not isinstance(node, ast.Name):
-                raise HyperparamError(f"{what}: unsupported expression in {text!r}")
+                raise HyperparamError(f"{what}: unsupported expression in {short(text)}")
             if node.id in ("True", "False", "None"):  # pragma: no cover (Constant in py3.8+)
                 return {"True": True, "False": False, "None": None}[node.id]
             if node.id not in names:
                 raise HyperparamError(
-                    f"{what}: unknown name {node.id!r} in {text!r} (allowed: {', '.join(names)})"
+                    f"{what}: unknown name {short(node.id)} in {short(text)} "
+                    f"(allowed: {', '.join(names)})"
                 )
             value = names[node.id]
             for attr in reversed(path):
                 if attr.startswith("_") or not hasattr(value, attr):
-                    raise HyperparamError(f"{what}: unknown attribute {attr!r} in {text!r}")
+                    raise HyperparamError(
+                        f"{what}: unknown attribute {short(attr)} in {short(text)}"
+                    )
                 value = getattr(value, attr)
             ok = isinstance(value, type) and (
                 issubclass(value, (torch.nn.Module, torch.optim.Optimizer))
             )
             if not ok:
                 raise HyperparamError(
-                    f"{what}: {text!r} names {value!r}; only torch module and optimizer "
+                    f"{what}: {short(text)} names {short(value)}; only torch module and optimizer "
                     "classes may be named"
                 )
             return value
-        raise HyperparamError(f"{what}: unsupported expression {ast.dump(node)[:60]} in {text!r}")
+        raise HyperparamError(
+            f"{what}: unsupported expression {ast.dump(node)[:60]} in {short(text)}"
+        )
 
     return ev(tree.body)
 
@@ -196,17 +201,17 @@ def read_entry(path: str | Path, env_id: str) -> tuple[dict[str, Any], str]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        raise HyperparamError(f"cannot read hyperparameter file {path}: {reason}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        text = read_text(path, what="hyperparameter file")
+    except FileNotFoundError:
         raise HyperparamError(
-            f"malformed hyperparameter file {path}: not valid YAML ({detail})"
+            f"cannot read hyperparameter file {path}: No such file or directory"
         ) from None
+    except InputError as exc:
+        raise HyperparamError(str(exc)) from None
+    try:
+        data = load_yaml(text, path)
+    except InputError as exc:
+        raise HyperparamError(f"malformed hyperparameter file {exc}") from None
     if not isinstance(data, dict):
         raise HyperparamError(
             f"malformed hyperparameter file {path}: expected a mapping of env ids to "
@@ -222,7 +227,7 @@ def read_entry(path: str | Path, env_id: str) -> tuple[dict[str, Any], str]:
     entry = data[key]
     if not isinstance(entry, dict):
         raise HyperparamError(
-            f"malformed hyperparameter file {path}: the entry {key!r} must be a mapping, "
+            f"malformed hyperparameter file {path}: the entry {short(key)} must be a mapping, "
             f"got {type(entry).__name__}"
         )
     return dict(entry), key
@@ -273,7 +278,7 @@ def algo_class(algo: str) -> type:
         ``algo`` is not a key of :data:`ALGOS`.
     """
     if algo not in ALGOS:
-        raise HyperparamError(f"unknown algorithm {algo!r}; valid: {', '.join(ALGOS)}")
+        raise HyperparamError(f"unknown algorithm {short(algo)}; valid: {', '.join(ALGOS)}")
     if algo in CONTRIB:
         import sb3_contrib as package
     else:
@@ -283,11 +288,11 @@ def algo_class(algo: str) -> type:
 
 def _positive_int(value: Any, what: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     if isinstance(value, float) and not (math.isfinite(value) and value == int(value)):
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     if int(value) < 1:
-        raise HyperparamError(f"{what} must be a positive integer, got {value!r}")
+        raise HyperparamError(f"{what} must be a positive integer, got {short(value)}")
     return int(value)
 
 
@@ -302,21 +307,46 @@ def _schedule(value: Any, what: str) -> Any:
             start = None
         if start is None or not math.isfinite(start):
             raise HyperparamError(
-                f"{what}: {value!r} is not a schedule; write lin_<value> (linear decay to 0) "
+                f"{what}: {short(value)} is not a schedule; write lin_<value> (linear decay to 0) "
                 "or a number (YAML reads 3e-4 as a string: write !!float 3e-4 or 0.0003)"
             )
         return LinearSchedule(start, 0.0, 1.0)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise HyperparamError(f"{what} must be a number or lin_<value>, got {value!r}")
+        raise HyperparamError(f"{what} must be a number or lin_<value>, got {short(value)}")
     # Negative clip ranges mean "off" in SB3, as in the zoo.
     return float(value) if value < 0 else ConstantSchedule(float(value))
+
+
+#: widest layer and most layers a net_arch may ask for (the shipped agents use 2 × 64-256)
+MAX_LAYER_WIDTH, MAX_LAYERS = 4096, 16
+
+
+def _check_net_arch(value: Any, what: str) -> None:
+    """net_arch: a list of layer widths, or a mapping of such lists (pi, vf, qf), each
+    width an integer in [1, MAX_LAYER_WIDTH], at most MAX_LAYERS layers."""
+    lists = list(value.values()) if isinstance(value, dict) else [value]
+    for layers in lists:
+        if not isinstance(layers, list | tuple) or len(layers) > MAX_LAYERS:
+            raise HyperparamError(
+                f"{what} must be a list of at most {MAX_LAYERS} layer widths (or a mapping "
+                f"of such lists), got {short(value)}"
+            )
+        for width in layers:
+            if isinstance(width, bool) or not isinstance(width, int):
+                raise HyperparamError(
+                    f"{what}: a layer width must be an integer, got {short(width)}"
+                )
+            if not 1 <= width <= MAX_LAYER_WIDTH:
+                raise HyperparamError(
+                    f"{what}: a layer width must be in [1, {MAX_LAYER_WIDTH}], got {width}"
+                )
 
 
 def _mapping(value: Any, what: str) -> dict[str, Any]:
     if isinstance(value, str):
         value = safe_eval(value, what=what)
     if not isinstance(value, dict):
-        raise HyperparamError(f"{what} must be a mapping or a dict(...) string, got {value!r}")
+        raise HyperparamError(f"{what} must be a mapping or a dict(...) string, got {short(value)}")
     return dict(value)
 
 
@@ -338,14 +368,14 @@ def _action_noise(noise_type: Any, noise_std: Any, where: str) -> Any:
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     if isinstance(noise_std, bool) or not isinstance(noise_std, (int, float)) or noise_std < 0:
-        raise HyperparamError(f"{where}: noise_std must be a number >= 0, got {noise_std!r}")
+        raise HyperparamError(f"{where}: noise_std must be a number >= 0, got {short(noise_std)}")
     kind = str(noise_type).strip()
     cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}.get(
         kind
     )
     if cls is None:
         raise HyperparamError(
-            f"{where}: unknown noise_type {noise_type!r}; valid: normal, ornstein-uhlenbeck"
+            f"{where}: unknown noise_type {short(noise_type)}; valid: normal, ornstein-uhlenbeck"
         )
     return cls(mean=np.zeros(1), sigma=float(noise_std) * np.ones(1))
 
@@ -366,15 +396,15 @@ def _check_types(cls: type, entry: dict[str, Any], where: str) -> None:
         number = not isinstance(value, bool) and isinstance(value, (int, float))
         if isinstance(default, bool):
             if not isinstance(value, bool):
-                raise HyperparamError(f"{where}: {name} must be true or false, got {value!r}")
+                raise HyperparamError(f"{where}: {name} must be true or false, got {short(value)}")
         elif isinstance(default, int):
             if isinstance(value, (tuple, list)) and name == "train_freq":
                 continue
             if not (number and math.isfinite(value) and value == int(value)):
-                raise HyperparamError(f"{where}: {name} must be an integer, got {value!r}")
+                raise HyperparamError(f"{where}: {name} must be an integer, got {short(value)}")
             entry[name] = int(value)
         elif isinstance(default, float) and not (number and math.isfinite(value)):
-            raise HyperparamError(f"{where}: {name} must be a number, got {value!r}")
+            raise HyperparamError(f"{where}: {name} must be a number, got {short(value)}")
 
 
 def resolve(
@@ -410,10 +440,10 @@ def resolve(
 
     for name in UNSUPPORTED:
         if name in entry:
-            raise HyperparamError(f"{where}: {name!r} is not supported by furuta train")
+            raise HyperparamError(f"{where}: {short(name)} is not supported by furuta train")
     for name in RESERVED:
         if name in entry:
-            raise HyperparamError(f"{where}: {name!r} is set by furuta train, not by the file")
+            raise HyperparamError(f"{where}: {short(name)} is set by furuta train, not by the file")
     if "n_timesteps" not in entry:
         raise HyperparamError(f"{where}: n_timesteps is missing")
     n_timesteps = _positive_int(entry.pop("n_timesteps"), f"{where}: n_timesteps")
@@ -422,7 +452,7 @@ def resolve(
         raise HyperparamError(f"{where}: policy is missing (e.g. policy: MlpPolicy)")
     if entry["policy"] not in cls.policy_aliases:
         raise HyperparamError(
-            f"{where}: unknown policy {entry['policy']!r} for {algo}; "
+            f"{where}: unknown policy {short(entry['policy'])} for {algo}; "
             f"valid: {', '.join(cls.policy_aliases)}"
         )
     env_kwargs = _mapping(entry.pop("env_kwargs", {}) or {}, f"{where}: env_kwargs")
@@ -434,6 +464,8 @@ def resolve(
     for name in KWARGS_KEYS:
         if name in entry:
             entry[name] = _mapping(entry[name], f"{where}: {name}")
+    if "net_arch" in entry.get("policy_kwargs", {}):
+        _check_net_arch(entry["policy_kwargs"]["net_arch"], f"{where}: policy_kwargs.net_arch")
     if isinstance(entry.get("train_freq"), list):
         entry["train_freq"] = tuple(entry["train_freq"])
     has_type, has_std = "noise_type" in entry, "noise_std" in entry

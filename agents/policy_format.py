@@ -62,6 +62,8 @@ normalized observations, plus :meth:`SafePolicy.torch_module`, a
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import math
 from collections.abc import Callable
@@ -74,6 +76,7 @@ import torch
 
 from agents.errors import RunError
 from furuta_gym.runinfo import atomic_open, atomic_write, sha256
+from furuta_gym.safeio import InputError, load_json, read_bytes, read_text, short
 
 __all__ = [
     "CLASS_NAMESPACES",
@@ -190,7 +193,7 @@ def _encode(value: Any) -> Any:
         return bool(value)
     if value is None or isinstance(value, (bool, int, str)):
         return value
-    raise ValueError(f"cannot write a {type(value).__name__} into {POLICY_JSON}: {value!r}")
+    raise ValueError(f"cannot write a {type(value).__name__} into {POLICY_JSON}: {short(value)}")
 
 
 def _decode(value: Any, where: str) -> Any:
@@ -212,7 +215,7 @@ def _resolve_class(name: Any, where: str) -> type:
     allowed = (torch.nn.Module, torch.optim.Optimizer, BaseFeaturesExtractor)
     if not (isinstance(cls, type) and issubclass(cls, allowed)):
         raise RunError(
-            f"{where}: class {name!r} is not allowed (only modules and optimizers of "
+            f"{where}: class {short(name)} is not allowed (only modules and optimizers of "
             f"{', '.join(CLASS_NAMESPACES)})"
         )
     return cls
@@ -511,6 +514,51 @@ def write_policy(
     return {POLICY_WEIGHTS: weights_hash, POLICY_JSON: sha256(directory / POLICY_JSON)}
 
 
+#: bytes of policy.pt read at most (the shipped networks take under 100 kB)
+MAX_WEIGHTS_BYTES = 256 * 2**20
+
+
+#: policy_kwargs that size a network besides net_arch (SAC/TD3/TQC critics, RecurrentPPO)
+SIZE_KEYS = ("n_critics", "n_quantiles", "lstm_hidden_size", "n_lstm_layers", "features_dim")
+
+
+def _sizes(value: Any) -> list[int]:
+    """Every integer in ``value`` (nested lists and mappings), booleans aside."""
+    stack, out = [value], []
+    while stack:
+        item = stack.pop()
+        if isinstance(item, dict):
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
+        elif isinstance(item, int) and not isinstance(item, bool):
+            out.append(item)
+    return out
+
+
+def _check_sizes(kwargs: dict[str, Any], state: dict[str, Any], where: str, weights: Path) -> None:
+    """Refuse ``policy_kwargs`` whose sizes the weights in ``state`` cannot hold, before
+    any network is built (a crafted ``net_arch`` would otherwise allocate it): every width
+    of ``net_arch`` must be a dimension of some weight tensor, ``net_arch`` can have no
+    more layers than there are tensors, and no option of :data:`SIZE_KEYS` may exceed the
+    largest dimension."""
+    dims = {d for t in state.values() for d in t.shape}
+    largest = max(dims, default=0)
+    head = f"{weights} does not fit the architecture in {where}"
+    widths = _sizes(kwargs.get("net_arch"))
+    if len(widths) > len(state):
+        raise RunError(f"{head}: net_arch has {len(widths)} layers, it {len(state)} tensors")
+    missing = sorted({n for n in widths if n not in dims})
+    if missing:
+        raise RunError(f"{head}: net_arch width {missing[0]} is no dimension of its weights")
+    for key in SIZE_KEYS:
+        for n in _sizes(kwargs.get(key)):
+            if not 0 <= n <= largest:
+                raise RunError(
+                    f"{head}: {key} {n} exceeds the largest dimension of its weights, {largest}"
+                )
+
+
 def read_policy(directory: Path) -> SafePolicy:
     """Rebuild the policy in ``directory`` from policy.json and policy.pt: no pickle is run.
 
@@ -524,25 +572,21 @@ def read_policy(directory: Path) -> SafePolicy:
     directory = Path(directory)
     where = directory / POLICY_JSON
     try:
-        spec = json.loads(where.read_text(encoding="utf-8"))
+        spec = load_json(read_text(where, what="policy file"), f"malformed {where}")
     except FileNotFoundError:
         raise RunError(f"{directory} has no {POLICY_JSON}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RunError(f"cannot read {where}: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise RunError(
-            f"malformed {where}: not valid JSON ({exc.msg}, line {exc.lineno})"
-        ) from None
+    except InputError as exc:
+        raise RunError(str(exc)) from None
     if not isinstance(spec, dict) or spec.get("format") != FORMAT:
         raise RunError(f"{where} is not a {FORMAT} file")
     if spec.get("format_version") != FORMAT_VERSION:
         raise RunError(
-            f"{where} has format version {spec.get('format_version')!r}; "
+            f"{where} has format version {short(spec.get('format_version'))}; "
             f"this version reads {FORMAT_VERSION}"
         )
     name = spec.get("policy_class")
-    if name not in POLICY_CLASSES:
-        raise RunError(f"{where}: policy class {name!r} is not registered")
+    if not isinstance(name, str) or name not in POLICY_CLASSES:
+        raise RunError(f"{where}: key 'policy_class' {short(name)} is not registered")
     obs_space = _decode_space(spec.get("observation_space"), str(where))
     act_space = _decode_space(spec.get("action_space"), str(where))
     kwargs = _decode(spec.get("policy_kwargs"), str(where))
@@ -554,20 +598,28 @@ def read_policy(directory: Path) -> SafePolicy:
         if norm_data is None
         else ObsNormalization.from_json(norm_data, obs_space.shape, str(where))
     )
-    weights = directory / str(spec.get("weights", POLICY_WEIGHTS))
+    name_of_weights = spec.get("weights", POLICY_WEIGHTS)
+    if not isinstance(name_of_weights, str) or not name_of_weights:
+        raise RunError(
+            f"{where}: key 'weights' must name the weights file beside it, "
+            f"got {short(name_of_weights)}"
+        )
+    weights = directory / name_of_weights
     if weights.parent != directory:
-        raise RunError(f"{where}: 'weights' must name a file beside it")
+        raise RunError(f"{where}: key 'weights' must name a file beside it")
     try:
-        actual = sha256(weights)
+        blob = read_bytes(weights, MAX_WEIGHTS_BYTES, what="weights file")
     except FileNotFoundError:
         raise RunError(f"{directory} has no {weights.name}") from None
-    if actual != spec.get("weights_sha256"):
+    except InputError as exc:
+        raise RunError(str(exc)) from None
+    if hashlib.sha256(blob).hexdigest() != spec.get("weights_sha256"):
         raise RunError(
             f"{weights} does not match {where} (its SHA-256 differs): "
             "the files come from different saves"
         )
     try:
-        state = torch.load(weights, map_location="cpu", weights_only=True)
+        state = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
     except Exception as exc:  # weights_only refuses pickled objects; a damaged file
         detail = str(exc).splitlines()[0] if str(exc) else ""
         raise RunError(f"cannot load {weights}: {type(exc).__name__}: {detail[:200]}") from None
@@ -575,10 +627,13 @@ def read_policy(directory: Path) -> SafePolicy:
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
         raise RunError(f"{weights} is not a mapping of names to tensors")
+    _check_sizes(kwargs, state, str(where), weights)
     try:
         policy = POLICY_CLASSES[name]()(obs_space, act_space, _zero_rate, **kwargs)
     except Exception as exc:  # bad constructor arguments
-        raise RunError(f"{where}: cannot build {name}: {type(exc).__name__}: {exc}") from None
+        raise RunError(
+            f"{where}: cannot build {name}: {type(exc).__name__}: {short(str(exc), 200)}"
+        ) from None
     try:
         policy.load_state_dict(state, strict=True)
     except RuntimeError as exc:

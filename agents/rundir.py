@@ -29,7 +29,6 @@ interrupted save) refuses them (:func:`check_files`).
 
 from __future__ import annotations
 
-import json
 import pickle
 import shutil
 from pathlib import Path
@@ -38,6 +37,7 @@ from typing import Any
 from agents.errors import RunError
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, sha256, write_policy
 from furuta_gym.runinfo import atomic_open, atomic_write_json
+from furuta_gym.safeio import InputError, load_json, read_text, short
 
 __all__ = [
     "BEST_DIR",
@@ -168,7 +168,10 @@ def check_files(directory: Path, meta: dict[str, Any], names: tuple[str, ...]) -
     for name in names:
         path = directory / name
         if not path.is_file():
-            raise RunError(f"{directory} has no {name}")
+            there = path.exists() or path.is_symlink()
+            raise RunError(
+                f"{path} is not a regular file" if there else f"{directory} has no {name}"
+            )
         if hashes.get(name) != sha256(path):
             raise RunError(
                 f"{path} is not the file {METADATA} describes (its SHA-256 differs): "
@@ -191,15 +194,11 @@ def read_metadata(directory: Path) -> dict[str, Any]:
         raise RunError(f"{directory} is not a run directory")
     path = directory / METADATA
     try:
-        text = path.read_text(encoding="utf-8")
+        meta = load_json(read_text(path, what="metadata file"), f"malformed {path}")
     except FileNotFoundError:
         raise RunError(_no_metadata(directory)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RunError(f"cannot read {path}: {exc}") from None
-    try:
-        meta = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise RunError(f"malformed {path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except InputError as exc:
+        raise RunError(str(exc)) from None
     if not isinstance(meta, dict):
         raise RunError(f"malformed {path}: expected a JSON object, got {type(meta).__name__}")
     # (runs saved before the safe policy format lack the hashes: load_policy explains)
@@ -207,22 +206,54 @@ def read_metadata(directory: Path) -> dict[str, Any]:
     if missing:
         raise RunError(f"malformed {path}: missing {', '.join(missing)}")
     if meta["schema"] != SCHEMA:
-        raise RunError(f"{path} has schema {meta['schema']!r}; this version reads {SCHEMA!r}")
+        raise RunError(
+            f"{path} has schema {short(meta['schema'])}; this version reads {short(SCHEMA)}"
+        )
+    for key, types, kind in _METADATA_TYPES:
+        if key in meta and not isinstance(meta[key], types):
+            raise RunError(
+                f"malformed {path}: key {short(key)} must be {kind}, got {short(meta[key])}"
+            )
     return meta
+
+
+#: (key, accepted types, wording) of the metadata.json keys a reader relies on
+_METADATA_TYPES = (
+    ("algorithm", str, "a string"),
+    ("env_id", str, "a string"),
+    ("env_kwargs", dict, "an object"),
+    ("control", dict, "an object"),
+    ("observation", (dict, type(None)), "an object or null"),
+    ("residual", (str, type(None)), "a string or null"),
+    ("normalize", (dict, bool, type(None)), "an object, a boolean or null"),
+    ("files", dict, "an object"),
+    ("sha256", dict, "an object"),
+)
 
 
 def _no_metadata(directory: Path) -> str:
     """Why a directory has no metadata.json: training now, killed, or not a run at all."""
-    from furuta_gym.runinfo import LOCK_FILE
+    import socket
+
+    from furuta_gym.runinfo import LOCK_FILE, _alive
 
     latest = latest_checkpoint(directory)
     lock = directory / LOCK_FILE
     if lock.is_file():
         try:
-            holder = json.loads(lock.read_text(encoding="utf-8"))
-            who = f" (pid {holder['pid']} on {holder['host']})"
-        except (OSError, ValueError, KeyError, TypeError):
-            who = ""
+            holder = load_json(read_text(lock, 4096, "lock file"), lock)
+            who = f" (pid {short(holder['pid'])} on {short(holder['host'])})"
+            dead = holder["host"] == socket.gethostname() and not _alive(holder["pid"])
+        except (OSError, InputError, KeyError, TypeError):
+            who, dead = "", False
+        if dead:  # killed (SIGKILL, a crash) while training: its lock was left behind
+            resume = (
+                f"last checkpoint at {latest.name} steps: load {latest}, or continue with: "
+                f"furuta train --resume {directory}"
+                if latest is not None
+                else "no snapshot was saved: train it again with --overwrite"
+            )
+            return f"{directory}: its trainer{who} is not running (killed?); {resume}"
         if latest is None:
             return f"{directory} is still training{who}: no snapshot yet"
         return (
@@ -300,7 +331,7 @@ def export_policy(directory: Path) -> Path:
     meta = read_metadata(directory)
     algo = meta["algorithm"]
     if algo not in ALGOS:
-        raise RunError(f"{directory / METADATA}: unknown algorithm {algo!r}")
+        raise RunError(f"{directory / METADATA}: unknown algorithm {short(algo)}")
     cls = algo_class(algo)
     if not (directory / MODEL).is_file():
         raise RunError(f"{directory} has no {MODEL}")

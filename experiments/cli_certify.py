@@ -20,7 +20,9 @@ Prints (or, with --json, writes to stdout as one JSON object):
 initial (θ2, θ̇2), 5 s each (recovered = |θ2| < 0.1° over the last second).
 
 Exit status: 0 when the certificate was computed (stable or not: read `stable`), 1 when
-the policy cannot be certified (an observation layout it does not model), 2 bad arguments.
+the policy cannot be certified (an observation layout it does not model, or a run trained
+on FurutaSwingUp-v0), 2 bad arguments. --policy swingup is certified as its catch
+controller, which it is near upright.
 
 Examples:
   furuta certify --policy hinf --json
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 from experiments.cli_common import add_env_arguments, check_out_file, make_env, parse_env_kwargs
 
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from agents.linearize import LayoutError
     from experiments.certificates import certify_policy
     from experiments.cli import UsageError
-    from experiments.policies import make_policy
+    from experiments.policies import default_env, make_policy
     from experiments.roa import MAX_ROA_GRID
     from furuta_gym.runinfo import provenance
 
@@ -80,6 +83,15 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--roa-plot needs --roa N")
     check_out_file(args.roa_plot, "--roa-plot")
     env_kwargs = parse_env_kwargs(args.env_kwargs)
+    trained_on, why = default_env([args.policy])
+    if why is not None and trained_on == "FurutaSwingUp-v0":
+        print(
+            f"furuta certify: cannot certify {args.policy}: it trained on FurutaSwingUp-v0, "
+            "whose observation (7 values, with sin θ2 and cos θ2) the linear model of the "
+            "loop does not cover",
+            file=sys.stderr,
+        )
+        return 1
     env = make_env(args.env, env_kwargs)
     try:
         policy = make_policy(args.policy, env)

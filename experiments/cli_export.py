@@ -15,12 +15,13 @@ and never unpickles. Runs saved by an older furuta-gym lack them. This loads
 the run's model.zip and vecnormalize.pkl with Stable-Baselines3 -- which
 UNPICKLES them, running any code they hold: use it only on runs you trust --
 and writes the safe files beside them, for the run, its best/ and every
-checkpoint.
+checkpoint. It first prints what it will unpickle, then asks; --yes skips the
+question, and without a terminal on stdin it refuses unless given --yes.
 
 Examples:
   furuta export-policy ppo-residual-lqr --onnx ppo-residual-lqr.onnx
   furuta export-policy lqg --onnx lqg.onnx --env FurutaHold-v0
-  furuta export-policy runs/ppo-FurutaHold-v0-seed0
+  furuta export-policy --yes runs/ppo-FurutaHold-v0-seed0
 """
 
 from __future__ import annotations
@@ -43,6 +44,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--onnx", metavar="FILE", help="write SOURCE as an ONNX graph to FILE")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
+    parser.add_argument(
+        "--yes",
+        action="store_true",
+        help="without --onnx: unpickle without asking (needed when stdin is not a terminal)",
+    )
     add_env_arguments(parser, from_run=True)
     for action in parser._actions:
         if action.dest == "env":
@@ -59,10 +65,12 @@ def run(args: argparse.Namespace) -> int:
         return _export_onnx(args)
     if args.overwrite or args.env is not None or args.env_kwargs:
         raise UsageError("--overwrite, --env and --env-kwargs go with --onnx FILE")
-    return _convert(Path(args.source))
+    return _convert(Path(args.source), args.yes)
 
 
-def _convert(directory: Path) -> int:
+def _convert(directory: Path, yes: bool) -> int:
+    import sys
+
     from agents import RunError
     from agents.rundir import export_policy, snapshots
     from experiments.cli import UsageError
@@ -71,6 +79,17 @@ def _convert(directory: Path) -> int:
         found = snapshots(directory) if directory.is_dir() else []
         if not found:
             raise UsageError(f"{directory}: no snapshot (metadata.json) to convert")
+        print(
+            f"furuta export-policy: will unpickle model.zip and vecnormalize.pkl of "
+            f"{len(found)} snapshot(s) in {directory}: this runs any code those files hold",
+            file=sys.stderr,
+        )
+        if not yes:
+            if not sys.stdin.isatty():
+                raise UsageError("stdin is not a terminal: pass --yes to unpickle a run you trust")
+            if input("continue? [y/N] ").strip().lower() not in ("y", "yes"):
+                print("furuta export-policy: nothing converted", file=sys.stderr)
+                return 1
         for snapshot in found:
             export_policy(snapshot)
             print(f"wrote {snapshot / 'policy.json'}")

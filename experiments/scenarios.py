@@ -103,6 +103,7 @@ import numpy as np
 
 from furuta_gym.commands import PulsesConfig
 from furuta_gym.params import FurutaParams
+from furuta_gym.safeio import short
 from furuta_gym.seeds import check_evaluation_seeds
 
 __all__ = [
@@ -179,15 +180,15 @@ class Scenario:
         import furuta_gym
 
         if self.env_id not in furuta_gym.ENV_IDS:
-            raise ValueError(f"scenario {self.name!r}: unknown env id {self.env_id!r}")
+            raise ValueError(f"scenario {short(self.name)}: unknown env id {short(self.env_id)}")
         if self.episodes < 1:
-            raise ValueError(f"scenario {self.name!r}: episodes must be >= 1")
+            raise ValueError(f"scenario {short(self.name)}: episodes must be >= 1")
         if self.episodes > MAX_EPISODES:
             raise ValueError(
-                f"scenario {self.name!r}: episodes must be at most {MAX_EPISODES}, "
+                f"scenario {short(self.name)}: episodes must be at most {MAX_EPISODES}, "
                 f"got {self.episodes}"
             )
-        check_evaluation_seeds(self.seed, self.episodes, f"scenario {self.name!r}:")
+        check_evaluation_seeds(self.seed, self.episodes, f"scenario {short(self.name)}:")
 
     @property
     def max_episode_steps(self) -> int:
@@ -206,7 +207,7 @@ class Scenario:
     def episode_seeds(self, episodes: int | None = None) -> np.ndarray:
         """Seeds ``seed + i`` of episodes ``i = 0..episodes-1`` (default ``self.episodes``)."""
         n = self.episodes if episodes is None else _check_episodes(episodes)
-        check_evaluation_seeds(self.seed, n, f"scenario {self.name!r}:")
+        check_evaluation_seeds(self.seed, n, f"scenario {short(self.name)}:")
         return self.seed + np.arange(n)
 
     def episode_groups(
@@ -301,7 +302,7 @@ def jsonable(value: Any) -> Any:
 
 def _check_episodes(episodes: Any) -> int:
     if isinstance(episodes, bool) or not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        raise ValueError(f"episodes must be a positive integer, got {short(episodes)}")
     if episodes > MAX_EPISODES:
         raise ValueError(f"episodes must be at most {MAX_EPISODES}, got {episodes}")
     return int(episodes)
@@ -570,7 +571,8 @@ def get_scenario(name: str) -> Scenario:
         return SCENARIOS[name] if name in SCENARIOS else SWINGUP_SCENARIOS[name]
     except KeyError:
         raise ValueError(
-            f"unknown scenario {name!r}; valid: {', '.join(s.name for s in MAIN)}, montecarlo, "
+            f"unknown scenario {short(name)}; valid: {', '.join(s.name for s in MAIN)}, "
+            "montecarlo, "
             f"a family ({', '.join(FAMILIES)}) for all its levels, a level such as "
             f"'m_w@+20%' (see `furuta evaluate --list`), 'main', 'quick', 'all', 'swingup' "
             f"or 'swingup-all'"
@@ -635,29 +637,30 @@ def scenario_from_mapping(entry: Mapping[str, Any], where: str = "scenario") -> 
     unknown = [k for k in entry if k not in SCENARIO_FILE_KEYS]
     if unknown:
         raise ScenarioFileError(
-            f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(SCENARIO_FILE_KEYS)}"
+            f"{where}: unknown key {short(unknown[0])}; valid keys: {', '.join(SCENARIO_FILE_KEYS)}"
         )
     for key in _REQUIRED_KEYS:
         if key not in entry:
-            raise ScenarioFileError(f"{where}: missing key {key!r}")
+            raise ScenarioFileError(f"{where}: missing key {short(key)}")
     name = entry["name"]
     if not isinstance(name, str) or not name.strip() or any(c.isspace() for c in name):
         raise ScenarioFileError(f"{where}: key 'name' must be a non-empty string without spaces")
-    where = f"{where} {name!r}"
+    where = f"{where} {short(name)}"
     builtin = name in SCENARIOS or name in FAMILIES or name in SWINGUP_SCENARIOS
     if builtin or name in SWINGUP_FAMILIES or name in ("main", "quick", "all", "swingup-all"):
         raise ScenarioFileError(f"{where}: key 'name' is a built-in scenario's name; pick another")
     env_id = entry["env_id"]
-    if env_id not in furuta_gym.ENV_IDS:
+    if not isinstance(env_id, str) or env_id not in furuta_gym.ENV_IDS:
         raise ScenarioFileError(
-            f"{where}: key 'env_id' must be one of {', '.join(furuta_gym.ENV_IDS)}, got {env_id!r}"
+            f"{where}: key 'env_id' must be one of {', '.join(furuta_gym.ENV_IDS)}, "
+            f"got {short(env_id)}"
         )
     for key in ("episodes", "seed"):
         value = entry[key]
         if isinstance(value, bool) or not isinstance(value, int) or value < (key == "episodes"):
             low = 1 if key == "episodes" else 0
             raise ScenarioFileError(
-                f"{where}: key {key!r} must be an integer >= {low}, got {value!r}"
+                f"{where}: key {short(key)} must be an integer >= {low}, got {short(value)}"
             )
     if entry["episodes"] > MAX_EPISODES:
         raise ScenarioFileError(
@@ -713,15 +716,15 @@ def load_scenario_file(path: str | Any) -> list[Scenario]:
     """
     from pathlib import Path
 
-    import yaml
+    from furuta_gym.safeio import InputError, load_yaml, read_text
 
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ScenarioFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioFileError(f"{path}: not valid YAML: {exc}") from None
+        doc = load_yaml(read_text(path, what="scenario file"), path)
+    except FileNotFoundError:
+        raise ScenarioFileError(f"{path}: cannot read: no such file") from None
+    except InputError as exc:
+        raise ScenarioFileError(str(exc)) from None
     entries = doc if isinstance(doc, list) else [doc]
     if not entries or doc is None:
         raise ScenarioFileError(f"{path}: no scenario in the file")
@@ -729,7 +732,9 @@ def load_scenario_file(path: str | Any) -> list[Scenario]:
     for i, entry in enumerate(entries):
         scenario = scenario_from_mapping(entry, f"{path}: scenario {i + 1}")
         if any(s.name == scenario.name for s in out):
-            raise ScenarioFileError(f"{path}: scenario {i + 1}: key 'name' {scenario.name!r} twice")
+            raise ScenarioFileError(
+                f"{path}: scenario {i + 1}: key 'name' {short(scenario.name)} twice"
+            )
         out.append(scenario)
     return out
 
