@@ -58,10 +58,14 @@ def robustness_scores(
     families : sequence of :class:`experiments.scenarios.Family`
     policies : labels, in order
 
-    Each family entry holds ``levels`` (evaluated level values), ``metric``
-    (the success metric of its levels), ``success_rate`` (per level),
-    ``passed`` (per level, bool), ``score``, ``passed_range`` and ``nominal``
-    (the nominal level's value, or None if it was not evaluated).
+    Returns
+    -------
+    dict
+        Per policy, ``{"families": {name: entry}, "overall": score}``.
+        Each family entry holds ``levels`` (evaluated level values), ``metric``
+        (the success metric of its levels), ``success_rate`` (per level),
+        ``passed`` (per level, bool), ``score``, ``passed_range`` and ``nominal``
+        (the nominal level's value, or None if it was not evaluated).
     """
     cells = {(r["policy"], r["scenario"], r["metric"]): r for r in rows}
     out: dict[str, dict[str, Any]] = {}

@@ -567,14 +567,14 @@ def _wrap(theta: np.ndarray) -> np.ndarray:
 def swingup_metrics(trace: EpisodeTrace, deadline: float = SWINGUP_DEADLINE) -> dict[str, float]:
     """``swung_up``, ``time_to_upright``, ``max_theta1`` and ``work`` of one episode.
 
+    See the module docstring for the formulas.
+
     Parameters
     ----------
     trace : EpisodeTrace
     deadline : float
         Latest time to upright that counts as a swing-up, s (default 8 s of
         FurutaSwingUp-v0's 10).
-
-    See the module docstring for the formulas.
     """
     T = len(trace)
     if T == 0:

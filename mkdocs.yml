@@ -1,0 +1,62 @@
+# The API reference site: `make docs` builds it with `mkdocs build --strict` into build/site/.
+# Its pages are docs/site/; the CLI page, the README's sections and the env docstrings are put
+# in at build time by docs/site/hooks.py, so none of them is a copy that can drift.
+site_name: furuta-gym
+site_description: The Furuta pendulum with magnetic navigation commands, its H∞-LMI baseline and learned agents.
+docs_dir: docs/site
+site_dir: build/site
+strict: true
+exclude_docs: |
+  *.py
+  __pycache__/
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+hooks:
+  - docs/site/hooks.py
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            extensions:
+              - docs/site/griffe_furuta.py:FurutaDocs
+            show_submodules: true
+            show_source: false
+            show_root_heading: false
+            members_order: source
+            show_if_no_docstring: true
+            merge_init_into_class: true
+nav:
+  - Getting started: index.md
+  - Environments: environments.md
+  - Physics: physics.md
+  - Baselines: baselines.md
+  - Training: training.md
+  - Protocol: protocol.md
+  - Deploy: deploy.md
+  - Play and speed: play.md
+  - CLI: cli.md
+  - API:
+      - furuta_gym: api/furuta_gym.md
+      - baselines: api/baselines.md
+      - agents: api/agents.md
+      - experiments: api/experiments.md
+      - benchmarks: api/benchmarks.md
