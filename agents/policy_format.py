@@ -313,6 +313,7 @@ class ObsNormalization:
         return out.astype(np.float32)
 
     def to_json(self) -> dict[str, Any]:
+        """The statistics as JSON-safe values (arrays as lists), as ``policy.json`` stores them."""
         return {
             "norm_obs": self.norm_obs,
             "mean": _encode(self.mean),
@@ -327,6 +328,10 @@ class ObsNormalization:
 
     @classmethod
     def from_json(cls, data: Any, shape: tuple[int, ...], where: str) -> ObsNormalization:
+        """Read :meth:`to_json`'s output back, checked against the observation ``shape``.
+
+        ``where`` names the file in the error a malformed entry raises.
+        """
         try:
             norm = cls(
                 mean=_floats(data["mean"], where),

@@ -544,6 +544,7 @@ class TuneConfig:
         return Path(self.out) if self.out is not None else TUNE_DIR / f"{self.name}.yml"
 
     def base_file(self) -> Path:
+        """The file whose entry the trials start from: ``--hyperparams``, or the shipped one."""
         return Path(self.hyperparams) if self.hyperparams else default_file(self.algo)
 
     def budget(self) -> int:

@@ -43,6 +43,7 @@ SCENARIOS = ("hold", "pulses", "operator", "montecarlo")
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Score the trained variants (``LABEL=RUN``) with ``furuta evaluate`` and print the table."""
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.ablation", description=__doc__.split("\n\n")[0]
     )

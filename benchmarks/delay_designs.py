@@ -30,6 +30,10 @@ DELAYS_MS = (0, 10, 20, 30, 40)
 
 
 def scenarios(episodes: int | None) -> list:
+    """The operator scenario at each delay of :data:`DELAYS_MS`, and Monte Carlo.
+
+    With ``episodes``, every scenario plays that many episodes.
+    """
     from experiments.scenarios import get_scenario
 
     op = get_scenario("operator")
@@ -44,6 +48,7 @@ def scenarios(episodes: int | None) -> list:
 
 
 def measure(policies: Sequence[str], episodes: int | None = None) -> dict:
+    """Each policy's certificate on FurutaHold-v0 and its simulated figures on :func:`scenarios`."""
     import gymnasium as gym
 
     import furuta_gym  # noqa: F401
@@ -83,6 +88,7 @@ def _nanmean(x: np.ndarray) -> float | None:
 
 
 def table(result: dict) -> str:
+    """The Markdown table of :func:`measure`'s result."""
     lines = []
     head = "| policy | stable | ‖T_zω‖∞ | delay margin | "
     head += " | ".join(f"{ms} ms: fell / held / track ° / torque" for ms in DELAYS_MS)
@@ -107,6 +113,7 @@ def table(result: dict) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Measure the delay-robust designs and print the table (``--out``: also as JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", action="append", help=f"default: {', '.join(POLICIES)}")
     parser.add_argument("--episodes", type=int, default=None, help="per scenario")

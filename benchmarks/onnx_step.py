@@ -51,6 +51,7 @@ def step_timer(path: str, steps: int) -> Any:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Time each exported policy's step with onnxruntime and print the table."""
     parser = argparse.ArgumentParser(prog="python -m benchmarks.onnx_step", description=__doc__)
     parser.add_argument("files", nargs="+", metavar="FILE.onnx")
     parser.add_argument("--steps", type=int, default=2000)

@@ -51,6 +51,7 @@ def plain(text: str | None) -> str | None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``furuta`` parser: one subparser per entry of :data:`COMMANDS`, with its ``--help``."""
     parser = argparse.ArgumentParser(
         prog="furuta",
         description=(
@@ -76,6 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``furuta`` on ``argv`` (``sys.argv[1:]`` by default); return the exit status.
+
+    Usage errors exit 2 with one line, failures of the work return 1, Ctrl-C 130 and
+    SIGTERM 143 (after the command saved what it had).
+    """
     from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
 

@@ -72,6 +72,7 @@ BUDGET_S = 120.0  # the whole run, s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta bench`` to ``parser``."""
     parser.add_argument(
         "--quick", action="store_true", help="tiny sizes and one repeat: a smoke test in seconds"
     )
@@ -447,6 +448,7 @@ def table(results: dict[str, Any], checks: list[dict[str, Any]]) -> str:
 
 # ----------------------------------------------------------------------- run
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta bench`` with the parsed ``args``; return the exit status."""
     from experiments.cli import UsageError
 
     repeat = args.repeat if args.repeat is not None else (1 if args.quick else 3)

@@ -38,6 +38,7 @@ HELP = "the linear certificate of a policy (stability, H∞ norm, margins, delay
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta certify`` to ``parser``."""
     from experiments.policies import BASELINES
 
     parser.add_argument(
@@ -61,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta certify`` with the parsed ``args``; return the exit status."""
     import functools
 
     from agents.linearize import LayoutError

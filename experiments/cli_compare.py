@@ -75,6 +75,7 @@ QUICK_SEEDS = 1
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta compare`` to ``parser``."""
     from experiments.policies import BASELINES
 
     parser.add_argument(
@@ -229,6 +230,7 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta compare`` with the parsed ``args``; return the exit status."""
     from experiments.cli import UsageError
     from experiments.cli_common import parse_env_kwargs
     from experiments.cli_evaluate import parse_policies

@@ -57,6 +57,7 @@ def _params(text: str) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta design`` to ``parser``."""
     parser.add_argument(
         "--params",
         type=_params,
@@ -115,6 +116,7 @@ def design_model(params: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta design`` with the parsed ``args``; return the exit status."""
     import numpy as np
 
     from baselines.hinf import (

@@ -36,6 +36,7 @@ HELP = "score policies on named scenarios (mean, 95 %% CI, CVaR, ratio to hinf o
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta evaluate`` to ``parser``."""
     parser.add_argument(
         "--policy",
         action="append",
@@ -166,6 +167,7 @@ def print_table(rows: list[dict], scenarios: list, out=None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta evaluate`` with the parsed ``args``; return the exit status."""
     import shlex
     import time
 

@@ -33,6 +33,7 @@ HELP = "export a policy as ONNX (--onnx), or write the safe files of a trusted o
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta export-policy`` to ``parser``."""
     from experiments.cli_common import add_env_arguments
 
     parser.add_argument(
@@ -53,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta export-policy`` with the parsed ``args``; return the exit status."""
     from experiments.cli import UsageError
 
     if args.onnx is not None:

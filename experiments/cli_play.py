@@ -61,6 +61,7 @@ def has_display() -> bool:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta play`` to ``parser``."""
     from experiments.play import NUDGE_IMPULSE
     from experiments.policies import BASELINES
 
@@ -134,6 +135,7 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta play`` with the parsed ``args``; return the exit status."""
     from experiments.cli import UsageError
     from experiments.play import (
         NUDGE_IMPULSE,

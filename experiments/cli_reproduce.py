@@ -58,11 +58,13 @@ class Claim:
     passed: bool
 
     def line(self) -> str:
+        """The claim as ``furuta reproduce`` prints it: ``[PASS] text: value (threshold)``."""
         mark = "PASS" if self.passed else "FAIL"
         return f"[{mark}] {self.text}: {self.value:.4g} ({self.threshold})"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta reproduce`` to ``parser``."""
     parser.add_argument(
         "--seed",
         type=non_negative_int,
@@ -218,6 +220,7 @@ def episode_claims(trace: Any, estimates: np.ndarray) -> list[Claim]:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta reproduce`` with the parsed ``args``; return the exit status."""
     import dataclasses
 
     from experiments.cli import UsageError

@@ -24,6 +24,7 @@ HELP = "run one episode with a policy and print what happened"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta rollout`` to ``parser``."""
     from experiments.policies import BASELINES
 
     add_env_arguments(parser, from_run=True)
@@ -42,6 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta rollout`` with the parsed ``args``; return the exit status."""
     import numpy as np
 
     from experiments.cli import UsageError

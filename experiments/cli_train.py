@@ -66,6 +66,7 @@ def _minutes(text: str) -> float:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta train`` to ``parser``."""
     parser.add_argument(
         "--algo",
         choices=ALGOS,
@@ -202,6 +203,7 @@ def _config(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta train`` with the parsed ``args``; return the exit status."""
     import sys
 
     from agents import ConfigError, TrainingDiverged, TrainingInterrupted, load_policy, train

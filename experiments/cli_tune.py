@@ -55,6 +55,7 @@ DEFAULT_EPISODES = {"hold": 10, "pulses": 4, "operator": 6, "swingup": 10}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta tune`` to ``parser``."""
     parser.add_argument("--algo", choices=ALGOS, required=True, help="algorithm to tune")
     add_env_arguments(parser, default_env="FurutaHold-v0")
     parser.add_argument(
@@ -261,6 +262,7 @@ def _tune_on_executor(args: argparse.Namespace, config):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta tune`` with the parsed ``args``; return the exit status."""
     from agents import ConfigError
     from agents.tune import tune
     from experiments.cli import UsageError

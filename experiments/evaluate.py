@@ -97,6 +97,7 @@ class PolicySpec:
         return cls(label, "custom", names, tuple(policies))
 
     def describe(self) -> dict[str, Any]:
+        """What results.json records of the policy: label, kind, sources (and an agent's runs)."""
         out: dict[str, Any] = {
             "label": self.label,
             "kind": self.kind,

@@ -137,6 +137,7 @@ class Executor:
         """Release the workers (idempotent); ``kill``: stop running jobs at once."""
 
     def describe(self) -> str:
+        """The executor and its worker count, for progress lines."""
         return f"{self.name} ({self.workers} worker{'s' if self.workers != 1 else ''})"
 
     def __enter__(self) -> Executor:

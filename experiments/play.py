@@ -627,6 +627,7 @@ class Controls:
         return self._held[-1] if self._held else self._tap
 
     def handle(self, event: KeyEvent, session: PlaySession) -> None:
+        """React to one key event (press or release) on the session."""
         key, down = event.key, event.down
         if key in ("left", "right"):
             side = -1 if key == "left" else 1
@@ -660,10 +661,12 @@ class Controls:
         return self.command, None
 
     def end_frame(self) -> None:
+        """Forget the taps of the frame just drawn."""
         self._tap = 0
         self._down_this_frame.clear()
 
     def hud(self, session: PlaySession) -> list[tuple[str, Colour]]:
+        """The help lines drawn on the screen."""
         k = len(session.policies)
         return [
             ("arrows: SW1 / SW2 (hold)", DIM),
@@ -690,6 +693,7 @@ class ReplayInput:
         self.max_error = 0.0
 
     def handle(self, event: KeyEvent, session: PlaySession) -> None:
+        """Only ``q`` acts during a replay: it quits."""
         if event.down and event.key in ("q", "quit"):
             self.quit = True
 
@@ -719,9 +723,11 @@ class ReplayInput:
         self.k += 1
 
     def end_frame(self) -> None:
+        """Nothing to do: a replay's inputs are per step."""
         pass
 
     def hud(self, session: PlaySession) -> list[tuple[str, Colour]]:
+        """The replay's name, its step and the first step that differs, if any."""
         lines = [(f"replay {self.name}", DIM), (f"step {self.k} / {len(self.rec)}", DIM)]
         if self.mismatch is not None:
             lines.append((f"differs from step {self.mismatch}", WARN))
@@ -731,7 +737,11 @@ class ReplayInput:
 
 # ----------------------------------------------------------------------------- loop
 class Clock(Protocol):
-    def tick(self, framerate: float = 0) -> float: ...
+    """What :func:`run_loop` paces its frames with: pygame's ``Clock`` or :class:`FixedClock`."""
+
+    def tick(self, framerate: float = 0) -> float:
+        """Wait for the next frame at ``framerate`` frames/s; return the ms since the last."""
+        ...
 
 
 class FixedClock:
@@ -741,6 +751,7 @@ class FixedClock:
         self.ticks = 0
 
     def tick(self, framerate: float = 0) -> float:
+        """Count the frame and report one frame period (ms) at once."""
         self.ticks += 1
         return 1000.0 / framerate
 

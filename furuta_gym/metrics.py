@@ -305,6 +305,7 @@ class TraceRecorder:
         )
 
     def clear(self) -> None:
+        """Forget the recorded steps (a new episode starts)."""
         self._rows.clear()
         self.command0 = 0.0
 

@@ -408,6 +408,7 @@ class FurutaRenderer:
             self._shown_time = t
 
     def close(self) -> None:
+        """Close the window, if one was opened."""
         if self._window is not None:
             self.pygame.display.quit()
             self._window = None

@@ -1,4 +1,4 @@
-"""Griffe extension of the API site: Sphinx roles as cross-references, missing docstrings as warnings.
+"""Griffe extension of the site: Sphinx roles as cross-references, missing docstrings warn.
 
 The docstrings are numpydoc with reStructuredText roles (``:func:`x```), which Markdown
 would show verbatim. On every package loaded for the site this extension
@@ -9,8 +9,9 @@ would show verbatim. On every package loaded for the site this extension
   anything else (numpy, Gymnasium, SB3) or a private object (not on the site) becomes
   plain code;
 * warns (and so fails the strict build) for every public module, class or function
-  without a docstring, except methods of a class whose base lives in another library
-  (``reset``, ``step``, ``close`` of a Gymnasium env or an SB3 VecEnv: documented there).
+  without a docstring, except a method that overrides one documented in a base class: of
+  the project, or of another library (``reset``, ``step``, ``close`` of a Gymnasium env or
+  an SB3 VecEnv: documented there).
 """
 
 from __future__ import annotations
@@ -71,12 +72,29 @@ def _external_base(cls: griffe.Class) -> bool:
     return any(_external_base(b) for b in cls.resolved_bases if isinstance(b, griffe.Class))
 
 
+def _documented_above(cls: griffe.Class, name: str) -> bool:
+    """Whether a project base class of ``cls`` documents a member ``name`` (an override)."""
+    for base in cls.resolved_bases:
+        if not isinstance(base, griffe.Class):
+            continue
+        member = base.members.get(name)
+        if member is not None and not member.is_alias and member.docstring is not None:
+            return True
+        if _documented_above(base, name):
+            return True
+    return False
+
+
 def _walk(obj: griffe.Object, check: bool) -> None:
     if obj.docstring is not None:
         obj.docstring.value = _rewrite(obj, obj.docstring.value)
     elif check and (obj.is_module or obj.is_class or obj.is_function):
         owner = obj.parent
-        inherited = obj.is_function and isinstance(owner, griffe.Class) and _external_base(owner)
+        inherited = (
+            obj.is_function
+            and isinstance(owner, griffe.Class)
+            and (_external_base(owner) or _documented_above(owner, obj.name))
+        )
         if not inherited:
             where = f"{obj.relative_filepath}:{obj.lineno or 1}"
             logger.warning(f"{where}: {obj.path} has no docstring")
