@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 # Every version installed here is pinned in requirements/constraints.txt.
 PIP    := $(BIN)/pip install --disable-pip-version-check -q -c requirements/constraints.txt
 
-.PHONY: run test lint format bench install clean
+.PHONY: run test docs lint format bench install clean
 
 install: $(STAMP)
 
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml requirements/constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	# torch first, pinned to the CPU build: an unpinned torch pulls a CUDA build of several GB.
 	$(PIP) torch==2.13.0
-	$(PIP) -e ".[dev,render,tune,distributed,deploy]"
+	$(PIP) -e ".[dev,render,tune,distributed,deploy,docs]"
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -27,6 +27,11 @@ test: $(STAMP)
 	# In a loopback-only network namespace where one can be made (benchmarks/loopback.py);
 	# the Ray tests make their own anyway, or skip saying why.
 	$(BIN)/python -m benchmarks.loopback --if-possible $(BIN)/pytest -n 2 --dist loadfile -q
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+# The API reference site (mkdocs.yml, docs/site/) in build/site/; a warning fails it.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lint: $(STAMP)
 	$(BIN)/ruff check --fix .
