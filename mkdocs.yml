@@ -6,6 +6,7 @@ site_description: The Furuta pendulum with magnetic navigation commands, its Hâˆ
 docs_dir: docs/site
 site_dir: build/site
 strict: true
+use_directory_urls: false  # the built site browses from the file system too
 exclude_docs: |
   *.py
   __pycache__/
