@@ -43,6 +43,7 @@ plugins:
             show_source: false
             show_root_heading: false
             members_order: source
+            filters: ["!^_"]  # private members and dunders (the project's own API only)
             show_if_no_docstring: true
             merge_init_into_class: true
 nav:

@@ -122,5 +122,8 @@ def test_readme_section_rewrites_links():
     assert hooks._link(link.search("![f](docs/report/roa.png)"), {}) == (
         "![f](figures/report-roa.png)"
     )
-    assert hooks._link(link.search("[CHANGELOG.md](CHANGELOG.md)"), {}) == "CHANGELOG.md"
+    assert hooks._link(link.search("[CHANGELOG.md](CHANGELOG.md)"), {}) == "`CHANGELOG.md`"
+    assert hooks._link(link.search("[the report](docs/report/report.md)"), {}) == (
+        "the report (`docs/report/report.md` in the repository)"
+    )
     assert hooks._link(link.search("[x](https://a.b/c)"), {}) == "[x](https://a.b/c)"

@@ -116,7 +116,9 @@ def _link(match: re.Match[str], anchors: dict[str, str]) -> str:
     if target.endswith(".png") and target.startswith("docs/"):
         return f"{text}(figures/{target.removeprefix('docs/').replace('/', '-')})"
     label = text[1:-1]
-    return label if label.strip("`") == target else f"{label} (`{target}` in the repository)"
+    if label.strip("`") == target:
+        return f"`{target}`"
+    return f"{label} (`{target}` in the repository)"
 
 
 def readme_section(heading: str, anchors: dict[str, str], level: int = 1) -> str:
