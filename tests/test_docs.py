@@ -69,10 +69,11 @@ def test_nav_pages_exist_or_are_generated():
     assert not (SITE / hooks.CLI_PAGE).exists(), "the CLI page must be generated, not committed"
 
 
-def test_cli_page_has_every_subcommand_help():
+def test_cli_page_has_every_subcommand_help(monkeypatch):
     from experiments.cli import COMMANDS, build_parser
 
     hooks = _hooks()
+    monkeypatch.setenv("COLUMNS", str(hooks.HELP_WIDTH))  # the page's width, for comparing
     parser = build_parser()
     subs = hooks.subcommands(parser)
     assert list(subs) == list(COMMANDS)
@@ -83,6 +84,8 @@ def test_cli_page_has_every_subcommand_help():
     for name, sub in subs.items():
         assert sub.format_help().rstrip() in page, name
     assert "--onnx" in page and "--roa" in page  # export-policy's and certify's own options
+    monkeypatch.setenv("COLUMNS", "40")
+    assert hooks.cli_markdown(parser) == page  # the terminal's width does not matter
 
 
 def test_cli_page_follows_the_parser():

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import inspect
 import logging
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 CLI_PAGE = "cli.md"
+HELP_WIDTH = 100  # columns of the --help texts on the CLI page, whatever the terminal
 FIGURES = ("docs/*.png", "docs/report/*.png")
 
 log = logging.getLogger("mkdocs.hooks.furuta")
@@ -57,16 +59,26 @@ def cli_markdown(parser: argparse.ArgumentParser | None = None) -> str:
         from experiments.cli import build_parser
 
         parser = build_parser()
+    columns = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(HELP_WIDTH)  # argparse wraps at the terminal's width
+    try:
+        helps = {name: sub.format_help() for name, sub in subcommands(parser).items()}
+        top = parser.format_help()
+    finally:
+        if columns is None:
+            del os.environ["COLUMNS"]
+        else:
+            os.environ["COLUMNS"] = columns
     parts = [
         "# The `furuta` command line\n",
         "Generated when the site is built, from the argparse parser of "
         "[`experiments.cli.build_parser`][experiments.cli.build_parser]: each section is "
         "the command's `--help`, word for word.\n",
-        "```text\n" + parser.format_help().rstrip() + "\n```\n",
+        "```text\n" + top.rstrip() + "\n```\n",
     ]
-    for name, sub in subcommands(parser).items():
+    for name, text in helps.items():
         parts.append(f"## furuta {name}\n")
-        parts.append("```text\n" + sub.format_help().rstrip() + "\n```\n")
+        parts.append("```text\n" + text.rstrip() + "\n```\n")
     return "\n".join(parts)
 
 
