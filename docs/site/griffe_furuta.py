@@ -11,7 +11,8 @@ would show verbatim. On every package loaded for the site this extension
 * warns (and so fails the strict build) for every public module, class or function
   without a docstring, except a method that overrides one documented in a base class: of
   the project, or of another library (``reset``, ``step``, ``close`` of a Gymnasium env or
-  an SB3 VecEnv: documented there).
+  an SB3 VecEnv: documented there), and a module's ``main`` entry point (``python -m``),
+  which its module's docstring documents.
 """
 
 from __future__ import annotations
@@ -95,7 +96,9 @@ def _walk(obj: griffe.Object, check: bool) -> None:
             and isinstance(owner, griffe.Class)
             and (_external_base(owner) or _documented_above(owner, obj.name))
         )
-        if not inherited:
+        # a script's entry point, ``main(argv)``: its module's docstring is its --help
+        entry = obj.is_function and obj.name == "main" and bool(owner and owner.docstring)
+        if not inherited and not entry:
             where = f"{obj.relative_filepath}:{obj.lineno or 1}"
             logger.warning(f"{where}: {obj.path} has no docstring")
     for name, member in obj.members.items():
