@@ -1,6 +1,6 @@
 """The native vector env at several N, its kernel alone, and the bare RK4.
 
-:func:`vector_env_rates` builds each env with
+:func:`vector_rates` builds each env with
 ``gymnasium.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``
 (NEXT_STEP autoreset, the registered time limits) and times ``envs.step``
 only, under two policies whose actions are computed (untimed) with numpy:

@@ -17,6 +17,7 @@ would show verbatim. On every package loaded for the site this extension
 
 from __future__ import annotations
 
+import builtins
 import re
 from typing import Any
 
@@ -31,7 +32,12 @@ logger = griffe.logger
 
 
 def _target(obj: griffe.Object, name: str) -> str | None:
-    """The full path of ``name`` as seen from ``obj``, if it is an object of this project."""
+    """The full path of ``name`` as seen from ``obj``, if it is an object of this project.
+
+    A bare name that resolves nowhere (a renamed function, a typo) is a broken reference:
+    it is returned as is, under the docstring's module, so that autorefs reports it. A
+    dotted name that does not start in scope is another library's (``gymnasium.Env``).
+    """
     head, _, rest = name.partition(".")
     if head in PACKAGES:
         return name
@@ -44,6 +50,8 @@ def _target(obj: griffe.Object, name: str) -> str | None:
             continue
         full = f"{path}.{rest}" if rest else path
         return full if full.split(".")[0] in PACKAGES else None
+    if not rest and name not in dir(builtins):
+        return f"{obj.module.path}.{name}"
     return None
 
 
