@@ -98,7 +98,7 @@ class PoleRegion:
         return bool(np.all(ok))
 
     def describe(self) -> str:
-        """The region in words, e.g. ``Re s ≤ −1, |s| ≤ 9.5, ζ ≥ 0.7``."""
+        """The region in words, e.g. ``Re s ≤ −1, |s + 0| ≤ 9.5, ζ ≥ 0.7``."""
         parts = []
         if self.alpha is not None:
             parts.append(f"Re s ≤ −{self.alpha:g}")

@@ -73,7 +73,10 @@ def unavailable() -> str | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command in ``argv`` in a loopback-only network namespace; return its exit status."""
+    """Run the command in ``argv`` in a loopback-only network namespace; return its exit status.
+
+    Without a namespace it refuses, or with ``--if-possible`` first runs the command as it is.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)

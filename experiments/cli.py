@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``furuta`` on ``argv`` (``sys.argv[1:]`` by default); return the exit status.
 
     Usage errors exit 2 with one line, failures of the work return 1, Ctrl-C 130 and
-    SIGTERM 143 (after the command saved what it had).
+    SIGTERM 143.
     """
     from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
