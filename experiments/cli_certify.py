@@ -43,6 +43,7 @@ HELP = "the linear certificate of a policy (stability, H∞ norm, margins, delay
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta certify`` to ``parser``."""
     from experiments.policies import BASELINES
 
     parser.add_argument(
@@ -66,6 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta certify`` with the parsed ``args``; return the exit status."""
     import functools
 
     from agents.linearize import LayoutError

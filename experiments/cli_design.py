@@ -57,6 +57,7 @@ def _params(text: str) -> str:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``furuta design`` to ``parser``."""
     parser.add_argument(
         "--params",
         type=_params,
@@ -118,6 +119,7 @@ def design_model(params: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``furuta design`` with the parsed ``args``; return the exit status."""
     from experiments.cli_common import check_out_file
 
     check_out_file(args.out, "--out")  # a FIFO, device or symlink: refused, before the work
