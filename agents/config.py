@@ -17,7 +17,7 @@ from typing import Any
 
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS
-from agents.residual import RESIDUALS
+from agents.residual import RESIDUALS, SWINGUP_RESIDUALS
 
 __all__ = ["RUNS_DIR", "VEC_ENVS", "TrainConfig", "run_dir_name"]
 
@@ -70,7 +70,7 @@ class TrainConfig:
         ``agents/hyperparams/<algo>.yml``.
     overrides : dict
         Hyperparameters replacing the file's (same keys and formats).
-    residual : {"hinf", "lqr", "swingup"}, optional
+    residual : {"hinf", "lqr", "swingup", "swingup-v1"}, optional
         Learn a residual on top of this controller (see :mod:`agents.residual`).
     out : Path, optional
         The run directory; None: ``runs/<algo>-<env_id>-<seed>`` (with
@@ -169,7 +169,7 @@ class TrainConfig:
             raise ConfigError(
                 f"unknown residual base {self.residual!r}; valid: {', '.join(RESIDUALS)}"
             )
-        if self.residual is not None and (self.residual == "swingup") != (
+        if self.residual is not None and (self.residual in SWINGUP_RESIDUALS) != (
             self.env_id == "FurutaSwingUp-v0"
         ):
             raise ConfigError(

@@ -8,9 +8,12 @@ where ``a_hinf`` is the paper's observer-based H∞ controller (16)
 (:class:`baselines.controllers.HInfObserverController`) on the raw
 observation; ``--residual lqr`` adds :class:`baselines.controllers.LQRController`
 instead, and ``--residual swingup`` (FurutaSwingUp-v0) the energy-pumping swing-up
-controller with its LQR catch (:class:`baselines.swingup.SwingUpController`), so the
+controller with its hinf-pole catch (:class:`baselines.swingup.SwingUpController`), so the
 agent starts from a policy that swings up on the nominal plant and learns what the
-nominal model gets wrong. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under
+nominal model gets wrong. ``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`,
+issue 16's swing-up with its LQR catch) is the base the shipped ``ppo-residual-swingup``
+was trained on; its metadata names it. :class:`ResidualVecEnv` does this as an SB3
+VecEnvWrapper (under
 VecNormalize, so the controller sees unnormalized observations); it passes the
 done flags as ``episode_start`` so the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
@@ -24,14 +27,19 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-__all__ = ["RESIDUALS", "ResidualVecEnv", "make_residual"]
+__all__ = ["RESIDUALS", "SWINGUP_RESIDUALS", "ResidualVecEnv", "make_residual"]
 
 #: name -> description of the base controllers a residual policy can learn on
 RESIDUALS = {
     "hinf": "the paper's observer-based H∞ controller (16)",
     "lqr": "LQR on the reduced model (10), on the velocity estimates",
-    "swingup": "the energy-pumping swing-up controller with its LQR catch (FurutaSwingUp-v0)",
+    "swingup": "the energy-pumping swing-up controller with its hinf-pole catch (FurutaSwingUp-v0)",
+    "swingup-v1": "issue 16's swing-up controller with its LQR catch, the base of the shipped "
+    "ppo-residual-swingup (FurutaSwingUp-v0)",
 }
+
+#: the residual bases of FurutaSwingUp-v0 (the others are of the holding envs)
+SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
 
 
 def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
@@ -54,6 +62,10 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
         from baselines.swingup import SwingUpController
 
         return SwingUpController(dt=dt, torque_limit=torque_limit)
+    if name == "swingup-v1":
+        from baselines.swingup import SwingUpV1Controller
+
+        return SwingUpV1Controller(dt=dt, torque_limit=torque_limit)
     raise ValueError(f"unknown residual base {name!r}; valid: {', '.join(RESIDUALS)}")
 
 

@@ -91,12 +91,26 @@ from furuta_gym.dynamics import (
 )
 from furuta_gym.params import FurutaParams
 
-__all__ = ["CATCH_CONTROLLERS", "SwingUpController", "pendulum_energy"]
+__all__ = [
+    "CATCH_CONTROLLERS",
+    "V1_CATCH_CONTROLLERS",
+    "SwingUpController",
+    "SwingUpV1Controller",
+    "pendulum_energy",
+    "pfl_torque",
+    "switch_initialization",
+]
 
 #: Controllers that can catch the pendulum near upright (the first is the default).
 CATCH_CONTROLLERS: dict[str, type[Controller]] = {
     "hinf-pole": HInfPoleController,
     "lqg": LQGController,
+    "lqr": LQRController,
+    "hinf-ideal": HInfStateFeedback,
+}
+
+#: The memoryless catches of :class:`SwingUpV1Controller`.
+V1_CATCH_CONTROLLERS: dict[str, type[Controller]] = {
     "lqr": LQRController,
     "hinf-ideal": HInfStateFeedback,
 }
@@ -116,6 +130,26 @@ def pendulum_energy(params: FurutaParams, theta2: Any, dtheta2: Any) -> np.ndarr
     th2 = np.asarray(theta2, dtype=np.float64)
     w2 = np.asarray(dtheta2, dtype=np.float64)
     return 0.5 * params.Jz_bar * w2**2 + params.mgl * (np.cos(th2) - 1.0)
+
+
+def pfl_torque(
+    coef: np.ndarray, theta2: np.ndarray, dtheta1: np.ndarray, dtheta2: np.ndarray, v: np.ndarray
+) -> np.ndarray:
+    """Collocated partial feedback linearization (Spong 1994): the T1 (N·m) for which
+    (6)-(7') give the disk the acceleration θ̈1 = ``v`` (rad/s²), with T2 = 0.
+
+    ``coef`` is :func:`furuta_gym.dynamics.coefficients` of the controller's model; the
+    angles and rates are per row (rad, rad/s).
+    """
+    c, s, co = coef, np.sin(theta2), np.cos(theta2)
+    w1, w2 = dtheta1, dtheta2
+    mgl, h, jz = c[C_MGL], c[C_H], c[C_JZBAR]
+    dj = c[C_JXBAR] - c[C_JY]
+    m11 = c[C_J1BAR] + c[C_JXBAR] * s * s + c[C_JY] * co * co
+    m12 = h * co
+    f2 = dj * s * co * w1 * w1 + mgl * s
+    f1 = m11 * v + m12 * (f2 - m12 * v) / jz
+    return f1 + c[C_C1] * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
 
 
 class SwingUpController(Controller):
@@ -233,19 +267,13 @@ class SwingUpController(Controller):
         """The energy-pumping torque T1 (N·m, capped at ``pump_limit``) per row."""
         c = self._coef
         th1, th2, w1, w2 = obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3]
-        mgl, h, jz = c[C_MGL], c[C_H], c[C_JZBAR]
-        s, co = np.sin(th2), np.cos(th2)
+        mgl, jz = c[C_MGL], c[C_JZBAR]
+        co = np.cos(th2)
         energy = 0.5 * jz * w2 * w2 + mgl * (co - 1.0)
         direction = np.where(-w2 * co >= 0.0, 1.0, -1.0)
         gain = np.clip(self.k_energy * (self.energy_target - energy / mgl), -1.0, 1.0)
         v = self.v_max * gain * direction - (self.k_p * th1 + self.k_d * w1)
-        # Collocated PFL: the T1 for which (6)-(7') give θ̈1 = v (T2 = 0, nominal model).
-        dj = c[C_JXBAR] - c[C_JY]
-        m11 = c[C_J1BAR] + c[C_JXBAR] * s * s + c[C_JY] * co * co
-        m12 = h * co
-        f2 = dj * s * co * w1 * w1 + mgl * s
-        f1 = m11 * v + m12 * (f2 - m12 * v) / jz
-        torque = f1 + c[C_C1] * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
+        torque = pfl_torque(c, th2, w1, w2, v)
         return np.clip(torque, -self.pump_limit, self.pump_limit)
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
@@ -293,3 +321,120 @@ def switch_initialization(order: int, dt: float) -> np.ndarray:
         M[row, 0], M[row, 2] = 1.0, (d - j) * dt
         M[row + 1, 1], M[row + 1, 3] = 1.0, (d - j) * dt
     return M
+
+
+class SwingUpV1Controller(Controller):
+    """``swingup-v1``: the swing-up of issue 16, kept unchanged for ``ppo-residual-swingup``.
+
+    The residual agent shipped with issue 16 was trained on this base (its metadata names
+    ``swingup-v1``); on :class:`SwingUpController` it never swings up (0 of 300 nominal
+    episodes, measured), so its base stays this one, bit for bit. Energy pumping with
+    v_max = 50 rad/s², k_E = 1, E0 = 0 and k_p = 40, the PFL torque clipped at the env's
+    limit only, and a memoryless catch (``lqr``): unstable at 20 ms of delay.
+
+    Parameters
+    ----------
+    params : FurutaParams, optional
+        The controller's model (default Table 2, the nominal plant; it never
+        sees a randomized draw).
+    v_max : float
+        Bound of the pumping's disk acceleration, rad/s² (default 50).
+    k_energy : float
+        Gain on the energy error per m·g·l_cg (default 1: full pumping until
+        the pendulum is within m·g·l_cg of the upright energy; at 10 the energy
+        overshoots and the catch fails in most episodes, measured).
+    k_p, k_d : float
+        Centring of the disk (cable limit), 1/s² and 1/s (default 40 and 0).
+    catch : {"lqr", "hinf-ideal"}
+        The controller that holds the pendulum upright (default LQR).
+    catch_angle, release_angle : float
+        Switch to the catch controller when |θ2| < catch_angle, back to
+        pumping when |θ2| > release_angle, rad (defaults 0.4 and 0.8).
+    torque_limit, dt : float
+        As :class:`baselines.controllers.Controller`.
+    """
+
+    name = "swingup-v1"
+
+    def __init__(
+        self,
+        params: FurutaParams | None = None,
+        *,
+        v_max: float = 50.0,
+        k_energy: float = 1.0,
+        k_p: float = 40.0,
+        k_d: float = 0.0,
+        catch: str | Controller = "lqr",
+        catch_angle: float = 0.4,
+        release_angle: float = 0.8,
+        torque_limit: float = 0.2,
+        dt: float = 0.01,
+    ) -> None:
+        super().__init__(torque_limit=torque_limit, dt=dt)
+        self.params = FurutaParams.table2() if params is None else params
+        if not isinstance(self.params, FurutaParams):
+            raise ValueError(f"params must be FurutaParams, got {params!r}")
+        for label, value in (
+            ("v_max", v_max),
+            ("k_energy", k_energy),
+            ("k_p", k_p),
+            ("k_d", k_d),
+            ("catch_angle", catch_angle),
+            ("release_angle", release_angle),
+        ):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{label} must be a number, got {value!r}")
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"{label} must be finite and >= 0, got {value!r}")
+        if not 0 < catch_angle <= release_angle < math.pi:
+            raise ValueError(
+                "need 0 < catch_angle <= release_angle < π, got "
+                f"catch_angle={catch_angle!r}, release_angle={release_angle!r}"
+            )
+        if isinstance(catch, Controller):
+            self.catch = catch
+        elif catch in V1_CATCH_CONTROLLERS:
+            self.catch = V1_CATCH_CONTROLLERS[catch](torque_limit=torque_limit, dt=dt)
+        else:
+            raise ValueError(f"unknown catch={catch!r}; valid: {', '.join(V1_CATCH_CONTROLLERS)}")
+        self.v_max, self.k_energy = float(v_max), float(k_energy)
+        self.k_p, self.k_d = float(k_p), float(k_d)
+        self.catch_angle, self.release_angle = float(catch_angle), float(release_angle)
+        self._coef = coefficients(self.params)
+        self.catching = np.zeros(0, dtype=bool)
+
+    @classmethod
+    def for_env(cls, env: Any, **kwargs: Any) -> SwingUpV1Controller:
+        dt, limit = control_settings(env)
+        return cls(torque_limit=limit, dt=dt, **kwargs)
+
+    def reset(self) -> None:
+        super().reset()
+        self.catching = np.zeros(0, dtype=bool)
+
+    def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
+        if self.catching.shape != (obs.shape[0],):
+            self.catching = np.zeros(obs.shape[0], dtype=bool)
+        self.catching[rows] = np.abs(obs[rows, 1]) < self.catch_angle
+
+    def pump_torque(self, obs: np.ndarray) -> np.ndarray:
+        """The energy-pumping torque T1 (N·m, before the torque limit) per row."""
+        c = self._coef
+        th1, th2, w1, w2 = obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3]
+        mgl, jz = c[C_MGL], c[C_JZBAR]
+        co = np.cos(th2)
+        energy = 0.5 * jz * w2 * w2 + mgl * (co - 1.0)
+        direction = np.where(-w2 * co >= 0.0, 1.0, -1.0)
+        v = self.v_max * np.clip(self.k_energy * (0.0 - energy) / mgl, -1.0, 1.0) * direction
+        v -= self.k_p * th1 + self.k_d * w1
+        return pfl_torque(c, th2, w1, w2, v)
+
+    def _torque(self, obs: np.ndarray) -> np.ndarray:
+        angle = np.abs(obs[:, 1])
+        self.catching = np.where(
+            self.catching, angle <= self.release_angle, angle < self.catch_angle
+        )
+        torque = self.pump_torque(obs)
+        if self.catching.any():
+            torque = np.where(self.catching, self.catch._torque(obs), torque)
+        return torque
