@@ -84,6 +84,11 @@ def test_each_shipped_agent_loads_safely_and_holds_the_nominal_plant(path):
     for key in ("hyperparams", "timesteps_done", "wall_time_s", "seed", "provenance"):
         assert meta.get(key) is not None, key
     if meta["env_id"] == "FurutaSwingUp-v0":  # a swing-up agent swings up the nominal plant
+        from baselines.swingup import SwingUpV1Controller
+
+        # trained on issue 16's base, kept as swingup-v1 (the new swingup is another policy)
+        assert meta["residual"] == "swingup-v1"
+        assert type(policy.residual) is SwingUpV1Controller
         episodes = evaluate(policy, "FurutaSwingUp-v0", n_episodes=4, seed=1000)
         assert all(e["swung_up"] == 1 for e in episodes)
         return

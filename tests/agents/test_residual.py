@@ -124,19 +124,25 @@ def test_swingup_residual_starts_from_a_swing_up_and_fits_only_the_swing_up_env(
     """--residual swingup: with a zero policy the training env swings up as the baseline does;
     the swing-up base refuses the holding envs and the holding bases the swing-up env."""
     from agents.errors import ConfigError
-    from baselines.swingup import SwingUpController
+    from baselines.swingup import SwingUpController, SwingUpV1Controller
 
     assert isinstance(make_residual("swingup", dt=0.01, torque_limit=0.2), SwingUpController)
+    v1 = make_residual("swingup-v1", dt=0.01, torque_limit=0.2)  # the shipped agent's base
+    assert isinstance(v1, SwingUpV1Controller) and not isinstance(v1, SwingUpController)
     venv = FurutaSB3VecEnv("FurutaSwingUp-v0", N, seed=3, info_keys=())
     wrapped = ResidualVecEnv(venv, make_residual("swingup", dt=0.01, torque_limit=0.2))
     obs = wrapped.reset()
     assert np.all(np.abs(obs[:, 1]) > 3.0)  # hanging
     zero = np.zeros((N, 1), dtype=np.float32)
-    for _ in range(400):  # the baseline is up after ~2.9 s
+    for _ in range(500):  # the baseline is up after ~3.7 s
         obs, _, dones, _ = wrapped.step(zero)
         assert not dones.any()
     assert np.all(np.abs(obs[:, 1]) < np.radians(1.0))
-    for env_id, base in (("FurutaHold-v0", "swingup"), ("FurutaSwingUp-v0", "lqr")):
+    for env_id, base in (
+        ("FurutaHold-v0", "swingup"),
+        ("FurutaHold-v0", "swingup-v1"),
+        ("FurutaSwingUp-v0", "lqr"),
+    ):
         with pytest.raises(ConfigError, match="does not fit"):
             kit.tiny_config("ppo", tmp_path / base, env_id=env_id, residual=base).validate()
     run_dir = train(
