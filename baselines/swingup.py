@@ -152,6 +152,40 @@ def pfl_torque(
     return f1 + c[C_C1] * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
 
 
+def _checked(
+    params: FurutaParams | None,
+    settings: dict[str, Any],
+    catch: str | Controller,
+    catches: dict[str, type[Controller]],
+    torque_limit: float,
+    dt: float,
+) -> tuple[FurutaParams, Controller]:
+    """The model and the catch controller of a swing-up, after checking its settings.
+
+    Raises ValueError naming a bad setting (a non-number, negative or non-finite value,
+    ``catch_angle``/``release_angle`` out of order) or an unknown catch.
+    """
+    model = FurutaParams.table2() if params is None else params
+    if not isinstance(model, FurutaParams):
+        raise ValueError(f"params must be FurutaParams, got {params!r}")
+    for label, value in settings.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{label} must be a number, got {value!r}")
+        if not math.isfinite(value) or value < 0:
+            raise ValueError(f"{label} must be finite and >= 0, got {value!r}")
+    catch_angle, release_angle = settings["catch_angle"], settings["release_angle"]
+    if not 0 < catch_angle <= release_angle < math.pi:
+        raise ValueError(
+            "need 0 < catch_angle <= release_angle < π, got "
+            f"catch_angle={catch_angle!r}, release_angle={release_angle!r}"
+        )
+    if isinstance(catch, Controller):
+        return model, catch
+    if isinstance(catch, str) and catch in catches:
+        return model, catches[catch](torque_limit=torque_limit, dt=dt)
+    raise ValueError(f"unknown catch={catch!r}; valid: {', '.join(catches)}")
+
+
 class SwingUpController(Controller):
     """Energy pumping (Åström-Furuta) with a hysteresis switch to a catch controller.
 
@@ -199,34 +233,23 @@ class SwingUpController(Controller):
         dt: float = 0.01,
     ) -> None:
         super().__init__(torque_limit=torque_limit, dt=dt)
-        self.params = FurutaParams.table2() if params is None else params
-        if not isinstance(self.params, FurutaParams):
-            raise ValueError(f"params must be FurutaParams, got {params!r}")
-        for label, value in (
-            ("v_max", v_max),
-            ("k_energy", k_energy),
-            ("energy_target", energy_target),
-            ("pump_limit", pump_limit),
-            ("k_p", k_p),
-            ("k_d", k_d),
-            ("catch_angle", catch_angle),
-            ("release_angle", release_angle),
-        ):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{label} must be a number, got {value!r}")
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"{label} must be finite and >= 0, got {value!r}")
-        if not 0 < catch_angle <= release_angle < math.pi:
-            raise ValueError(
-                "need 0 < catch_angle <= release_angle < π, got "
-                f"catch_angle={catch_angle!r}, release_angle={release_angle!r}"
-            )
-        if isinstance(catch, Controller):
-            self.catch = catch
-        elif isinstance(catch, str) and catch in CATCH_CONTROLLERS:
-            self.catch = CATCH_CONTROLLERS[catch](torque_limit=torque_limit, dt=dt)
-        else:
-            raise ValueError(f"unknown catch={catch!r}; valid: {', '.join(CATCH_CONTROLLERS)}")
+        self.params, self.catch = _checked(
+            params,
+            {
+                "v_max": v_max,
+                "k_energy": k_energy,
+                "energy_target": energy_target,
+                "pump_limit": pump_limit,
+                "k_p": k_p,
+                "k_d": k_d,
+                "catch_angle": catch_angle,
+                "release_angle": release_angle,
+            },
+            catch,
+            CATCH_CONTROLLERS,
+            torque_limit,
+            dt,
+        )
         self.v_max, self.k_energy = float(v_max), float(k_energy)
         self.energy_target, self.pump_limit = float(energy_target), float(pump_limit)
         self.k_p, self.k_d = float(k_p), float(k_d)
@@ -371,32 +394,21 @@ class SwingUpV1Controller(Controller):
         dt: float = 0.01,
     ) -> None:
         super().__init__(torque_limit=torque_limit, dt=dt)
-        self.params = FurutaParams.table2() if params is None else params
-        if not isinstance(self.params, FurutaParams):
-            raise ValueError(f"params must be FurutaParams, got {params!r}")
-        for label, value in (
-            ("v_max", v_max),
-            ("k_energy", k_energy),
-            ("k_p", k_p),
-            ("k_d", k_d),
-            ("catch_angle", catch_angle),
-            ("release_angle", release_angle),
-        ):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{label} must be a number, got {value!r}")
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"{label} must be finite and >= 0, got {value!r}")
-        if not 0 < catch_angle <= release_angle < math.pi:
-            raise ValueError(
-                "need 0 < catch_angle <= release_angle < π, got "
-                f"catch_angle={catch_angle!r}, release_angle={release_angle!r}"
-            )
-        if isinstance(catch, Controller):
-            self.catch = catch
-        elif catch in V1_CATCH_CONTROLLERS:
-            self.catch = V1_CATCH_CONTROLLERS[catch](torque_limit=torque_limit, dt=dt)
-        else:
-            raise ValueError(f"unknown catch={catch!r}; valid: {', '.join(V1_CATCH_CONTROLLERS)}")
+        self.params, self.catch = _checked(
+            params,
+            {
+                "v_max": v_max,
+                "k_energy": k_energy,
+                "k_p": k_p,
+                "k_d": k_d,
+                "catch_angle": catch_angle,
+                "release_angle": release_angle,
+            },
+            catch,
+            V1_CATCH_CONTROLLERS,
+            torque_limit,
+            dt,
+        )
         self.v_max, self.k_energy = float(v_max), float(k_energy)
         self.k_p, self.k_d = float(k_p), float(k_d)
         self.catch_angle, self.release_angle = float(catch_angle), float(release_angle)

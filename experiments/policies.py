@@ -38,7 +38,7 @@ BASELINES: dict[str, tuple[type, str]] = {
     "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
     "swingup": (
         SwingUpController,
-        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.4 rad",
+        "FurutaSwingUp-v0: Åström-Furuta energy pumping, then hinf-pole inside |θ2| < 0.6 rad",
     ),
 }
 
