@@ -35,9 +35,10 @@ PFL with the nominal coupling; under a ±25 % parameter error both are wrong. Th
 set for the worst case, not the nominal:
 
 * the target is above the upright energy, E0 = +0.3 m g l_cg: with J̄z/(m g l_cg) 25 %
-  too small in the model, E = 0 is reached at a true energy of about -0.4 m g l_cg (the
-  pendulum would turn back 50° below the top), so the nominal target 0 stalls there; the
-  excess at the nominal plant is absorbed by the catch;
+  too large in the model, E = 0 is reached at a true energy of -0.4 m g l_cg (the pendulum
+  would turn back 53° from the top), and E0 = 0.3 at -0.16 m g l_cg, 33° from the top,
+  inside the catch angle (0.6 rad, 34°); the excess at the nominal plant is absorbed by
+  the catch;
 * v_max = 25 rad/s² (not 50) with the PFL torque capped at 0.18 N·m: the pump does not
   depend on the env's torque limit from 0.18 N·m up (at 0.3 N·m the old law overshot the
   energy and ran into the cable), and the disk excursion stays inside the cable;
