@@ -37,7 +37,7 @@ BASELINES: dict[str, tuple[type, str]] = {
     "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
     "lqg-track": (
         LQGTrackController,
-        "lqg + command feedforward: the command sets a disk-velocity reference (0.18 rad/s, lead)",
+        "lqg + command feedforward: the command sets a disk-velocity reference (0.12 rad/s)",
     ),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
     "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
