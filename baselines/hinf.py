@@ -103,6 +103,7 @@ __all__ = [
     "certify",
     "gain_level",
     "optimal_state_feedback_gamma",
+    "riccati_state_feedback",
     "synthesize",
     "synthesize_brl",
 ]
@@ -173,7 +174,8 @@ class SynthesisResult:
     gamma : float
         The certified level: ``‖T_zω‖∞ < gamma`` (minimized, given, or backed off).
     status : str
-        The solver status of the final solve (always ``"optimal"``).
+        The solver status of the final solve (always ``"optimal"``), or
+        :data:`RICCATI_GAIN_STATUS` for a BRL gain from the Riccati equation.
     solve_time : float
         Wall-clock time of the cvxpy solve calls (s), compilation included.
     lmi : str
@@ -185,7 +187,8 @@ class SynthesisResult:
     margin : float
         The strictness margin used.
     lmi_max_eig : float
-        Largest eigenvalue of the LMI matrix re-assembled from the solution (≤ −margin/2).
+        Largest eigenvalue of the LMI matrix re-assembled from the solution (≤ −margin/2;
+        ≈ 0, not a certificate, for a Riccati gain).
     closed_loop_poles : ndarray, shape (n,)
         Eigenvalues of ``A + B2 K`` (1/s).
     hinf_norm : float
@@ -594,6 +597,9 @@ def synthesize(
 #: ``phase1_status`` of a BRL design whose γ_min is the Riccati bisection's (no LMI solve)
 RICCATI_STATUS = "riccati_bisection"
 
+#: ``status`` of a BRL design whose gain is the Riccati equation's central gain (no LMI solve)
+RICCATI_GAIN_STATUS = "riccati"
+
 
 def synthesize_brl(
     A: np.ndarray,
@@ -615,9 +621,13 @@ def synthesize_brl(
     (:func:`optimal_state_feedback_gamma`). That infimum is often reached only as ‖K‖ → ∞
     (it is for the Furuta model): minimizing γ over the LMI then ends ``optimal_inaccurate``
     and raises. With ``backoff``, γ_min is instead the exact infimum from
-    :func:`optimal_state_feedback_gamma` and the LMI is solved once, at
-    ``(1 + backoff)·γ_min``. Same interface and result as :func:`synthesize`, with
-    ``lmi="brl"``, ``V=None`` and ``cond_V=None``.
+    :func:`optimal_state_feedback_gamma`, and the gain is the central one of the Riccati
+    equation at ``(1 + backoff)·γ_min`` (:func:`riccati_state_feedback`; no LMI is solved:
+    ``status`` and ``solver`` are ``"riccati"``, ``Y = γ X⁻¹``, ``N = K Y``, for which the
+    BRL holds with equality, so ``lmi_max_eig`` ≈ 0 is reported but is not the
+    certificate). The gain is accepted by :func:`certify` (Hurwitz, measured
+    ‖T_zω‖∞ ≤ γ). A fixed ``gamma`` (or no backoff) solves the LMI. Same interface and
+    result as :func:`synthesize`, with ``lmi="brl"``, ``V=None`` and ``cond_V=None``.
 
     Raises
     ------
@@ -641,22 +651,49 @@ def synthesize_brl(
         obj = cp.Minimize(g) if g_fixed is None else cp.Minimize(0)
         return cp.Problem(obj, cons), (Y, N), g
 
-    riccati_min = riccati_time = None
     if gamma is None and backoff is not None:
         # The BRL's infimum is reached only as ‖K‖ → ∞, so minimizing γ over the LMI ends
         # optimal_inaccurate (its γ ≈ 1.153 on the published model, vs. 1.1411). The
-        # infimum itself is exact from the Riccati bisection; the LMI then solves (status
-        # optimal) at the backed-off level, where a finite gain exists.
+        # infimum itself is exact from the Riccati bisection, and the gain at the
+        # backed-off level is the Riccati equation's central gain: unique, where the LMI's
+        # is one point of a wide feasible set (it differed by 1.4e-4 between OpenBLAS
+        # kernels). It is accepted by the independent checks of certify.
         start = time.perf_counter()
         riccati_min = optimal_state_feedback_gamma(A, B1, B2, C1, D12)
-        riccati_time = time.perf_counter() - start
         gamma = (1.0 + backoff) * riccati_min
+        K, X = riccati_state_feedback(A, B1, B2, C1, D12, gamma)
+        elapsed = time.perf_counter() - start
+        Yv = gamma * np.linalg.inv(X)  # the BRL's Y for this K (the LMI holds with equality)
+        Yv = 0.5 * (Yv + Yv.T)
+        Nv = K @ Yv
+        M = np.block(_brl_rows(A, B1, B2, C1, D12, Yv, Nv, gamma))
+        lam = float(np.max(np.linalg.eigvalsh(0.5 * (M + M.T))))
+        for a in (K, Yv, Nv):
+            a.setflags(write=False)
+        cert = certify(A, B1, B2, C1, D12, K, gamma)
+        return SynthesisResult(
+            K=K,
+            gamma=float(gamma),
+            status=RICCATI_GAIN_STATUS,
+            solve_time=float(elapsed),
+            lmi="brl",
+            solver="riccati",
+            variant="brl",
+            margin=margin,
+            lmi_max_eig=lam,
+            closed_loop_poles=cert.closed_loop_poles,
+            hinf_norm=cert.hinf_norm,
+            cond_V=None,
+            cond_Y=float(np.linalg.cond(Yv)),
+            Y=Yv,
+            N=Nv,
+            V=None,
+            gamma_min=riccati_min,
+            phase1_status=RICCATI_STATUS,
+        )
     (Y, N), g_val, status, elapsed, gamma_min, phase1 = _run(
-        build, gamma, None if riccati_min is not None else backoff, solver, solver_options, "brl"
+        build, gamma, backoff, solver, solver_options, "brl"
     )
-    if riccati_min is not None:
-        gamma_min, phase1 = riccati_min, RICCATI_STATUS
-        elapsed += riccati_time
     Yv = 0.5 * (Y.value + Y.value.T)
     Nv = np.array(N.value)
     cond_Y = float(np.linalg.cond(Yv))
@@ -850,35 +887,12 @@ def optimal_state_feedback_gamma(
         On bad inputs, a rank-deficient D12, or if no γ up to 1e12 is achievable (for example
         (A, B2) not stabilizable).
     """
-    from scipy.linalg import schur
-
     A, B1, B2, C1, D12 = check_synthesis_data(A, B1, B2, C1, D12)
     rtol = check_positive(rtol, "rtol")
-    n = A.shape[0]
-    R = D12.T @ D12
-    if np.linalg.matrix_rank(R) < R.shape[0]:
-        raise ValueError("D12 must have full column rank (regular problem)")
-    S = C1.T @ D12
-    Abar = A - B2 @ np.linalg.solve(R, S.T)
-    Q = C1.T @ C1 - S @ np.linalg.solve(R, S.T)
-    Q = 0.5 * (Q + Q.T)
-    G2 = B2 @ np.linalg.solve(R, B2.T)
-    B1B1 = B1 @ B1.T
+    Abar, B1B1, G2, Q, _, _ = _riccati_data(A, B1, B2, C1, D12)
 
     def achievable(g: float) -> bool:
-        H = np.block([[Abar, B1B1 / g**2 - G2], [-Q, -Abar.T]])
-        lam = np.linalg.eigvals(H)
-        if np.min(np.abs(lam.real)) <= 1e-9 * max(1.0, float(np.linalg.norm(H, 1))):
-            return False
-        _, U, sdim = schur(H, sort="lhp")
-        if sdim != n:
-            return False
-        X1, X2 = U[:n, :n], U[n:, :n]
-        if np.linalg.cond(X1) > MAX_COND:
-            return False
-        X = np.linalg.solve(X1.T, X2.T).T
-        X = 0.5 * (X + X.T)
-        return bool(np.min(np.linalg.eigvalsh(X)) >= -1e-9 * max(1.0, np.linalg.norm(X, 2)))
+        return _riccati_solution(Abar, B1B1, G2, Q, g) is not None
 
     hi = 1.0
     while not achievable(hi):
@@ -897,3 +911,81 @@ def optimal_state_feedback_gamma(
         else:
             lo = mid
     return hi
+
+
+def _riccati_data(
+    A: np.ndarray, B1: np.ndarray, B2: np.ndarray, C1: np.ndarray, D12: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """(Ā, B1B1ᵀ, B2R⁻¹B2ᵀ, Q, R, S) of the full-information H∞ Riccati equation (see
+    :func:`optimal_state_feedback_gamma`); ValueError if D12 is rank deficient."""
+    R = D12.T @ D12
+    if np.linalg.matrix_rank(R) < R.shape[0]:
+        raise ValueError("D12 must have full column rank (regular problem)")
+    S = C1.T @ D12
+    Abar = A - B2 @ np.linalg.solve(R, S.T)
+    Q = C1.T @ C1 - S @ np.linalg.solve(R, S.T)
+    Q = 0.5 * (Q + Q.T)
+    G2 = B2 @ np.linalg.solve(R, B2.T)
+    return Abar, B1 @ B1.T, G2, Q, R, S
+
+
+def _riccati_solution(
+    Abar: np.ndarray, B1B1: np.ndarray, G2: np.ndarray, Q: np.ndarray, g: float
+) -> np.ndarray | None:
+    """The stabilizing solution X ⪰ 0 of ``ĀᵀX + XĀ + X(B1B1ᵀ/γ² − B2R⁻¹B2ᵀ)X + Q = 0``,
+    from the stable invariant subspace of its Hamiltonian (ordered real Schur form, unique),
+    or None when there is none (γ not achievable)."""
+    from scipy.linalg import schur
+
+    n = Abar.shape[0]
+    H = np.block([[Abar, B1B1 / g**2 - G2], [-Q, -Abar.T]])
+    lam = np.linalg.eigvals(H)
+    if np.min(np.abs(lam.real)) <= 1e-9 * max(1.0, float(np.linalg.norm(H, 1))):
+        return None
+    _, U, sdim = schur(H, sort="lhp")
+    if sdim != n:
+        return None
+    X1, X2 = U[:n, :n], U[n:, :n]
+    if np.linalg.cond(X1) > MAX_COND:
+        return None
+    X = np.linalg.solve(X1.T, X2.T).T
+    X = 0.5 * (X + X.T)
+    if np.min(np.linalg.eigvalsh(X)) < -1e-9 * max(1.0, np.linalg.norm(X, 2)):
+        return None
+    return X
+
+
+def riccati_state_feedback(
+    A: np.ndarray,
+    B1: np.ndarray,
+    B2: np.ndarray,
+    C1: np.ndarray,
+    D12: np.ndarray,
+    gamma: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The central H∞ state-feedback gain at level γ and its Riccati solution (K, X).
+
+    ``K = −R⁻¹(B2ᵀX + Sᵀ)`` with X the stabilizing solution of the Riccati equation of
+    :func:`optimal_state_feedback_gamma` (Doyle, Glover, Khargonekar & Francis 1989). Unlike
+    an LMI solution, which is one point of a feasible set, it is unique, and computed without
+    a solver (so it does not depend on the BLAS kernel beyond rounding).
+
+    Raises
+    ------
+    SynthesisError
+        ``status="infeasible"`` if the equation has no stabilizing solution X ⪰ 0 (γ below
+        the infimum).
+    ValueError
+        On bad inputs.
+    """
+    A, B1, B2, C1, D12 = check_synthesis_data(A, B1, B2, C1, D12)
+    g = check_positive(gamma, "gamma")
+    Abar, B1B1, G2, Q, R, S = _riccati_data(A, B1, B2, C1, D12)
+    X = _riccati_solution(Abar, B1B1, G2, Q, g)
+    if X is None:
+        raise SynthesisError(
+            f"brl: no stabilizing H∞ Riccati solution at γ = {g:.6g}",
+            "infeasible",
+            gamma_estimate=g,
+        )
+    return -np.linalg.solve(R, B2.T @ X + S.T), X

@@ -1,73 +1,87 @@
-"""``hinf-delay``: discrete-time H∞ dynamic output feedback for the plant the env runs, with
-its measurement delay (the paper's section 7: "multiple time-varying delays").
+"""``hinf-delay``: discrete-time H∞ state feedback on an estimate of the state, designed at
+one nominal measurement delay and certified over a delay range afterwards (issue 23; the
+paper's section 7 names "multiple time-varying delays" as future work).
 
-Plant, at the control period Δt (exact zero-order hold of (10), published matrices)::
+Design (pure numpy/scipy; every step has a unique answer, so it does not depend on a
+solver's path or the BLAS kernel):
 
-    x = [θ̇1, θ2, θ̇2, δ, y[k−1], …, y[k−D]],   δ_k = (θ1_k − θ1_{k−1})/Δt,   y = [δ, θ2]
+1. **Plant.** (10) on ``x = [θ̇1, θ2, θ̇2]`` with the published matrices, discretized exactly
+   at the control period Δt (zero-order hold of the torque u and of ω = [w, ẇ], the magnets'
+   perturbation of (10)): ``x⁺ = Φ x + Γw ω + Γu u``.
+2. **Performance output.** ``z = [q1 θ̇1, q2 θ2, q3 θ̇2, ρ u]``: the paper's z (11) is
+   ``q = (0.1, 0.1, 0.1)``, ρ = 1. The shipped design halves the disk-velocity weight,
+   ``q1 = 0.05`` (:data:`DISK_WEIGHT`): rejecting the magnets with a θ̇1 penalty also rejects
+   the navigation, which *is* a disk velocity (section 2; issue 23). q1 is not 0: the disk
+   velocity is then an unweighted, barely damped mode and the pendulum drifts (on the
+   operator validation episodes a previous LMI design with q1 = 0 tracked 146° and fell).
+3. **H∞ state feedback** at the level γ: the stabilizing solution X ⪰ 0 of the discrete
+   game Riccati equation (scipy's ``solve_discrete_are`` with the indefinite weight
+   ``R = diag(−γ² I, ρ²)`` on ``[ω, u]``), with ``γ² I − Γwᵀ X Γw ≻ 0``; the saddle point
+   of the one-step game gives ``u = K x`` (its u-rows; they do not depend on ω: Başar &
+   Bernhard, *H∞-Optimal Control and Related Minimax Design Problems*, 1995, ch. 3;
+   Green & Limebeer, *Linear Robust Control*, 1995, sec. 8.3). The best level γ_min is found
+   by bisection on that test (:func:`optimal_level`); the shipped design fixes
+   γ = :data:`DELAY_GAMMA` ≈ 1.5 γ_min (γ_min = 0.75637 for the shipped weights). A gain
+   closer to γ_min is stiffer and loses delay margin; farther, it tends to the discrete LQR
+   of z (``lqg``'s gain for the paper's weights).
+4. **Estimator.** ``lqg``'s steady-state Kalman filter on the delay-augmented plant
+   (:func:`baselines.lqg.lqg_design`), designed for the nominal delay (``nominal``,
+   default 2 steps, 20 ms, like ``lqg``), reading the measured angles only; ``u = K x̂``.
+   Like every classical design, it is never told the episode's delay.
 
-The controller reads the measured angles only. θ1 enters as its increment δ over one
-step, divided by Δt (a mean rate, rad/s, so that the states have like scales; the plant
-does not depend on θ1, and a controller that saw θ1 itself would pull the
-disk back home: the navigation needs it free, section 2), so every mode of the design plant
-is stabilizable and detectable. ``D`` delay states hold the past readings and the
-measurement of a plant with delay d reads ``y[k−d]``: the plants of a delay range differ
-only in their output matrix C2.
+Acceptance (independent checks, no solver status trusted):
 
-Synthesis: the discrete bounded-real lemma with the Gahinet-Apkarian / Scherer change of
-variables (Scherer, Gahinet & Chilali, "Multiobjective output-feedback control via LMI
-optimization", IEEE TAC 42(7), 1997), full order, in cvxpy with Clarabel, for the nominal
-delay. The performance output is the paper's z (11), the disturbance the magnets'
-ω = [w, ẇ] of (10) plus reading noise of std ``noise_std`` (rad) on both readings.
+* the state-feedback closed loop ``Φ + Γu K`` is Schur stable and its ‖T_zω‖∞, measured by
+  :func:`baselines.norms.hinf_norm_discrete` (a Hamiltonian test), is at most γ: this is the
+  H∞ certificate of the gain;
+* the output-feedback loop (plant, filter and gain, the env's loop of :mod:`baselines.loop`
+  on the published matrices) is checked at every delay of the range ``delays`` (default
+  0-4 steps): spectral radius < 1 with a finite ‖T_zω‖∞ (the design's z), reported per
+  delay. The estimator is not part of the H∞ certificate: the output-feedback norms are
+  measured, not bounded by γ.
 
-The level γ: the shipped design (:data:`DEFAULT_DESIGN`) solves the LMI once, as a
-feasibility problem at the fixed level :data:`DELAY_GAMMA` = 7.25. Minimizing γ here is a
-marginal instance: its status and γ depend on the BLAS kernel (γ_min 5.577-5.581 on
-OpenBLAS's Haswell, Sandybridge, Nehalem and Prescott kernels; for
-``DelayDesign(nominal=1, delays=(1, 1))``, ``solver_error`` under its SkylakeX kernel, as
-reported in issue 21 from an AVX-512 CPU), so a design that carried γ_min's last digits
-would not be portable. Other designs (``gamma=None``) minimize γ (phase 1, an
-``optimal_inaccurate`` status accepted as an estimate), then solve at
-``(1 + backoff)·γ_min`` (phase 2). Either way only the solve at the final γ must end
-``optimal``, and its solution is accepted only after independent checks: the LMI rebuilt
-from the solution with numpy must be positive definite (margin/2), the recovered closed
-loop Schur stable, and its ‖T_zω‖∞, measured by :func:`baselines.norms.hinf_norm_discrete`
-(a Hamiltonian test, no solver), at most γ.
-
-In the changed variables (X, Y, Â, B̂, Ĉ, D̂) the LMI is affine in C2 but the controller
-recovered from them is not, so one set of variables cannot serve several delays.
-Robustness over the range is therefore checked afterwards, for the one controller, without
-an LMI: at each delay vertex d the closed loop must be Schur stable (spectral radius < 1)
-with a finite ‖T_zω‖∞, measured independently. (The discrete bounded-real LMI of a vertex's
-closed loop is not used: its eigenvector matrix has condition ~1e8-1e20, and Clarabel ends
-it in ``solver_error`` at every vertex.) ``feasible_delays`` lists the vertices that pass;
-the env's loop is then certified by :mod:`baselines.loop`.
+Before issue 23 this module solved Scherer's output-feedback LMI for all delay vertices in
+one design plant. The solution was one point of a wide feasible set (the controller differed
+by 4e-3 between OpenBLAS kernels), the disk mode had ρ 0.9928 and the policy tracked the
+operator 3× worse than ``lqg``.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.linalg import solve_discrete_are
 
 from baselines.controllers import StateSpaceController
-from baselines.hinf import SynthesisError, _check_lmi, _solve
-from baselines.loop import DiscreteController, zoh
+from baselines.hinf import SynthesisError
+from baselines.loop import DiscreteController, build_loop, zoh
+from baselines.lqg import QUANTIZATION_STD, lqg_design
 from baselines.norms import hinf_norm_discrete
-from baselines.paper import PAPER_C1, PAPER_D12
 from furuta_gym.linear import published_model
 
 __all__ = [
     "DEFAULT_DESIGN",
     "DELAY_GAMMA",
+    "DISK_WEIGHT",
     "DelayDesign",
     "DelayResult",
     "HInfDelayController",
-    "delay_plant",
+    "design_plant",
+    "optimal_level",
+    "riccati_gain",
     "synthesize_delay",
 ]
+
+#: The θ̇1 weight of the shipped z (the paper's is 0.1), rad/s → z.
+DISK_WEIGHT = 0.05
+
+#: Relative allowance on the measured ‖T_zω‖∞ ≤ γ (rounding of the gain and the norm).
+NORM_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -77,27 +91,30 @@ class DelayDesign:
     Parameters
     ----------
     nominal : int
-        Delay the controller is synthesized for, steps.
+        Delay the estimator is designed for, steps.
     delays : (int, int)
-        The range whose vertices are certified, steps (both ends included).
-    noise_std : float
-        Weight of the reading noise in the disturbance, rad.
+        The range certified afterwards, steps (both ends included).
+    disk_weight, angle_weight, rate_weight : float
+        Weights of θ̇1 (1/(rad/s)), θ2 (1/rad) and θ̇2 (1/(rad/s)) in z.
     rho : float
-        Weight of the torque in z (1 in the paper's (11)).
+        Weight of the torque in z, 1/(N·m) (1 in the paper's (11)).
+    noise_std : float
+        Reading noise the Kalman filter assumes on each angle, rad (default one encoder
+        count over √12, ``lqg``'s).
     backoff : float
-        With ``gamma=None``: γ is minimized (phase 1), then the LMI is solved at
-        ``(1 + backoff)·γ_min`` as a feasibility problem (phase 2), whose solution is the
-        one certified.
+        With ``gamma=None``: the level is ``(1 + backoff)·γ_min``.
     gamma : float, optional
-        A fixed level: the LMI is solved once, at ``gamma``, without minimizing
-        (see the module notes); None minimizes γ and backs off.
+        A fixed level (the shipped design's :data:`DELAY_GAMMA`); None backs off from γ_min.
     """
 
     nominal: int = 2
-    delays: tuple[int, int] = (0, 2)
-    noise_std: float = 0.05
-    rho: float = 10.0
-    backoff: float = 0.3
+    delays: tuple[int, int] = (0, 4)
+    disk_weight: float = DISK_WEIGHT
+    angle_weight: float = 0.1
+    rate_weight: float = 0.1
+    rho: float = 1.0
+    noise_std: float = QUANTIZATION_STD
+    backoff: float = 0.5
     gamma: float | None = None
 
     def __post_init__(self) -> None:
@@ -107,23 +124,23 @@ class DelayDesign:
                 raise ValueError(f"delays must be whole numbers of steps >= 0, got {v!r}")
         if not lo <= hi:
             raise ValueError(f"the delay range must have low <= high, got {self.delays}")
-        for label in ("noise_std", "rho", "backoff"):
+        for label in ("disk_weight", "angle_weight", "rate_weight", "rho", "noise_std", "backoff"):
             v = getattr(self, label)
-            if not (math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"{label} must be a positive number, got {v!r}")
+            if not v > 0:
                 raise ValueError(f"{label} must be positive, got {v!r}")
         g = self.gamma
         if g is not None and (isinstance(g, bool) or not (math.isfinite(g) and g > 0)):
             raise ValueError(f"gamma must be positive, got {g!r}")
 
 
-#: The shipped design's fixed level: 1.3 × the γ_min ≈ 5.58 of the nominal delay of 2 steps,
-#: rounded to 7.25 (the previous design's backed-off level, 7.2508 on Haswell).
-DELAY_GAMMA = 7.25
+#: The shipped design's fixed level: 1.5 × γ_min = 0.75637 (shipped weights, 100 Hz),
+#: rounded. Chosen on the operator and Monte Carlo validation episodes (seeds 510 000 and
+#: 540 000; README, "Delay-robust designs").
+DELAY_GAMMA = 1.135
 
 DEFAULT_DESIGN = DelayDesign(gamma=DELAY_GAMMA)
-
-#: Bound on X and Y while γ is minimized (phase 1).
-BOUND = 1e4
 
 
 @dataclass(frozen=True)
@@ -133,259 +150,206 @@ class DelayResult:
     Attributes
     ----------
     controller : DiscreteController
-        The controller on the env's observation.
+        The controller on the env's observation (Kalman filter and gain).
     gamma : float
-        The level certified by the LMI at the nominal delay.
+        The level of the state-feedback gain.
     hinf_norm : float
-        ‖T_zω‖∞ of the nominal closed loop, measured independently (≤ gamma).
+        ‖T_zω‖∞ of the state-feedback closed loop, measured independently (≤ gamma).
+    K : ndarray, shape (1, 3)
+        The H∞ state-feedback gain on ``[θ̇1, θ2, θ̇2]``, ``u = K x`` (N·m per rad/s, rad).
     nominal : int
-        The synthesis delay, steps.
+        The estimator's design delay, steps.
     vertex_gamma : dict of int to float or None
-        Per delay of the design plant (0 to its chain length), the measured ‖T_zω‖∞ of the
-        closed loop; None when it is not Schur stable.
+        Per delay (0 to the range's end), the measured ‖T_zω‖∞ (the design's z) of the
+        output-feedback loop; None when it is not Schur stable.
     vertex_radius : dict of int to float
-        Per delay, the closed loop's spectral radius (< 1: stable).
+        Per delay, that loop's spectral radius (< 1: stable), free disk mode factored out.
     feasible_delays : list of int
-        The delays whose closed loop is stable with a finite ‖T_zω‖∞.
-    lmi_max_eig : float
-        Smallest eigenvalue of the nominal LMI rebuilt from the solution (> 0).
+        The delays whose loop is stable with a finite ‖T_zω‖∞.
+    gamma_min : float
+        The best state-feedback level, by bisection (:func:`optimal_level`).
     status : str
-        Solver status of the final solve (always ``"optimal"``).
+        ``"riccati"``: the gain is the Riccati equation's, accepted by the checks.
     solve_time : float
-        Wall time of the solves, s.
-    gamma_min : float or None
-        The minimized γ of phase 1 (None at a fixed ``gamma``).
-    phase1_status : str or None
-        Its solver status (None at a fixed ``gamma``).
+        Wall time of the design, s.
     """
 
     controller: DiscreteController
     gamma: float
     hinf_norm: float
+    K: np.ndarray
     nominal: int
     vertex_gamma: dict[int, float | None]
     vertex_radius: dict[int, float]
     feasible_delays: list[int]
-    lmi_max_eig: float
+    gamma_min: float
     status: str
     solve_time: float
-    gamma_min: float | None = None
-    phase1_status: str | None = None
 
 
-def delay_plant(dt: float, delay: int, chain: int, design: DelayDesign = DEFAULT_DESIGN):
-    """(A, B1, B2, C1, D11, D12, C2, D21) of the design plant with ``chain`` delay pairs,
-    read at ``delay`` (see the module notes)."""
-    if not 0 <= delay <= chain:
-        raise ValueError(f"delay {delay} outside the chain of {chain} steps")
-    A3, B13, B23 = published_model()
-    Phi, G = zoh(A3, np.hstack([B23, B13]), dt)
-    # θ1's increment over a step: the integral of θ̇1, from the 4-state ZOH.
-    from baselines.loop import plant_model
-    from furuta_gym.config import FurutaConfig
-
-    A4, Bu4, Bw4 = plant_model(FurutaConfig(), (A3, B13, B23))
-    Phi4, G4 = zoh(A4, np.hstack([Bu4, Bw4]), dt)
-    n = 4 + 2 * chain
-    nw = 2 + 2  # ω = [w, ẇ] and the two reading noises
-    A = np.zeros((n, n))
-    A[:3, :3] = Phi
-    A[3, :3] = Phi4[0, 1:] / dt
-    B2 = np.zeros((n, 1))
-    B2[:3] = G[:, :1]
-    B2[3] = G4[0, 0] / dt
-    B1 = np.zeros((n, nw))
-    B1[:3, :2] = G[:, 1:]
-    B1[3, :2] = G4[0, 1:] / dt
-    now = np.zeros((2, n))
-    now[0, 3] = 1.0  # δ
-    now[1, 1] = 1.0  # θ2
-    if chain:
-        A[4:6] = now
-        for j in range(1, chain):
-            A[4 + 2 * j : 6 + 2 * j, 2 + 2 * j : 4 + 2 * j] = np.eye(2)
-    C2 = now if delay == 0 else np.eye(n)[4 + 2 * (delay - 1) : 4 + 2 * delay]
-    D21 = np.zeros((2, nw))
-    D21[:, 2:] = design.noise_std * np.diag([math.sqrt(2.0) / dt, 1.0])  # δ: two readings
-    C1 = np.zeros((4, n))
-    C1[:, :3] = PAPER_C1
-    D12 = design.rho * PAPER_D12
-    D11 = np.zeros((4, nw))
-    return A, B1, B2, C1, D11, D12, C2, D21
-
-
-def _of_rows(A, B1, B2, C1, D11, D12, C2, D21, X, Y, Ah, Bh, Ch, Dh, g):
-    """Scherer's discrete bounded-real LMI in the changed variables (must be > 0)."""
-    import cvxpy as cp
-
-    num = isinstance(X, np.ndarray)
-    bmat = np.block if num else cp.bmat
-    n, q, p = A.shape[0], B1.shape[1], C1.shape[0]
-    eye = np.eye(n)
-    AA = bmat([[A @ X + B2 @ Ch, A + B2 @ Dh @ C2], [Ah, Y @ A + Bh @ C2]])
-    BB = bmat([[B1 + B2 @ Dh @ D21], [Y @ B1 + Bh @ D21]])
-    CC = bmat([[C1 @ X + D12 @ Ch, C1 + D12 @ Dh @ C2]])
-    DD = D11 + D12 @ Dh @ D21
-    P = bmat([[X, eye], [eye, Y]])
-    Z = np.zeros
-    return bmat(
-        [
-            [P, Z((2 * n, q)), AA.T, CC.T],
-            [Z((q, 2 * n)), g * np.eye(q), BB.T, DD.T],
-            [AA, BB, P, Z((2 * n, p))],
-            [CC, DD, Z((p, 2 * n)), g * np.eye(p)],
-        ]
+def design_plant(
+    dt: float, design: DelayDesign = DEFAULT_DESIGN
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, Γw, Γu, C1, D12) of the design (see the module notes), on ``[θ̇1, θ2, θ̇2]``."""
+    A, B1, B2 = published_model()
+    Phi, G = zoh(A, np.hstack([B2, B1]), dt)
+    C1 = np.vstack(
+        [np.diag([design.disk_weight, design.angle_weight, design.rate_weight]), np.zeros((1, 3))]
     )
+    D12 = np.array([[0.0], [0.0], [0.0], [design.rho]])
+    return Phi, G[:, 1:], G[:, :1], C1, D12
 
 
-def _closed(A, B1, B2, C1, D11, D12, C2, D21, Ak, Bk, Ck, Dk):
-    Acl = np.block([[A + B2 @ Dk @ C2, B2 @ Ck], [Bk @ C2, Ak]])
-    Bcl = np.vstack([B1 + B2 @ Dk @ D21, Bk @ D21])
-    Ccl = np.hstack([C1 + D12 @ Dk @ C2, D12 @ Ck])
-    Dcl = D11 + D12 @ Dk @ D21
-    return Acl, Bcl, Ccl, Dcl
+def riccati_gain(plant: tuple[np.ndarray, ...], gamma: float) -> np.ndarray | None:
+    """The discrete H∞ state-feedback gain (1, 3) at level ``gamma``, or None if none exists.
+
+    ``plant`` is :func:`design_plant`'s. None when the game Riccati equation has no
+    stabilizing solution X ⪰ 0 with ``γ² I − Γwᵀ X Γw ≻ 0`` (γ below γ_min).
+    """
+    Phi, Gw, Gu, C1, D12 = plant
+    q, m = Gw.shape[1], Gu.shape[1]
+    B = np.hstack([Gw, Gu])
+    R = np.zeros((q + m, q + m))
+    R[:q, :q] = -(gamma**2) * np.eye(q)
+    R[q:, q:] = D12.T @ D12
+    S = np.hstack([np.zeros((Phi.shape[0], q)), C1.T @ D12])
+    try:
+        X = solve_discrete_are(Phi, B, C1.T @ C1, R, s=S)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    X = 0.5 * (X + X.T)
+    scale = max(1.0, float(np.linalg.norm(X, 2)))
+    if not np.all(np.isfinite(X)) or np.min(np.linalg.eigvalsh(X)) < -1e-9 * scale:
+        return None
+    if np.min(np.linalg.eigvalsh(gamma**2 * np.eye(q) - Gw.T @ X @ Gw)) <= 0:
+        return None
+    F = -np.linalg.solve(R + B.T @ X @ B, B.T @ X @ Phi + S.T)
+    K = F[q:]
+    if np.max(np.abs(np.linalg.eigvals(Phi + Gu @ K))) >= 1.0:
+        return None
+    return K
 
 
-def synthesize_delay(
-    design: DelayDesign = DEFAULT_DESIGN, *, dt: float = 0.01, margin: float = 1e-7
-) -> DelayResult:
-    """The ``hinf-delay`` controller, synthesized and certified (see the module notes).
+def optimal_level(plant: tuple[np.ndarray, ...], *, rtol: float = 1e-6) -> float:
+    """The infimal state-feedback level γ_min of ``plant``, by geometric bisection on
+    :func:`riccati_gain` (the upper, achievable end of a bracket of relative width rtol).
 
     Raises
     ------
     SynthesisError
-        Naming the solver status when the nominal LMI is infeasible or inaccurate, or the
-        certificate fails (``"lmi_not_negative"``, ``"not_stabilizing"``,
-        ``"gamma_exceeded"``, ``"delay_range_infeasible"`` when a vertex of the requested
-        range is not certified).
+        ``"infeasible"`` if no level up to 1e6 is achievable.
     """
-    import cvxpy as cp
+    hi = 1.0
+    while riccati_gain(plant, hi) is None:
+        hi *= 2.0
+        if hi > 1e6:
+            raise SynthesisError("hinf-delay: no level γ ≤ 1e6 is achievable", "infeasible")
+    lo = hi
+    while riccati_gain(plant, lo) is not None:
+        lo *= 0.5
+        if lo < 1e-9:
+            return lo
+    while hi / lo > 1.0 + rtol:
+        mid = math.sqrt(hi * lo)
+        if riccati_gain(plant, mid) is None:
+            lo = mid
+        else:
+            hi = mid
+    return hi
 
-    lo, hi = design.delays
-    chain = max(hi, design.nominal)
-    plant = delay_plant(dt, design.nominal, chain, design)
-    A, _, B2, _, _, _, C2, _ = plant
-    n, m, py = A.shape[0], B2.shape[1], C2.shape[0]
 
-    def build(g_fixed: float | None):
-        X = cp.Variable((n, n), symmetric=True)
-        Y = cp.Variable((n, n), symmetric=True)
-        Ah = cp.Variable((n, n))
-        Bh = cp.Variable((n, py))
-        Ch = cp.Variable((m, n))
-        Dh = cp.Variable((m, py))
-        g = cp.Variable() if g_fixed is None else cp.Constant(g_fixed)
-        M = _of_rows(*plant, X, Y, Ah, Bh, Ch, Dh, g)
-        cons = [0.5 * (M + M.T) >> margin * np.eye(M.shape[0])]
-        if g_fixed is None:  # the infimum may need unbounded X, Y: bound them
-            cons += [X << BOUND * np.eye(n), Y << BOUND * np.eye(n)]
-        # Phase 2 is a pure feasibility problem (a bounded objective such as trace(X + Y)
-        # makes Clarabel fail on this plant).
-        obj = cp.Minimize(g) if g_fixed is None else cp.Minimize(0)
-        return cp.Problem(obj, cons), (X, Y, Ah, Bh, Ch, Dh), g
+def _weights(design: DelayDesign) -> np.ndarray:
+    """Row scaling from the loop certificate's z (the paper's (11)) to the design's."""
+    w = np.array([design.disk_weight, design.angle_weight, design.rate_weight]) / 0.1
+    return np.diag([*w, design.rho])
 
-    g1 = status1 = None
-    t1 = 0.0
-    if design.gamma is None:
-        prob, _, g = build(None)
-        status1, t1 = _solve(prob, "CLARABEL", None)
-        g1 = None if g.value is None else float(g.value)
-        if status1 not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or g1 is None or not g1 > 0:
-            raise SynthesisError(
-                f"hinf-delay: minimizing γ at delay {design.nominal} ended with status {status1!r}",
-                status1,
-                gamma_estimate=g1,
-            )
-        gv = (1.0 + design.backoff) * g1
-    else:
-        gv = design.gamma
-    prob, (X, Y, Ah, Bh, Ch, Dh), _ = build(gv)
-    status, t2 = _solve(prob, "CLARABEL", None)
-    elapsed = t1 + t2
-    if status != cp.OPTIMAL or X.value is None:
+
+def synthesize_delay(design: DelayDesign = DEFAULT_DESIGN, *, dt: float = 0.01) -> DelayResult:
+    """The ``hinf-delay`` controller, designed and certified (see the module notes).
+
+    Raises
+    ------
+    SynthesisError
+        ``"infeasible"`` when γ is below γ_min (no stabilizing Riccati solution),
+        ``"not_stabilizing"`` / ``"gamma_exceeded"`` when the independent checks of the
+        gain fail, ``"delay_range_infeasible"`` when the output-feedback loop is not stable
+        at a delay of the range.
+    """
+    from furuta_gym.config import FurutaConfig
+
+    start = time.perf_counter()
+    plant = design_plant(dt, design)
+    Phi, Gw, Gu, C1, D12 = plant
+    g_min = optimal_level(plant)
+    gv = (1.0 + design.backoff) * g_min if design.gamma is None else float(design.gamma)
+    K = riccati_gain(plant, gv)
+    if K is None:
         raise SynthesisError(
-            f"hinf-delay: the output-feedback LMI at delay {design.nominal}, γ = {gv:.6g}, "
-            f"ended with status {status!r}",
-            status,
+            f"hinf-delay: no H∞ state feedback at γ = {gv:.6g} (γ_min = {g_min:.6g})",
+            "infeasible",
             gamma_estimate=gv,
         )
-    Xv, Yv = 0.5 * (X.value + X.value.T), 0.5 * (Y.value + Y.value.T)
-    Av, Bv, Cv, Dv = Ah.value, Bh.value, Ch.value, Dh.value
-    Mv = _of_rows(*plant, Xv, Yv, Av, Bv, Cv, Dv, gv)
-    lam = -_check_lmi(-Mv, margin, "hinf-delay", gv)
-    # Controller recovery: M Nᵀ = I − X Y with M = I.
-    Nm = np.eye(n) - Yv @ Xv
-    Dk = Dv
-    Ck = Cv - Dk @ C2 @ Xv
-    Bk = np.linalg.solve(Nm, Bv - Yv @ B2 @ Dk)
-    Ak = np.linalg.solve(Nm, Av - Nm @ Bk @ C2 @ Xv - Yv @ B2 @ Ck - Yv @ (A + B2 @ Dk @ C2) @ Xv)
-    ctrl = (Ak, Bk, Ck, Dk)
-    Acl, Bcl, Ccl, Dcl = _closed(*plant, *ctrl)
+    Acl = Phi + Gu @ K
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
     if rho >= 1.0:
         raise SynthesisError(
-            f"hinf-delay: the recovered controller does not stabilize (ρ = {rho:.6f})",
+            f"hinf-delay: the gain does not stabilize (ρ = {rho:.6f})",
             "not_stabilizing",
             gamma_estimate=gv,
         )
-    norm = hinf_norm_discrete(Acl, Bcl, Ccl, Dcl)
-    if not norm <= gv * (1 + 1e-5):
+    norm = hinf_norm_discrete(Acl, Gw, C1 + D12 @ K, np.zeros((C1.shape[0], Gw.shape[1])))
+    if not norm <= gv * (1.0 + NORM_RTOL):
         raise SynthesisError(
             f"hinf-delay: measured ‖T‖∞ = {norm:.6g} exceeds γ = {gv:.6g}",
             "gamma_exceeded",
             gamma_estimate=gv,
         )
+    ctrl = lqg_design(
+        dt,
+        delay=design.nominal,
+        angle_std=design.noise_std,
+        gain=np.hstack([np.zeros((1, 1)), K]),
+        name="hinf-delay",
+    )
+    lo, hi = design.delays
+    config = FurutaConfig(control_hz=1.0 / dt)
+    W = _weights(design)
     vertex: dict[int, float | None] = {}
     radius: dict[int, float] = {}
-    for d in range(0, chain + 1):
-        Acl_d, Bcl_d, Ccl_d, Dcl_d = _closed(*delay_plant(dt, d, chain, design), *ctrl)
-        radius[d] = float(np.max(np.abs(np.linalg.eigvals(Acl_d))))
-        norm_d = hinf_norm_discrete(Acl_d, Bcl_d, Ccl_d, Dcl_d)  # inf when unstable
-        vertex[d] = norm_d if radius[d] < 1.0 and math.isfinite(norm_d) else None
+    for d in range(0, hi + 1):
+        red = build_loop(config, ctrl, delay=d, model=published_model()).reduced()
+        A_d, B_d, C_d = red.closed
+        radius[d] = float(np.max(np.abs(np.linalg.eigvals(A_d))))
+        norm_d = (
+            hinf_norm_discrete(A_d, B_d, W @ C_d, np.zeros((C_d.shape[0], B_d.shape[1])))
+            if radius[d] < 1.0
+            else math.inf
+        )
+        vertex[d] = norm_d if math.isfinite(norm_d) else None
     feasible = [d for d, gd in vertex.items() if gd is not None]
-    missing = [d for d in range(lo, hi + 1) if vertex.get(d) is None]
+    missing = [d for d in range(lo, hi + 1) if vertex[d] is None]
     if missing:
         raise SynthesisError(
-            f"hinf-delay: designed for {design.nominal} steps, the closed loop is not stable "
-            f"at delays {missing} of the range {design.delays} (stable at: {feasible})",
+            f"hinf-delay: designed for {design.nominal} steps, the loop is not stable at "
+            f"delays {missing} of the range {design.delays} (stable at: {feasible})",
             "delay_range_infeasible",
             gamma_estimate=gv,
         )
+    K = np.array(K, dtype=float)
+    K.setflags(write=False)
     return DelayResult(
-        controller=_as_env_controller(ctrl, dt),
+        controller=ctrl,
         gamma=gv,
         hinf_norm=norm,
+        K=K,
         nominal=design.nominal,
         vertex_gamma=vertex,
         vertex_radius=radius,
         feasible_delays=feasible,
-        lmi_max_eig=lam,
-        status=status,
-        solve_time=elapsed,
-        gamma_min=g1,
-        phase1_status=status1,
+        gamma_min=g_min,
+        status="riccati",
+        solve_time=time.perf_counter() - start,
     )
-
-
-def _as_env_controller(ctrl, dt: float) -> DiscreteController:
-    """The controller on the env's observation: δ = θ1 − (previous θ1) by one more state."""
-    Ak, Bk, Ck, Dk = ctrl
-    nk = Ak.shape[0]
-    # ξ = [s = previous θ1 reading, x_k];  input o = [θ1, θ2, θ̇1, θ̇2].
-    Ac = np.zeros((nk + 1, nk + 1))
-    Bc = np.zeros((nk + 1, 4))
-    Ac[0, 0] = 0.0
-    Bc[0, 0] = 1.0  # s⁺ = θ1
-    Ac[1:, 1:] = Ak
-    Ac[1:, 0] = -Bk[:, 0] / dt  # δ = (θ1 − s)/Δt
-    Bc[1:, 0] = Bk[:, 0] / dt
-    Bc[1:, 1] = Bk[:, 1]
-    Cc = np.zeros((1, nk + 1))
-    Cc[0, 1:] = Ck[0]
-    Cc[0, 0] = -Dk[0, 0] / dt
-    Dc = np.zeros((1, 4))
-    Dc[0, 0], Dc[0, 1] = Dk[0, 0] / dt, Dk[0, 1]
-    return DiscreteController(Ac, Bc, Cc, Dc, dt, "hinf-delay")
 
 
 @functools.lru_cache(maxsize=8)
@@ -409,14 +373,13 @@ def describe(result: DelayResult) -> dict[str, Any]:
     """JSON-ready figures."""
     return {
         "gamma": result.gamma,
+        "gamma_min": result.gamma_min,
         "hinf_norm": result.hinf_norm,
+        "K": result.K.tolist(),
         "nominal_delay": result.nominal,
         "vertex_hinf_norm": {str(k): v for k, v in result.vertex_gamma.items()},
         "vertex_spectral_radius": {str(k): v for k, v in result.vertex_radius.items()},
         "feasible_delays": result.feasible_delays,
-        "lmi_max_eig": result.lmi_max_eig,
         "status": result.status,
-        "gamma_min": result.gamma_min,
-        "phase1_status": result.phase1_status,
         "solve_time": result.solve_time,
     }

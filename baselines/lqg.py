@@ -93,6 +93,7 @@ def lqg_design(
     angle_std: float = QUANTIZATION_STD,
     model: tuple | None = None,
     name: str = "lqg",
+    gain: np.ndarray | None = None,
 ) -> DiscreteController:
     """The LQG controller's realization (see the module notes).
 
@@ -106,6 +107,12 @@ def lqg_design(
         Kalman weights: process noise (rad of w, N·m per step) and reading noise (rad).
     model : (A, B1, B2), optional
         Design model; default the published matrices.
+    name : str
+        The controller's name.
+    gain : ndarray, shape (1, 4), optional
+        The state-feedback gain on ``[θ1, θ̇1, θ2, θ̇2]`` (N·m per rad, rad/s) that acts on
+        the filter's estimate; default :func:`lqr_discrete` (``hinf-delay`` passes its H∞
+        gain).
 
     Raises
     ------
@@ -125,7 +132,10 @@ def lqg_design(
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise ValueError(f"the Kalman Riccati equation has no stabilizing solution: {exc}") from exc
     L = P @ C.T @ np.linalg.inv(C @ P @ C.T + V)
-    K = np.hstack([lqr_discrete(dt, model), np.zeros((1, 2 * delay))])
+    K4 = lqr_discrete(dt, model) if gain is None else np.asarray(gain, dtype=float)
+    if K4.shape != (1, 4) or not np.all(np.isfinite(K4)):
+        raise ValueError(f"gain must be a finite (1, 4) array, got shape {K4.shape}")
+    K = np.hstack([K4, np.zeros((1, 2 * delay))])
     n = A.shape[0]
     ImLC = np.eye(n) - L @ C
     ABK = A + Bu @ K

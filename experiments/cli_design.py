@@ -1,7 +1,8 @@
 """Synthesize the H∞ state-feedback gain and certify it (section 4.2, Theorem 1).
 
 Solves LMI (13) of Theorem 1 (``--lmi theorem1``) or the standard
-bounded-real lemma (``--lmi brl``) with cvxpy and Clarabel, for the reduced
+bounded-real lemma (``--lmi brl``; backed off from its infimum, the default, the gain is
+the Riccati equation's central gain instead, unique) with cvxpy and Clarabel, for the reduced
 model (10) of the chosen parameters and the paper's C1 = [0.1 I3; 0],
 D12 = [0 0 0 1]ᵀ. Prints K (u = K x, x = [θ̇1, θ2, θ̇2]), γ, the closed-loop
 poles, the certified γ and the independently measured H∞ norm (Hamiltonian
@@ -9,10 +10,11 @@ bisection), and the solve time. ``--gamma`` checks feasibility at a given
 level instead of minimizing it.
 
 ``--lmi dstab`` adds a D-stability region (``--alpha``, ``--radius``, ``--center``,
-``--zeta``; baselines.hinf_pole); ``--lmi delay`` synthesizes the discrete H∞ output
-feedback for a measurement delay (``--nominal-delay``, certified over ``--delays LO HI``;
-baselines.hinf_delay). Both print their certificate in the env's loop (furuta certify's
-figures: stability at 0-4 steps of delay, ‖T_zω‖∞, delay margin).
+``--zeta``; baselines.hinf_pole); ``--lmi delay`` designs ``hinf-delay``, the discrete H∞
+state feedback (Riccati) on a Kalman filter for a nominal measurement delay
+(``--nominal-delay``), certified over ``--delays LO HI`` (baselines.hinf_delay). Both
+print their certificate in the env's loop (furuta certify's figures: stability at 0-4
+steps of delay, ‖T_zω‖∞, delay margin).
 
 Exit status: 0 certified, 1 infeasible or not certified (the solver status is
 named), 2 bad arguments.
@@ -80,14 +82,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     region.add_argument("--center", type=float, help="the disk is centred at −CENTER (0)")
     region.add_argument("--zeta", type=float, help="minimum damping ratio (default 0.7)")
     delay = parser.add_argument_group(
-        "--lmi delay: the delays (defaults: hinf-delay's, at its fixed γ; any of these "
-        "minimizes γ instead and backs off 30 %)"
+        "--lmi delay: the delays and weights (defaults: hinf-delay's, at its fixed γ; "
+        "--rho backs off 50 % from its own γ_min instead)"
     )
-    delay.add_argument("--nominal-delay", type=int, help="synthesis delay, control steps")
+    delay.add_argument(
+        "--nominal-delay", type=int, help="the Kalman filter's design delay, control steps"
+    )
     delay.add_argument(
         "--delays", type=int, nargs=2, metavar=("LO", "HI"), help="range to certify, steps"
     )
-    delay.add_argument("--noise-std", type=float, help="reading-noise weight, rad")
+    delay.add_argument("--noise-std", type=float, help="the filter's reading-noise std, rad")
     delay.add_argument("--rho", type=float, help="torque weight in z")
     parser.add_argument(
         "--gamma",
@@ -121,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from baselines.hinf import (
+        RICCATI_GAIN_STATUS,
         RICCATI_STATUS,
         SynthesisError,
         certify,
@@ -144,7 +149,8 @@ def run(args: argparse.Namespace) -> int:
         backoff = 0.02
     A, B1, B2 = design_model(args.params)
     solve = synthesize if args.lmi == "theorem1" else synthesize_brl
-    print(f"design model: {args.params}; LMI: {args.lmi}; solver: Clarabel")
+    how = "none (Riccati gain)" if args.lmi == "brl" and backoff else "Clarabel"
+    print(f"design model: {args.params}; LMI: {args.lmi}; solver: {how}")
     print(f"  A  = {np.array2string(A, precision=4, separator=', ')}".replace("\n", "\n       "))
     print(f"  B2 = {np.array2string(B2.ravel(), precision=4, separator=', ')}")
     try:
@@ -161,7 +167,13 @@ def run(args: argparse.Namespace) -> int:
             else f"solver status {result.phase1_status}"
         )
         print(f"γ minimized  = {result.gamma_min:.5f} ({how})")
-    print(f"LMI solve    = status {result.status} at γ = {result.gamma:.5f}")
+    if result.status == RICCATI_GAIN_STATUS:
+        print(
+            f"gain         = the Riccati equation's central gain at γ = {result.gamma:.5f} "
+            "(unique; no LMI solve)"
+        )
+    else:
+        print(f"LMI solve    = status {result.status} at γ = {result.gamma:.5f}")
     print(f"γ certified  = {result.gamma:.5f}   (paper: {PAPER_GAMMA}, K = {PAPER_K.ravel()})")
     print(f"‖T_zω‖∞      = {result.hinf_norm:.5f}   (measured independently, Hamiltonian)")
     poles = ", ".join(
@@ -169,7 +181,10 @@ def run(args: argparse.Namespace) -> int:
         for p in result.closed_loop_poles
     )
     print(f"poles        = {poles}   (1/s)")
-    print(f"LMI max eig  = {result.lmi_max_eig:.3e}   solve time = {result.solve_time:.3f} s")
+    if result.status == RICCATI_GAIN_STATUS:
+        print(f"design time  = {result.solve_time:.3f} s")
+    else:
+        print(f"LMI max eig  = {result.lmi_max_eig:.3e}   solve time = {result.solve_time:.3f} s")
     paper = certify(A, B1, B2, PAPER_C1, PAPER_D12, PAPER_K)
     print(f"for comparison, the paper's K (15) on this model: ‖T_zω‖∞ = {paper.hinf_norm:.5f}")
     if args.out:
@@ -197,26 +212,26 @@ def run(args: argparse.Namespace) -> int:
 def delay_lines(result) -> list[str]:
     """What ``--lmi delay`` prints about a :class:`baselines.hinf_delay.DelayResult`.
 
-    Two kinds of certificate, named apart: the LMI proves ‖T_zω‖∞ < γ at the nominal
-    delay only; each delay of the design plant is checked without an LMI, by the closed
-    loop's spectral radius and its ‖T_zω‖∞ measured by the Hamiltonian test.
+    Two kinds of certificate, named apart: the state-feedback gain has ‖T_zω‖∞ < γ
+    (measured by the Hamiltonian test); the output-feedback loop (Kalman filter and gain) is
+    checked at each delay by its spectral radius and its measured ‖T_zω‖∞, not bounded by γ.
     """
-    if result.gamma_min is None:
-        level = "fixed (hinf-delay's design level)"
-    else:
-        level = f"(1 + backoff) × γ_min = {result.gamma_min:.5f} ({result.phase1_status})"
+    import numpy as np
+
+    K = ", ".join(f"{k:.4f}" for k in np.asarray(result.K).ravel())
     lines = [
-        f"LMI at {result.nominal} steps: status {result.status} at γ = {result.gamma:.5f}, {level}",
-        f"γ certified  = {result.gamma:.5f} at {result.nominal} steps (the LMI, rebuilt and "
-        f"checked); ‖T_zω‖∞ = {result.hinf_norm:.5f} (measured independently)",
-        "each delay of the design plant, the same controller (no LMI: spectral radius and "
-        "‖T_zω‖∞ by the Hamiltonian test):",
+        f"H∞ state feedback (discrete Riccati): γ_min = {result.gamma_min:.5f} (bisection), "
+        f"γ = {result.gamma:.5f}; K = [{K}]   (u = K·[θ̇1, θ2, θ̇2], N·m)",
+        f"γ certified  = {result.gamma:.5f} for the gain; ‖T_zω‖∞ = {result.hinf_norm:.5f} "
+        "(state feedback, measured independently)",
+        f"Kalman filter for {result.nominal} steps; each delay, the output-feedback loop "
+        "(spectral radius and ‖T_zω‖∞ by the Hamiltonian test):",
     ]
     for d, g in result.vertex_gamma.items():
         rho = result.vertex_radius[d]
         text = "unstable" if g is None else f"stable, ‖T_zω‖∞ = {g:.4f}"
         lines.append(f"  delay {d}: spectral radius {rho:.5f}, {text}")
-    lines.append(f"stable with a finite ‖T_zω‖∞ at delays (design plant): {result.feasible_delays}")
+    lines.append(f"stable with a finite ‖T_zω‖∞ at delays: {result.feasible_delays}")
     return lines
 
 
@@ -276,15 +291,15 @@ def _run_future_work(args: argparse.Namespace) -> int:
                 changes["noise_std"] = args.noise_std
             if args.rho is not None:
                 changes["rho"] = args.rho
-            # Another design than the shipped one minimizes its own γ, then backs off.
+            # Other weights than the shipped ones back off from their own γ_min.
             design = (
                 dataclasses.replace(DEFAULT_DESIGN, **changes, gamma=None)
-                if changes
-                else DEFAULT_DESIGN
+                if "rho" in changes
+                else dataclasses.replace(DEFAULT_DESIGN, **changes)
             )
             print(
-                f"discrete H∞ output feedback at {design.nominal} steps of delay, checked "
-                f"over {design.delays[0]}-{design.delays[1]} steps; solver: Clarabel"
+                f"discrete H∞ state feedback and a Kalman filter for {design.nominal} steps of "
+                f"delay, checked over {design.delays[0]}-{design.delays[1]} steps; no solver"
             )
             result = synthesize_delay(design, dt=config.dt)
             for line in delay_lines(result):
