@@ -119,78 +119,106 @@ def test_region_validation() -> None:
 def hinf_delay():
     from baselines.hinf_delay import DEFAULT_DESIGN, synthesize_delay
 
-    return synthesize_delay(DEFAULT_DESIGN)  # one output-feedback SDP at the fixed level
+    return synthesize_delay(DEFAULT_DESIGN)  # Riccati gain + Kalman filter, no solver
 
 
 def test_hinf_delay_is_certified_over_its_range(hinf_delay) -> None:
     from baselines.hinf_delay import DELAY_GAMMA
 
     r = hinf_delay
-    assert r.status == "optimal" and r.lmi_max_eig > 0
-    assert r.gamma == DELAY_GAMMA and r.gamma_min is None and r.phase1_status is None
-    assert r.hinf_norm <= r.gamma
-    assert r.feasible_delays == [0, 1, 2]  # the design plant's vertices
-    assert all(r.vertex_radius[d] < 1.0 and r.vertex_gamma[d] is not None for d in (0, 1, 2))
-    assert r.vertex_gamma[2] == pytest.approx(r.hinf_norm, rel=1e-9)  # the nominal delay
-    # In the env's loop (Table 2 plant, velocity filter): stable from 0 to 40 ms.
+    assert r.status == "riccati" and r.gamma == DELAY_GAMMA
+    assert r.gamma_min == pytest.approx(0.75636, abs=1e-5) and r.gamma > 1.4 * r.gamma_min
+    assert r.gamma_min < r.hinf_norm <= r.gamma  # the state-feedback loop: < γ, ≥ γ_min
+    assert r.feasible_delays == [0, 1, 2, 3, 4]
+    assert all(r.vertex_radius[d] < 1.0 and r.vertex_gamma[d] is not None for d in range(5))
+    # On the published matrices stable at 0-4 steps (5 is not); in the env's loop (Table 2
+    # plant, velocity filter) at 0-5 steps.
     cert = certify_loop(FurutaConfig(), r.controller, delays_listed=4)
     assert cert.free_disk_mode and cert.stable
     assert max(cert.spectral_radius_by_delay) < 1.0
-    assert cert.delay_margin_steps >= 5
+    assert cert.delay_margin_steps >= 5  # issue 23's target: >= 4
 
 
-def _mocked_solves(monkeypatch, statuses):
-    """Replace hinf_delay's solver call: the i-th solve ends with ``statuses[i]``, and a
-    minimization (γ a variable) gets γ = 5.6, without solving anything."""
-    import baselines.hinf_delay as hd
-
-    calls = []
-
-    def solve(prob, solver, options):
-        calls.append(solver)
-        for v in prob.variables():
-            v.value = 5.6 if v.shape == () else np.zeros(v.shape)
-        return statuses[len(calls) - 1], 0.0
-
-    monkeypatch.setattr(hd, "_solve", solve)
-    return calls
-
-
-@pytest.mark.parametrize("status", ["infeasible", "optimal_inaccurate", "solver_error"])
-def test_hinf_delay_at_a_fixed_level_names_the_failed_status(monkeypatch, status) -> None:
-    """A solve that does not end optimal raises, naming the status: no silent fallback.
-
-    (The failure is forced, so it happens on every CPU: whether Clarabel reaches
-    ``optimal`` on a marginal instance depends on the BLAS kernel.)
-    """
-    import baselines.hinf_delay as hd
-
-    calls = _mocked_solves(monkeypatch, [status])
-    with pytest.raises(SynthesisError, match=status) as exc:
-        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), gamma=7.0))
-    assert exc.value.status == status and exc.value.gamma_estimate == 7.0
-    assert len(calls) == 1  # one solve at the fixed level, no minimization
+def _game_value_iteration(plant, gamma: float, steps: int = 20000) -> np.ndarray:
+    """The discrete H∞ state-feedback gain by iterating the game Riccati recursion from
+    X = 0 (the finite-horizon game's value), written out independently of riccati_gain."""
+    Phi, Gw, Gu, C1, D12 = plant
+    X = np.zeros_like(Phi)
+    B = np.hstack([Gw, Gu])
+    R = np.diag([-(gamma**2)] * Gw.shape[1] + [float((D12.T @ D12)[0, 0])])
+    S = np.hstack([np.zeros((3, Gw.shape[1])), C1.T @ D12])
+    for _ in range(steps):
+        # one step of the game: u minimizes, ω maximizes |z|² − γ²|ω|² + x⁺ᵀ X x⁺
+        F = np.linalg.solve(R + B.T @ X @ B, B.T @ X @ Phi + S.T)
+        X_new = Phi.T @ X @ Phi + C1.T @ C1 - (Phi.T @ X @ B + S) @ F
+        X_new = 0.5 * (X_new + X_new.T)
+        if np.max(np.abs(X_new - X)) < 1e-14 * max(1.0, np.max(np.abs(X))):
+            X = X_new
+            break
+        X = X_new
+    return -F[Gw.shape[1] :]
 
 
-@pytest.mark.parametrize("phase1", ["optimal", "optimal_inaccurate"])
-def test_hinf_delay_backs_off_from_the_minimized_level(monkeypatch, phase1) -> None:
-    import baselines.hinf_delay as hd
+def test_hinf_delay_gain_is_unique_and_deterministic(hinf_delay) -> None:
+    """The gain does not depend on how it is computed: two calls agree bit for bit, a
+    bisection with another tolerance leaves it unchanged, and the game's value iteration (an
+    independent algorithm) converges to the same gain."""
+    from baselines.hinf_delay import (
+        DEFAULT_DESIGN,
+        design_plant,
+        optimal_level,
+        riccati_gain,
+        synthesize_delay,
+    )
 
-    calls = _mocked_solves(monkeypatch, [phase1, "infeasible"])
+    again = synthesize_delay(DEFAULT_DESIGN)
+    assert np.array_equal(again.K, hinf_delay.K)
+    for m in ("Ac", "Bc", "Cc", "Dc"):
+        assert np.array_equal(getattr(again.controller, m), getattr(hinf_delay.controller, m))
+    plant = design_plant(0.01)
+    tight = optimal_level(plant, rtol=1e-10)
+    assert tight == pytest.approx(hinf_delay.gamma_min, rel=2e-6) and tight <= hinf_delay.gamma_min
+    K_iter = _game_value_iteration(plant, hinf_delay.gamma)
+    np.testing.assert_allclose(K_iter, hinf_delay.K, rtol=1e-8)
+    np.testing.assert_allclose(riccati_gain(plant, hinf_delay.gamma), hinf_delay.K, rtol=0)
+
+
+def test_riccati_gain_exists_exactly_above_the_optimum_and_tends_to_lqr() -> None:
+    from baselines.hinf_delay import DelayDesign, design_plant, optimal_level, riccati_gain
+    from baselines.lqg import lqr_discrete
+
+    plant = design_plant(0.01)
+    g = optimal_level(plant)
+    assert riccati_gain(plant, g * (1 - 1e-4)) is None
+    assert riccati_gain(plant, g * (1 + 1e-4)) is not None
+    # As γ → ∞ the game is the LQR problem of z: with the paper's weights, lqg's gain.
+    paper = design_plant(0.01, DelayDesign(disk_weight=0.1))
+    np.testing.assert_allclose(riccati_gain(paper, 1e5), lqr_discrete(0.01)[:, 1:], rtol=1e-6)
+
+
+def test_hinf_delay_below_the_optimum_names_infeasible() -> None:
+    """A failed design raises SynthesisError naming its status; no solver, so on every CPU."""
+    from baselines.hinf_delay import DelayDesign, synthesize_delay
+
     with pytest.raises(SynthesisError, match="infeasible") as exc:
-        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), backoff=0.3))
-    assert exc.value.gamma_estimate == pytest.approx(1.3 * 5.6, rel=1e-12)
-    assert len(calls) == 2
+        synthesize_delay(DelayDesign(gamma=0.7))  # γ_min = 0.756
+    assert exc.value.status == "infeasible" and exc.value.gamma_estimate == 0.7
 
 
-@pytest.mark.parametrize("phase1", ["infeasible", "solver_error", "unbounded"])
-def test_hinf_delay_minimization_failure_names_the_status(monkeypatch, phase1) -> None:
-    import baselines.hinf_delay as hd
+def test_hinf_delay_names_the_delays_it_cannot_certify() -> None:
+    from baselines.hinf_delay import DELAY_GAMMA, DelayDesign, synthesize_delay
 
-    calls = _mocked_solves(monkeypatch, [phase1])
-    with pytest.raises(SynthesisError, match=phase1) as exc:
-        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1)))
-    assert exc.value.status == phase1 and len(calls) == 1
+    with pytest.raises(SynthesisError, match=r"not stable at delays \[5, 6, 7\]") as exc:
+        synthesize_delay(DelayDesign(gamma=DELAY_GAMMA, delays=(0, 7)))
+    assert exc.value.status == "delay_range_infeasible"
+
+
+def test_hinf_delay_backs_off_from_its_own_optimum() -> None:
+    from baselines.hinf_delay import DelayDesign, synthesize_delay
+
+    r = synthesize_delay(DelayDesign(rho=2.0, backoff=0.5))
+    assert r.gamma == pytest.approx(1.5 * r.gamma_min, rel=1e-12)
+    assert r.hinf_norm <= r.gamma and r.feasible_delays[:5] == [0, 1, 2, 3, 4]
 
 
 def test_a_solver_exception_is_a_synthesis_error_naming_solver_error(monkeypatch) -> None:
@@ -211,17 +239,6 @@ def test_a_solver_exception_is_a_synthesis_error_naming_solver_error(monkeypatch
     assert exc.value.status == "solver_error"
 
 
-def test_hinf_delay_checks_its_recovered_controller(monkeypatch) -> None:
-    """An ``optimal`` status alone is not accepted: the rebuilt LMI is checked (here the
-    mocked solution X = Y = 0 ... is not a solution)."""
-    import baselines.hinf_delay as hd
-
-    _mocked_solves(monkeypatch, ["optimal"])
-    with pytest.raises(SynthesisError) as exc:
-        hd.synthesize_delay(hd.DelayDesign(nominal=1, delays=(1, 1), gamma=7.0))
-    assert exc.value.status == "lmi_not_negative"
-
-
 def test_delay_design_validation() -> None:
     from baselines.hinf_delay import DelayDesign
 
@@ -229,6 +246,8 @@ def test_delay_design_validation() -> None:
         DelayDesign(delays=(3, 1))
     with pytest.raises(ValueError, match="noise_std"):
         DelayDesign(noise_std=0.0)
+    with pytest.raises(ValueError, match="disk_weight"):
+        DelayDesign(disk_weight=0.0)
     for bad in (0.0, -1.0, float("nan"), True):
         with pytest.raises(ValueError, match="gamma"):
             DelayDesign(gamma=bad)

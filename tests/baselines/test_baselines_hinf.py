@@ -14,6 +14,7 @@ from baselines.hinf import (
     certify,
     gain_level,
     optimal_state_feedback_gamma,
+    riccati_state_feedback,
     synthesize,
     synthesize_brl,
 )
@@ -189,11 +190,32 @@ def test_brl_is_exact_around_the_riccati_optimum(gamma_opt, name: str) -> None:
     )
     assert b.gamma >= g_opt * (1 - 1e-6)
     assert b.gamma_min == pytest.approx(g_opt, rel=1e-5)  # the Riccati infimum itself
-    assert b.phase1_status == "riccati_bisection" and b.status == "optimal"
+    assert b.phase1_status == "riccati_bisection" and b.status == "riccati"
     assert b.gamma == pytest.approx(1.02 * b.gamma_min)
     assert g_opt * (1 - 1e-6) <= b.hinf_norm <= b.gamma
+    # Y = γ X⁻¹, N = K Y: the BRL holds with equality for the central gain
+    assert abs(b.lmi_max_eig) < 1e-8 and np.allclose(b.N, b.K @ b.Y)
     with pytest.raises(SynthesisError) as info:
         synthesize_brl(*plant(name), gamma=0.95 * g_opt)
+    assert info.value.status == "infeasible"
+
+
+def test_brl_backed_off_gain_is_the_unique_riccati_gain() -> None:
+    """The default ``design --lmi brl`` gain does not depend on a solver: two calls agree bit
+    for bit and scipy's Riccati solver (another algorithm: indefinite R = diag(−γ², 1))
+    gives the same gain."""
+    from scipy.linalg import solve_continuous_are
+
+    A, B1, B2, C1, D12 = plant("published")
+    b = synthesize_brl(A, B1, B2, C1, D12, backoff=0.02)
+    assert np.array_equal(synthesize_brl(A, B1, B2, C1, D12, backoff=0.02).K, b.K)
+    q = B1.shape[1]
+    R = np.diag([-(b.gamma**2)] * q + [1.0])
+    S = np.hstack([np.zeros((3, q)), C1.T @ D12])
+    X = solve_continuous_are(A, np.hstack([B1, B2]), C1.T @ C1, R, s=S)
+    np.testing.assert_allclose(-(B2.T @ X + S[:, q:].T), b.K, rtol=1e-7)
+    with pytest.raises(SynthesisError) as info:  # below the optimum: no Riccati solution
+        riccati_state_feedback(A, B1, B2, C1, D12, 0.99 * b.gamma_min)
     assert info.value.status == "infeasible"
 
 

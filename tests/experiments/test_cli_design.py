@@ -25,7 +25,8 @@ def test_design_brl_backs_off_by_default(capsys):
     assert main(["design", "--lmi", "brl"]) == 0
     out = capsys.readouterr().out
     assert "γ minimized  = 1.14112 (the exact infimum, by Riccati bisection" in out
-    assert "LMI solve    = status optimal at γ = 1.16394" in out  # 1.02 γ_min, no inaccuracy
+    assert "central gain at γ = 1.16394 (unique; no LMI solve)" in out  # 1.02 γ_min
+    assert "K = [5.1422, 58.7334, 9.7731]" in out and "‖T_zω‖∞      = 1.16372" in out
 
 
 def test_design_dstab_designs_hinf_pole_and_certifies_it_in_the_loop(capsys):
@@ -81,19 +82,22 @@ def test_params_have_one_spelling_and_the_other_is_accepted_with_a_note(capsys):
 
 
 def _delay_result(vertex, radius):
+    import numpy as np
+
     from baselines.hinf_delay import DelayResult
     from baselines.loop import DiscreteController
 
     return DelayResult(
         controller=DiscreteController.static([[0.0, 1.0, 0.0, 0.0]], 0.01, "x"),
-        gamma=7.25,
-        hinf_norm=6.5,
+        gamma=1.135,
+        hinf_norm=1.04,
+        K=np.array([[0.1, 2.0, 0.3]]),
         nominal=2,
         vertex_gamma=vertex,
         vertex_radius=radius,
         feasible_delays=[d for d, g in vertex.items() if g is not None],
-        lmi_max_eig=1e-7,
-        status="optimal",
+        gamma_min=0.75636,
+        status="riccati",
         solve_time=1.0,
     )
 
@@ -102,24 +106,25 @@ def test_delay_lines_say_what_is_certified_and_agree_with_each_other():
     """Issue 21: no "LMI certified False" per delay followed by "certified delays [0, 1, 2]"."""
     from experiments.cli_design import delay_lines
 
-    lines = delay_lines(_delay_result({0: 7.1, 1: None, 2: 6.5}, {0: 0.99, 1: 1.02, 2: 0.98}))
+    lines = delay_lines(_delay_result({0: 1.6, 1: None, 2: 1.5}, {0: 0.99, 1: 1.02, 2: 0.98}))
     text = "\n".join(lines)
-    assert "γ certified  = 7.25000 at 2 steps (the LMI" in text and "fixed" in text
-    assert "  delay 0: spectral radius 0.99000, stable, ‖T_zω‖∞ = 7.1000" in lines
+    assert "γ_min = 0.75636 (bisection), γ = 1.13500; K = [0.1000, 2.0000, 0.3000]" in text
+    assert "γ certified  = 1.13500 for the gain; ‖T_zω‖∞ = 1.04000 (state feedback" in text
+    assert "  delay 0: spectral radius 0.99000, stable, ‖T_zω‖∞ = 1.6000" in lines
     assert "  delay 1: spectral radius 1.02000, unstable" in lines
-    assert lines[-1] == "stable with a finite ‖T_zω‖∞ at delays (design plant): [0, 2]"
-    assert "LMI certified" not in text
+    assert lines[-1] == "stable with a finite ‖T_zω‖∞ at delays: [0, 2]"
+    assert "LMI" not in text
 
 
 def test_design_delay_prints_one_consistent_certificate(capsys):
     assert main(["design", "--lmi", "delay"]) == 0
     out = capsys.readouterr().out
-    assert "status optimal at γ = 7.25000, fixed" in out
+    assert "γ = 1.13500; K = [0.1045, 2.0572, 0.3455]" in out and "no solver" in out
     stable = [
         int(line.split()[1].rstrip(":"))
         for line in out.splitlines()
         if line.startswith("  delay ") and ", stable," in line
     ]
-    assert stable == [0, 1, 2]
-    assert "stable with a finite ‖T_zω‖∞ at delays (design plant): [0, 1, 2]" in out
-    assert "stable True" in out
+    assert stable == [0, 1, 2, 3, 4]
+    assert "stable with a finite ‖T_zω‖∞ at delays: [0, 1, 2, 3, 4]" in out
+    assert "stable True" in out and "delay margin 6 steps" in out
