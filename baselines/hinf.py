@@ -667,29 +667,23 @@ def synthesize_brl(
         Yv = 0.5 * (Yv + Yv.T)
         Nv = K @ Yv
         M = np.block(_brl_rows(A, B1, B2, C1, D12, Yv, Nv, gamma))
-        lam = float(np.max(np.linalg.eigvalsh(0.5 * (M + M.T))))
-        for a in (K, Yv, Nv):
-            a.setflags(write=False)
-        cert = certify(A, B1, B2, C1, D12, K, gamma)
-        return SynthesisResult(
-            K=K,
-            gamma=float(gamma),
-            status=RICCATI_GAIN_STATUS,
-            solve_time=float(elapsed),
-            lmi="brl",
-            solver="riccati",
-            variant="brl",
+        return _finish(
+            (A, B1, B2, C1, D12),
+            K,
+            M,
+            Yv,
+            Nv,
+            None,
+            gamma=gamma,
             margin=margin,
-            lmi_max_eig=lam,
-            closed_loop_poles=cert.closed_loop_poles,
-            hinf_norm=cert.hinf_norm,
-            cond_V=None,
-            cond_Y=float(np.linalg.cond(Yv)),
-            Y=Yv,
-            N=Nv,
-            V=None,
+            lmi="brl",
+            variant="brl",
+            solver="riccati",
+            status=RICCATI_GAIN_STATUS,
+            elapsed=elapsed,
             gamma_min=riccati_min,
-            phase1_status=RICCATI_STATUS,
+            phase1=RICCATI_STATUS,
+            lmi_certificate=False,
         )
     (Y, N), g_val, status, elapsed, gamma_min, phase1 = _run(
         build, gamma, backoff, solver, solver_options, "brl"
@@ -739,9 +733,17 @@ def _finish(
     elapsed: float,
     gamma_min: float | None,
     phase1: str | None,
+    lmi_certificate: bool = True,
 ) -> SynthesisResult:
-    """Certify a solution (numeric LMI ``M``, Y > 0, :func:`certify`) and freeze it."""
-    lam = _check_lmi(M, margin, lmi, gamma)
+    """Certify a solution (numeric LMI ``M``, Y > 0, :func:`certify`) and freeze it.
+
+    With ``lmi_certificate=False`` (a Riccati gain, for which the LMI holds with equality)
+    the largest eigenvalue of ``M`` is only reported; :func:`certify` is the certificate.
+    """
+    if lmi_certificate:
+        lam = _check_lmi(M, margin, lmi, gamma)
+    else:
+        lam = float(np.max(np.linalg.eigvalsh(0.5 * (M + M.T))))
     if float(np.min(np.linalg.eigvalsh(Y))) < 0.5 * margin:
         raise SynthesisError(
             f"{lmi}: Y is not positive definite", "lmi_not_negative", gamma_estimate=gamma

@@ -21,7 +21,7 @@ solver's path or the BLAS kernel):
    Bernhard, *H∞-Optimal Control and Related Minimax Design Problems*, 1995, ch. 3;
    Green & Limebeer, *Linear Robust Control*, 1995, sec. 8.3). The best level γ_min is found
    by bisection on that test (:func:`optimal_level`); the shipped design fixes
-   γ = :data:`DELAY_GAMMA` ≈ 1.5 γ_min (γ_min = 0.75637 for the shipped weights). A gain
+   γ = :data:`DELAY_GAMMA` ≈ 1.5 γ_min (γ_min = 0.75636 for the shipped weights). A gain
    closer to γ_min is stiffer and loses delay margin; farther, it tends to the discrete LQR
    of z (``lqg``'s gain for the paper's weights).
 4. **Estimator.** ``lqg``'s steady-state Kalman filter on the delay-augmented plant
@@ -135,7 +135,7 @@ class DelayDesign:
             raise ValueError(f"gamma must be positive, got {g!r}")
 
 
-#: The shipped design's fixed level: 1.5 × γ_min = 0.75637 (shipped weights, 100 Hz),
+#: The shipped design's fixed level: 1.5 × γ_min = 0.75636 (shipped weights, 100 Hz),
 #: rounded. Chosen on the operator and Monte Carlo validation episodes (seeds 510 000 and
 #: 540 000; README, "Delay-robust designs").
 DELAY_GAMMA = 1.135
