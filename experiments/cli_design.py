@@ -73,8 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("theorem1", "brl", "dstab", "delay"),
         default="theorem1",
         help="LMI (13) of Theorem 1 (default), the standard bounded-real lemma, the H∞ LMI "
-        "with a D-stability region (hinf-pole), or the discrete H∞ output feedback for a "
-        "measurement delay (hinf-delay); the last two design on the published matrices",
+        "with a D-stability region (hinf-pole), or the discrete H∞ state feedback on a "
+        "Kalman filter for a measurement delay (hinf-delay); the last two design on the "
+        "published matrices",
     )
     region = parser.add_argument_group("--lmi dstab: the pole region (defaults: hinf-pole's)")
     region.add_argument("--alpha", type=float, help="minimum decay rate, 1/s (default 1)")

@@ -40,7 +40,10 @@ BASELINES: dict[str, tuple[type, str]] = {
         "lqg + command feedforward: the command sets a disk-velocity reference (0.18 rad/s, lead)",
     ),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
-    "hinf-delay": (HInfDelayController, "discrete H∞ output feedback for 2 steps of delay"),
+    "hinf-delay": (
+        HInfDelayController,
+        "discrete H∞ state feedback (Riccati) on a Kalman filter for 2 steps of delay",
+    ),
     "swingup": (
         SwingUpController,
         "FurutaSwingUp-v0: Åström-Furuta energy pumping, then LQR inside |θ2| < 0.4 rad",
