@@ -170,7 +170,9 @@ class _StateSpace(_Controller):
 
 class _SwingUp(_Controller):
     """Energy pumping and the hysteresis switch to a memoryless catch controller
-    (:class:`baselines.swingup.SwingUpController`); the memory is ``catching`` (0 or 1)."""
+    (:class:`baselines.swingup.SwingUpController`, and ``swingup-v1``,
+    :class:`baselines.swingup.SwingUpV1Controller`, whose energy target is 0 and whose pump
+    is clipped by the torque limit only); the memory is ``catching`` (0 or 1)."""
 
     size = 1
     labels = ("swingup catching (0 or 1)",)
@@ -188,6 +190,8 @@ class _SwingUp(_Controller):
             float(c[C_C1]),
         )
         self.v_max, self.k_energy = controller.v_max, controller.k_energy
+        self.energy_target = float(getattr(controller, "energy_target", 0.0))
+        self.pump_limit = getattr(controller, "pump_limit", None)
         self.k_p, self.k_d = controller.k_p, controller.k_d
         self.catch_angle, self.release_angle = controller.catch_angle, controller.release_angle
         self.catch = _controller(controller.catch)
@@ -200,7 +204,10 @@ class _SwingUp(_Controller):
         s, co = torch.sin(th2), torch.cos(th2)
         energy = 0.5 * jz * w2 * w2 + mgl * (co - 1.0)
         direction = torch.where(-w2 * co >= 0.0, 1.0, -1.0).to(torch.float64)
-        error = torch.clamp(self.k_energy * (0.0 - energy) / mgl, -1.0, 1.0)
+        if self.energy_target == 0.0:  # swingup-v1's form, to the last bit
+            error = torch.clamp(self.k_energy * (0.0 - energy) / mgl, -1.0, 1.0)
+        else:
+            error = torch.clamp(self.k_energy * (self.energy_target - energy / mgl), -1.0, 1.0)
         v = self.v_max * error * direction
         v = v - (self.k_p * th1 + self.k_d * w1)
         dj = self.jx - self.jy
@@ -208,7 +215,10 @@ class _SwingUp(_Controller):
         m12 = h * co
         f2 = dj * s * co * w1 * w1 + mgl * s
         f1 = m11 * v + m12 * (f2 - m12 * v) / jz
-        return f1 + self.c1 * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
+        torque = f1 + self.c1 * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
+        if self.pump_limit is not None:
+            torque = torch.clamp(torque, -self.pump_limit, self.pump_limit)
+        return torque
 
     def forward(self, obs, memory, started):
         angle = torch.abs(obs[:, 1])
@@ -229,9 +239,9 @@ def _controller(controller: Any) -> _Controller:
         StateSpaceController,
         ZeroController,
     )
-    from baselines.swingup import SwingUpController
+    from baselines.swingup import SwingUpController, SwingUpV1Controller
 
-    if isinstance(controller, SwingUpController):
+    if isinstance(controller, (SwingUpController, SwingUpV1Controller)):
         return _SwingUp(controller)
     if isinstance(controller, HInfObserverController):
         return _Observer(controller)
@@ -442,11 +452,12 @@ def _sb3_policy(policy: Any) -> Any:
 
 
 def _raw_size(controller: Any) -> int:
-    from baselines.swingup import SwingUpController
+    from baselines.swingup import SwingUpController, SwingUpV1Controller
     from furuta_gym.batch import SWINGUP_OBS_SIZE
     from furuta_gym.observation import OBS_SIZE
 
-    return SWINGUP_OBS_SIZE if isinstance(controller, SwingUpController) else OBS_SIZE
+    swingup = isinstance(controller, (SwingUpController, SwingUpV1Controller))
+    return SWINGUP_OBS_SIZE if swingup else OBS_SIZE
 
 
 class _Memoryless(torch.nn.Module):
