@@ -79,7 +79,7 @@ def _deep_yaml(name: str, depth: int) -> Callable[[Path], None]:
     return _write(name, "[" * depth + "]" * depth + "\n")
 
 
-def _copy_run(src: str = "ppo-seed0") -> Callable[[Path], None]:
+def _copy_run(src: str = "ppo-residual-lqr-seed0") -> Callable[[Path], None]:
     def setup(d: Path) -> None:
         shutil.copytree(PRE / src, d / "run")
 
@@ -97,7 +97,7 @@ def _rehash(run: Path) -> None:
 def _edit_run(
     policy: Callable[[dict], None] | None = None,
     meta: Callable[[dict], None] | None = None,
-    src: str = "ppo-seed0",
+    src: str = "ppo-residual-lqr-seed0",
 ) -> Callable[[Path], None]:
     def setup(d: Path) -> None:
         _copy_run(src)(d)
