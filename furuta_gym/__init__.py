@@ -5,6 +5,7 @@ Importing the package registers ``FurutaHold-v0``, ``FurutaNav-v0`` and ``Furuta
 
 from gymnasium.envs.registration import register, registry
 
+from furuta_gym._version import __version__
 from furuta_gym.commands import MDCParams
 from furuta_gym.config import FurutaConfig, RewardWeights
 from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
@@ -18,8 +19,8 @@ __all__ = [
     "FurutaSwingUpEnv",
     "MDCParams",
     "RewardWeights",
+    "__version__",
 ]
-__version__ = "0.2.0"  # = pyproject.toml's version (tested); see CHANGELOG.md
 
 #: Registered environment ids and their episode lengths (steps at 100 Hz).
 ENV_IDS = {

@@ -15,7 +15,14 @@ import numpy as np
 
 from furuta_gym.params import FurutaParams
 
-__all__ = ["PUBLISHED_A", "PUBLISHED_B1", "PUBLISHED_B2", "published_model", "reduced_model"]
+__all__ = [
+    "PUBLISHED_A",
+    "PUBLISHED_B1",
+    "PUBLISHED_B2",
+    "fit_to_published",
+    "published_model",
+    "reduced_model",
+]
 
 # Section 5.2 of the paper, "from Table 2" (Table 2 as printed does not give
 # them exactly: see FurutaParams.paper_fit).
@@ -65,3 +72,40 @@ def reduced_model(params: FurutaParams) -> tuple[np.ndarray, np.ndarray, np.ndar
     B1 = np.array([[a01, 0.0], [0.0, 1.0], [a21, 0.0]])
     B2 = np.array([[P.Jz_bar / p], [0.0], [-coupling / p]])
     return A, B1, B2
+
+
+def fit_to_published(
+    free: tuple[str, ...] = ("J1", "c1", "m_r"), start: FurutaParams | None = None
+) -> tuple[FurutaParams, float]:
+    """Fit parameters so that :func:`reduced_model` matches section 5.2.
+
+    Minimizes the sum of squared relative errors of the six nonzero entries of
+    the published A and B2 (B1 shares A's second column) over the fields named
+    in ``free``, starting from Table 2.
+
+    Returns
+    -------
+    params : FurutaParams
+        The fitted parameters (unrounded).
+    max_rel_error : float
+        The largest relative error over the nonzero entries of A, B1, B2.
+    """
+    from scipy.optimize import least_squares  # optional at import time
+
+    base = start if start is not None else FurutaParams.table2()
+    published = np.concatenate([PUBLISHED_A.ravel(), PUBLISHED_B1.ravel(), PUBLISHED_B2.ravel()])
+    nonzero = published != 0.0
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        try:
+            candidate = base.replace(**dict(zip(free, z, strict=True)))
+        except ValueError:
+            return np.full(int(nonzero.sum()), 1e3)
+        A, B1, B2 = reduced_model(candidate)
+        model = np.concatenate([A.ravel(), B1.ravel(), B2.ravel()])
+        return model[nonzero] / published[nonzero] - 1.0
+
+    z0 = np.array([getattr(base, name) for name in free])
+    sol = least_squares(residual, z0, x_scale=np.abs(z0))
+    fitted = base.replace(**dict(zip(free, sol.x, strict=True)))
+    return fitted, float(np.max(np.abs(residual(sol.x))))

@@ -10,7 +10,7 @@ Two named sets are provided:
 * :meth:`FurutaParams.paper_fit` -- effective values whose linear model (10)
   reproduces the matrices A, B1, B2 published in section 5.2 to within 0.1 %
   on every nonzero entry (Table 2 as printed is 2-8 % off them). See
-  :func:`fit_to_published` for how they were found.
+  :func:`furuta_gym.linear.fit_to_published` for how they were found.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["FurutaParams", "fit_to_published"]
+__all__ = ["FurutaParams"]
 
 # Fields that must be strictly positive; the others must be >= 0.
 _POSITIVE = ("m_r", "m_w", "y_m", "y_r", "L_r", "R_w", "J1", "R_h", "g", "c2_smoothing")
@@ -117,7 +117,7 @@ class FurutaParams:
     def paper_fit(cls, **overrides: float) -> FurutaParams:
         """Effective values that reproduce the published A, B1, B2 (section 5.2).
 
-        Table 2 with three values changed, found by :func:`fit_to_published`
+        Table 2 with three values changed, found by :func:`furuta_gym.linear.fit_to_published`
         (least squares on the relative error of the six nonzero entries of A
         and B2; B1's entries are A's second column and a 1):
 
@@ -193,42 +193,3 @@ class FurutaParams:
     def as_dict(self) -> dict[str, float]:
         """The fields as a plain dict (for metadata and reports)."""
         return dataclasses.asdict(self)
-
-
-def fit_to_published(
-    free: tuple[str, ...] = ("J1", "c1", "m_r"), start: FurutaParams | None = None
-) -> tuple[FurutaParams, float]:
-    """Fit parameters so that :func:`furuta_gym.linear.reduced_model` matches section 5.2.
-
-    Minimizes the sum of squared relative errors of the six nonzero entries of
-    the published A and B2 (B1 shares A's second column) over the fields named
-    in ``free``, starting from Table 2.
-
-    Returns
-    -------
-    params : FurutaParams
-        The fitted parameters (unrounded).
-    max_rel_error : float
-        The largest relative error over the nonzero entries of A, B1, B2.
-    """
-    from scipy.optimize import least_squares  # optional at import time
-
-    from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2, reduced_model
-
-    base = start if start is not None else FurutaParams.table2()
-    published = np.concatenate([PUBLISHED_A.ravel(), PUBLISHED_B1.ravel(), PUBLISHED_B2.ravel()])
-    nonzero = published != 0.0
-
-    def residual(z: np.ndarray) -> np.ndarray:
-        try:
-            candidate = base.replace(**dict(zip(free, z, strict=True)))
-        except ValueError:
-            return np.full(int(nonzero.sum()), 1e3)
-        A, B1, B2 = reduced_model(candidate)
-        model = np.concatenate([A.ravel(), B1.ravel(), B2.ravel()])
-        return model[nonzero] / published[nonzero] - 1.0
-
-    z0 = np.array([getattr(base, name) for name in free])
-    sol = least_squares(residual, z0, x_scale=np.abs(z0))
-    fitted = base.replace(**dict(zip(free, sol.x, strict=True)))
-    return fitted, float(np.max(np.abs(residual(sol.x))))

@@ -40,6 +40,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
 
+from furuta_gym._version import __version__
+
 __all__ = [
     "DirectoryLocked",
     "Terminated",
@@ -140,8 +142,6 @@ def provenance() -> dict[str, Any]:
         except metadata.PackageNotFoundError:
             versions[name] = None
     if "furuta-gym" in versions:
-        from furuta_gym import __version__
-
         # The code that ran (an editable install's metadata keeps the version it was made with).
         versions["furuta-gym"] = __version__
     commit = _git("rev-parse", "HEAD")

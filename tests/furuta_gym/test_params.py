@@ -4,8 +4,14 @@ import math
 import numpy as np
 import pytest
 
-from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2, reduced_model
-from furuta_gym.params import FurutaParams, fit_to_published
+from furuta_gym.linear import (
+    PUBLISHED_A,
+    PUBLISHED_B1,
+    PUBLISHED_B2,
+    fit_to_published,
+    reduced_model,
+)
+from furuta_gym.params import FurutaParams
 
 PUBLISHED = (PUBLISHED_A, PUBLISHED_B1, PUBLISHED_B2)
 
