@@ -14,7 +14,9 @@ import re
 import sys
 from collections.abc import Sequence
 
-__all__ = ["COMMANDS", "UsageError", "main"]
+from experiments.errors import JobFailed, UsageError  # re-exported: the CLI's errors
+
+__all__ = ["COMMANDS", "JobFailed", "UsageError", "main"]
 
 #: subcommand -> module that implements it
 COMMANDS = {
@@ -30,10 +32,6 @@ COMMANDS = {
     "bench": "experiments.cli_bench",
     "export-policy": "experiments.cli_export",
 }
-
-
-class UsageError(Exception):
-    """A bad argument found after parsing (exit status 2)."""
 
 
 def _version() -> str:
@@ -76,7 +74,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
 
     parser = build_parser()

@@ -447,7 +447,7 @@ def table(results: dict[str, Any], checks: list[dict[str, Any]]) -> str:
 
 # ----------------------------------------------------------------------- run
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     repeat = args.repeat if args.repeat is not None else (1 if args.quick else 3)
     if repeat < 1:

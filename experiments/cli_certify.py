@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
     from agents.linearize import LayoutError
     from experiments.certificates import certify_policy
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.policies import make_policy
     from furuta_gym.runinfo import provenance
 

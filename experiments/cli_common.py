@@ -31,7 +31,7 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
     import os
     from pathlib import Path
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -48,7 +48,7 @@ def check_out_dir(path: Any, option: str = "--out") -> None:
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
     """``["key=value", ...]`` -> dict; values are Python literals (numbers, tuples, dicts...)
     or else plain strings. Raises UsageError on an item without ``=``."""
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     out: dict[str, Any] = {}
     for item in items or []:
@@ -96,7 +96,7 @@ def make_env(env_id: str, env_kwargs: dict[str, Any], **extra: Any):
     import gymnasium as gym
 
     import furuta_gym  # noqa: F401  (registers the envs)
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     try:
         return gym.make(env_id, **env_kwargs, **extra)

@@ -198,7 +198,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int | None]:
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     out: dict[str, int | None] = {
         a: (QUICK_TIMESTEPS.get(a, 2000) if quick else None) for a in algos
@@ -229,9 +229,9 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
     from experiments.cli_common import parse_env_kwargs
     from experiments.cli_evaluate import parse_policies
+    from experiments.errors import UsageError
     from experiments.policies import BASELINES
     from experiments.scenarios import resolve_scenarios
 

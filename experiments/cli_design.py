@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         synthesize_brl,
     )
     from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if args.gamma is not None and not (math.isfinite(args.gamma) and args.gamma > 0):
         raise UsageError(f"--gamma must be a positive number, got {args.gamma}")
@@ -197,7 +197,7 @@ def _run_future_work(args: argparse.Namespace) -> int:
 
     from baselines.hinf import SynthesisError
     from baselines.loop import certify_loop
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from furuta_gym.config import FurutaConfig
 
     if args.gamma is not None or args.backoff is not None or args.params != "paper_matrices":

@@ -109,7 +109,7 @@ def parse_policies(items: list[str]) -> list:
 
     Agents run on one torch thread (small MLPs are fastest on one; the CPU is shared).
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySource, parse_policy
 
     specs = []
@@ -169,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     import shlex
     import time
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.scenarios import resolve_scenarios
 
     started = time.perf_counter()

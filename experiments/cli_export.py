@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
 
     from agents import RunError
     from agents.rundir import export_policy, snapshots
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     directory = Path(args.run)
     try:

@@ -101,7 +101,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _check(args: argparse.Namespace) -> None:
     """Usage errors that argparse cannot see (exit 2)."""
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED):
         raise UsageError(f"--speed must be in (0, {MAX_SPEED:g}], got {args.speed}")
@@ -134,7 +134,7 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.play import (
         NUDGE_IMPULSE,
         Controls,

@@ -220,8 +220,8 @@ def episode_claims(trace: Any, estimates: np.ndarray) -> list[Claim]:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from experiments.cli import UsageError
     from experiments.cli_common import parse_env_kwargs
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySource, parse_policy, run_episodes
     from experiments.scenarios import get_scenario
 

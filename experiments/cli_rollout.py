@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.policies import default_env, make_policy
     from furuta_gym.metrics import METRICS, TraceRecorder, episode_metrics
 

@@ -156,7 +156,7 @@ def _config(args: argparse.Namespace):
     import dataclasses
 
     from agents import ConfigError, TrainConfig, saved_config
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     overrides = parse_env_kwargs(args.override) if args.override else {}
     if args.resume:
@@ -205,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from agents import ConfigError, TrainingDiverged, TrainingInterrupted, load_policy, train
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     config = _config(args)
     try:

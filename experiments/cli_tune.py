@@ -228,7 +228,7 @@ def _tune_on_executor(args: argparse.Namespace, config):
 
     from agents import ConfigError
     from agents.tune import tune
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.executors import Job, SequentialExecutor, executor_from_args
 
     # Workers elsewhere (another process, another node) must find the same files.
@@ -263,7 +263,7 @@ def _tune_on_executor(args: argparse.Namespace, config):
 def run(args: argparse.Namespace) -> int:
     from agents import ConfigError
     from agents.tune import tune
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if args.out and not args.out.endswith((".yml", ".yaml")):
         raise UsageError(f"--out must be a .yml file, got {args.out!r}")

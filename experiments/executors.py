@@ -31,6 +31,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from experiments.errors import JobFailed, UsageError
+
 __all__ = [
     "Executor",
     "Job",
@@ -60,23 +62,6 @@ class Job:
 
     def __call__(self) -> Any:
         return self.fn(*self.args, **self.kwargs)
-
-
-class JobFailed(RuntimeError):
-    """A job raised (or its worker died past the retries): names the job and the error.
-
-    Attributes
-    ----------
-    job : str
-        The job's name.
-    error : str
-        The worker's error, ``Type: message``.
-    """
-
-    def __init__(self, job: str, error: str) -> None:
-        super().__init__(f"job {job!r} failed: {error}")
-        self.job = job
-        self.error = error
 
 
 def _error_text(exc: BaseException) -> str:
@@ -363,8 +348,6 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
 def executor_from_args(args: argparse.Namespace) -> Executor:
     """The executor of parsed ``--jobs`` / ``--ray``; UsageError (exit 2) on bad values or
     a missing Ray."""
-    from experiments.cli import UsageError
-
     jobs, address = getattr(args, "jobs", None), getattr(args, "ray", None)
     if jobs is not None and jobs < 0:
         raise UsageError(f"--jobs must be at least 1, got {jobs}")

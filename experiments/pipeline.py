@@ -219,7 +219,7 @@ def plan_runs(
     UsageError
         A full (not --quick) run directory holds another set-up and ``retrain`` is off.
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     plan = []
     for algo in algos:
@@ -292,7 +292,7 @@ def train_or_reuse(
     off, and one bar counts the runs.
     """
     from agents.rundir import read_metadata
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySpec
     from experiments.executors import Job, SequentialExecutor
 
@@ -413,7 +413,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         entries under ``"leaderboard"`` (the holding and navigation scenarios) and
         ``"swingup_leaderboard"`` (the swing-up ones), and the run records under ``"runs"``.
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySpec
     from experiments.executors import SequentialExecutor
 
