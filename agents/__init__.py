@@ -17,18 +17,43 @@ H∞ controller), :mod:`agents.evaluation` (seeded episodes, project metrics),
 VecEnv over the compiled batch).
 """
 
-from agents.config import TrainConfig
-from agents.errors import (
-    ConfigError,
-    HyperparamError,
-    RunError,
-    TrainingDiverged,
-    TrainingInterrupted,
-)
-from agents.hyperparams import ALGOS
-from agents.policy import LoadedPolicy, load_policy
-from agents.residual import RESIDUALS
-from agents.train import saved_config, train
+from __future__ import annotations
+
+import importlib
+import sys
+import types
+from typing import TYPE_CHECKING, Any
+
+#: public name -> the module that defines it. Imported on first use (PEP 562), so that
+#: ``agents.hyperparams.ALGOS`` is readable (``furuta train --help``) without SB3 and torch.
+_LAZY = {
+    "TrainConfig": "agents.config",
+    "ConfigError": "agents.errors",
+    "HyperparamError": "agents.errors",
+    "RunError": "agents.errors",
+    "TrainingDiverged": "agents.errors",
+    "TrainingInterrupted": "agents.errors",
+    "ALGOS": "agents.hyperparams",
+    "LoadedPolicy": "agents.policy",
+    "load_policy": "agents.policy",
+    "RESIDUALS": "agents.residual",
+    "saved_config": "agents.train",
+    "train": "agents.train",
+}
+
+if TYPE_CHECKING:
+    from agents.config import TrainConfig
+    from agents.errors import (
+        ConfigError,
+        HyperparamError,
+        RunError,
+        TrainingDiverged,
+        TrainingInterrupted,
+    )
+    from agents.hyperparams import ALGOS
+    from agents.policy import LoadedPolicy, load_policy
+    from agents.residual import RESIDUALS
+    from agents.train import saved_config, train
 
 __all__ = [
     "ALGOS",
@@ -44,3 +69,33 @@ __all__ = [
     "saved_config",
     "train",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name's module on first use (PEP 562)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module 'agents' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """``agents.train`` stays the function when the submodule of that name is imported.
+
+    Importing a submodule binds it on its package; the eager ``__init__`` this
+    replaces rebound ``train`` to the function afterwards, and so does this.
+    The submodule stays importable (``from agents.train import ...``).
+    """
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name == "train" and isinstance(value, types.ModuleType):
+            value = value.train
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

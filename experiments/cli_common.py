@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import ast
+import math
+from collections.abc import Callable
 from typing import Any
 
 __all__ = [
     "add_env_arguments",
     "check_out_dir",
+    "integer_at_least",
     "make_env",
     "non_negative_int",
     "parse_env_kwargs",
@@ -24,6 +27,35 @@ def non_negative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
+
+
+def integer_at_least(minimum: int) -> Callable[[str], int]:
+    """argparse type: an integer >= ``minimum``; accepts 2e5-style integral floats.
+
+    Parameters
+    ----------
+    minimum : int
+        The smallest value accepted (1: "positive").
+
+    Returns
+    -------
+    callable
+        ``parse(text) -> int``, raising :class:`argparse.ArgumentTypeError` on bad text.
+    """
+
+    def parse(text: str) -> int:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not math.isfinite(value) or value != int(value):
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+        if value < minimum:
+            what = "positive" if minimum == 1 else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+        return int(value)
+
+    return parse
 
 
 def check_out_dir(path: Any, option: str = "--out") -> None:

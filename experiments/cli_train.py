@@ -28,30 +28,10 @@ from __future__ import annotations
 import argparse
 import math
 
-from experiments.cli_common import add_env_arguments, parse_env_kwargs
+from agents.hyperparams import ALGOS  # rl_zoo3's names: ppo_lstm is RecurrentPPO
+from experiments.cli_common import add_env_arguments, integer_at_least, parse_env_kwargs
 
 HELP = "train an SB3 agent (PPO, SAC, TD3, A2C, DDPG, TQC, CrossQ, RecurrentPPO) on a Furuta env"
-
-# agents.ALGOS, without importing SB3 for --help (rl_zoo3's names: ppo_lstm is RecurrentPPO)
-ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg", "tqc", "crossq", "ppo_lstm")
-
-
-def _count(minimum: int):
-    """argparse type: an integer >= minimum; accepts 2e5-style integral floats."""
-
-    def parse(text: str) -> int:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if not math.isfinite(value) or value != int(value):
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
-        if value < minimum:
-            what = "positive" if minimum == 1 else f">= {minimum}"
-            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
-        return int(value)
-
-    return parse
 
 
 def _minutes(text: str) -> float:
@@ -68,20 +48,25 @@ def _minutes(text: str) -> float:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--algo",
-        choices=ALGOS,
+        choices=tuple(ALGOS),
         help="algorithm (required unless --resume); tqc, crossq and ppo_lstm (RecurrentPPO) "
         "are sb3-contrib's",
     )
     add_env_arguments(parser, default_env="FurutaHold-v0")
     parser.add_argument(
         "--timesteps",
-        type=_count(1),
+        type=integer_at_least(1),
         metavar="N",
         help="training budget in env steps (default: n_timesteps of the hyperparameter file)",
     )
-    parser.add_argument("--seed", type=_count(0), default=0, help="training seed (default 0)")
     parser.add_argument(
-        "--n-envs", type=_count(1), metavar="K", help="parallel envs (default: from the file)"
+        "--seed", type=integer_at_least(0), default=0, help="training seed (default 0)"
+    )
+    parser.add_argument(
+        "--n-envs",
+        type=integer_at_least(1),
+        metavar="K",
+        help="parallel envs (default: from the file)",
     )
     parser.add_argument(
         "--hyperparams",
@@ -112,20 +97,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--eval-freq",
-        type=_count(0),
+        type=integer_at_least(0),
         metavar="N",
         help="env steps between evaluations (default: a tenth of the budget; 0: none)",
     )
     parser.add_argument(
         "--eval-episodes",
-        type=_count(1),
+        type=integer_at_least(1),
         default=5,
         metavar="N",
         help="episodes per evaluation (default 5)",
     )
     parser.add_argument(
         "--checkpoint-freq",
-        type=_count(0),
+        type=integer_at_least(0),
         metavar="N",
         help="env steps between checkpoints (default: a fifth of the budget; 0: at the end only)",
     )
@@ -143,7 +128,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the compiled batched VecEnv (default) or SB3's DummyVecEnv of single envs",
     )
     parser.add_argument(
-        "--threads", type=_count(1), default=1, help="torch threads (default 1: fastest for MLPs)"
+        "--threads",
+        type=integer_at_least(1),
+        default=1,
+        help="torch threads (default 1: fastest for MLPs)",
     )
     parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     parser.add_argument(

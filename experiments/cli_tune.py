@@ -45,8 +45,8 @@ from __future__ import annotations
 
 import argparse
 
-from experiments.cli_common import add_env_arguments, parse_env_kwargs
-from experiments.cli_train import ALGOS, _count
+from agents.hyperparams import ALGOS
+from experiments.cli_common import add_env_arguments, integer_at_least, parse_env_kwargs
 
 HELP = "search hyperparameters with Optuna (pruning, resumable shared storage)"
 
@@ -55,11 +55,11 @@ DEFAULT_EPISODES = {"hold": 10, "pulses": 4, "operator": 6, "swingup": 10}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--algo", choices=ALGOS, required=True, help="algorithm to tune")
+    parser.add_argument("--algo", choices=tuple(ALGOS), required=True, help="algorithm to tune")
     add_env_arguments(parser, default_env="FurutaHold-v0")
     parser.add_argument(
         "--trials",
-        type=_count(1),
+        type=integer_at_least(1),
         default=20,
         metavar="N",
         help="finished (complete or pruned) trials the study stops at, all workers "
@@ -67,13 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--timesteps",
-        type=_count(1),
+        type=integer_at_least(1),
         metavar="T",
         help="training steps per trial (default: a fifth of the file's n_timesteps)",
     )
     parser.add_argument(
         "--evaluations",
-        type=_count(1),
+        type=integer_at_least(1),
         default=4,
         metavar="K",
         help="validation scores per trial, evenly over its budget; the pruner acts on "
@@ -81,7 +81,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--validation-episodes",
-        type=_count(1),
+        type=integer_at_least(1),
         metavar="E",
         help="episodes per validation scenario (default: hold 10; pulses 4, operator 6)",
     )
@@ -102,7 +102,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--seed",
-        type=_count(0),
+        type=integer_at_least(0),
         default=0,
         help="training seed of every trial, and the sampler's seed (default 0)",
     )
@@ -113,7 +113,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--n-jobs",
-        type=_count(1),
+        type=integer_at_least(1),
         default=1,
         metavar="K",
         help="workers sharing the study (default 1, or with --ray one per cluster CPU; "
@@ -139,7 +139,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--startup-trials",
-        type=_count(0),
+        type=integer_at_least(0),
         default=5,
         metavar="N",
         help="trials before TPE models and the pruner prunes (default 5)",
