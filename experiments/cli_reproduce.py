@@ -34,32 +34,17 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from experiments.claims import Claim, synthesis_claims
 from experiments.cli_common import non_negative_int
 
 HELP = "reproduce the paper's experiment in simulation and check its claims"
 
 #: seconds after a release at which the disk displacement of a press is read
 SETTLE = 1.0
-
-
-@dataclass
-class Claim:
-    """One checked claim: what, the measured value, the threshold and the verdict."""
-
-    name: str
-    text: str
-    value: float
-    threshold: str
-    passed: bool
-
-    def line(self) -> str:
-        mark = "PASS" if self.passed else "FAIL"
-        return f"[{mark}] {self.text}: {self.value:.4g} ({self.threshold})"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -99,68 +84,6 @@ def press_displacements(theta1: np.ndarray, command: np.ndarray, dt: float) -> l
         end = min(stop + settle, len(theta1) - 1)
         out.append((float(c), float(theta1[end] - theta1[start])))
     return out
-
-
-def synthesis_claims() -> tuple[list[Claim], dict[str, Any]]:
-    """Claims 1-2: the LMI synthesis and the paper's gain."""
-    from baselines.hinf import CertificateError, SynthesisError, certify, synthesize
-    from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
-    from furuta_gym.linear import published_model
-
-    A, B1, B2 = published_model()
-    claims = []
-    record: dict[str, Any] = {}
-    try:
-        result = synthesize(A, B1, B2, PAPER_C1, PAPER_D12)
-        gamma = float(result.gamma)
-        record.update(K=result.K.ravel().tolist(), gamma=gamma, hinf_norm=result.hinf_norm)
-        gain = ", ".join(f"{k:.4f}" for k in result.K.ravel())
-        print(
-            f"Theorem 1 on the published model: K = [{gain}], γ = {gamma:.4f}, "
-            f"‖T_zω‖∞ = {result.hinf_norm:.4f}"
-        )
-    except SynthesisError as exc:
-        gamma = math.inf
-        print(f"Theorem 1 on the published model: no certified gain ({exc.status}: {exc})")
-    claims.append(
-        Claim(
-            "synthesis_gamma",
-            "LMI (13) certified γ",
-            gamma,
-            f"≤ {PAPER_GAMMA}",
-            gamma <= PAPER_GAMMA,
-        )
-    )
-    try:
-        cert = certify(A, B1, B2, PAPER_C1, PAPER_D12, PAPER_K)
-        norm, abscissa = float(cert.hinf_norm), float(cert.spectral_abscissa)
-    except CertificateError:
-        norm, abscissa = math.inf, math.inf
-    poles = np.linalg.eigvals(A + B2 @ PAPER_K)
-    record.update(paper_K=PAPER_K.ravel().tolist(), paper_K_norm=norm)
-    print(
-        f"the paper's K = {PAPER_K.ravel().tolist()}: poles "
-        f"{', '.join(f'{p.real:.2f}{p.imag:+.2f}j' for p in sorted(poles, key=lambda p: p.real))}"
-    )
-    claims.append(
-        Claim(
-            "paper_K_stable",
-            "paper's K: largest closed-loop pole real part (1/s)",
-            abscissa,
-            "< 0",
-            abscissa < 0,
-        )
-    )
-    claims.append(
-        Claim(
-            "paper_K_norm",
-            "paper's K: closed-loop ‖T_zω‖∞",
-            norm,
-            f"≤ {PAPER_GAMMA}",
-            norm <= PAPER_GAMMA,
-        )
-    )
-    return claims, record
 
 
 def episode_claims(trace: Any, estimates: np.ndarray) -> list[Claim]:

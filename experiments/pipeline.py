@@ -4,7 +4,7 @@
 parsed (:mod:`experiments.cli_compare` only parses and checks them):
 
 1. Design: LMI (13) of Theorem 1 on the published model (K, γ), and the
-   paper's K certified (:func:`experiments.cli_reproduce.synthesis_claims`).
+   paper's K certified (:func:`experiments.claims.synthesis_claims`).
 2. Train: one job per (algorithm × recipe × seed) run that is not reused
    (:func:`plan_runs`, :func:`check_run`): a run directory whose
    metadata.json matches the requested set-up and is complete is reused, one
@@ -423,7 +423,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     algos, seeds = config.algos, config.seeds
 
     print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
-    from experiments.cli_reproduce import synthesis_claims
+    from experiments.claims import synthesis_claims
 
     claims, design = synthesis_claims()
     for c in claims:
