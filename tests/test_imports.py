@@ -1,0 +1,64 @@
+"""No import cycle, function-level imports included, and the packages' layers (issue 25)."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+_spec = importlib.util.spec_from_file_location(
+    "import_graph", Path(__file__).resolve().parent / "import_graph.py"
+)
+import_graph = importlib.util.module_from_spec(_spec)
+sys.modules["import_graph"] = import_graph  # dataclasses and annotations look it up
+_spec.loader.exec_module(import_graph)
+
+#: The one known package-level exception: benchmarks/ablation.py and delay_designs.py import
+#: experiments (they are studies, not benchmarks) while experiments/cli_bench.py imports
+#: benchmarks. Issue 25's move of both into experiments/studies/ removes it; nothing else may
+#: join it.
+KNOWN_UPWARD = {
+    ("benchmarks", "experiments", "benchmarks.ablation"),
+    ("benchmarks", "experiments", "benchmarks.delay_designs"),
+}
+
+
+def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
+    # A toy project: a function-level import and a relative one, making a cycle.
+    pkg = tmp_path / "furuta_gym"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("def f():\n    from furuta_gym.b import g\n    return g\n")
+    (pkg / "b.py").write_text("from . import a\n\ndef g():\n    return a\n")
+    for other in import_graph.PACKAGES[1:]:
+        (tmp_path / other).mkdir()
+    graph = import_graph.import_graph(tmp_path)
+    assert graph["furuta_gym.a"] == {"furuta_gym.b"}
+    assert graph["furuta_gym.b"] == {"furuta_gym.a"}
+    assert import_graph.cycles(graph) == [["furuta_gym.a", "furuta_gym.b"]]
+
+
+def test_the_graph_covers_every_module():
+    graph = import_graph.import_graph()
+    assert {"furuta_gym", "experiments.cli", "benchmarks.ablation"} <= set(graph)
+    # A function-level import the graph must see: cli_compare's run() imports the pipeline.
+    assert "experiments.pipeline" in graph["experiments.cli_compare"]
+
+
+def test_no_import_cycle_between_modules():
+    assert import_graph.cycles(import_graph.import_graph()) == []
+
+
+def test_packages_import_only_lower_layers():
+    graph = import_graph.import_graph()
+    upward = {
+        (source, target, module)
+        for source, target, module, _ in import_graph.package_edges(graph)
+        if target not in import_graph.ALLOWED[source]
+    }
+    assert upward == KNOWN_UPWARD
+
+
+def test_no_package_cycle_but_the_known_one():
+    packages = import_graph.package_graph(import_graph.import_graph())
+    assert import_graph.cycles(packages) == [["benchmarks", "experiments"]]
+    packages["benchmarks"].discard("experiments")  # the known exception, above
+    assert import_graph.cycles(packages) == []
