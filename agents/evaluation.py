@@ -16,6 +16,7 @@ import numpy as np
 
 from agents.vec_env import FurutaSB3VecEnv
 from furuta_gym.metrics import METRICS, TraceRecorder, episode_metrics
+from furuta_gym.policy import Policy
 
 __all__ = ["TRACE_KEYS", "evaluate", "summarize"]
 
@@ -24,7 +25,7 @@ TRACE_KEYS = ("state", "command", "target", "torque", "w")
 
 
 def evaluate(
-    policy: Any,
+    policy: Policy,
     env_id: str,
     env_kwargs: dict[str, Any] | None = None,
     *,

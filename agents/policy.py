@@ -50,6 +50,7 @@ from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_options
+from furuta_gym.policy import Policy
 
 __all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
@@ -94,7 +95,7 @@ class LoadedPolicy:
         self,
         model: Any,
         normalizer: Any = None,
-        residual: Any = None,
+        residual: Policy | None = None,
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
         observation: dict[str, Any] | None = None,

@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from furuta_gym.policy import Policy
+
 __all__ = ["RESIDUALS", "ResidualVecEnv", "make_residual"]
 
 #: name -> description of the base controllers a residual policy can learn on
@@ -34,7 +36,7 @@ RESIDUALS = {
 }
 
 
-def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
+def make_residual(name: str, *, dt: float, torque_limit: float) -> Policy:
     """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
 
     Raises
@@ -74,7 +76,7 @@ class ResidualVecEnv(VecEnvWrapper):
         observations the envs return.
     """
 
-    def __init__(self, venv: VecEnv, controller: Any, raw_observations: Any = None) -> None:
+    def __init__(self, venv: VecEnv, controller: Policy, raw_observations: Any = None) -> None:
         super().__init__(venv)
         self.controller = controller
         self._raw = raw_observations

@@ -85,6 +85,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents.config import TrainConfig
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS, default_file, read_entry, resolve
+from furuta_gym.policy import Policy
 from furuta_gym.runinfo import atomic_write, provenance
 
 __all__ = [
@@ -245,7 +246,7 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     return {"score": -((n + 1) * not_up + falls + cost), **out}
 
 
-def _evaluate(policy: Any, validation: Sequence[ValidationSet]) -> dict[str, float]:
+def _evaluate(policy: Policy, validation: Sequence[ValidationSet]) -> dict[str, float]:
     from agents.evaluation import evaluate
     from furuta_gym import ENV_IDS
 

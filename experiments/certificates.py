@@ -12,10 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from furuta_gym.policy import Policy
+
 __all__ = ["certify_policy", "certify_specs", "linear_controller"]
 
 
-def linear_controller(policy: Any, env: Any) -> tuple[Any, float, list[str]]:
+def linear_controller(policy: Policy, env: Any) -> tuple[Any, float, list[str]]:
     """(DiscreteController, equilibrium torque N·m, notes) of a policy built for ``env``."""
     from baselines.controllers import control_settings
 
@@ -37,7 +39,7 @@ def linear_controller(policy: Any, env: Any) -> tuple[Any, float, list[str]]:
     return lin.controller, lin.equilibrium_torque, notes
 
 
-def certify_policy(name: str, env: Any, policy: Any = None) -> Any:
+def certify_policy(name: str, env: Any, policy: Policy | None = None) -> Any:
     """The :class:`baselines.loop.LoopCertificate` of policy ``name`` in ``env``'s loop.
 
     ``policy`` is the already built policy, if the caller has it. Raises ValueError for an

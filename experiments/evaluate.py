@@ -37,6 +37,7 @@ import numpy as np
 
 from experiments.scenarios import Scenario
 from furuta_gym.metrics import METRICS, EpisodeTrace, episode_metrics
+from furuta_gym.policy import Policy
 
 __all__ = [
     "SWINGUP_BASELINES",
@@ -211,7 +212,7 @@ class PolicySource:
             self._loaded = load_policy(Path(self.source))
         return self._loaded
 
-    def for_env(self, env: Any) -> Any:
+    def for_env(self, env: Any) -> Policy:
         """The policy, built for ``env``'s control period and torque limit (baselines) or
         the loaded agent or custom object (reset)."""
         if self.spec.kind == "custom":
@@ -232,9 +233,9 @@ class _Resettable:
     """A custom policy with a ``reset`` (a no-op when the object has none)."""
 
     def __init__(self, policy: Any) -> None:
-        self.policy = policy
+        self.policy = policy  # any object with predict; reset optional
 
-    def predict(self, *args: Any, **kwargs: Any) -> Any:
+    def predict(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, Any]:
         return self.policy.predict(*args, **kwargs)
 
     def reset(self) -> None:
@@ -392,7 +393,7 @@ class EpisodeSet:
 
 
 def run_episodes(
-    make: Callable[[Any], Any],
+    make: Callable[[Any], Policy],
     scenario: Scenario,
     episodes: int | None = None,
     *,
@@ -405,7 +406,8 @@ def run_episodes(
     Parameters
     ----------
     make : callable
-        ``make(env) -> policy``; the policy has SB3's batched ``predict`` and ``reset``.
+        ``make(env) -> policy``: a :class:`furuta_gym.policy.Policy` (SB3's batched
+        ``predict``, and ``reset``).
         Called once, with the first group's vector env (every group has the
         same control period and torque limit).
     scenario : Scenario
@@ -429,7 +431,7 @@ def run_episodes(
 
 
 def run_lockstep(
-    make: Callable[[Any], Any],
+    make: Callable[[Any], Policy],
     scenarios: Sequence[Scenario],
     episodes: int | None = None,
     *,

@@ -24,6 +24,7 @@ from baselines.hinf_delay import HInfDelayController
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
 from baselines.swingup import SwingUpController
+from furuta_gym.policy import Policy
 
 __all__ = ["BASELINES", "DEFAULT_ENV", "default_env", "list_policies", "make_policy"]
 
@@ -71,7 +72,7 @@ def default_env(names: list[str]) -> tuple[str, str | None]:
     return DEFAULT_ENV, None
 
 
-def make_policy(name: str, env: Any) -> Any:
+def make_policy(name: str, env: Any) -> Policy:
     """The policy called ``name`` (a baseline, or a trained run's directory) for ``env``.
 
     Raises ValueError naming the valid baselines when ``name`` is neither.
