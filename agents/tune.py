@@ -87,6 +87,7 @@ from agents.errors import ConfigError
 from agents.hyperparams import ALGOS, default_file, read_entry, resolve
 from furuta_gym.policy import Policy
 from furuta_gym.runinfo import atomic_write, provenance
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
     "REFERENCE",
@@ -184,7 +185,7 @@ def swingup_episode_cost(metrics: dict[str, float]) -> float:
     return float(0.5 * np.mean(terms))
 
 
-def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -> dict[str, float]:
+def validation_score(episodes: Sequence[dict[str, float]], task: Task = HOLD) -> dict[str, float]:
     """The validation score of a policy from its episodes' metrics (maximized).
 
     The protocol's score (:func:`furuta_gym.metrics.protocol_score`: fall rate,
@@ -220,7 +221,7 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     if not episodes:
         raise ValueError("no validation episodes")
     n = len(episodes)
-    swing = task == "swingup"
+    swing = task == SWINGUP
     fall_rate, not_nav_rate, _, _ = protocol_score(episodes)
     not_held_rate = float(np.mean([1.0 - float(e["held"]) for e in episodes]))
     falls, not_held = round(fall_rate * n), round(not_held_rate * n)
@@ -240,7 +241,7 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     }
     if not swing:
         return {"score": -((n + 1) * falls + not_nav + cost), **out}
-    not_up_rate = protocol_score(episodes, "swingup")[0]
+    not_up_rate = protocol_score(episodes, SWINGUP)[0]
     not_up = round(not_up_rate * n)
     out.update(not_swung_up=float(not_up), swung_up_rate=1.0 - not_up_rate)
     return {"score": -((n + 1) * not_up + falls + cost), **out}
@@ -253,7 +254,7 @@ def _evaluate(policy: Policy, validation: Sequence[ValidationSet]) -> dict[str, 
     episodes: list[dict[str, float]] = []
     for v in validation:
         episodes += evaluate(policy, v.env_id, v.options, n_episodes=v.episodes, seed=v.seed)
-    tasks = {"swingup" if ENV_IDS[v.env_id][0] == "swingup" else "hold" for v in validation}
+    tasks = {SWINGUP if ENV_IDS[v.env_id][0] == SWINGUP else HOLD for v in validation}
     if len(tasks) != 1:
         raise ConfigError("the validation sets mix the swing-up task with the holding ones")
     return validation_score(episodes, tasks.pop())

@@ -38,6 +38,7 @@ import numpy as np
 from experiments.scenarios import Scenario
 from furuta_gym.metrics import METRICS, EpisodeTrace, episode_metrics
 from furuta_gym.policy import Policy
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
     "SWINGUP_BASELINES",
@@ -288,7 +289,7 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
 SWINGUP_BASELINES = ("swingup",)
 
 
-def policy_task(spec: PolicySpec) -> str | None:
+def policy_task(spec: PolicySpec) -> Task | None:
     """The task a policy is for: ``"swingup"`` or ``"hold"`` (holding and navigation).
 
     A baseline of :data:`SWINGUP_BASELINES` and an agent trained on
@@ -299,7 +300,7 @@ def policy_task(spec: PolicySpec) -> str | None:
     if spec.kind == "custom":
         return None
     if spec.kind == "baseline":
-        return "swingup" if spec.sources[0] in SWINGUP_BASELINES else "hold"
+        return SWINGUP if spec.sources[0] in SWINGUP_BASELINES else HOLD
     path = Path(spec.sources[0]) / "metadata.json"
     try:
         stamp = path.stat().st_mtime_ns
@@ -309,7 +310,7 @@ def policy_task(spec: PolicySpec) -> str | None:
 
 
 @functools.lru_cache(maxsize=1024)
-def _run_task(path: str, stamp: int) -> str | None:
+def _run_task(path: str, stamp: int) -> Task | None:
     """A run's task from its metadata's ``env_id`` (None if it cannot be read), read once per
     version of the file (:func:`plays` asks for every policy × scenario pair)."""
     import json
@@ -321,12 +322,12 @@ def _run_task(path: str, stamp: int) -> str | None:
         return None  # loading the run reports what is wrong with it
     if not isinstance(meta, dict):
         return None
-    return "swingup" if meta.get("env_id") == "FurutaSwingUp-v0" else "hold"
+    return SWINGUP if meta.get("env_id") == "FurutaSwingUp-v0" else HOLD
 
 
-def scenario_task(scenario: Scenario) -> str:
+def scenario_task(scenario: Scenario) -> Task:
     """``"swingup"`` for a FurutaSwingUp-v0 scenario, ``"hold"`` for the holding and nav ones."""
-    return "swingup" if scenario.task == "swingup" else "hold"
+    return SWINGUP if scenario.task == SWINGUP else HOLD
 
 
 def plays(spec: PolicySpec, scenario: Scenario) -> bool:

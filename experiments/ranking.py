@@ -73,6 +73,7 @@ from experiments.stats import (
     wilson_interval,
 )
 from furuta_gym.metrics import PROTOCOL_SCORE, SWINGUP_PROTOCOL_SCORE
+from furuta_gym.tasks import HOLD, SWINGUP, TASKS, Task
 
 __all__ = [
     "CRITERIA",
@@ -113,12 +114,12 @@ def distinct_conditions(scenarios: Sequence[Scenario]) -> list[Scenario]:
     return list(seen.values())
 
 
-def scenarios_by_task(scenarios: Sequence[Scenario]) -> dict[str, list[Scenario]]:
+def scenarios_by_task(scenarios: Sequence[Scenario]) -> dict[Task, list[Scenario]]:
     """``{"hold": [...], "swingup": [...]}``: the holding and navigation scenarios, and the
     swing-up ones (each ranked by its own rule); a task without scenarios is left out."""
-    out: dict[str, list[Scenario]] = {}
+    out: dict[Task, list[Scenario]] = {}
     for s in scenarios:
-        out.setdefault("swingup" if s.task == "swingup" else "hold", []).append(s)
+        out.setdefault(SWINGUP if s.task == SWINGUP else HOLD, []).append(s)
     return out
 
 
@@ -184,8 +185,8 @@ SUCCESS_METRIC = {"hold": "navigated", "swingup": "swung_up"}
 
 #: task -> (criteria in order, the per-condition criteria, the criteria that are rates)
 _PROTOCOLS = {
-    "hold": (PROTOCOL_SCORE, _hold_condition, ("fall_rate", "not_navigated_rate")),
-    "swingup": (SWINGUP_PROTOCOL_SCORE, _swingup_condition, ("not_swung_up_rate", "fall_rate")),
+    HOLD: (PROTOCOL_SCORE, _hold_condition, ("fall_rate", "not_navigated_rate")),
+    SWINGUP: (SWINGUP_PROTOCOL_SCORE, _swingup_condition, ("not_swung_up_rate", "fall_rate")),
 }
 
 
@@ -195,7 +196,7 @@ def _criteria(
     tracked: set[str],
     resamples: int,
     seed: int,
-    task: str = "hold",
+    task: Task = HOLD,
 ) -> tuple[dict[str, float], dict[str, np.ndarray], int, np.ndarray]:
     """Point values and (B,) bootstrap distributions of the criteria for one policy, its
     episode count, and each source's success rate (mean over the conditions)."""
@@ -273,7 +274,7 @@ def rank_policies(
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
     level: float = CI_LEVEL,
-    task: str = "hold",
+    task: Task = HOLD,
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (see the module docstring).
 
@@ -296,9 +297,9 @@ def rank_policies(
         single source), ``p_better_than_next`` (None for the last) and
         ``tied_with_above``.
     """
-    if task not in ("hold", "nav", "swingup"):
-        raise ValueError(f"unknown task {task!r}; valid: hold, nav, swingup")
-    task = "swingup" if task == "swingup" else "hold"
+    if task not in TASKS:
+        raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
+    task = SWINGUP if task == SWINGUP else HOLD
     order, _, rates = _PROTOCOLS[task]
     # only the scenarios of the task: the other task's are ranked by their own rule
     conditions = distinct_conditions(scenarios_by_task(scenarios).get(task, []))

@@ -104,6 +104,7 @@ import numpy as np
 from furuta_gym.commands import PulsesConfig
 from furuta_gym.params import FurutaParams
 from furuta_gym.seeds import check_evaluation_seeds
+from furuta_gym.tasks import Task
 
 __all__ = [
     "FAMILIES",
@@ -186,8 +187,8 @@ class Scenario:
         return furuta_gym.ENV_IDS[self.env_id][1]
 
     @property
-    def task(self) -> str:
-        """``"hold"`` or ``"nav"``."""
+    def task(self) -> Task:
+        """The env's task: ``"hold"``, ``"nav"`` or ``"swingup"``."""
         import furuta_gym
 
         return furuta_gym.ENV_IDS[self.env_id][0]

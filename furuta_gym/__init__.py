@@ -10,6 +10,7 @@ from furuta_gym.commands import MDCParams
 from furuta_gym.config import FurutaConfig, RewardWeights
 from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
 from furuta_gym.params import FurutaParams
+from furuta_gym.tasks import ENV_IDS, SWINGUP, Task
 
 __all__ = [
     "ENV_IDS",
@@ -19,17 +20,11 @@ __all__ = [
     "FurutaSwingUpEnv",
     "MDCParams",
     "RewardWeights",
+    "Task",
     "__version__",
 ]
 
-#: Registered environment ids and their episode lengths (steps at 100 Hz).
-ENV_IDS = {
-    "FurutaHold-v0": ("hold", 1000),
-    "FurutaNav-v0": ("nav", 2000),
-    "FurutaSwingUp-v0": ("swingup", 1000),
-}
-
-_ENTRY_POINTS = {"swingup": "furuta_gym.envs:FurutaSwingUpEnv"}  # its own docstring
+_ENTRY_POINTS = {SWINGUP: "furuta_gym.envs:FurutaSwingUpEnv"}  # its own docstring
 
 for _id, (_task, _steps) in ENV_IDS.items():
     if _id not in registry:

@@ -70,6 +70,7 @@ from furuta_gym.commands import (
 from furuta_gym.config import FurutaConfig
 from furuta_gym.dynamics import coefficients, rk4_step, unpack_coefficients
 from furuta_gym.sensors import quantize
+from furuta_gym.tasks import SWINGUP
 
 __all__ = [
     "INFO_KEYS",
@@ -447,7 +448,7 @@ class FurutaBatch:
         w = config.reward_weights
         cfg[G_W_TH2], cfg[G_W_RATE], cfg[G_W_EFFORT] = w.theta2, w.rate, w.effort
         cfg[G_W_TRACK], cfg[G_RATE_SCALE], cfg[G_TRACK_SCALE] = w.track, w.rate_scale, w.track_scale
-        swingup = config.task == "swingup"
+        swingup = config.task == SWINGUP
         cfg[G_SWINGUP] = 1.0 if swingup else 0.0
         cfg[G_TH1LIM] = config.theta1_limit
         self.cfg = cfg
@@ -494,7 +495,7 @@ class FurutaBatch:
         schedule = self.cfg[G_MODE] != MODE_FIXED
         relative = config.commands == "operator"  # targets relative to the starting disk angle
         tilt = config.init_tilt
-        hanging = math.pi if config.task == "swingup" else 0.0  # θ2 at rest before the tilt
+        hanging = math.pi if config.task == SWINGUP else 0.0  # θ2 at rest before the tilt
         n_events = np.zeros(len(rows), dtype=np.int64)
         for k, i in enumerate(rows.tolist()):
             rng = rngs[k]

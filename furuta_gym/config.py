@@ -20,13 +20,13 @@ import numpy as np
 from furuta_gym.commands import MDCParams, command_config
 from furuta_gym.params import FurutaParams
 from furuta_gym.sensors import MAX_DELAY, SensorConfig
+from furuta_gym.tasks import HOLD, NAV, SWINGUP, TASKS, Task
 
 __all__ = ["SENSOR_RANGE_NAMES", "TASKS", "FurutaConfig", "RewardWeights", "params_name"]
 
-TASKS = ("hold", "nav", "swingup")
-_DEFAULT_COMMANDS = {"hold": "none", "nav": "operator", "swingup": "none"}
+_DEFAULT_COMMANDS = {HOLD: "none", NAV: "operator", SWINGUP: "none"}
 #: Default disk-angle (cable) limit per task, rad; see ``theta1_limit``.
-_DEFAULT_THETA1_LIMIT = {"hold": math.inf, "nav": math.inf, "swingup": 2.0 * math.pi}
+_DEFAULT_THETA1_LIMIT = {HOLD: math.inf, NAV: math.inf, SWINGUP: 2.0 * math.pi}
 _NAMED_PARAMS = {"table2": FurutaParams.table2, "paper_fit": FurutaParams.paper_fit}
 #: The sensor and actuator settings ``sensor_ranges`` can draw per episode (units: rad, steps,
 #: N·m); ``measurement_delay`` is drawn as a whole number of steps, low and high included.
@@ -170,7 +170,7 @@ class FurutaConfig:
         current observation only); layout in :mod:`furuta_gym.observation`.
     """
 
-    task: str = "hold"
+    task: Task = HOLD
     params: FurutaParams = field(default_factory=FurutaParams.table2)
     param_ranges: tuple[tuple[str, float, float], ...] = ()
     mdc: MDCParams = field(default_factory=MDCParams)
@@ -250,7 +250,7 @@ class FurutaConfig:
         set_(self, "theta1_limit", float(theta1_limit))
         weights = self.reward_weights
         # The swing-up pumps at full torque: its penalties weigh 0.05 (FurutaSwingUpEnv's Rewards).
-        base = RewardWeights(rate=0.05, effort=0.05) if self.task == "swingup" else None
+        base = RewardWeights(rate=0.05, effort=0.05) if self.task == SWINGUP else None
         if weights is None:
             weights = base or RewardWeights()
         elif isinstance(weights, Mapping):

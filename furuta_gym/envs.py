@@ -18,13 +18,14 @@ from furuta_gym.batch import (
 )
 from furuta_gym.config import FurutaConfig
 from furuta_gym.observation import AgentObservation
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = ["FurutaEnv", "FurutaSwingUpEnv", "action_space", "observation_space", "render_fps"]
 
 _RESET_OPTIONS = ("state",)
 
 
-def observation_space(task: str = "hold") -> spaces.Box:
+def observation_space(task: Task = HOLD) -> spaces.Box:
     """Box of ``[θ1, θ2, θ̇1, θ̇2, command]`` (rad, rad, rad/s, rad/s, -1..1), float32.
 
     Bounds: |θ1| <= 1e4 rad, |θ2| <= π, rates <= 1e3 rad/s; observations are
@@ -32,7 +33,7 @@ def observation_space(task: str = "hold") -> spaces.Box:
     and θ2 is the wrapped angle in [-π, π).
     """
     high = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
-    if task == "swingup":
+    if task == SWINGUP:
         high += [1.0, 1.0]
     high = np.array(high, dtype=np.float32)
     return spaces.Box(-high, high, dtype=np.float32)
@@ -177,7 +178,7 @@ class FurutaEnv(gym.Env):
     #: ``render_fps`` is replaced per instance by the control rate (see :func:`render_fps`).
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
 
-    def __init__(self, task: str = "hold", render_mode: str | None = None, **options: Any):
+    def __init__(self, task: Task = HOLD, render_mode: str | None = None, **options: Any):
         self.config = FurutaConfig.from_options(task=task, **options)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -364,7 +365,7 @@ class FurutaSwingUpEnv(FurutaEnv):
     """
 
     def __init__(self, render_mode: str | None = None, **options: Any):
-        if "task" in options and options["task"] != "swingup":
+        if "task" in options and options["task"] != SWINGUP:
             raise ValueError(f"FurutaSwingUpEnv has task='swingup', got {options['task']!r}")
         options.pop("task", None)
-        super().__init__(task="swingup", render_mode=render_mode, **options)
+        super().__init__(task=SWINGUP, render_mode=render_mode, **options)

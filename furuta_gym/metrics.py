@@ -101,6 +101,8 @@ from typing import Any
 
 import numpy as np
 
+from furuta_gym.tasks import HOLD, SWINGUP, Task
+
 __all__ = [
     "HELD_DEG",
     "METRICS",
@@ -436,16 +438,14 @@ def _columns(
 TASKS = ("hold", "nav", "swingup")
 
 
-def protocol_criteria(task: str = "hold") -> tuple[str, ...]:
+def protocol_criteria(task: Task = HOLD) -> tuple[str, ...]:
     """The names of the protocol's criteria for ``task`` (an env's task: hold, nav, swingup)."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
-    return SWINGUP_PROTOCOL_SCORE if task == "swingup" else PROTOCOL_SCORE
+    return SWINGUP_PROTOCOL_SCORE if task == SWINGUP else PROTOCOL_SCORE
 
 
-def protocol_score(
-    episodes: Iterable[Mapping[str, float]], task: str = "hold"
-) -> tuple[float, ...]:
+def protocol_score(episodes: Iterable[Mapping[str, float]], task: Task = HOLD) -> tuple[float, ...]:
     """The scoring protocol's score of a policy on a set of episodes; lower is better.
 
     ``task`` ``"swingup"`` (FurutaSwingUp-v0) gives :func:`swingup_score`;
@@ -482,7 +482,7 @@ def protocol_score(
     """
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; valid: {', '.join(TASKS)}")
-    if task == "swingup":
+    if task == SWINGUP:
         return swingup_score(episodes)
     fell, navigated, track, steady = _columns(
         episodes, ("fell", "navigated", "rms_tracking", "steady_rms_theta2"), "protocol_score"

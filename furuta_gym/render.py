@@ -36,6 +36,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from furuta_gym.tasks import SWINGUP
+
 __all__ = [
     "HEIGHT",
     "WIDTH",
@@ -264,7 +266,7 @@ class FurutaRenderer:
     ) -> Sample:
         """Record env ``i`` of a :class:`furuta_gym.batch.FurutaBatch`; returns the sample."""
         if self._auto_geometry:
-            swingup = batch.config.task == "swingup"
+            swingup = batch.config.task == SWINGUP
             self.geometry = Geometry.swingup() if swingup else Geometry()
             self._auto_geometry = False
         sample = Sample(

@@ -47,6 +47,7 @@ from furuta_gym.batch import (
 from furuta_gym.config import FurutaConfig
 from furuta_gym.envs import action_space, observation_space, render_fps
 from furuta_gym.observation import AgentObservation
+from furuta_gym.tasks import HOLD, Task
 
 __all__ = ["FurutaVectorEnv"]
 
@@ -79,7 +80,7 @@ class FurutaVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        task: str = "hold",
+        task: Task = HOLD,
         *,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
