@@ -24,6 +24,8 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	# The packages' layers (pyproject.toml's [tool.importlinter]), function-level imports included.
+	$(BIN)/lint-imports
 	# In a loopback-only network namespace where one can be made (benchmarks/loopback.py);
 	# the Ray tests make their own anyway, or skip saying why.
 	$(BIN)/python -m benchmarks.loopback --if-possible $(BIN)/pytest -n 2 --dist loadfile -q
@@ -36,4 +38,4 @@ bench: $(STAMP)
 	$(BIN)/furuta bench
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .import_linter_cache
