@@ -9,12 +9,18 @@ baselines' ``predict``/``reset`` interface::
     policy = load_policy(run_dir)
     action, _ = policy.predict(obs, deterministic=True)
 
-Modules: :mod:`agents.config` (TrainConfig), :mod:`agents.train` (the
-training set-up), :mod:`agents.hyperparams` (rl-baselines3-zoo files),
-:mod:`agents.policy` (load_policy), :mod:`agents.residual` (residual RL on the
-H∞ controller), :mod:`agents.evaluation` (seeded episodes, project metrics),
-:mod:`agents.rundir` (the run directory), :mod:`agents.vec_env` (the SB3
-VecEnv over the compiled batch).
+What this room holds: :mod:`agents.config` (TrainConfig), :mod:`agents.train`
+(the training set-up), :mod:`agents.hyperparams` (rl-baselines3-zoo files),
+:mod:`agents.policy` (load_policy), :mod:`agents.policy_format` (the safe format),
+:mod:`agents.residual` (residual RL on a baseline), :mod:`agents.evaluation`
+(seeded episodes, project metrics), :mod:`agents.rundir` (the run directory),
+:mod:`agents.vec_env` (the SB3 VecEnv over the compiled batch),
+:mod:`agents.linearize`, :mod:`agents.tune` (Optuna) and :mod:`agents.pretrained`
+(the shipped agents). A loaded agent is a :class:`furuta_gym.policy.Policy`.
+
+What it may import: :mod:`furuta_gym` and :mod:`baselines` (checked by
+``lint-imports`` and tests/test_imports.py). The public names below are imported on
+first use, so ``agents.hyperparams`` (``furuta train --help``) loads no SB3 or torch.
 """
 
 from __future__ import annotations

@@ -11,7 +11,16 @@ table with the project's speed targets and writes the JSON.
 * :mod:`benchmarks.sb3`: SB3 DummyVecEnv against the native VecEnv, and PPO with each.
 * :mod:`benchmarks.startup`: cold start, LMI synthesis time, memory.
 
+* :mod:`benchmarks.soak`: the vector env stepped for a long time.
+* :mod:`benchmarks.loopback`: a command in a loopback-only network namespace (the Ray tests).
+* :mod:`benchmarks.ablation`, :mod:`benchmarks.delay_designs`: two studies (issue 25
+  moves them into :mod:`experiments`).
+
 These are benchmarks, not timed tests: the machine may be shared, so every
 figure is the best of several repeats, and the figures that are compared with
 each other are measured in the same process, interleaved.
+
+What it may import: :mod:`furuta_gym`, :mod:`baselines` and :mod:`agents`, not
+:mod:`experiments` (checked by ``lint-imports`` and tests/test_imports.py); the two
+studies above are the one known exception until they move.
 """

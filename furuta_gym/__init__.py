@@ -1,6 +1,15 @@
 """furuta_gym: the nonlinear Furuta pendulum of Pujol-Vazquez et al. (2018) for Gymnasium.
 
 Importing the package registers ``FurutaHold-v0``, ``FurutaNav-v0`` and ``FurutaSwingUp-v0``.
+
+What this room holds: the plant (:mod:`~furuta_gym.params`, :mod:`~furuta_gym.dynamics`,
+the linear model (10) in :mod:`~furuta_gym.linear`), the magnetic commands, the sensors,
+the compiled batch kernel, the single and vector envs, the episode metrics, rendering, the
+run files' helpers (:mod:`~furuta_gym.runinfo`), the tasks (:mod:`~furuta_gym.tasks`) and
+the :class:`~furuta_gym.policy.Policy` protocol every controller and agent satisfies.
+
+What it may import: none of the project's other packages (it is the lowest layer;
+``lint-imports`` and tests/test_imports.py check it).
 """
 
 from gymnasium.envs.registration import register, registry
