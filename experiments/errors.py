@@ -21,13 +21,6 @@ class UsageError(Exception):
 class JobFailed(RuntimeError):
     """A job raised (or its worker died past the retries): names the job and the error.
 
-    Parameters
-    ----------
-    job : str
-        The job's name.
-    error : str
-        The worker's error, ``Type: message``.
-
     Attributes
     ----------
     job : str
