@@ -62,3 +62,21 @@ def test_no_package_cycle_but_the_known_one():
     assert import_graph.cycles(packages) == [["benchmarks", "experiments"]]
     packages["benchmarks"].discard("experiments")  # the known exception, above
     assert import_graph.cycles(packages) == []
+
+
+def test_the_errors_come_from_experiments_errors():
+    # experiments.cli and executors re-export them for old callers; the project's modules
+    # import them from the module that imports nothing, so no library module needs the CLI.
+    import ast
+
+    wrong = []
+    for module, path in import_graph.module_files().items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module in (
+                "experiments.cli",
+                "experiments.executors",
+            ):
+                names = {a.name for a in node.names} & {"UsageError", "JobFailed"}
+                if names:
+                    wrong.append(f"{module}:{node.lineno} {', '.join(sorted(names))}")
+    assert wrong == []
