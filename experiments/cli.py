@@ -14,7 +14,9 @@ import re
 import sys
 from collections.abc import Sequence
 
-__all__ = ["COMMANDS", "UsageError", "main"]
+from experiments.errors import JobFailed, UsageError  # re-exported: the CLI's errors
+
+__all__ = ["COMMANDS", "JobFailed", "UsageError", "main"]
 
 #: subcommand -> module that implements it
 COMMANDS = {
@@ -30,10 +32,6 @@ COMMANDS = {
     "bench": "experiments.cli_bench",
     "export-policy": "experiments.cli_export",
 }
-
-
-class UsageError(Exception):
-    """A bad argument found after parsing (exit status 2)."""
 
 
 def _version() -> str:
@@ -82,7 +80,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     Usage errors exit 2 with one line, failures of the work return 1, Ctrl-C 130 and
     SIGTERM 143.
     """
-    from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, OutputRefused, Terminated, sigterm_interrupts
 
     parser = build_parser()
@@ -108,8 +105,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # `python -m experiments.cli`: run the imported module's main, so that the commands'
-    # `from experiments.cli import UsageError` is the class main catches (exit 2, one line)
-    from experiments.cli import main as _main
-
-    sys.exit(_main())
+    sys.exit(main())

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     from agents.linearize import LayoutError
     from experiments.certificates import certify_policy
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.policies import default_env, make_policy
     from experiments.roa import MAX_ROA_GRID
     from furuta_gym.runinfo import provenance

@@ -199,7 +199,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int | None]:
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     out: dict[str, int | None] = {
         a: (QUICK_TIMESTEPS.get(a, 2000) if quick else None) for a in algos
@@ -231,9 +231,9 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``furuta compare`` with the parsed ``args``; return the exit status."""
-    from experiments.cli import UsageError
     from experiments.cli_common import parse_env_kwargs
     from experiments.cli_evaluate import parse_policies
+    from experiments.errors import UsageError
     from experiments.policies import BASELINES
     from experiments.scenarios import check_episode_count, resolve_scenarios
 

@@ -75,7 +75,7 @@ def _convert(directory: Path, yes: bool) -> int:
 
     from agents import RunError
     from agents.rundir import export_policy, snapshots
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     try:
         found = snapshots(directory) if directory.is_dir() else []

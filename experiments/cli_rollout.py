@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.policies import default_env, make_policy
     from furuta_gym.metrics import METRICS, TraceRecorder, episode_metrics
 

@@ -1,14 +1,25 @@
 """furuta_gym: the nonlinear Furuta pendulum of Pujol-Vazquez et al. (2018) for Gymnasium.
 
 Importing the package registers ``FurutaHold-v0``, ``FurutaNav-v0`` and ``FurutaSwingUp-v0``.
+
+What this room holds: the plant (:mod:`~furuta_gym.params`, :mod:`~furuta_gym.dynamics`,
+the linear model (10) in :mod:`~furuta_gym.linear`), the magnetic commands, the sensors,
+the compiled batch kernel, the single and vector envs, the episode metrics, rendering, the
+run files' helpers (:mod:`~furuta_gym.runinfo`), the tasks (:mod:`~furuta_gym.tasks`) and
+the :class:`~furuta_gym.policy.Policy` protocol every controller and agent satisfies.
+
+What it may import: none of the project's other packages (it is the lowest layer;
+``lint-imports`` and tests/test_imports.py check it).
 """
 
 from gymnasium.envs.registration import register, registry
 
+from furuta_gym._version import __version__
 from furuta_gym.commands import MDCParams
 from furuta_gym.config import FurutaConfig, RewardWeights
 from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
 from furuta_gym.params import FurutaParams
+from furuta_gym.tasks import ENV_IDS, SWINGUP, Task
 
 __all__ = [
     "ENV_IDS",
@@ -18,17 +29,11 @@ __all__ = [
     "FurutaSwingUpEnv",
     "MDCParams",
     "RewardWeights",
+    "Task",
+    "__version__",
 ]
-__version__ = "0.2.0"  # = pyproject.toml's version (tested); see CHANGELOG.md
 
-#: Registered environment ids and their episode lengths (steps at 100 Hz).
-ENV_IDS = {
-    "FurutaHold-v0": ("hold", 1000),
-    "FurutaNav-v0": ("nav", 2000),
-    "FurutaSwingUp-v0": ("swingup", 1000),
-}
-
-_ENTRY_POINTS = {"swingup": "furuta_gym.envs:FurutaSwingUpEnv"}  # its own docstring
+_ENTRY_POINTS = {SWINGUP: "furuta_gym.envs:FurutaSwingUpEnv"}  # its own docstring
 
 for _id, (_task, _steps) in ENV_IDS.items():
     if _id not in registry:
