@@ -61,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``furuta export-policy`` with the parsed ``args``; return the exit status."""
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if args.onnx is not None:
         return _export_onnx(args)
@@ -103,7 +103,7 @@ def _convert(directory: Path, yes: bool) -> int:
 def _check_output(path: Path, overwrite: bool) -> None:
     import tempfile
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if path.is_dir():
         raise UsageError(f"--onnx {path}: it is a directory")
@@ -122,7 +122,7 @@ def _check_output(path: Path, overwrite: bool) -> None:
 def _source(name: str) -> tuple[Path | None, str]:
     """(the run snapshot of SOURCE or None for a baseline, a description)."""
     from agents.pretrained import shipped
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.policies import BASELINES
 
     if name in BASELINES:
@@ -152,8 +152,8 @@ def _export_onnx(args: argparse.Namespace) -> int:
     from agents import RunError
     from agents.onnx_export import ExportError, controller_sha256, export_onnx
     from agents.rundir import read_metadata
-    from experiments.cli import UsageError
     from experiments.cli_common import make_env, parse_env_kwargs
+    from experiments.errors import UsageError
     from experiments.policies import DEFAULT_ENV, make_policy
     from furuta_gym.envinfo import config_of
     from furuta_gym.observation import OBSERVATION_OPTIONS

@@ -56,8 +56,8 @@ def recorded_config(meta: dict[str, Any]) -> Any:
         No command recorded, not a ``furuta train`` command, or options the
         train command rejects.
     """
-    from experiments.cli import UsageError
     from experiments.cli_train import _config, add_arguments
+    from experiments.errors import UsageError
 
     command = meta.get("command")
     if not isinstance(command, str) or not command.strip():
@@ -260,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from agents import TrainingDiverged
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     try:
         outcomes = reproduce(args.agent, args.seed, progress_bar=sys.stderr.isatty())
