@@ -2,11 +2,13 @@
 
     python -m benchmarks.reproduce_agents [NAME[:SEED] ...]
 
-Runs ``furuta reproduce --agent NAME [--seed SEED]`` (see
-:mod:`experiments.reproduce_agent`) for each argument, default every shipped
-agent and seed, and prints one line per seed and the total wall time. Exit
+Runs ``furuta reproduce --agent NAME --seed SEED`` (see
+:mod:`experiments.reproduce_agent`) for each seed of each argument, default every
+shipped agent and seed, each as its own ``python -m experiments.cli`` process
+(benchmarks import nothing of experiments), and prints the total wall time. Exit
 status 0 when every ``policy.pt`` came out identical, 1 otherwise, 2 on a bad
-argument. A benchmark, not a test: one seed of ppo-residual-lqr trains 1.5M
+argument (an unknown name or seed, as ``furuta reproduce`` says it).
+A benchmark, not a test: one seed of ppo-residual-lqr trains 1.5M
 steps (2.2 min on an idle core), of ppo-residual-swingup 1M (4.4-5.5 min).
 Measured on an AMD EPYC (AVX2, no AVX-512): ppo-residual-lqr seed 0 came out
 different from the shipped bytes (trained, presumably, on an AVX-512 CPU;
@@ -17,6 +19,7 @@ issue's author).
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 import time
 
@@ -24,6 +27,7 @@ __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Reproduce the shipped agents named in ``argv`` (default: all); return the exit status."""
     parser = argparse.ArgumentParser(
         prog="python -m benchmarks.reproduce_agents", description=__doc__.split("\n\n")[0]
     )
@@ -33,27 +37,31 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from agents.pretrained import shipped
-    from experiments.reproduce_agent import reproduce
 
-    wanted: list[tuple[str, int | None]] = []
-    for item in args.agents or list(shipped()):
+    agents = shipped()
+    wanted: list[tuple[str, str]] = []
+    for item in args.agents or list(agents):
         name, sep, seed = item.partition(":")
         if sep and not seed.isdigit():
             parser.error(f"expected NAME or NAME:SEED, got {item!r}")
-        wanted.append((name, int(seed) if sep else None))
+        if sep:
+            wanted.append((name, str(int(seed))))
+        else:  # every shipped seed of NAME (an unknown NAME: furuta reproduce says so)
+            seeds = [p.name.rpartition("-seed")[2] for p in agents.get(name, ())]
+            wanted += [(name, s) for s in seeds] or [(name, "")]
     start = time.perf_counter()
-    outcomes = []
+    same = 0
     for name, seed in wanted:
-        try:
-            outcomes += reproduce(name, seed, progress_bar=sys.stderr.isatty())
-        except LookupError as exc:
-            parser.error(str(exc.args[0]))
-    same = sum(o.identical for o in outcomes)
+        command = [sys.executable, "-m", "experiments.cli", "reproduce", "--agent", name]
+        status = subprocess.run([*command, "--seed", seed] if seed else command).returncode
+        if status == 2:  # an unknown name or seed: furuta reproduce printed why
+            return 2
+        same += status == 0
     print(
-        f"{same} of {len(outcomes)} shipped seed(s) identical, "
+        f"{same} of {len(wanted)} shipped seed(s) identical, "
         f"{time.perf_counter() - start:.0f} s in all"
     )
-    return 0 if same == len(outcomes) else 1
+    return 0 if same == len(wanted) else 1
 
 
 if __name__ == "__main__":  # pragma: no cover
