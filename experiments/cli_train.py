@@ -84,10 +84,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--residual",
-        choices=("hinf", "lqr", "swingup"),
+        # agents.residual.RESIDUALS, without importing SB3 for --help (a test checks they agree)
+        choices=("hinf", "lqr", "swingup", "swingup-v1"),
         help="learn a residual added to this controller's action: hinf (the paper's H∞ "
         "observer controller, 16) or lqr; on FurutaSwingUp-v0, swingup (energy pumping "
-        "with its LQR catch)",
+        "with its hinf-pole catch) or swingup-v1 (issue 16's, with its LQR catch: the "
+        "shipped ppo-residual-swingup's base)",
     )
     parser.add_argument(
         "--out", metavar="DIR", help="run directory (default runs/<algo>-<env>-seed<seed>)"

@@ -257,3 +257,16 @@ def test_an_out_that_cannot_be_a_run_directory_exits_2(bad, tmp_path, capsys):
     assert code.value.code == 2
     err = capsys.readouterr().err
     assert "cannot write the run directory" in err and "Traceback" not in err
+
+
+def test_the_residual_choices_are_the_residual_bases():
+    # cli_train spells them out (its --help loads no SB3); they must stay agents.residual's.
+    import argparse
+
+    from agents.residual import RESIDUALS
+    from experiments import cli_train
+
+    parser = argparse.ArgumentParser()
+    cli_train.add_arguments(parser)
+    (action,) = [a for a in parser._actions if a.dest == "residual"]
+    assert tuple(action.choices) == tuple(RESIDUALS)

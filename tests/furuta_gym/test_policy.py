@@ -57,11 +57,16 @@ def test_every_residual_base_is_a_baseline_and_the_cheap_ones_are_policies():
     from agents.residual import RESIDUALS, make_residual
     from experiments.policies import BASELINES
 
-    assert set(RESIDUALS) <= set(BASELINES)
-    for name in ("lqr", "swingup"):
+    from baselines.swingup import SwingUpV1Controller
+
+    # swingup-v1 (issue 16's swing-up, the shipped ppo-residual-swingup's base) is a
+    # residual base only, not a baseline of its own.
+    assert set(RESIDUALS) - {"swingup-v1"} <= set(BASELINES)
+    for name in ("lqr", "swingup", "swingup-v1"):
         base = make_residual(name, dt=0.01, torque_limit=0.2)
-        assert isinstance(base, BASELINES[name][0])
-        _check(base, "FurutaSwingUp-v0" if name == "swingup" else "FurutaHold-v0")
+        cls = SwingUpV1Controller if name == "swingup-v1" else BASELINES[name][0]
+        assert isinstance(base, cls)
+        _check(base, "FurutaHold-v0" if name == "lqr" else "FurutaSwingUp-v0")
 
 
 def test_a_loaded_shipped_residual_agent_is_a_policy():
