@@ -88,7 +88,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("hinf", "lqr", "swingup", "swingup-v1"),
         help="learn a residual added to this controller's action: hinf (the paper's H∞ "
         "observer controller, 16) or lqr; on FurutaSwingUp-v0, swingup (energy pumping "
-        "with its hinf-pole catch) or swingup-v1 (issue 16's, with its LQR catch: the "
+        "with its hinf-pole catch) or swingup-v1 (the earlier swing-up, with its LQR catch: the "
         "shipped ppo-residual-swingup's base)",
     )
     parser.add_argument(

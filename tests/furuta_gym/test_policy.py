@@ -55,9 +55,8 @@ def test_baselines_have_the_documented_shapes(name):
 
 def test_every_residual_base_is_a_baseline_and_the_cheap_ones_are_policies():
     from agents.residual import RESIDUALS, make_residual
-    from experiments.policies import BASELINES
-
     from baselines.swingup import SwingUpV1Controller
+    from experiments.policies import BASELINES
 
     # swingup-v1 (issue 16's swing-up, the shipped ppo-residual-swingup's base) is a
     # residual base only, not a baseline of its own.
