@@ -15,7 +15,8 @@ What this room holds: :mod:`agents.config` (TrainConfig), :mod:`agents.train`
 :mod:`agents.residual` (residual RL on a baseline), :mod:`agents.evaluation`
 (seeded episodes, project metrics), :mod:`agents.rundir` (the run directory),
 :mod:`agents.vec_env` (the SB3 VecEnv over the compiled batch),
-:mod:`agents.linearize`, :mod:`agents.tune` (Optuna) and :mod:`agents.pretrained`
+:mod:`agents.linearize`, :mod:`agents.tune` (Optuna), :mod:`agents.onnx_export` (a policy
+as one ONNX graph) and :mod:`agents.pretrained`
 (the shipped agents). A loaded agent is a :class:`furuta_gym.policy.Policy`.
 
 What it may import: :mod:`furuta_gym` and :mod:`baselines` (checked by
