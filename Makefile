@@ -26,6 +26,8 @@ test: $(STAMP)
 	$(BIN)/ruff format --check .
 	# The API reference site, strictly (a broken reference or a missing docstring fails).
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	# The packages' layers (pyproject.toml's [tool.importlinter]), function-level imports included.
+	$(BIN)/lint-imports
 	# In a loopback-only network namespace where one can be made (benchmarks/loopback.py);
 	# the Ray tests make their own anyway, or skip saying why.
 	$(BIN)/python -m benchmarks.loopback --if-possible $(BIN)/pytest -n 2 --dist loadfile -q
@@ -47,4 +49,4 @@ check-kernels: $(STAMP)
 	$(BIN)/python -m benchmarks.check_kernels
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .import_linter_cache

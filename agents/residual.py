@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from furuta_gym.policy import Policy
+
 __all__ = ["RESIDUALS", "SWINGUP_RESIDUALS", "ResidualVecEnv", "make_residual"]
 
 #: name -> description of the base controllers a residual policy can learn on
@@ -42,7 +44,7 @@ RESIDUALS = {
 SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
 
 
-def make_residual(name: str, *, dt: float, torque_limit: float) -> Any:
+def make_residual(name: str, *, dt: float, torque_limit: float) -> Policy:
     """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
 
     Raises
@@ -86,7 +88,7 @@ class ResidualVecEnv(VecEnvWrapper):
         observations the envs return.
     """
 
-    def __init__(self, venv: VecEnv, controller: Any, raw_observations: Any = None) -> None:
+    def __init__(self, venv: VecEnv, controller: Policy, raw_observations: Any = None) -> None:
         super().__init__(venv)
         self.controller = controller
         self._raw = raw_observations

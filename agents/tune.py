@@ -86,8 +86,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents.config import TrainConfig
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS, default_file, read_entry, resolve
+from furuta_gym.policy import Policy
 from furuta_gym.runinfo import atomic_write, provenance
 from furuta_gym.safeio import short
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
     "REFERENCE",
@@ -185,7 +187,7 @@ def swingup_episode_cost(metrics: dict[str, float]) -> float:
     return float(0.5 * np.mean(terms))
 
 
-def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -> dict[str, float]:
+def validation_score(episodes: Sequence[dict[str, float]], task: Task = HOLD) -> dict[str, float]:
     """The validation score of a policy from its episodes' metrics (maximized).
 
     The protocol's score (:func:`furuta_gym.metrics.protocol_score`: fall rate,
@@ -221,7 +223,7 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     if not episodes:
         raise ValueError("no validation episodes")
     n = len(episodes)
-    swing = task == "swingup"
+    swing = task == SWINGUP
     fall_rate, not_nav_rate, _, _ = protocol_score(episodes)
     not_held_rate = float(np.mean([1.0 - float(e["held"]) for e in episodes]))
     falls, not_held = round(fall_rate * n), round(not_held_rate * n)
@@ -241,20 +243,20 @@ def validation_score(episodes: Sequence[dict[str, float]], task: str = "hold") -
     }
     if not swing:
         return {"score": -((n + 1) * falls + not_nav + cost), **out}
-    not_up_rate = protocol_score(episodes, "swingup")[0]
+    not_up_rate = protocol_score(episodes, SWINGUP)[0]
     not_up = round(not_up_rate * n)
     out.update(not_swung_up=float(not_up), swung_up_rate=1.0 - not_up_rate)
     return {"score": -((n + 1) * not_up + falls + cost), **out}
 
 
-def _evaluate(policy: Any, validation: Sequence[ValidationSet]) -> dict[str, float]:
+def _evaluate(policy: Policy, validation: Sequence[ValidationSet]) -> dict[str, float]:
     from agents.evaluation import evaluate
     from furuta_gym import ENV_IDS
 
     episodes: list[dict[str, float]] = []
     for v in validation:
         episodes += evaluate(policy, v.env_id, v.options, n_episodes=v.episodes, seed=v.seed)
-    tasks = {"swingup" if ENV_IDS[v.env_id][0] == "swingup" else "hold" for v in validation}
+    tasks = {SWINGUP if ENV_IDS[v.env_id][0] == SWINGUP else HOLD for v in validation}
     if len(tasks) != 1:
         raise ConfigError("the validation sets mix the swing-up task with the holding ones")
     return validation_score(episodes, tasks.pop())

@@ -453,7 +453,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_out_file(args.out, "--out")  # a FIFO, device or symlink: refused, before the work
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     repeat = args.repeat if args.repeat is not None else (1 if args.quick else 3)
     if repeat < 1:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import ast
+import math
+from collections.abc import Callable
 from typing import Any
 
 from furuta_gym.safeio import short
@@ -12,6 +14,7 @@ __all__ = [
     "add_env_arguments",
     "check_out_dir",
     "check_out_file",
+    "integer_at_least",
     "make_env",
     "non_negative_int",
     "parse_env_kwargs",
@@ -29,12 +32,41 @@ def non_negative_int(text: str) -> int:
     return value
 
 
+def integer_at_least(minimum: int) -> Callable[[str], int]:
+    """argparse type: an integer >= ``minimum``; accepts 2e5-style integral floats.
+
+    Parameters
+    ----------
+    minimum : int
+        The smallest value accepted (1: "positive").
+
+    Returns
+    -------
+    callable
+        ``parse(text) -> int``, raising :class:`argparse.ArgumentTypeError` on bad text.
+    """
+
+    def parse(text: str) -> int:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not math.isfinite(value) or value != int(value):
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+        if value < minimum:
+            what = "positive" if minimum == 1 else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+        return int(value)
+
+    return parse
+
+
 def check_out_dir(path: Any, option: str = "--out") -> None:
     """Raise UsageError (exit 2) unless ``path`` is, or can be made, a writable directory."""
     import os
     from pathlib import Path
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -57,7 +89,7 @@ def check_out_file(path: Any, option: str) -> None:
     A FIFO, device node, socket, directory or symlink is refused, never replaced
     (:func:`furuta_gym.runinfo.check_output_path`); checked before the work.
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from furuta_gym.runinfo import OutputRefused, check_output_path
 
     if path is None:
@@ -71,7 +103,7 @@ def check_out_file(path: Any, option: str) -> None:
 def parse_env_kwargs(items: list[str] | None, option: str = "--env-kwargs") -> dict[str, Any]:
     """``["key=value", ...]`` -> dict; values are Python literals (numbers, tuples, dicts...)
     or else plain strings. Raises UsageError (naming ``option``) on an item without ``=``."""
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     out: dict[str, Any] = {}
     for item in items or []:
@@ -119,7 +151,7 @@ def make_env(env_id: str, env_kwargs: dict[str, Any], **extra: Any):
     import gymnasium as gym
 
     import furuta_gym  # noqa: F401  (registers the envs)
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     try:
         return gym.make(env_id, **env_kwargs, **extra)

@@ -105,7 +105,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _check(args: argparse.Namespace) -> None:
     """Usage errors that argparse cannot see (exit 2)."""
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     if not (math.isfinite(args.speed) and 0 < args.speed <= MAX_SPEED):
         raise UsageError(f"--speed must be in (0, {MAX_SPEED:g}], got {args.speed}")
@@ -149,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_out_file(args.record, "--record")  # a FIFO, device or symlink: refused, before the work
 
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.play import (
         NUDGE_IMPULSE,
         Controls,

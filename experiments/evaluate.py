@@ -37,6 +37,8 @@ import numpy as np
 
 from experiments.scenarios import Scenario
 from furuta_gym.metrics import METRICS, EpisodeTrace, episode_metrics
+from furuta_gym.policy import Policy
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
     "SWINGUP_BASELINES",
@@ -212,7 +214,7 @@ class PolicySource:
             self._loaded = load_policy(Path(self.source))
         return self._loaded
 
-    def for_env(self, env: Any) -> Any:
+    def for_env(self, env: Any) -> Policy:
         """The policy, built for ``env``'s control period and torque limit (baselines) or
         the loaded agent or custom object (reset)."""
         if self.spec.kind == "custom":
@@ -233,9 +235,9 @@ class _Resettable:
     """A custom policy with a ``reset`` (a no-op when the object has none)."""
 
     def __init__(self, policy: Any) -> None:
-        self.policy = policy
+        self.policy = policy  # any object with predict; reset optional
 
-    def predict(self, *args: Any, **kwargs: Any) -> Any:
+    def predict(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, Any]:
         return self.policy.predict(*args, **kwargs)
 
     def reset(self) -> None:
@@ -288,7 +290,7 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
 SWINGUP_BASELINES = ("swingup",)
 
 
-def policy_task(spec: PolicySpec) -> str | None:
+def policy_task(spec: PolicySpec) -> Task | None:
     """The task a policy is for: ``"swingup"`` or ``"hold"`` (holding and navigation).
 
     A baseline of :data:`SWINGUP_BASELINES` and an agent trained on
@@ -299,7 +301,7 @@ def policy_task(spec: PolicySpec) -> str | None:
     if spec.kind == "custom":
         return None
     if spec.kind == "baseline":
-        return "swingup" if spec.sources[0] in SWINGUP_BASELINES else "hold"
+        return SWINGUP if spec.sources[0] in SWINGUP_BASELINES else HOLD
     path = Path(spec.sources[0]) / "metadata.json"
     try:
         stamp = path.stat().st_mtime_ns
@@ -309,7 +311,7 @@ def policy_task(spec: PolicySpec) -> str | None:
 
 
 @functools.lru_cache(maxsize=1024)
-def _run_task(path: str, stamp: int) -> str | None:
+def _run_task(path: str, stamp: int) -> Task | None:
     """A run's task from its metadata's ``env_id`` (None if it cannot be read), read once per
     version of the file (:func:`plays` asks for every policy × scenario pair)."""
     import json
@@ -321,12 +323,12 @@ def _run_task(path: str, stamp: int) -> str | None:
         return None  # loading the run reports what is wrong with it
     if not isinstance(meta, dict):
         return None
-    return "swingup" if meta.get("env_id") == "FurutaSwingUp-v0" else "hold"
+    return SWINGUP if meta.get("env_id") == "FurutaSwingUp-v0" else HOLD
 
 
-def scenario_task(scenario: Scenario) -> str:
+def scenario_task(scenario: Scenario) -> Task:
     """``"swingup"`` for a FurutaSwingUp-v0 scenario, ``"hold"`` for the holding and nav ones."""
-    return "swingup" if scenario.task == "swingup" else "hold"
+    return SWINGUP if scenario.task == SWINGUP else HOLD
 
 
 def plays(spec: PolicySpec, scenario: Scenario) -> bool:
@@ -393,7 +395,7 @@ class EpisodeSet:
 
 
 def run_episodes(
-    make: Callable[[Any], Any],
+    make: Callable[[Any], Policy],
     scenario: Scenario,
     episodes: int | None = None,
     *,
@@ -406,7 +408,8 @@ def run_episodes(
     Parameters
     ----------
     make : callable
-        ``make(env) -> policy``; the policy has SB3's batched ``predict`` and ``reset``.
+        ``make(env) -> policy``: a :class:`furuta_gym.policy.Policy` (SB3's batched
+        ``predict``, and ``reset``).
         Called once, with the first group's vector env (every group has the
         same control period and torque limit).
     scenario : Scenario
@@ -430,7 +433,7 @@ def run_episodes(
 
 
 def run_lockstep(
-    make: Callable[[Any], Any],
+    make: Callable[[Any], Policy],
     scenarios: Sequence[Scenario],
     episodes: int | None = None,
     *,

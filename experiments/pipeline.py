@@ -4,7 +4,7 @@
 parsed (:mod:`experiments.cli_compare` only parses and checks them):
 
 1. Design: LMI (13) of Theorem 1 on the published model (K, γ), and the
-   paper's K certified (:func:`experiments.cli_reproduce.synthesis_claims`).
+   paper's K certified (:func:`experiments.claims.synthesis_claims`).
 2. Train: one job per (algorithm × recipe × seed) run that is not reused
    (:func:`plan_runs`, :func:`check_run`): a run directory whose
    metadata.json matches the requested set-up and is complete is reused, one
@@ -219,7 +219,7 @@ def plan_runs(
     UsageError
         A full (not --quick) run directory holds another set-up and ``retrain`` is off.
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
 
     plan = []
     for algo in algos:
@@ -292,7 +292,7 @@ def train_or_reuse(
     off, and one bar counts the runs.
     """
     from agents.rundir import read_metadata
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySpec
     from experiments.executors import Job, SequentialExecutor
 
@@ -413,7 +413,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         entries under ``"leaderboard"`` (the holding and navigation scenarios) and
         ``"swingup_leaderboard"`` (the swing-up ones), and the run records under ``"runs"``.
     """
-    from experiments.cli import UsageError
+    from experiments.errors import UsageError
     from experiments.evaluate import PolicySpec
     from experiments.executors import SequentialExecutor
 
@@ -423,7 +423,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     algos, seeds = config.algos, config.seeds
 
     print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
-    from experiments.cli_reproduce import synthesis_claims
+    from experiments.claims import synthesis_claims
 
     claims, design = synthesis_claims()
     for c in claims:
