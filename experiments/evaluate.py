@@ -254,6 +254,7 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
     observation (``privileged``) than a scenario's, since their actions then
     mean something else than in training.
     """
+    from agents.config import portable_path
     from furuta_gym.config import FurutaConfig
 
     scenarios = list(scenarios)
@@ -282,7 +283,8 @@ def training_mismatches(specs: Iterable[PolicySpec], scenarios: Iterable[Scenari
                         f"evaluated with {config.privileged}"
                     )
                 if problems:
-                    out.append(f"{spec.sources[i]} on {s.name}: " + "; ".join(problems))
+                    shown = portable_path(spec.sources[i])  # no machine path in a report
+                    out.append(f"{shown} on {s.name}: " + "; ".join(problems))
     return out
 
 

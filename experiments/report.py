@@ -1221,13 +1221,11 @@ def baseline_curve_levels(
 
 
 def _shown_path(source: str | Path) -> str:
-    """A run's path as the report shows it: relative to the working directory when inside
-    it (the shipped agents: ``agents/pretrained/...`` from the repository), else as given."""
-    path = Path(source)
-    try:
-        return str(path.resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(source)
+    """A run's path as the report shows it: no machine's absolute path where it can be
+    avoided (the shipped agents: ``agents/pretrained/...``; :func:`agents.config.portable_path`)."""
+    from agents.config import portable_path
+
+    return str(portable_path(source))
 
 
 def plot_learning_curves(

@@ -161,3 +161,18 @@ def test_each_policy_plays_the_scenarios_of_its_task(tmp_path):
     sets = evaluate([hinf, swingup], [hold, swing], 2, progress=False)
     assert [(s.policy, s.scenario) for s in sets] == [("hinf", "hold"), ("swingup", "swingup")]
     assert sets[1].metrics["swung_up"].tolist() == [1.0, 1.0]
+
+
+def test_training_mismatches_name_shipped_agents_without_a_machine_path():
+    """An agent played off its training set-up is listed for the report by a portable path
+    (``agents/pretrained/...``), never the machine's absolute one."""
+    from agents.pretrained import shipped
+    from experiments.evaluate import PolicySpec, training_mismatches
+
+    seeds = shipped()["ppo-residual-swingup"]
+    spec = PolicySpec("ppo-residual-swingup", "agent", tuple(str(p.resolve()) for p in seeds))
+    lines = training_mismatches([spec], [get_scenario("swingup_torque@0.1Nm")])
+    assert len(lines) == len(seeds)
+    for line, path in zip(lines, seeds, strict=True):
+        assert line.startswith(f"agents/pretrained/{path.name} on swingup_torque@0.1Nm: ")
+        assert "torque limit 0.2 N·m, evaluated at 0.1" in line
