@@ -97,6 +97,8 @@ METADATA_KEYS = {
 OPTIONAL_METADATA_KEYS = {
     "command": "the portable `furuta train ...` command line that repeats the run "
     "(agents.train.train_command; `furuta reproduce --agent` runs it)",
+    "kernel_pins": "{'pinned': bool, 'variables': {name: value}, 'torch_cpu_capability': str}: "
+    "the CPU-kernel pins the run trained under (furuta_gym.determinism)",
 }
 
 

@@ -62,6 +62,8 @@ from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym import ENV_IDS
+from furuta_gym.determinism import apply as apply_kernel_pins
+from furuta_gym.determinism import record as kernel_pins
 from furuta_gym.metrics import protocol_score
 from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import (
@@ -307,6 +309,7 @@ class _Run:
             ]
         self.last_eval: dict[str, Any] | None = prev.get("evaluation")
         self.provenance = provenance()
+        self.kernel_pins = kernel_pins()
 
     def wall_time(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
@@ -339,6 +342,7 @@ class _Run:
             "best": self.best,
             "config": _portable_config(cfg),
             "provenance": self.provenance,
+            "kernel_pins": self.kernel_pins,
             "created": self.created,
             "updated": _now(),
         }
@@ -544,6 +548,7 @@ def train(config: TrainConfig) -> Path:
 
 
 def _train(config: TrainConfig) -> Path:
+    apply_kernel_pins()  # before torch's first operator (furuta_gym.determinism)
     import torch
 
     plan = _plan(config)

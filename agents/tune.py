@@ -907,6 +907,10 @@ def _pruner(config: TuneConfig, budget: int) -> Any:
 def _work(config: TuneConfig, worker: int, on_trial: Callable[[Any], None] | None = None) -> None:
     """One worker: run trials of the study until it has ``n_trials``."""
     import optuna
+
+    from furuta_gym.determinism import apply
+
+    apply()  # before torch's first operator (furuta_gym.determinism)
     import torch
 
     optuna.logging.set_verbosity(optuna.logging.ERROR)

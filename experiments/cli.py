@@ -76,6 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from furuta_gym.determinism import KernelPinError, apply
+
+    try:  # before anything imports torch: CPU-independent kernels (furuta_gym.determinism)
+        apply()
+    except KernelPinError as exc:
+        print(f"furuta: error: {exc}", file=sys.stderr)
+        return 1
     from experiments.executors import JobFailed
     from furuta_gym.runinfo import DirectoryLocked, Terminated, sigterm_interrupts
 

@@ -86,6 +86,9 @@ def _error_text(exc: BaseException) -> str:
 
 def _run_job(job: Job) -> Any:
     """What a worker runs (module level, so that a spawned process can import it)."""
+    from furuta_gym.determinism import apply
+
+    apply()  # the parent's pins are inherited; this checks them before the job uses torch
     return job()
 
 

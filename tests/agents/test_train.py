@@ -27,6 +27,7 @@ from agents.hyperparams import RECURRENT, default_file, read_entry
 from agents.rundir import METADATA_KEYS, SCHEMA, check_files
 from agents.train import selection_key
 from agents.vec_env import FurutaSB3VecEnv
+from furuta_gym.determinism import PINS
 from furuta_gym.runinfo import provenance
 
 
@@ -128,6 +129,11 @@ def test_metadata_schema(tmp_path, kit):
     assert versions["stable-baselines3"] == stable_baselines3.__version__
     assert versions["torch"] and versions["gymnasium"] and versions["furuta-gym"]
     assert meta["provenance"]["git_commit"] == provenance()["git_commit"]
+    assert meta["kernel_pins"] == {  # trained under the CPU-independent kernels
+        "pinned": True,
+        "variables": PINS,
+        "torch_cpu_capability": "DEFAULT",
+    }
     assert meta["config"]["algo"] == "ppo" and meta["config"]["seed"] == 3
     assert meta["files"] == {
         "model": "model.zip",
