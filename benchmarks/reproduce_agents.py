@@ -8,10 +8,9 @@ agent and seed, and prints one line per seed and the total wall time. Exit
 status 0 when every ``policy.pt`` came out identical, 1 otherwise, 2 on a bad
 argument. A benchmark, not a test: one seed of ppo-residual-lqr trains 1.5M
 steps (2.2 min on an idle core), of ppo-residual-swingup 1M (4.4-5.5 min).
-Measured on an AMD EPYC (AVX2, no AVX-512): ppo-residual-lqr seed 0 came out
-different from the shipped bytes (trained, presumably, on an AVX-512 CPU;
-torch's CPU kernels decide the float results), identical on AVX-512 (the
-issue's author).
+The shipped agents were trained under the kernel pins
+(:mod:`furuta_gym.determinism`), which make training CPU-independent
+(``python -m benchmarks.train_determinism`` emulates other CPUs).
 """
 
 from __future__ import annotations

@@ -31,9 +31,9 @@ with the shipped one. Prints "identical" (exit 0), or else the metric means of
 both on the nominal scenarios (hold, pulses, operator; swingup for a swing-up
 agent) and exits 1. An unknown name or seed exits 2 listing the shipped ones.
 One seed of ppo-residual-lqr trains in about 2.2 min on an idle core (330 s
-of CPU on an AMD EPYC). Bit for bit only on the kind of CPU that trained the
-agent: torch's CPU kernels (AVX-512, AVX2, MKL's path) change the float
-results, so "identical" is expected there, a small difference elsewhere.
+of CPU on an AMD EPYC). Training runs under the kernel pins (furuta_gym.determinism:
+torch's default ATen kernels, MKL's compatible path), so "identical" is expected
+on every x86-64 CPU.
 
 Examples:
   furuta reproduce
