@@ -16,6 +16,10 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m agents RUN_DIR|hinf [--episodes N] [--seed S]``: mean metrics."""
     import argparse
 
+    from furuta_gym.determinism import apply
+
+    apply()  # CPU-independent torch kernels, as every furuta command (before torch runs)
+
     parser = argparse.ArgumentParser(
         prog="python -m agents",
         description="Evaluate a trained run (or the H∞ baseline) on seeded episodes.",

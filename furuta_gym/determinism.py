@@ -17,10 +17,12 @@ every x86-64 CPU runs:
 :func:`apply` sets them in ``os.environ``, which every child process inherits
 (the executors' spawned workers, ``furuta tune``'s processes, Ray's workers
 started afterwards); it must run before torch's first operator. It is called at
-the top of :func:`experiments.cli.main` and of the training, tuning and
-evaluation entry points, and checks, when torch is already in use, that its
-capability is the pinned one: a process that ran torch before the pins raises
-:class:`KernelPinError` instead of training with other kernels.
+the top of :func:`experiments.cli.main` (every ``furuta`` command, evaluation
+included), of ``python -m agents``, of training (:func:`agents.train.train`),
+of ``furuta tune``'s workers and of every executor job, and checks, when torch
+is already in use, that its capability is the pinned one: a process that ran
+torch before the pins raises :class:`KernelPinError` instead of training with
+other kernels.
 
 ``FURUTA_KERNEL_PINS=0`` in the environment turns the pins off (to measure
 what they cost or show what they change; ``python -m
