@@ -528,6 +528,9 @@ def train(config: TrainConfig) -> Path:
         (a KeyboardInterrupt) after Ctrl-C or SIGTERM, once the checkpoint is saved.
     TrainingDiverged
         (a RuntimeError) when the weights become non-finite.
+    furuta_gym.determinism.KernelPinError
+        (a RuntimeError) when torch already ran other kernels than the pinned,
+        CPU-independent ones in this process (the pins are applied first).
 
     The run directory is locked (:func:`furuta_gym.runinfo.directory_lock`)
     for the whole run: a second writer gets a ConfigError naming the holder.
