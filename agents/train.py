@@ -62,6 +62,8 @@ from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym import ENV_IDS
+from furuta_gym.determinism import apply as apply_kernel_pins
+from furuta_gym.determinism import record as kernel_pins
 from furuta_gym.metrics import protocol_score
 from furuta_gym.observation import OBSERVATION_OPTIONS, observation_options
 from furuta_gym.runinfo import (
@@ -342,6 +344,7 @@ class _Run:
             ]
         self.last_eval: dict[str, Any] | None = prev.get("evaluation")
         self.provenance = provenance()
+        self.kernel_pins = kernel_pins()
 
     def wall_time(self) -> float:
         return self.wall_before + time.perf_counter() - self.started
@@ -374,6 +377,7 @@ class _Run:
             "best": self.best,
             "config": _portable_config(cfg),
             "provenance": self.provenance,
+            "kernel_pins": self.kernel_pins,
             "created": self.created,
             "updated": _now(),
         }
@@ -558,6 +562,9 @@ def train(config: TrainConfig) -> Path:
         (a KeyboardInterrupt) after Ctrl-C or SIGTERM, once the checkpoint is saved.
     TrainingDiverged
         (a RuntimeError) when the weights become non-finite.
+    furuta_gym.determinism.KernelPinError
+        (a RuntimeError) when torch already ran other kernels than the pinned,
+        CPU-independent ones in this process (the pins are applied first).
 
     The run directory is locked (:func:`furuta_gym.runinfo.directory_lock`)
     for the whole run: a second writer gets a ConfigError naming the holder.
@@ -579,6 +586,7 @@ def train(config: TrainConfig) -> Path:
 
 
 def _train(config: TrainConfig) -> Path:
+    apply_kernel_pins()  # before torch's first operator (furuta_gym.determinism)
     import torch
 
     plan = _plan(config)

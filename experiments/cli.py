@@ -80,6 +80,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     Usage errors exit 2 with one line, failures of the work return 1, Ctrl-C 130 and
     SIGTERM 143.
     """
+    from furuta_gym.determinism import KernelPinError, apply
+
+    try:  # before anything imports torch: CPU-independent kernels (furuta_gym.determinism)
+        apply()
+    except KernelPinError as exc:
+        print(f"furuta: error: {exc}", file=sys.stderr)
+        return 1
     from furuta_gym.runinfo import DirectoryLocked, OutputRefused, Terminated, sigterm_interrupts
 
     parser = build_parser()
