@@ -91,7 +91,7 @@ def test_shipped_agents_match_predict_along_episodes(name, seed, tmp_path):
     policy = make_policy(str(path), env)
     runner = Runner(out)
     swingup = meta["env_id"] == "FurutaSwingUp-v0"
-    states = _compare(policy, runner, env, episodes=2, steps=160 if swingup else 100, seed=11)
+    states = _compare(policy, runner, env, episodes=2, steps=400 if swingup else 100, seed=11)
     info = read_metadata(out)
     assert info["state_layout"][0].startswith("started")
     assert len(info["state_layout"]) == runner.inputs["state"].shape[1]
