@@ -9,10 +9,10 @@ every x86-64 CPU runs:
 * ``ATEN_CPU_CAPABILITY=default``: ATen's kernels without explicit vector
   instructions (read once, at torch's first dispatch).
 * ``MKL_CBWR=COMPATIBLE``: MKL's conditional numerical reproducibility, the
-  code path that gives the same bits on every Intel and AMD CPU (read at
+  code path meant to give the same bits on every x86-64 CPU (read at
   MKL's first call).
 * ``ONEDNN_MAX_CPU_ISA=SSE41`` (and its older name ``DNNL_MAX_CPU_ISA``): oneDNN's
-  kernels, should an operator reach them (the MLPs here do not).
+  kernels, should an operator reach them.
 
 :func:`apply` sets them in ``os.environ``, which every child process inherits
 (the executors' spawned workers, ``furuta tune``'s processes, Ray's workers
