@@ -763,8 +763,8 @@ def train_command(config: TrainConfig, hp: Hyperparams, timesteps: int) -> list[
     option that differs from the command's default. Left out: the run
     directory, ``--overwrite``, the progress bar and verbosity (they do not
     change what is trained), and ``eval_seed``, which the command line cannot
-    set. ``experiments.cli_train`` parses it back into the same configuration
-    (tests/experiments/test_reproduce_agent.py checks it on every shipped agent).
+    set. ``experiments.cli.train`` parses it back into the same configuration
+    (tests/experiments/cli/test_reproduce_agent.py checks it on every shipped agent).
 
     Parameters
     ----------

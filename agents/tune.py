@@ -1098,7 +1098,7 @@ def tune(
     ``spread(fn, arguments)``, when given, runs the ``config.n_jobs`` workers
     ``fn(*arguments[i])`` wherever it likes and returns when all have
     finished (``furuta tune --jobs/--ray`` passes an executor's, from
-    :mod:`experiments.executors`); without it, ``n_jobs`` spawned processes
+    :mod:`experiments.run.executors`); without it, ``n_jobs`` spawned processes
     of this machine run them. Either way the workers share the study in the
     storage, so the storage must be one they all reach (an absolute journal
     path on a shared file system, or an RDB URL).

@@ -41,13 +41,13 @@ command to the disk velocity (its DC gain and step response,
 
 The design parameters (v, β, τ_b) were chosen on the validation episodes of ``furuta tune``
 (the operator scenario's options from seed 510 000 on, disjoint from every evaluation
-scenario's; :mod:`experiments.track_design`), never on the evaluation seeds, by the protocol's
-own order (fewest falls, then most episodes navigated, then the lowest RMS tracking) among the
-grid points whose RMS torque stays within 1.8× ``hinf``'s there. The choice is the plain step
-v = 0.12 rad/s (no lead): 15.9° against ``hinf``'s 17.5° on those episodes (0.905×), every
-episode navigated. Faster or lead-shaped references track up to 0.86× ``hinf`` but tilt the
-pendulum past the held bound of 1° (0.18 rad/s with β = 1: held in none of the episodes), so
-the protocol counts them as not navigated.
+scenario's; :mod:`experiments.studies.track_design`), never on the evaluation seeds, by the
+protocol's own order (fewest falls, then most episodes navigated, then the lowest RMS tracking)
+among the grid points whose RMS torque stays within 1.8× ``hinf``'s there. The choice is the
+plain step v = 0.12 rad/s (no lead): 15.9° against ``hinf``'s 17.5° on those episodes (0.905×),
+every episode navigated. Faster or lead-shaped references track up to 0.86× ``hinf`` but tilt
+the pendulum past the held bound of 1° (0.18 rad/s with β = 1: held in none of the episodes),
+so the protocol counts them as not navigated.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The measurements of ``furuta bench``, one importable function per measurement.
 
 Every function returns plain dicts of figures (JSON-ready) and prints nothing
-but optional progress lines; :mod:`experiments.cli_bench` runs them, prints the
+but optional progress lines; :mod:`experiments.cli.bench` runs them, prints the
 table with the project's speed targets and writes the JSON.
 
 * :mod:`benchmarks.timing`: best-of-repeats timers, interleaved comparisons.
@@ -13,8 +13,6 @@ table with the project's speed targets and writes the JSON.
 
 * :mod:`benchmarks.soak`: the vector env stepped for a long time.
 * :mod:`benchmarks.loopback`: a command in a loopback-only network namespace (the Ray tests).
-* :mod:`benchmarks.ablation`, :mod:`benchmarks.delay_designs`: two studies (issue 25
-  moves them into :mod:`experiments`).
 
 These are benchmarks, not timed tests: the machine may be shared, so every
 figure is the best of several repeats, and the figures that are compared with

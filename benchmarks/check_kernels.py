@@ -5,8 +5,8 @@ Sandybridge always; SkylakeX where ``/proc/cpuinfo`` lists ``avx512f``) it runs,
 subprocesses whose environment alone sets ``OPENBLAS_CORETYPE``:
 
 1. the numerical tests: ``tests/baselines`` and the certificate tests
-   (``tests/experiments/test_cli_certify.py``, ``test_cli_design.py``,
-   ``test_cli_reproduce.py``);
+   (``tests/experiments/cli/test_certify.py``, ``cli/test_design.py``,
+   ``cli/test_reproduce.py``);
 2. ``furuta reproduce --out …`` (the paper's claims);
 3. ``python -m benchmarks.check_kernels --dump FILE``, which writes every design's γ and
    gain (or controller realization) as JSON.
@@ -62,9 +62,9 @@ OPENBLAS_VARIABLES = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")
 #: The numerical tests rerun per kernel.
 TESTS = (
     "tests/baselines",
-    "tests/experiments/test_cli_certify.py",
-    "tests/experiments/test_cli_design.py",
-    "tests/experiments/test_cli_reproduce.py",
+    "tests/experiments/cli/test_certify.py",
+    "tests/experiments/cli/test_design.py",
+    "tests/experiments/cli/test_reproduce.py",
 )
 
 #: OPENBLAS_CORETYPE values of a DYNAMIC_ARCH x86-64 OpenBLAS that ``--kernel`` accepts.

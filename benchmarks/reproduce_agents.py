@@ -3,7 +3,7 @@
     python -m benchmarks.reproduce_agents [NAME[:SEED] ...]
 
 Runs ``furuta reproduce --agent NAME --seed SEED`` (see
-:mod:`experiments.reproduce_agent`) for each seed of each argument, default every
+:mod:`experiments.cli.reproduce_agent`) for each seed of each argument, default every
 shipped agent and seed, each as its own ``python -m experiments.cli`` process
 (benchmarks import nothing of experiments), and prints the total wall time. Exit
 status 0 when every ``policy.pt`` came out identical, 1 otherwise, 2 on a bad

@@ -1,25 +1,25 @@
 """The comparison as a graph of jobs: design → train → evaluate → certify → report.
 
 :func:`run_compare` is what ``furuta compare`` does once its arguments are
-parsed (:mod:`experiments.cli_compare` only parses and checks them):
+parsed (:mod:`experiments.cli.compare` only parses and checks them):
 
 1. Design: LMI (13) of Theorem 1 on the published model (K, γ), and the
-   paper's K certified (:func:`experiments.claims.synthesis_claims`).
+   paper's K certified (:func:`experiments.certify.claims.synthesis_claims`).
 2. Train: one job per (algorithm × recipe × seed) run that is not reused
    (:func:`plan_runs`, :func:`check_run`): a run directory whose
    metadata.json matches the requested set-up and is complete is reused, one
    that matches but stopped early is resumed, an empty one is trained. So a
    rerun after a kill reuses every run that finished.
 3. Evaluate: the (policy source × scenario) shards of
-   :func:`experiments.evaluate.evaluate`. Each finished shard is kept in
-   OUT/.shards/ (:mod:`experiments.shard_cache`) until the report is
+   :func:`experiments.run.rollout.evaluate`. Each finished shard is kept in
+   OUT/.shards/ (:mod:`experiments.run.shard_cache`) until the report is
    written, so a rerun after a kill plays only the shards that had not
    finished.
 4. Certify and report: the linear certificates, then OUT/report.md
-   (:mod:`experiments.report`).
+   (:mod:`experiments.report.writer`).
 
 The training and evaluation jobs run on the executor given
-(:mod:`experiments.executors`: here, in local processes or on Ray). Every
+(:mod:`experiments.run.executors`: here, in local processes or on Ray). Every
 job carries its seeds, so every executor gives the same runs and the same
 numbers.
 """
@@ -79,7 +79,7 @@ class CompareConfig:
     episodes : int or None
     gifs : bool
     video_policies : {"all", "key"}
-        Whose videos (see :func:`experiments.report.write_report`; --quick: "key").
+        Whose videos (see :func:`experiments.report.writer.write_report`; --quick: "key").
     roa_grid : int
         0: no certificates.
     progress : bool
@@ -293,8 +293,8 @@ def train_or_reuse(
     """
     from agents.rundir import read_metadata
     from experiments.errors import UsageError
-    from experiments.evaluate import PolicySpec
-    from experiments.executors import Job, SequentialExecutor
+    from experiments.run.executors import Job, SequentialExecutor
+    from experiments.run.rollout import PolicySpec
 
     executor = executor or SequentialExecutor()
     residuals = [None] if residuals is None else residuals
@@ -403,19 +403,19 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     Parameters
     ----------
     config : CompareConfig
-    executor : experiments.executors.Executor, optional
+    executor : experiments.run.executors.Executor, optional
         Runs the training and evaluation jobs (default: one after the other, here).
 
     Returns
     -------
     dict
-        The paths written (experiments.report.write_report), the leaderboard
+        The paths written (experiments.report.writer.write_report), the leaderboard
         entries under ``"leaderboard"`` (the holding and navigation scenarios) and
         ``"swingup_leaderboard"`` (the swing-up ones), and the run records under ``"runs"``.
     """
     from experiments.errors import UsageError
-    from experiments.evaluate import PolicySpec
-    from experiments.executors import SequentialExecutor
+    from experiments.run.executors import SequentialExecutor
+    from experiments.run.rollout import PolicySpec
 
     started = time.perf_counter()
     executor = executor or SequentialExecutor()
@@ -423,7 +423,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     algos, seeds = config.algos, config.seeds
 
     print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
-    from experiments.claims import synthesis_claims
+    from experiments.certify.claims import synthesis_claims
 
     claims, design = synthesis_claims()
     for c in claims:
@@ -459,7 +459,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
             executor=executor,
         )
     agent_specs = shipped_specs + agent_specs
-    from experiments.evaluate import evaluate, training_mismatches
+    from experiments.run.rollout import evaluate, training_mismatches
 
     specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(config.baselines)]
     specs += agent_specs + list(config.extra)
@@ -468,7 +468,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         raise UsageError(f"two policies share a label: {labels}")
 
     scenarios, episodes = config.scenarios, config.episodes
-    from experiments.evaluate import plays, policy_task
+    from experiments.run.rollout import plays, policy_task
 
     idle = [s for s in specs if not any(plays(s, sc) for sc in scenarios)]
     for s in idle:
@@ -486,8 +486,8 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
-    from experiments.evaluate import plan_shards
-    from experiments.shard_cache import ShardCache
+    from experiments.run.rollout import plan_shards
+    from experiments.run.shard_cache import ShardCache
 
     cache = ShardCache(config.out / SHARDS_DIR)
     if cache.directory.is_dir():
@@ -506,13 +506,13 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         cache=cache,
     )
 
-    from experiments.aggregate import summarize_sets
-    from experiments.report import leaderboard, write_report
+    from experiments.protocol.aggregate import summarize_sets
+    from experiments.report.writer import leaderboard, write_report
 
     rows = summarize_sets(sets, specs, scenarios)
     certificates = None
     if config.roa_grid:
-        from experiments.certificates import certify_specs
+        from experiments.certify.certificates import certify_specs
 
         n = config.roa_grid
         print(f"   linear certificates and regions of attraction ({n}×{n} grid)")

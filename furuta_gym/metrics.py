@@ -457,7 +457,7 @@ def protocol_score(episodes: Iterable[Mapping[str, float]], task: Task = HOLD) -
     episodes without commands the same as held), then a smaller tracking
     error, then a smaller steady-state pendulum angle (protocol v3). The
     leaderboard of ``furuta compare`` applies the same criteria with confidence intervals
-    (:mod:`experiments.stats`), and training selects its ``best/`` model
+    (:mod:`experiments.protocol.stats`), and training selects its ``best/`` model
     with this function.
 
     Parameters

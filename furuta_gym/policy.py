@@ -4,7 +4,7 @@ It is Stable-Baselines3's ``predict`` plus a ``reset``, on the envs' observation
 The baselines' controllers (:class:`baselines.controllers.Controller` and the
 swing-up controller), the loaded agents (:class:`agents.policy.LoadedPolicy`),
 the residual RL bases (:func:`agents.residual.make_residual`) and the policies
-the evaluation jobs play (:meth:`experiments.evaluate.PolicySource.for_env`)
+the evaluation jobs play (:meth:`experiments.run.rollout.PolicySource.for_env`)
 satisfy it. It lives here, in the lowest package, so that every package may
 name it; this module imports nothing of the project.
 """

@@ -438,7 +438,7 @@ def atomic_write_set(
     aside, each new one renamed into place, in the order given, and the
     previous ones deleted. If a rename fails, the previous set is renamed back.
     Hold the directory's lock around it; readers check a set with a hash list
-    of its own (e.g. ``experiments.aggregate.check_result_set``).
+    of its own (e.g. ``experiments.protocol.aggregate.check_result_set``).
 
     Raises
     ------

@@ -11,15 +11,6 @@ import_graph = importlib.util.module_from_spec(_spec)
 sys.modules["import_graph"] = import_graph  # dataclasses and annotations look it up
 _spec.loader.exec_module(import_graph)
 
-#: The one known package-level exception: benchmarks/ablation.py and delay_designs.py import
-#: experiments (they are studies, not benchmarks) while experiments/cli_bench.py imports
-#: benchmarks. Issue 25's move of both into experiments/studies/ removes it; nothing else may
-#: join it.
-KNOWN_UPWARD = {
-    ("benchmarks", "experiments", "benchmarks.ablation"),
-    ("benchmarks", "experiments", "benchmarks.delay_designs"),
-}
-
 
 def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
     # A toy project: a function-level import and a relative one, making a cycle.
@@ -38,9 +29,9 @@ def test_the_graph_sees_function_level_and_relative_imports(tmp_path):
 
 def test_the_graph_covers_every_module():
     graph = import_graph.import_graph()
-    assert {"furuta_gym", "experiments.cli", "benchmarks.ablation"} <= set(graph)
-    # A function-level import the graph must see: cli_compare's run() imports the pipeline.
-    assert "experiments.pipeline" in graph["experiments.cli_compare"]
+    assert {"furuta_gym", "experiments.cli", "experiments.studies.ablation"} <= set(graph)
+    # A function-level import the graph must see: cli.compare's run() imports the pipeline.
+    assert "experiments.pipeline" in graph["experiments.cli.compare"]
 
 
 def test_no_import_cycle_between_modules():
@@ -54,13 +45,11 @@ def test_packages_import_only_lower_layers():
         for source, target, module, _ in import_graph.package_edges(graph)
         if target not in import_graph.ALLOWED[source]
     }
-    assert upward == KNOWN_UPWARD
+    assert upward == set()
 
 
-def test_no_package_cycle_but_the_known_one():
+def test_no_package_cycle():
     packages = import_graph.package_graph(import_graph.import_graph())
-    assert import_graph.cycles(packages) == [["benchmarks", "experiments"]]
-    packages["benchmarks"].discard("experiments")  # the known exception, above
     assert import_graph.cycles(packages) == []
 
 
@@ -74,7 +63,7 @@ def test_the_errors_come_from_experiments_errors():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.module in (
                 "experiments.cli",
-                "experiments.executors",
+                "experiments.run.executors",
             ):
                 names = {a.name for a in node.names} & {"UsageError", "JobFailed"}
                 if names:

@@ -25,7 +25,7 @@ def _layout(readme: Path) -> dict[str, set[str]]:
     names: dict[str, set[str]] = {}
     current = None
     for line in block.group(1).splitlines():
-        head = re.match(r"^(\w+)/\s", line)
+        head = re.match(r"^([\w/]+)/\s", line)
         if head:
             current = head.group(1)
         if current is not None:
@@ -38,15 +38,13 @@ def missing_modules(readme: Path, root: Path) -> list[str]:
     layout = _layout(readme)
     missing = []
     for package in PACKAGES:
-        listed = layout.get(package, set())
-        for path in sorted((root / package).glob("*.py")):
+        for path in sorted((root / package).rglob("*.py")):
             name = path.stem
-            if name == "__init__":
+            if name == "__init__" and path.parent == root / package:
                 continue
-            if name.startswith("cli_") and name != "cli_common" and "cli_<command>" in listed:
-                continue  # "one cli_<command>.py per subcommand"
-            if name not in listed:
-                missing.append(f"{package}/{path.name}")
+            folder = path.parent.relative_to(root).as_posix()  # "experiments/cli"
+            if name not in layout.get(folder, set()) and name != "__init__":
+                missing.append(path.relative_to(root).as_posix())
     return missing
 
 
@@ -57,17 +55,20 @@ def test_readme_layout_lists_every_module():
 def test_the_layout_check_reports_a_module_left_out(tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text(
-        "## Layout\n\n```\nfuruta_gym/   params\nexperiments/  cli_<command>.py\n```\n",
+        "## Layout\n\n```\nfuruta_gym/   params\nexperiments/cli/  train\n```\n",
         encoding="utf-8",
     )
-    for package, modules in {
+    for folder, modules in {
         "furuta_gym": ("__init__", "params", "dynamics"),
-        "experiments": ("cli_train", "cli_common"),
+        "experiments": ("__init__",),
+        "experiments/cli": ("__init__", "train", "common"),
+        "experiments/run": ("__init__", "rollout"),
     }.items():
-        (tmp_path / package).mkdir()
+        (tmp_path / folder).mkdir(parents=True)
         for name in modules:
-            (tmp_path / package / f"{name}.py").write_text("")
+            (tmp_path / folder / f"{name}.py").write_text("")
     assert missing_modules(readme, tmp_path) == [
         "furuta_gym/dynamics.py",
-        "experiments/cli_common.py",
+        "experiments/cli/common.py",
+        "experiments/run/rollout.py",
     ]

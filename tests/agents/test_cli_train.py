@@ -260,11 +260,11 @@ def test_an_out_that_cannot_be_a_run_directory_exits_2(bad, tmp_path, capsys):
 
 
 def test_the_residual_choices_are_the_residual_bases():
-    # cli_train spells them out (its --help loads no SB3); they must stay agents.residual's.
+    # cli.train spells them out (its --help loads no SB3); they must stay agents.residual's.
     import argparse
 
     from agents.residual import RESIDUALS
-    from experiments import cli_train
+    from experiments.cli import train as cli_train
 
     parser = argparse.ArgumentParser()
     cli_train.add_arguments(parser)

@@ -18,7 +18,7 @@ import furuta_gym
 from agents.onnx_export import ExportError, policy_graph, read_metadata
 from agents.pretrained import shipped
 from experiments.cli import main
-from experiments.policies import make_policy
+from experiments.run.policies import make_policy
 from furuta_gym.observation import OBSERVATION_OPTIONS
 from furuta_gym.runinfo import sha256
 
@@ -213,7 +213,7 @@ def test_a_recurrent_policy_without_an_actor_lstm_exits_1(tmp_path, capsys, monk
     run = tmp_path / "run"
     shutil.copytree(shipped()["ppo-residual-lqr"][0], run)
     lstm = LoadedPolicy(SimpleNamespace(recurrent=True), metadata={"algorithm": "ppo_lstm"})
-    monkeypatch.setattr("experiments.policies.make_policy", lambda name, env: lstm)
+    monkeypatch.setattr("experiments.run.policies.make_policy", lambda name, env: lstm)
     assert main(["export-policy", str(run), "--onnx", str(tmp_path / "p.onnx")]) == 1
     assert "recurrent" in capsys.readouterr().err
     assert not (tmp_path / "p.onnx").exists()

@@ -65,7 +65,7 @@ SHIPPED = shipped()
 
 def test_the_recipes_ship():
     """Every shipped agent is three complete seeds of one command (the cut-short plain ppo
-    snapshots were removed: tests/experiments/test_reproduce_agent.py checks the commands)."""
+    snapshots were removed: tests/experiments/cli/test_reproduce_agent.py checks the commands)."""
     assert sorted(SHIPPED) == ["ppo-residual-lqr", "ppo-residual-swingup"]
     assert all(len(paths) == 3 for paths in SHIPPED.values())
 

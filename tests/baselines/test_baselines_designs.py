@@ -20,8 +20,8 @@ from baselines.hinf_pole import (
 )
 from baselines.loop import certify_loop
 from baselines.lqg import DESIGN_DELAY, LQGController, lqg_design
-from experiments.policies import make_policy
-from experiments.roa import settle
+from experiments.certify.roa import settle
+from experiments.run.policies import make_policy
 from furuta_gym.config import FurutaConfig
 
 

@@ -20,8 +20,8 @@ from baselines.lqg_track import (
     reference_state,
 )
 from experiments.cli import main
-from experiments.cli_tune import evaluation_seeds, validation_sets
-from experiments.policies import list_policies, make_policy
+from experiments.cli.tune import evaluation_seeds, validation_sets
+from experiments.run.policies import list_policies, make_policy
 from furuta_gym.config import FurutaConfig
 from furuta_gym.linear import published_model, reduced_model
 from furuta_gym.params import FurutaParams
@@ -140,7 +140,7 @@ def test_command_path_is_what_the_policy_runs() -> None:
 
 
 def test_track_design_choice_rule() -> None:
-    from experiments.track_design import GRID, TORQUE_CAP, choose
+    from experiments.studies.track_design import GRID, TORQUE_CAP, choose
 
     assert (TRACK_SPEED, TRACK_BOOST, TRACK_BOOST_TAU) in GRID  # the chosen point
     ref = {"rms_tracking": 17.0, "rms_torque": 0.004, "navigated": 1.0, "falls": 0.0}

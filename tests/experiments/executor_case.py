@@ -7,8 +7,8 @@ import numpy as np
 def policies_and_scenarios():
     """(specs, scenarios, episodes): two baselines and one seed of a shipped agent on hold
     and a two-level family (stepped in lockstep), two episodes each."""
-    from experiments.evaluate import PolicySpec, parse_policy
-    from experiments.scenarios import resolve_scenarios
+    from experiments.protocol.scenarios import resolve_scenarios
+    from experiments.run.rollout import PolicySpec, parse_policy
 
     ppo = parse_policy("ppo-residual-lqr")
     specs = [parse_policy("hinf"), parse_policy("lqr"), PolicySpec("ppo", "agent", ppo.sources[:1])]

@@ -49,8 +49,6 @@ def main() -> None:
     warnings.filterwarnings("ignore", category=RuntimeWarning, module="runpy")
     request = json.load(sys.stdin)
     import agents  # noqa: F401  (torch, SB3: imported once, shared by every child)
-    import experiments.evaluate
-    import experiments.scenarios  # noqa: F401
 
     jobs = request["jobs"]
     results: list[list[float] | None] = [None] * len(jobs)

@@ -36,8 +36,8 @@ def find_job_worker(deadline: float) -> int | None:
 def main() -> None:
     from executor_case import policies_and_scenarios
 
-    from experiments.evaluate import evaluate
-    from experiments.executors import RayExecutor
+    from experiments.run.executors import RayExecutor
+    from experiments.run.rollout import evaluate
 
     out = sys.argv[1]
     root = Path(out).parent
@@ -62,7 +62,7 @@ def main() -> None:
         cpus = executor.workers
         import math
 
-        from experiments.executors import Job, JobFailed
+        from experiments.run.executors import Job, JobFailed
 
         try:
             executor.run([Job("fine", math.sqrt, (1.0,)), Job("negative root", math.sqrt, (-1.0,))])

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from experiments.evaluate import evaluate
-from experiments.executors import ProcessExecutor
 from experiments.pipeline import plan_runs, train_or_reuse
-from experiments.scenarios import resolve_scenarios
+from experiments.protocol.scenarios import resolve_scenarios
+from experiments.run.executors import ProcessExecutor
+from experiments.run.rollout import evaluate
 
 SETUP = {
     "algos": ["ppo"],

@@ -37,7 +37,7 @@ def _check(policy, env_id):
 
 
 def test_every_baseline_class_is_a_policy():
-    from experiments.policies import BASELINES
+    from experiments.run.policies import BASELINES
 
     assert len(BASELINES) >= 8
     for name, (cls, _) in BASELINES.items():
@@ -47,7 +47,7 @@ def test_every_baseline_class_is_a_policy():
 # The cheap ones are built and played (the LMI designs' own tests play the others).
 @pytest.mark.parametrize("name", ["hinf", "hinf-ideal", "lqr", "zero", "swingup"])
 def test_baselines_have_the_documented_shapes(name):
-    from experiments.policies import make_policy
+    from experiments.run.policies import make_policy
 
     env_id = "FurutaSwingUp-v0" if name == "swingup" else "FurutaHold-v0"
     _check(make_policy(name, gym.make(env_id)), env_id)
@@ -56,7 +56,7 @@ def test_baselines_have_the_documented_shapes(name):
 def test_every_residual_base_is_a_baseline_and_the_cheap_ones_are_policies():
     from agents.residual import RESIDUALS, make_residual
     from baselines.swingup import SwingUpV1Controller
-    from experiments.policies import BASELINES
+    from experiments.run.policies import BASELINES
 
     # swingup-v1 (issue 16's swing-up, the shipped ppo-residual-swingup's base) is a
     # residual base only, not a baseline of its own.

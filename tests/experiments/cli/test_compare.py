@@ -1,0 +1,204 @@
+import json
+
+import pytest
+from PIL import Image
+
+from experiments.cli import main
+
+SCENARIOS = ["--scenario", "hold", "--scenario", "pulses"]
+SCENARIOS += ["--scenario", "m_w@-50%", "--scenario", "m_w@0%"]
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    root = tmp_path_factory.mktemp("compare")
+    argv = ["compare", "--algos", "ppo", "--seeds", "1", "--timesteps", "256"]
+    argv += ["--train-eval-freq", "0"]
+    argv += ["--baselines", "hinf", "zero", *SCENARIOS, "--episodes", "2", "--no-progress"]
+    argv += ["--scenario", "delay@10ms", "--roa-grid", "2"]
+    argv += ["--runs-dir", str(root / "runs"), "--out", str(root / "report")]
+    assert main(argv) == 0
+    return root, argv
+
+
+def test_compare_writes_the_report(compared, capsys):
+    root, _ = compared
+    report = root / "report"
+    names = {p.name for p in report.iterdir()}
+    expected = {"report.md", "results.json", "results.csv", "episodes.csv", "results.md"}
+    expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
+    expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
+    expected |= {
+        "robustness_navigated.png",
+        "robustness_rms_tracking.png",
+        "breaking_points.png",
+        "robustness_navigated_vs_hinf.png",
+    }
+    expected |= {"episode_hinf.gif", "episode_zero.gif", "episode_ppo.gif"}
+    expected |= {"roa.png", "certificates.json"}
+    assert expected <= names
+    for name in names:
+        if name.endswith(".png"):
+            assert (report / name).read_bytes()[:4] == b"\x89PNG", name
+    gif = Image.open(report / "episode_hinf.gif")
+    assert gif.n_frames == 101  # hold: 1000 steps, every 10th, and the first frame
+    assert gif.size == (640, 400)
+    # The same frames as MP4 videos, real time (10 fps), linked from report.md.
+    import imageio_ffmpeg
+
+    for name in ("hinf", "zero", "ppo"):
+        assert (report / f"episode_{name}.mp4").is_file(), name
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(report / "episode_hinf.mp4"))
+    assert frames == 101 and seconds == pytest.approx(10.1, abs=0.05)
+
+    text = (report / "report.md").read_text()
+    assert "## Leaderboard" in text and "| 1 | hinf |" in text
+    assert "| rank | policy | fall rate | success rate | held rate |" in text  # protocol v3
+    assert "## Seeds" not in text  # one seed: nothing to compare
+    assert "same episode seeds" in text and "Wall time:" in text and "Git commit:" in text
+    assert "K = [0.1202, 2.4531, 0.4280]" in text and "| ppo (1 seed) |" in text
+    assert "![Pulse train (figs. 8-13 in simulation)](timeseries_pulses.png)" in text
+    assert "[hinf](episode_hinf.mp4)" in text and "[ppo](episode_ppo.mp4)" in text
+    # The linear certificate beside the simulated delay robustness (furuta certify).
+    assert "## Linear certificate" in text and "![sampled regions of attraction](roa.png)" in text
+    assert "hinf at 10 ms: unstable, and it falls" in text
+    certs = json.loads((report / "certificates.json").read_text())["certificates"]
+    by_label = {c["label"]: c for c in certs}
+    assert by_label["hinf"]["stable"] is True and by_label["hinf"]["delay_margin_steps"] == 1
+    assert by_label["zero"]["stable"] is False and by_label["zero"]["roa_fraction"] == 0.0
+    doc = json.loads((report / "results.json").read_text())
+    assert doc["config"]["design"]["gamma"] == pytest.approx(4.1608, abs=1e-3)
+    assert [r["seed"] for r in doc["config"]["runs"]] == [0]
+    assert doc["policies"]["ppo"]["kind"] == "agent"
+    assert {r["scenario"] for r in doc["summary"]} == {
+        "hold",
+        "pulses",
+        "m_w@-50%",
+        "m_w@0%",
+        "delay@10ms",
+    }
+    assert doc["wall_time_s"] > 0
+
+
+def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, capsys, monkeypatch):
+    root, argv = compared
+    assert not (root / "report" / ".shards").exists()  # gone once the report is written
+    out = root / "again"
+    argv = [*argv[:-1], str(out), "--no-gif"]
+    # Killed after the evaluation: the finished shards stay, and the rerun plays none again.
+    import experiments.report.writer
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(experiments.report.writer, "write_report", killed)
+        assert main(argv) == 130
+    shards = list((out / ".shards").glob("*.npz"))
+    assert len(shards) == 12  # 3 policies × (hold, pulses, m_w levels, delay@10ms)
+    capsys.readouterr()
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert "12 of 12 shards kept by an interrupted run" in text
+    assert not (out / ".shards").exists()
+    assert text.count("reuse") == 1 and "trained" not in text
+    assert not any(p.suffix in (".gif", ".mp4") for p in out.iterdir())
+    changed = [a if a != "256" else "512" for a in argv]
+    with pytest.raises(SystemExit) as exc:
+        main(changed)
+    assert exc.value.code == 2
+    assert "holds a run of another set-up (timesteps is 256, wanted 512)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--algos", "dqn"], "unknown algorithm 'dqn'"),
+        (["--seeds", "0"], "--seeds must be at least 1"),
+        (["--episodes", "0"], "--episodes must be at least 1"),
+        (["--episodes", "1000000"], "--episodes: episodes must be at most 100000"),
+        (["--roa-grid", "400"], "--roa-grid must be 0 or from 2 to 201, got 400"),
+        (["--scenario", "windy"], "unknown scenario 'windy'"),
+        (["--timesteps", "ppo=abc"], "--timesteps expects N or ALGO=N"),
+        (["--baselines", "pid"], "unknown baseline 'pid'"),
+        (["--train-env-kwargs", "speed=2"], "unknown Furuta env option"),
+        (["--policy", "runs/missing"], "unknown policy 'runs/missing'"),
+        (["--residual", "swingup"], "--residual swingup does not fit --train-env FurutaNav-v0"),
+        (["--train-env", "FurutaSwingUp-v0", "--residual", "lqr"], "--residual lqr does not fit"),
+    ],
+)
+def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", "--out", str(tmp_path / "r"), "--runs-dir", str(tmp_path), *extra])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_compare_pretrained_evaluates_the_shipped_agents_with_learning_curves(tmp_path, capsys):
+    out = tmp_path / "report"
+    argv = ["compare", "--pretrained", "--baselines", "hinf", "--scenario", "hold"]
+    argv += ["--episodes", "1", "--no-gif", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "shipped pretrained agents: ppo-residual-lqr (3 seeds), ppo-residual-swingup" in printed
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["policies"]["ppo-residual-lqr"]["kind"] == "agent"
+    assert len(doc["policies"]["ppo-residual-lqr"]["sources"]) == 3
+    text = (out / "report.md").read_text()
+    assert "## Training" in text and (out / "learning_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_quick_renders_the_videos_of_hinf_and_the_best_agent_only(tmp_path):
+    out = tmp_path / "quick"
+    argv = ["compare", "--quick", "--algos", "--baselines", "zero", "--scenario", "hold"]
+    argv += ["--episodes", "1", "--roa-grid", "0", "--no-progress", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads((out / "results.json").read_text())
+    board = [e["policy"] for e in doc["leaderboard"]["entries"] if e["kind"] == "agent"]
+    videos = sorted(p.name for p in out.glob("episode_*.mp4"))
+    assert videos == sorted({"episode_hinf.mp4", f"episode_{board[0]}.mp4"})
+    assert sorted(p.name for p in out.glob("episode_*.gif")) == [
+        v.replace(".mp4", ".gif") for v in videos
+    ]
+
+
+def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
+    """A swing-up agent and the swingup baseline play the swing-up scenarios only, hinf the
+    holding one; each task has its leaderboard, tables and figures."""
+    from tests.experiments.cli.test_evaluate import validate_against_the_schema
+
+    out = tmp_path / "report"
+    argv = ["compare", "--algos", "ppo", "--train-env", "FurutaSwingUp-v0", "--seeds", "1"]
+    argv += ["--timesteps", "256", "--train-eval-freq", "0", "--baselines", "hinf", "swingup"]
+    argv += ["--scenario", "hold", "--scenario", "swingup", "--scenario", "swingup_torque@0.1Nm"]
+    argv += ["--scenario", "swingup_torque@0.2Nm", "--episodes", "2", "--roa-grid", "2"]
+    argv += ["--no-gif", "--no-progress", "--runs-dir", str(tmp_path / "runs"), "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "swing-up leaderboard" in printed and "1. swingup" in printed
+    doc = json.loads((out / "results.json").read_text())
+    validate_against_the_schema(doc)
+    played = {(r["policy"], r["scenario"]) for r in doc["summary"]}
+    assert ("hinf", "hold") in played and not any(p == "hinf" and s != "hold" for p, s in played)
+    assert {s for p, s in played if p in ("ppo", "swingup")} == {
+        "swingup",
+        "swingup_torque@0.1Nm",
+        "swingup_torque@0.2Nm",
+    }
+    assert [e["policy"] for e in doc["leaderboard"]["entries"]] == ["hinf"]
+    swing = doc["swingup_leaderboard"]
+    assert [e["policy"] for e in swing["entries"]] == ["swingup", "ppo"]  # 256 steps: no swing
+    assert swing["conditions"] == ["swingup", "swingup_torque@0.1Nm"]  # 0.2 N·m is nominal
+    assert swing["entries"][0]["swung_up_rate"] == pytest.approx(0.5)  # 0.1 N·m: none
+    rows = {(r["policy"], r["scenario"], r["metric"]): r for r in doc["summary"]}
+    assert rows[("ppo", "swingup", "work")]["paired"].keys() == {"swingup"}
+    text = (out / "report.md").read_text()
+    assert "## Swing-up leaderboard" in text and "## Swing-up robustness" in text
+    assert "| 1 | swingup |" in text and "the holding controllers never swing up" in text
+    assert "### swingup\n" in text and "### swingup_torque@0.1Nm" not in text  # robustness
+    for name in ("bars_swingup.png", "timeseries_swingup.png", "robustness_swingup_swung_up.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG", name
+    # The certificate is of the holding task's policies only.
+    certs = json.loads((out / "certificates.json").read_text())["certificates"]
+    assert [c["policy"] for c in certs] == ["hinf"]
