@@ -26,8 +26,10 @@ numbers.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,12 @@ __all__ = [
     "train_job",
     "train_or_reuse",
 ]
+
+_LOG = logging.getLogger(__name__)
+
+#: Where the pipeline reports its steps: one line at a time (``furuta compare`` passes
+#: ``print``; by default the lines go to this module's logger at INFO level).
+Say = Callable[[str], None]
 
 
 #: where, in the report directory, finished evaluation shards wait for the report
@@ -282,6 +290,7 @@ def train_or_reuse(
     residuals: list[str | None] | None = None,
     label_suffix: str = "",
     executor: Any = None,
+    say: Say | None = None,
 ) -> tuple[list[Any], list[dict[str, Any]]]:
     """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
 
@@ -310,7 +319,7 @@ def train_or_reuse(
         residuals=residuals,
     )
     for p in plan:
-        print(f"  {p.name}: {p.action} {p.path} ({p.why})")
+        (say or _LOG.info)(f"  {p.name}: {p.action} {p.path} ({p.why})")
     todo = [p for p in plan if p.action != "reuse"]
     jobs = [
         Job(
@@ -397,14 +406,20 @@ def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, prog
         )
 
 
-def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
-    """Design, train, evaluate, certify and report as ``config`` says; print the steps.
+def run_compare(
+    config: CompareConfig, executor: Any = None, say: Say | None = None
+) -> dict[str, Any]:
+    """Design, train, evaluate, certify and report as ``config`` says; report the steps.
 
     Parameters
     ----------
     config : CompareConfig
     executor : experiments.run.executors.Executor, optional
         Runs the training and evaluation jobs (default: one after the other, here).
+    say : callable, optional
+        Gets each progress line (the steps, the leaderboards, the files written); by
+        default they go to this module's logger at INFO level. Progress bars follow
+        ``config.progress``.
 
     Returns
     -------
@@ -417,23 +432,24 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     from experiments.run.executors import SequentialExecutor
     from experiments.run.rollout import PolicySpec
 
+    say = say or _LOG.info
     started = time.perf_counter()
     executor = executor or SequentialExecutor()
     progress = config.progress
     algos, seeds = config.algos, config.seeds
 
-    print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
+    say("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
     from experiments.certify.claims import synthesis_claims
 
     claims, design = synthesis_claims()
     for c in claims:
-        print("  " + c.line())
+        say("  " + c.line())
 
     shipped_specs = list(config.shipped or [])
     if config.shipped is not None:
         names = ", ".join(f"{s.label} ({len(s.sources)} seeds)" for s in shipped_specs)
-        print(f"2. shipped pretrained agents: {names or 'none'}")
-    print(
+        say(f"2. shipped pretrained agents: {names or 'none'}")
+    say(
         f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
         + (f" (and residual on {', '.join(config.residuals)})" if config.residuals else "")
         + f", seeds {seeds}, on {config.train_env}"
@@ -457,6 +473,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
             residuals=[None, *dict.fromkeys(config.residuals)],
             label_suffix="-quick" if config.quick else "",
             executor=executor,
+            say=say,
         )
     agent_specs = shipped_specs + agent_specs
     from experiments.run.rollout import evaluate, training_mismatches
@@ -473,19 +490,19 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     idle = [s for s in specs if not any(plays(s, sc) for sc in scenarios)]
     for s in idle:
         task = "swing-up" if policy_task(s) == "swingup" else "holding"
-        print(f"   {s.label}: a {task} policy, and no scenario of its task: left out")
+        say(f"   {s.label}: a {task} policy, and no scenario of its task: left out")
     specs = [s for s in specs if s not in idle]
     if not specs:
         raise UsageError("no policy plays any of the scenarios")
     unplayed = [sc.name for sc in scenarios if not any(plays(s, sc) for s in specs)]
     if unplayed:
-        print(f"   no policy of their task plays {', '.join(unplayed)}: left out")
+        say(f"   no policy of their task plays {', '.join(unplayed)}: left out")
         scenarios = [sc for sc in scenarios if sc.name not in unplayed]
     n_text = episodes if episodes is not None else "default"
-    print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
+    say(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
-        print(f"  warning: {w}")
+        say(f"  warning: {w}")
     from experiments.run.rollout import plan_shards
     from experiments.run.shard_cache import ShardCache
 
@@ -494,7 +511,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         shards, _ = plan_shards(specs, scenarios, episodes, keep=[0], estimates=True)
         kept = sum(cache.has(s) for s in shards)
         if kept:
-            print(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
+            say(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
     sets = evaluate(
         specs,
         scenarios,
@@ -515,12 +532,12 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         from experiments.certify.certificates import certify_specs
 
         n = config.roa_grid
-        print(f"   linear certificates and regions of attraction ({n}×{n} grid)")
+        say(f"   linear certificates and regions of attraction ({n}×{n} grid)")
         # the linear certificate is of the upright equilibrium of the holding task
         held = [s for s in specs if policy_task(s) != "swingup"]
         if held:
             certificates = certify_specs(held, roa_n=n, progress=progress)
-    print(f"4. report: {config.out}/")
+    say(f"4. report: {config.out}/")
     paths = write_report(
         config.out,
         sets=sets,
@@ -541,7 +558,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     cache.clear()  # the report holds everything now
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
     if board:
-        print(
+        say(
             "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
             "conditions, the worst seed's navigated rate):"
         )
@@ -553,16 +570,16 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         )
         worst = e.get("worst_seed_success_rate")
         text += "" if worst is None else f", worst seed navigated {worst:.3f}"
-        print(f"  {rank:>3s}. {e['policy']:12s} {text}")
+        say(f"  {rank:>3s}. {e['policy']:12s} {text}")
     swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     if swing_board:
-        print("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
+        say("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
     for e in swing_board:
         rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        print(
+        say(
             f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
             f"fell {e['fall_rate']:.3f}"
         )
-    print(f"wrote {paths['report']} and {len(paths) - 1} more files")
-    print(f"wall time {time.perf_counter() - started:.0f} s")
+    say(f"wrote {paths['report']} and {len(paths) - 1} more files")
+    say(f"wall time {time.perf_counter() - started:.0f} s")
     return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

@@ -376,5 +376,5 @@ def run(args: argparse.Namespace) -> int:
     if quick and args.jobs is None and args.ray is None:
         args.jobs = 0  # --quick uses every core (the numbers are the same on any executor)
     with executor_from_args(args) as executor:
-        run_compare(config, executor)
+        run_compare(config, executor, say=print)
     return 0

@@ -352,8 +352,30 @@ def run_lockstep(
     (the policy is stateless across rows: baselines and loaded agents act on
     each row's observation alone). The scenarios must share an env id, a
     control period and a torque limit; ``episodes`` and ``keep`` apply to
-    each. Returns one EpisodeSet per scenario, in order.
+    each. Returns one EpisodeSet per scenario, in order. The vector envs are closed
+    however it ends (a ``predict`` that raises, an interrupt).
     """
+    envs: list[tuple[Any, int, np.ndarray]] = []  # filled by _lockstep, closed here
+    try:
+        return _lockstep(
+            make, scenarios, episodes, keep=keep, estimates=estimates, labels=labels, envs=envs
+        )
+    finally:
+        for env, _, _ in envs:
+            env.close()
+
+
+def _lockstep(
+    make: Callable[[Any], Policy],
+    scenarios: Sequence[Scenario],
+    episodes: int | None,
+    *,
+    keep: Sequence[int],
+    estimates: bool,
+    labels: tuple[str, str, int | None],
+    envs: list[tuple[Any, int, np.ndarray]],
+) -> list[EpisodeSet]:
+    """The body of :func:`run_lockstep`; appends every vector env it makes to ``envs``."""
     from gymnasium.vector import AutoresetMode
 
     from furuta_gym.vector import FurutaVectorEnv
@@ -365,7 +387,7 @@ def run_lockstep(
     horizon = scenarios[0].max_episode_steps
     # Rows: every (scenario, group) in order; row r is episode order[r] of scenario owner[r].
     per_scenario = []
-    envs, slices, owner, order = [], [], [], []
+    slices, owner, order = [], [], []
     start = 0
     for j, scenario in enumerate(scenarios):
         groups = scenario.episode_groups(episodes)
@@ -400,8 +422,6 @@ def run_lockstep(
     limits = {e.config.torque_limit for e, _, _ in envs}
     theta2_limits = {e.config.theta2_limit for e, _, _ in envs}
     if len(dts) != 1 or len(limits) != 1 or len(theta2_limits) != 1:
-        for e, _, _ in envs:
-            e.close()
         raise ValueError(
             "scenarios run together need one control rate, torque limit and theta2_limit"
         )
@@ -514,8 +534,6 @@ def run_lockstep(
             if observer is not None:
                 result.estimates[int(order_arr[r])] = est_rec[:T, jj].copy()
         out.append(result)
-    for env, _, _ in envs:
-        env.close()
     return out
 
 

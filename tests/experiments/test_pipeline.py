@@ -42,11 +42,14 @@ def test_runs_trained_in_processes_equal_the_sequential_run_and_are_reused(tmp_p
         assert np.array_equal(a.traces[0].torque, b.traces[0].torque)
         # A rerun trains nothing: every finished run is reused.
         capsys.readouterr()
+        lines = []
         _, again = train_or_reuse(
-            **SETUP, seeds=[0, 1], runs_dir=tmp_path / "par", executor=executor
+            **SETUP, seeds=[0, 1], runs_dir=tmp_path / "par", executor=executor, say=lines.append
         )
     assert [r["action"] for r in again] == ["reuse", "reuse"]
-    assert capsys.readouterr().out.count(": reuse ") == 2
+    # The plan goes to the callback, one line per run; the library prints nothing.
+    assert sum(": reuse " in line for line in lines) == 2 and len(lines) == 2
+    assert capsys.readouterr().out == ""
 
 
 def test_plan_resumes_an_interrupted_run_and_trains_a_missing_one(tmp_path):

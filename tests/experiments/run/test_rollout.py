@@ -125,6 +125,43 @@ def test_family_levels_in_lockstep_equal_their_separate_runs():
         run_lockstep(source.for_env, [get_scenario("hold"), get_scenario("operator")], 1)
 
 
+def test_lockstep_closes_its_envs_when_predict_raises(monkeypatch):
+    # Every vector env run_lockstep made is closed, although the policy failed mid-episode.
+    from experiments.run.rollout import run_lockstep
+    from furuta_gym.vector import FurutaVectorEnv
+
+    made, closed = [], []
+    real_init, real_close = FurutaVectorEnv.__init__, FurutaVectorEnv.close
+
+    def init(self, *args, **kwargs):
+        real_init(self, *args, **kwargs)
+        made.append(id(self))
+
+    def close(self, *args, **kwargs):
+        closed.append(id(self))
+        return real_close(self, *args, **kwargs)
+
+    monkeypatch.setattr(FurutaVectorEnv, "__init__", init)
+    monkeypatch.setattr(FurutaVectorEnv, "close", close)
+
+    class Failing:
+        calls = 0
+
+        def reset(self):
+            pass
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            Failing.calls += 1
+            if Failing.calls == 3:
+                raise RuntimeError("the policy failed")
+            return np.zeros((len(obs), 1), dtype=np.float32), state
+
+    scenarios = [get_scenario(n) for n in ("m_w@-50%", "m_w@+150%")]
+    with pytest.raises(RuntimeError, match="the policy failed"):
+        run_lockstep(lambda env: Failing(), scenarios, 2)
+    assert len(made) >= 2 and sorted(closed) == sorted(made)
+
+
 def test_each_policy_plays_the_scenarios_of_its_task(tmp_path):
     """A holding controller never plays a swing-up scenario (and the swing-up policies only
     those): their observations differ, and a holding loop never swings up."""
