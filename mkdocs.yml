@@ -1,6 +1,7 @@
 # The API reference site: `make docs` builds it with `mkdocs build --strict` into build/site/.
-# Its pages are docs/site/; the CLI page, the README's sections and the env docstrings are put
-# in at build time by docs/site/hooks.py, so none of them is a copy that can drift.
+# Its pages are docs/site/ (Markdown that reads on GitHub too); the CLI page, the README's
+# sections and the env docstrings are put in at build time by docs/site/hooks.py, so none of
+# them is a copy that can drift.
 site_name: furuta-gym
 site_description: The Furuta pendulum with magnetic navigation commands, its H∞-LMI baseline and learned agents.
 docs_dir: docs/site
@@ -53,8 +54,13 @@ nav:
   - Baselines: baselines.md
   - Training: training.md
   - Protocol: protocol.md
+  - Distributed runs: distributed.md
   - Deploy: deploy.md
   - Play and speed: play.md
+  - Reproducibility: reproducibility.md
+  - Files, limits and exit codes: files.md
+  - Tests: tests.md
+  - Layout: layout.md
   - CLI: cli.md
   - API:
       - furuta_gym: api/furuta_gym.md

@@ -112,15 +112,26 @@ def test_include_markers_name_what_exists():
     assert seen == {"readme", "docstring", "docstring-text"}
 
 
-def test_readme_section_rewrites_links():
+def test_readme_section_rewrites_links(tmp_path, monkeypatch):
     hooks = _hooks()
-    text = hooks.readme_section("Training agents", {"#tuning": "protocol.md#x"}, level=1)
+    readme = tmp_path / "README.md"
+    readme.write_text(
+        "# x\n\n## Training agents\n\n```sh\n# not a heading\n```\n\nSee [t](#tuning) and "
+        "[the page](docs/site/training.md#tuning).\n\n### Tuning\n\ntext\n\n## Next\n\nafter\n",
+        encoding="utf-8",
+    )
+    monkeypatch.setattr(hooks, "README", readme)
+    text = hooks.readme_section(
+        "Training agents", {"#tuning": "protocol.md#x"}, level=1, relative=lambda s: "../" + s
+    )
     assert text.startswith("# Training agents\n")
     assert "\n## Tuning\n" in text  # a subsection one level below
-    assert "```sh" in text
+    assert "```sh\n# not a heading\n```" in text  # code is left alone
+    assert "[t](protocol.md#x)" in text and "[the page](../training.md#tuning)" in text
+    assert "after" not in text  # the section ends at the next heading of its level
     with pytest.raises(KeyError):
         hooks.readme_section("No such heading", {})
-    link = re.compile(r"(!?\[[^\]]*\])\(([^)\s]+)\)")
+    link = hooks.LINK
     assert hooks._link(link.search("[t](#tuning)"), {"#tuning": "p.md#t"}) == "[t](p.md#t)"
     assert hooks._link(link.search("![f](docs/report/roa.png)"), {}) == (
         "![f](figures/report-roa.png)"
@@ -130,3 +141,60 @@ def test_readme_section_rewrites_links():
         "the report (`docs/report/report.md` in the repository)"
     )
     assert hooks._link(link.search("[x](https://a.b/c)"), {}) == "[x](https://a.b/c)"
+    assert hooks._link(link.search("[P](docs/site/protocol.md#leaderboards)"), {}) == (
+        "[P](protocol.md#leaderboards)"
+    )
+
+
+def test_page_links_leaving_the_site_are_rewritten():
+    hooks = _hooks()
+    page = (
+        "![fig](../reproduce.png) [r](../report/report.md) [s](../../experiments/x.json)\n"
+        "[in](protocol.md#a) [a](#b) [u](https://a.b) [out](../../../elsewhere.md)\n"
+        "```md\n[code](../report/report.md)\n```\n"
+    )
+    out = hooks.page_links(page, "training.md")
+    assert "![fig](figures/reproduce.png)" in out
+    assert "r (`docs/report/report.md` in the repository)" in out
+    assert "s (`experiments/x.json` in the repository)" in out
+    # links inside the site, anchors, URLs and code are the strict build's to check
+    assert "[in](protocol.md#a) [a](#b) [u](https://a.b) [out](../../../elsewhere.md)" in out
+    assert "[code](../report/report.md)" in out
+    deep = hooks.page_links("![f](../../report/x.png)", "api/agents.md", lambda s: "../" + s)
+    assert deep == "![f](../figures/report-x.png)"
+
+
+def _links(page: Path) -> list[str]:
+    """The relative link targets of ``page`` outside code blocks, without their anchors."""
+    hooks = _hooks()
+    out, fenced = [], False
+    for line in page.read_text(encoding="utf-8").splitlines():
+        if line.startswith("```"):
+            fenced = not fenced
+        if not fenced:
+            for _, target in hooks.LINK.findall(line):
+                path = target.partition("#")[0]
+                if path and not re.match(r"[a-z]+:", target):
+                    out.append(path)
+    return out
+
+
+def test_relative_links_work_on_github():
+    # GitHub resolves a link from the page's folder: every target must be a file there
+    for page in [ROOT / "README.md", *sorted(SITE.rglob("*.md"))]:
+        for path in _links(page):
+            target = (page.parent / path).resolve()
+            assert target.exists(), f"{page.relative_to(ROOT)} links to a missing {path}"
+            assert ROOT in target.parents, f"{page.relative_to(ROOT)} links out of the repository"
+
+
+def test_the_readme_links_every_guide_page():
+    hooks = _hooks()
+    linked = {
+        (ROOT / path).resolve().relative_to(SITE).as_posix()
+        for path in _links(ROOT / "README.md")
+        if path.startswith("docs/site/")
+    }
+    guide = [n for n in _nav_files(_config()["nav"]) if not n.startswith("api/")]
+    missing = set(guide) - linked - {hooks.CLI_PAGE}  # the CLI page exists in the built site only
+    assert not missing, f"the README does not link {sorted(missing)}"

@@ -1,27 +1,45 @@
-"""The README's Python examples run as written."""
+"""The Python examples of the README and of the site's pages run as written, and the Layout
+page names every module."""
 
 import re
 from pathlib import Path
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+README = ROOT / "README.md"
+SITE = ROOT / "docs" / "site"
+LAYOUT = SITE / "layout.md"
+PAGES = [README, *sorted(SITE.glob("*.md"))]
 
 
-def test_readme_python_examples_run():
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
-    assert blocks, "the README has no Python example"
-    for block in blocks:
-        exec(compile(block, str(README), "exec"), {"__name__": "readme"})
+def _python_blocks(page: Path) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)
+
+
+def test_the_pages_have_their_python_examples():
+    # the env's usage and the custom scenario and policy, where a reader looks for them
+    assert _python_blocks(SITE / "environments.md")
+    assert _python_blocks(SITE / "protocol.md")
+
+
+@pytest.mark.parametrize(
+    "page", [p for p in PAGES if _python_blocks(p)], ids=lambda p: p.relative_to(ROOT).as_posix()
+)
+def test_python_examples_run(page):
+    for block in _python_blocks(page):
+        exec(compile(block, str(page), "exec"), {"__name__": "readme"})
 
 
 PACKAGES = ("furuta_gym", "baselines", "agents", "experiments", "benchmarks")
 
 
-def _layout(readme: Path) -> dict[str, set[str]]:
-    """The names the Layout block of ``readme`` gives under each package's folder."""
+def _layout(page: Path) -> dict[str, set[str]]:
+    """The names the Modules block of the Layout ``page`` gives under each package's folder."""
     block = re.search(
-        r"^## Layout\n\n```\n(.*?)```", readme.read_text(encoding="utf-8"), re.S | re.M
+        r"^## Modules\n\n```\n(.*?)```", page.read_text(encoding="utf-8"), re.S | re.M
     )
-    assert block, "the README has no Layout block"
+    assert block, f"{page.name} has no Modules block"
     names: dict[str, set[str]] = {}
     current = None
     for line in block.group(1).splitlines():
@@ -33,9 +51,9 @@ def _layout(readme: Path) -> dict[str, set[str]]:
     return names
 
 
-def missing_modules(readme: Path, root: Path) -> list[str]:
-    """The modules of the packages under ``root`` that the Layout of ``readme`` does not name."""
-    layout = _layout(readme)
+def missing_modules(page: Path, root: Path) -> list[str]:
+    """The modules of the packages under ``root`` that the Layout ``page`` does not name."""
+    layout = _layout(page)
     missing = []
     for package in PACKAGES:
         for path in sorted((root / package).rglob("*.py")):
@@ -48,14 +66,15 @@ def missing_modules(readme: Path, root: Path) -> list[str]:
     return missing
 
 
-def test_readme_layout_lists_every_module():
-    assert missing_modules(README, README.parent) == []
+def test_the_layout_page_lists_every_module():
+    assert missing_modules(LAYOUT, ROOT) == []
 
 
 def test_the_layout_check_reports_a_module_left_out(tmp_path):
-    readme = tmp_path / "README.md"
-    readme.write_text(
-        "## Layout\n\n```\nfuruta_gym/   params\nexperiments/cli/  train\n```\n",
+    page = tmp_path / "layout.md"
+    page.write_text(
+        "# Layout\n\n## Modules\n\n```\n"
+        "furuta_gym/   params\nexperiments/cli/  train\n```\n",
         encoding="utf-8",
     )
     for folder, modules in {
@@ -67,7 +86,7 @@ def test_the_layout_check_reports_a_module_left_out(tmp_path):
         (tmp_path / folder).mkdir(parents=True)
         for name in modules:
             (tmp_path / folder / f"{name}.py").write_text("")
-    assert missing_modules(readme, tmp_path) == [
+    assert missing_modules(page, tmp_path) == [
         "furuta_gym/dynamics.py",
         "experiments/cli/common.py",
         "experiments/run/rollout.py",

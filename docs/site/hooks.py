@@ -1,5 +1,9 @@
 """MkDocs hooks of the site: the pages generated at build time, so nothing committed drifts.
 
+The guide pages are the Markdown files of ``docs/site/``, written to read on GitHub as well:
+their links into the repository are relative to the page (``../report/report.md``,
+``../reproduce.png``), and the README links into them (``docs/site/training.md``).
+
 * ``cli.md``: every ``furuta`` command's ``--help``, from the argparse parser of
   :func:`experiments.cli.build_parser` (:func:`cli_markdown`).
 * ``<!-- readme: HEADING -->`` in a page: the README's section under that heading, with its
@@ -9,7 +13,9 @@
 * ``<!-- docstring: module.Class -->``: that object's docstring as Markdown (the
   Gymnasium-style sections of the env classes); ``<!-- docstring-text: module -->`` as a
   preformatted block (the metrics' formulas).
-* The README's figures (``docs/*.png``, ``docs/report/*.png``) are copied into the site.
+* A page's own links to files outside ``docs/site/`` (:func:`page_links`): a figure to the
+  site's copy, any other file named as a path of the repository (the site does not hold it).
+* The figures (``docs/*.png``, ``docs/report/*.png``) are copied into the site.
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ import argparse
 import inspect
 import logging
 import os
+import posixpath
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +40,8 @@ log = logging.getLogger("mkdocs.hooks.furuta")
 
 INCLUDE = re.compile(r"<!-- (readme|docstring|docstring-text): (.+?) -->")
 ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+LINK = re.compile(r"(!?\[[^\]]*\])\(([^)\s]+)\)")
+SITE_PREFIX = "docs/site/"  # the site's pages, from the repository's root
 
 
 def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
@@ -113,27 +123,91 @@ def readme_sections(text: str) -> dict[str, tuple[int, int, int]]:
     return out
 
 
-def _link(match: re.Match[str], anchors: dict[str, str]) -> str:
-    """A README link as the site's: anchors to the page holding them, figures to the site's copy.
+def _same(link: str) -> str:
+    """A site link as it is (for a page at the top of the site)."""
+    return link
 
-    A link to another file of the repository (CHANGELOG.md, the committed report) names the
-    file instead: the site does not hold it. A README anchor that no page includes stays as
-    it is, so the strict build reports it.
+
+def _repo_link(text: str, target: str, relative: Callable[[str], str] = _same) -> str:
+    """The site's form of a link to ``target``, a path from the repository's root.
+
+    A page of the site (``docs/site/...``) and a figure (``docs/*.png``, ``docs/report/*.png``,
+    copied into the site by :func:`on_files`) become links for the page, through ``relative``;
+    another file of the repository (CHANGELOG.md, the committed report) is named instead: the
+    site does not hold it.
+    """
+    path, hash_, frag = target.partition("#")
+    if path.startswith(SITE_PREFIX):
+        return f"{text}({relative(path.removeprefix(SITE_PREFIX) + hash_ + frag)})"
+    if path.endswith(".png") and path.startswith("docs/"):
+        return f"{text}({relative('figures/' + path.removeprefix('docs/').replace('/', '-'))})"
+    label = text.lstrip("!")[1:-1]
+    if label.strip("`") == target:
+        return f"`{target}`"
+    return f"{label} (`{target}` in the repository)"
+
+
+def _link(
+    match: re.Match[str], anchors: dict[str, str], relative: Callable[[str], str] = _same
+) -> str:
+    """A README link as the site's: anchors to the page holding them, the rest by
+    :func:`_repo_link`.
+
+    A README anchor that no page includes stays as it is, so the strict build reports it.
     """
     text, target = match.groups()
     if re.match(r"[a-z]+:", target):
         return match.group(0)
     if target.startswith("#"):
         return f"{text}({anchors.get(target, target)})"
-    if target.endswith(".png") and target.startswith("docs/"):
-        return f"{text}(figures/{target.removeprefix('docs/').replace('/', '-')})"
-    label = text[1:-1]
-    if label.strip("`") == target:
-        return f"`{target}`"
-    return f"{label} (`{target}` in the repository)"
+    return _repo_link(text, target, relative)
 
 
-def readme_section(heading: str, anchors: dict[str, str], level: int = 1) -> str:
+def page_links(markdown: str, here: str, relative: Callable[[str], str] = _same) -> str:
+    """A page's own links to files outside the site, rewritten by :func:`_repo_link`.
+
+    Parameters
+    ----------
+    markdown : str
+        The page's Markdown, as committed.
+    here : str
+        The page's path in the site (``training.md``, ``api/agents.md``).
+    relative : callable
+        A site path (``figures/x.png``) -> the link from this page.
+
+    Returns
+    -------
+    str
+        The Markdown with every link that leaves ``docs/site/`` rewritten; links inside the
+        site, anchors, URLs and code blocks are left as they are (the strict build checks
+        them).
+    """
+    base = posixpath.dirname(SITE_PREFIX + here)
+
+    def one(match: re.Match[str]) -> str:
+        text, target = match.groups()
+        if re.match(r"[a-z]+:", target) or target.startswith("#"):
+            return match.group(0)
+        path, hash_, frag = target.partition("#")
+        resolved = posixpath.normpath(posixpath.join(base, path))
+        if resolved.startswith(SITE_PREFIX) or resolved.startswith(".."):
+            return match.group(0)
+        return _repo_link(text, resolved + hash_ + frag, relative)
+
+    out, fenced = [], False
+    for line in markdown.splitlines(keepends=True):
+        if line.startswith("```"):
+            fenced = not fenced
+        out.append(line if fenced else LINK.sub(one, line))
+    return "".join(out)
+
+
+def readme_section(
+    heading: str,
+    anchors: dict[str, str],
+    level: int = 1,
+    relative: Callable[[str], str] = _same,
+) -> str:
     """The README's section ``heading`` with its subsections, its top heading at ``level``.
 
     Parameters
@@ -144,6 +218,8 @@ def readme_section(heading: str, anchors: dict[str, str], level: int = 1) -> str
         README anchor -> the site's link for it (page and anchor).
     level : int
         Markdown level of the section's own heading on the page.
+    relative : callable
+        A site path (``training.md``, ``figures/x.png``) -> the link from the page.
 
     Returns
     -------
@@ -167,7 +243,7 @@ def readme_section(heading: str, anchors: dict[str, str], level: int = 1) -> str
             m = re.match(r"(#{1,6}) (.+)", line)
             if m:
                 line = "#" * max(1, len(m.group(1)) + shift) + " " + m.group(2)
-            line = re.sub(r"(!?\[[^\]]*\])\(([^)\s]+)\)", lambda m: _link(m, anchors), line)
+            line = LINK.sub(lambda m: _link(m, anchors, relative), line)
         out.append(line)
     return "\n".join(out) + "\n"
 
@@ -217,7 +293,7 @@ def _anchors(config: Any) -> dict[str, str]:
 
 
 def on_files(files: Any, config: Any) -> Any:
-    """Add the generated CLI page and the README's figures to the site."""
+    """Add the generated CLI page and the figures to the site."""
     from mkdocs.structure.files import File
 
     files.append(File.generated(config, CLI_PAGE, content=cli_markdown()))
@@ -229,16 +305,18 @@ def on_files(files: Any, config: Any) -> Any:
 
 
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
-    """Replace the include markers of a page by the README sections and docstrings they name."""
+    """Rewrite the page's links out of the site; replace its include markers by what they name."""
     anchors = _anchors(config)
     here = page.file.src_uri
 
     def relative(link: str) -> str:
         target, _, frag = link.partition("#")
         if target == here:
-            return "#" + frag
+            return "#" + frag if frag else posixpath.basename(here)
         depth = here.count("/")
         return "../" * depth + link
+
+    markdown = page_links(markdown, here, relative)
 
     def include(match: re.Match[str]) -> str:
         kind, arg = match.groups()
@@ -246,7 +324,8 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
             return docstring_markdown(arg, text=kind == "docstring-text")
         try:
             level = 1 if not markdown[: match.start()].strip() else 2  # the page's title?
-            return readme_section(arg, {k: relative(v) for k, v in anchors.items()}, level)
+            local = {k: relative(v) for k, v in anchors.items()}
+            return readme_section(arg, local, level, relative)
         except KeyError:
             log.warning(f"{here}: the README has no section '{arg}'")
             return ""

@@ -236,14 +236,13 @@ def test_an_unknown_controller_is_not_exported():
         policy_graph(Mystery())
 
 
-def test_the_readme_deploy_loop_runs(tmp_path, monkeypatch):
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
-    section = text.split("## Deploy a policy", 1)[1].split("\n## ", 1)[0]
-    (block,) = re.findall(r"```py\n(.*?)```", section, flags=re.S)
+def test_the_deploy_page_loop_runs(tmp_path, monkeypatch):
+    page = Path(__file__).resolve().parents[2] / "docs" / "site" / "deploy.md"
+    (block,) = re.findall(r"```py\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)
     monkeypatch.chdir(tmp_path)
     _export("hinf", tmp_path / "hinf.onnx")
-    scope: dict = {"__name__": "readme"}
-    exec(compile(block, "README.md", "exec"), scope)
+    scope: dict = {"__name__": "deploy"}
+    exec(compile(block, "docs/site/deploy.md", "exec"), scope)
     hinf = make_policy("hinf", gym.make("FurutaNav-v0"))
     expected = [hinf.predict(o)[0][0] * 0.2 for o in scope["observations"]]
     np.testing.assert_allclose(scope["torques"], expected, atol=1e-6, rtol=0)
