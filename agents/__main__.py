@@ -2,7 +2,8 @@
 
 Runs ``--episodes`` seeded episodes (seeds ``--seed`` onwards, 1000 by default, disjoint
 from the training and periodic-evaluation seeds) with :func:`agents.evaluation.evaluate`
-and prints the falls and the mean metrics. The README's training figures come from it.
+and prints the falls and the mean metrics. The figures of the training page
+(docs/site/training.md) come from it.
 """
 
 from __future__ import annotations

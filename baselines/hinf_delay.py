@@ -137,7 +137,7 @@ class DelayDesign:
 
 #: The shipped design's fixed level: 1.5 × γ_min = 0.75636 (shipped weights, 100 Hz),
 #: rounded. Chosen on the operator and Monte Carlo validation episodes (seeds 510 000 and
-#: 540 000; README, "Delay-robust designs").
+#: 540 000; docs/site/baselines.md, "Delay-robust designs").
 DELAY_GAMMA = 1.135
 
 DEFAULT_DESIGN = DelayDesign(gamma=DELAY_GAMMA)

@@ -2,10 +2,10 @@
 
     python -m benchmarks.onnx_step FILE.onnx [FILE.onnx ...] [--steps 2000] [--repeat 5]
 
-Each file is run as the README's deploy loop runs it: one observation per call, the
-``next_state`` fed back as ``state``, a session with one intra-op and one inter-op
-thread (these graphs are a few hundred small operations; more threads only add
-synchronization). The files are timed interleaved (:func:`benchmarks.timing.interleaved`),
+Each file is run as the loop of the deploy page (docs/site/deploy.md) runs it: one
+observation per call, the ``next_state`` fed back as ``state``, a session with one intra-op
+and one inter-op thread (these graphs are a few hundred small operations; more threads only
+add synchronization). The files are timed interleaved (:func:`benchmarks.timing.interleaved`),
 and the best and median of the repeats are printed in µs per step, wall and CPU.
 """
 

@@ -303,7 +303,7 @@ class FurutaSwingUpEnv(FurutaEnv):
 
     ``Box(-1, 1, (1,), float32)``: motor torque T1 = action·torque_limit,
     0.2 N·m by default as in the other envs. 0.2 N·m swings this pendulum
-    up in one to two swings (the README's swing-up section measures it);
+    up in one to two swings (the environments page's torque table measures it);
     the disk turns less than the cable limit on the way.
 
     ## Observation Space

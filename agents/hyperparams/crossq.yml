@@ -6,7 +6,7 @@
 # step). CrossQ's own settings: the actor updated every 3rd critic step (policy_delay, its
 # default), and a wider critic than the actor, as CrossQ wants, but 256 wide instead of the
 # paper's 1024 to keep gradient steps affordable on 2 CPU cores.
-# What it reaches on FurutaHold-v0, and at what cost: README ("Training agents").
+# What it reaches on FurutaHold-v0, and at what cost: docs/site/training.md.
 FurutaHold-v0:
   n_timesteps: 60000
   policy: MlpPolicy

@@ -1,6 +1,6 @@
 # PPO on the Furuta pendulum, in rl-baselines3-zoo's format (the zoo reads this file unchanged).
 #
-# Tuned for FurutaHold-v0 on a 2-core CPU (~2 min, see the README). What mattered:
+# Tuned for FurutaHold-v0 on a 2-core CPU (~2 min, see docs/site/training.md). What mattered:
 # * VecNormalize (observations and rewards): θ2 ~ 1e-3 rad sits next to an unbounded θ1.
 # * log_std_init -1 (σ ≈ 0.37): the torques balancing needs are 1-7 % of the limit, and
 #   the default σ = 1 mostly saturates the motor.

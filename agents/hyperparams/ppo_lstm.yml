@@ -5,7 +5,7 @@
 # steps), with a small LSTM (32 units) in front of the actor only: the memory is meant to
 # stand in for an observation history (delays, velocity filtering), and each LSTM step costs
 # time on the CPU. The loaded policy keeps its LSTM state between calls (agents.policy).
-# What it reaches on FurutaHold-v0, and at what cost: README ("Training agents").
+# What it reaches on FurutaHold-v0, and at what cost: docs/site/training.md.
 FurutaHold-v0:
   n_timesteps: 200000
   policy: MlpLstmPolicy

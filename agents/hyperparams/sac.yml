@@ -1,6 +1,6 @@
 # SAC on the Furuta pendulum, in rl-baselines3-zoo's format (the zoo reads this file unchanged).
 #
-# Tuned for FurutaHold-v0 on a 2-core CPU (~5 min, see the README). What mattered:
+# Tuned for FurutaHold-v0 on a 2-core CPU (~5 min, see docs/site/training.md). What mattered:
 # * VecNormalize on the observations (θ2 ~ 1e-3 rad next to an unbounded θ1), not on rewards.
 # * target_entropy -3 (the default -1 keeps the exploration noise larger than the torques
 #   balancing needs, ~1-7 % of the limit).

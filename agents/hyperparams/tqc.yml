@@ -7,7 +7,7 @@
 # weights the greedy policy chatters or lets the slow disk mode swing), small networks, one
 # gradient step per env step of 4 envs.
 # TQC's own settings: 2 critics of 25 quantiles, 2 dropped per critic (the paper's default
-# for most tasks). What it reaches on FurutaHold-v0, and at what cost: README ("Training agents").
+# for most tasks). What it reaches on FurutaHold-v0, and at what cost: docs/site/training.md.
 FurutaHold-v0:
   n_timesteps: 60000
   policy: MlpPolicy

@@ -100,7 +100,8 @@ def test_shipped_hinf_pole_solves_once_at_its_fixed_level(monkeypatch) -> None:
 
 
 def test_infeasible_level_raises() -> None:
-    # Below the best state-feedback level (1.14, README) no gain exists, region or not.
+    # Below the best state-feedback level (1.14, docs/site/baselines.md) no gain exists,
+    # region or not.
     with pytest.raises(SynthesisError) as exc:
         synthesize_pole(DEFAULT_REGION, gamma=1.0)
     assert exc.value.status in {"infeasible", "infeasible_inaccurate"}

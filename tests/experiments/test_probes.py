@@ -35,7 +35,7 @@ WORKERS = 2
 
 @dataclass(frozen=True)
 class Probe:
-    """One hostile input: the CLI arguments, the exit status the README documents, an
+    """One hostile input: the CLI arguments, the exit status docs/site/files.md documents, an
     optional ``setup(folder)`` that makes the input files, and a text the error must hold."""
 
     id: str
