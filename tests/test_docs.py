@@ -162,10 +162,14 @@ def test_page_links_leaving_the_site_are_rewritten():
     assert "[code](../report/report.md)" in out
     deep = hooks.page_links("![f](../../report/x.png)", "api/agents.md", lambda s: "../" + s)
     assert deep == "![f](../figures/report-x.png)"
+    # a README section: where the site includes it; a section no page includes: the file
+    readme = "[l](../../README.md#leaderboards) [x](../../README.md#nowhere)"
+    out = hooks.page_links(readme, "baselines.md", anchors={"#leaderboards": "protocol.md#lb"})
+    assert out == "[l](protocol.md#lb) x (`README.md#nowhere` in the repository)"
 
 
-def _links(page: Path) -> list[str]:
-    """The relative link targets of ``page`` outside code blocks, without their anchors."""
+def _links(page: Path, anchors: bool = False) -> list[str]:
+    """The relative link targets of ``page`` outside code blocks (without their anchors)."""
     hooks = _hooks()
     out, fenced = [], False
     for line in page.read_text(encoding="utf-8").splitlines():
@@ -173,19 +177,29 @@ def _links(page: Path) -> list[str]:
             fenced = not fenced
         if not fenced:
             for _, target in hooks.LINK.findall(line):
-                path = target.partition("#")[0]
-                if path and not re.match(r"[a-z]+:", target):
+                path = target if anchors else target.partition("#")[0]
+                if not target.startswith("#") and not re.match(r"[a-z]+:", target):
                     out.append(path)
     return out
 
 
+def _github_anchors(page: Path) -> set[str]:
+    hooks = _hooks()
+    return {hooks._slug(title) for title in hooks.readme_sections(page.read_text("utf-8"))}
+
+
 def test_relative_links_work_on_github():
-    # GitHub resolves a link from the page's folder: every target must be a file there
+    # GitHub resolves a link from the page's folder: every target must be a file there, and
+    # an anchor into a Markdown file one of its headings (as GitHub spells them)
     for page in [ROOT / "README.md", *sorted(SITE.rglob("*.md"))]:
-        for path in _links(page):
+        where = page.relative_to(ROOT)
+        for link in _links(page, anchors=True):
+            path, _, anchor = link.partition("#")
             target = (page.parent / path).resolve()
-            assert target.exists(), f"{page.relative_to(ROOT)} links to a missing {path}"
-            assert ROOT in target.parents, f"{page.relative_to(ROOT)} links out of the repository"
+            assert target.exists(), f"{where} links to a missing {path}"
+            assert ROOT in target.parents, f"{where} links out of the repository"
+            if anchor and target.suffix == ".md":
+                assert anchor in _github_anchors(target), f"{where}: no #{anchor} in {path}"
 
 
 def test_the_readme_links_every_guide_page():

@@ -163,8 +163,16 @@ def _link(
     return _repo_link(text, target, relative)
 
 
-def page_links(markdown: str, here: str, relative: Callable[[str], str] = _same) -> str:
+def page_links(
+    markdown: str,
+    here: str,
+    relative: Callable[[str], str] = _same,
+    anchors: dict[str, str] | None = None,
+) -> str:
     """A page's own links to files outside the site, rewritten by :func:`_repo_link`.
+
+    A link to a README section (``../../README.md#leaderboards``) goes to the page that
+    includes it, through ``anchors``.
 
     Parameters
     ----------
@@ -174,6 +182,8 @@ def page_links(markdown: str, here: str, relative: Callable[[str], str] = _same)
         The page's path in the site (``training.md``, ``api/agents.md``).
     relative : callable
         A site path (``figures/x.png``) -> the link from this page.
+    anchors : dict, optional
+        README anchor (``#leaderboards``) -> the link to it from this page.
 
     Returns
     -------
@@ -192,6 +202,8 @@ def page_links(markdown: str, here: str, relative: Callable[[str], str] = _same)
         resolved = posixpath.normpath(posixpath.join(base, path))
         if resolved.startswith(SITE_PREFIX) or resolved.startswith(".."):
             return match.group(0)
+        if resolved == README.name and hash_ and anchors and hash_ + frag in anchors:
+            return f"{text}({anchors[hash_ + frag]})"
         return _repo_link(text, resolved + hash_ + frag, relative)
 
     out, fenced = [], False
@@ -316,7 +328,8 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
         depth = here.count("/")
         return "../" * depth + link
 
-    markdown = page_links(markdown, here, relative)
+    local = {k: relative(v) for k, v in anchors.items()}
+    markdown = page_links(markdown, here, relative, local)
 
     def include(match: re.Match[str]) -> str:
         kind, arg = match.groups()
@@ -324,7 +337,6 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
             return docstring_markdown(arg, text=kind == "docstring-text")
         try:
             level = 1 if not markdown[: match.start()].strip() else 2  # the page's title?
-            local = {k: relative(v) for k, v in anchors.items()}
             return readme_section(arg, local, level, relative)
         except KeyError:
             log.warning(f"{here}: the README has no section '{arg}'")
