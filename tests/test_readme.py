@@ -73,8 +73,7 @@ def test_the_layout_page_lists_every_module():
 def test_the_layout_check_reports_a_module_left_out(tmp_path):
     page = tmp_path / "layout.md"
     page.write_text(
-        "# Layout\n\n## Modules\n\n```\n"
-        "furuta_gym/   params\nexperiments/cli/  train\n```\n",
+        "# Layout\n\n## Modules\n\n```\nfuruta_gym/   params\nexperiments/cli/  train\n```\n",
         encoding="utf-8",
     )
     for folder, modules in {

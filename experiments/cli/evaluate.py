@@ -12,7 +12,7 @@ directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 operator, montecarlo, swingup, swingup-montecarlo, a family level such as
 m_w@+20%), a family name (all its levels), main, quick, all (holding and
 navigation) or swingup-all; --list shows them. --scenario-file FILE.yaml
-adds your own (see the README).
+adds your own (see docs/site/protocol.md).
 
 Examples:
   furuta evaluate --policy hinf --policy lqr --scenario operator --episodes 20 --out eval

@@ -373,8 +373,9 @@ OPERATOR = Scenario(
 MAIN: tuple[Scenario, ...] = (HOLD, PULSES, OPERATOR)
 
 _NOMINAL = FurutaParams.table2()
-#: episodes per robustness level (the levels of a family run in lockstep; see the README's
-#: budget: 8 policies over every scenario in about 15 min of CPU on 2 cores)
+#: episodes per robustness level (the levels of a family run in lockstep; the protocol's
+#: budget in docs/site/protocol.md: 8 policies over every scenario in about 15 min of CPU on
+#: 2 cores)
 LEVEL_EPISODES = 20
 #: levels per family (the delay family has 5: whole 10 ms control steps)
 LEVELS = 21

@@ -10,8 +10,8 @@ beside them), and :func:`experiments.report.writer.ablation_table` prints the fa
 tracking and RMS torque per scenario; ``--md`` also writes that table (atomically). The labels
 known to :data:`WHAT` get their description; others are printed as given.
 
-The runs of the README's table (seed 0 each, 1.5M steps, ``ppo.yml``'s FurutaNav-v0 entry
-with one change)::
+The runs of the ablation table of docs/site/training.md (seed 0 each, 1.5M steps,
+``ppo.yml``'s FurutaNav-v0 entry with one change)::
 
     furuta train --algo ppo --env FurutaNav-v0 --seed 0 --out runs/full
     furuta train ... --env-kwargs param_ranges=None sensor_ranges=None --out runs/no-dr
