@@ -152,6 +152,7 @@ def test_page_links_leaving_the_site_are_rewritten():
         "![fig](../reproduce.png) [r](../report/report.md) [s](../../experiments/x.json)\n"
         "[in](protocol.md#a) [a](#b) [u](https://a.b) [out](../../../elsewhere.md)\n"
         "```md\n[code](../report/report.md)\n```\n"
+        "a [wrapped\nlink](../report/report.md) after the code\n"
     )
     out = hooks.page_links(page, "training.md")
     assert "![fig](figures/reproduce.png)" in out
@@ -160,6 +161,7 @@ def test_page_links_leaving_the_site_are_rewritten():
     # links inside the site, anchors, URLs and code are the strict build's to check
     assert "[in](protocol.md#a) [a](#b) [u](https://a.b) [out](../../../elsewhere.md)" in out
     assert "[code](../report/report.md)" in out
+    assert "a wrapped\nlink (`docs/report/report.md` in the repository) after the code" in out
     deep = hooks.page_links("![f](../../report/x.png)", "api/agents.md", lambda s: "../" + s)
     assert deep == "![f](../figures/report-x.png)"
     # a README section: where the site includes it; a section no page includes: the file
@@ -171,15 +173,16 @@ def test_page_links_leaving_the_site_are_rewritten():
 def _links(page: Path, anchors: bool = False) -> list[str]:
     """The relative link targets of ``page`` outside code blocks (without their anchors)."""
     hooks = _hooks()
-    out, fenced = [], False
-    for line in page.read_text(encoding="utf-8").splitlines():
-        if line.startswith("```"):
-            fenced = not fenced
-        if not fenced:
-            for _, target in hooks.LINK.findall(line):
-                path = target if anchors else target.partition("#")[0]
-                if not target.startswith("#") and not re.match(r"[a-z]+:", target):
-                    out.append(path)
+    out = []
+
+    def collect(text: str) -> str:
+        for _, target in hooks.LINK.findall(text):  # a link's text may wrap onto the next line
+            path = target if anchors else target.partition("#")[0]
+            if not target.startswith("#") and not re.match(r"[a-z]+:", target):
+                out.append(path)
+        return text
+
+    hooks.outside_code(page.read_text(encoding="utf-8"), collect)
     return out
 
 

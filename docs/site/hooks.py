@@ -123,6 +123,28 @@ def readme_sections(text: str) -> dict[str, tuple[int, int, int]]:
     return out
 
 
+def outside_code(markdown: str, change: Callable[[str], str]) -> str:
+    """``markdown`` with ``change`` applied to each stretch outside its fenced code blocks.
+
+    A stretch is whole (not line by line), so a link whose text wraps onto the next line is
+    one match.
+    """
+    out, stretch, fenced = [], [], False
+    for line in markdown.splitlines(keepends=True):
+        if line.startswith("```"):
+            if not fenced:
+                out.append(change("".join(stretch)))
+                stretch = []
+            fenced = not fenced
+            out.append(line)
+        elif fenced:
+            out.append(line)
+        else:
+            stretch.append(line)
+    out.append(change("".join(stretch)))
+    return "".join(out)
+
+
 def _same(link: str) -> str:
     """A site link as it is (for a page at the top of the site)."""
     return link
@@ -206,12 +228,7 @@ def page_links(
             return f"{text}({anchors[hash_ + frag]})"
         return _repo_link(text, resolved + hash_ + frag, relative)
 
-    out, fenced = [], False
-    for line in markdown.splitlines(keepends=True):
-        if line.startswith("```"):
-            fenced = not fenced
-        out.append(line if fenced else LINK.sub(one, line))
-    return "".join(out)
+    return outside_code(markdown, lambda text: LINK.sub(one, text))
 
 
 def readme_section(
@@ -255,9 +272,9 @@ def readme_section(
             m = re.match(r"(#{1,6}) (.+)", line)
             if m:
                 line = "#" * max(1, len(m.group(1)) + shift) + " " + m.group(2)
-            line = LINK.sub(lambda m: _link(m, anchors, relative), line)
         out.append(line)
-    return "\n".join(out) + "\n"
+    section = "\n".join(out) + "\n"
+    return outside_code(section, lambda s: LINK.sub(lambda m: _link(m, anchors, relative), s))
 
 
 def _object(path: str) -> Any:
