@@ -384,6 +384,7 @@ def _run(
                     status,
                     gamma_estimate=g_val,
                 )
+            assert g_val is not None  # cvxpy sets every value of an OPTIMAL problem
             return var, g_val, status, elapsed, None, None
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or g_val is None or g_val <= 0:
             raise SynthesisError(
@@ -717,7 +718,7 @@ def synthesize_brl(
 
 
 def _finish(
-    plant: tuple[np.ndarray, ...],
+    plant: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     K: np.ndarray,
     M: np.ndarray,
     Y: np.ndarray,
@@ -850,6 +851,7 @@ def gain_level(
     status, _ = _solve(prob, solver, solver_options)
     if status != cp.OPTIMAL:
         raise SynthesisError(f"gain_level ({lmi}): status {status!r}", status)
+    assert g.value is not None  # cvxpy sets every value of an OPTIMAL problem
     return float(g.value)
 
 
@@ -952,7 +954,7 @@ def _riccati_solution(
         return None
     X = np.linalg.solve(X1.T, X2.T).T
     X = 0.5 * (X + X.T)
-    if np.min(np.linalg.eigvalsh(X)) < -1e-9 * max(1.0, np.linalg.norm(X, 2)):
+    if np.min(np.linalg.eigvalsh(X)) < -1e-9 * max(1.0, float(np.linalg.norm(X, 2))):
         return None
     return X
 

@@ -326,9 +326,10 @@ def build_loop(
             ok = False
     Acl = A + Bu @ Cu
     scale = max(1.0, float(np.abs(Acl).max()))
+    free_disk: np.ndarray | None = shift
     if not ok or np.max(np.abs(Acl @ shift - shift)) > _NEUTRAL_TOL * scale * np.abs(shift).max():
-        shift = None
-    return Loop(A, Bu, Bw, Cu, Cz, Dzu, tuple(labels), shift, dt, d)
+        free_disk = None
+    return Loop(A, Bu, Bw, Cu, Cz, Dzu, tuple(labels), free_disk, dt, d)
 
 
 @dataclass(frozen=True)
@@ -638,7 +639,7 @@ def command_response(
         hi, lo = np.flatnonzero(s >= 0.9), np.flatnonzero(s >= 0.1)
         rise = float(t[hi[0]] - t[lo[0]]) if hi.size and lo.size else None
         outside = np.flatnonzero(np.abs(s - 1.0) > 0.05)
-        settle = float(t[outside[-1]]) if outside.size else 0.0
+        settle: float | None = float(t[outside[-1]]) if outside.size else 0.0
         if outside.size and outside[-1] == steps - 1:
             settle = None
         overshoot = max(0.0, float(np.max(s)) - 1.0)

@@ -91,7 +91,9 @@ class DisturbanceObserver:
         self._prev: np.ndarray | None = None
         self.w1 = self.w_rate = self.w3 = np.zeros(0)
 
-    def update(self, observation: Any, torque: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def update(
+        self, observation: Any, torque: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[float, float, float]:
         """Process one step: the observation and the torque (N·m) that led to it.
 
         Returns (ŵ1, ŵ, ŵ3), each of shape (N,) (or floats for one observation).

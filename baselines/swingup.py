@@ -312,6 +312,7 @@ class SwingUpController(Controller):
             return np.where(catching, self.catch._torque(obs), torque)
         r, o = self._ss, obs[:, :4]
         if entering.any():
+            assert self._init is not None  # set whenever self._ss is
             self.xi[entering] = o[entering] @ self._init.T
         xi, oc = self.xi[catching], o[catching]
         torque[catching] = (xi @ r.Cc.T + oc @ r.Dc.T)[:, 0]

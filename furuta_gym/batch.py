@@ -439,6 +439,7 @@ class FurutaBatch:
         cfg[G_SIG1], cfg[G_SIG2] = sensors.noise_std
         cfg[G_NOISE_ON] = 1.0 if config.has_noise else 0.0
         cfg[G_DELAY] = sensors.delay
+        assert config.commands is not None  # FurutaConfig resolves None to the task's default
         cfg[G_MODE] = _MODES[config.commands]
         if op is not None:
             cfg[G_DEADBAND] = op.deadband
@@ -510,6 +511,7 @@ class FurutaBatch:
             else:
                 self.x[i] = states[k]
             if schedule:
+                assert config.commands is not None  # resolved by FurutaConfig
                 events = draw_schedule(config.commands, config.command_options, rng)
                 if relative:
                     events[:, 1] += self.x[i, 0]

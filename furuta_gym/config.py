@@ -301,7 +301,7 @@ class FurutaConfig:
         if ranges is None:
             return ()
         items = ranges.items() if isinstance(ranges, Mapping) else ranges
-        out = []
+        out: list[tuple[str, float, float]] = []
         for item in items:
             try:
                 name, (low, high) = item
@@ -342,7 +342,7 @@ class FurutaConfig:
             return ()
         items = ranges.items() if isinstance(ranges, Mapping) else ranges
         valid = [f.name for f in fields(FurutaParams)] + [f.name for f in fields(MDCParams)]
-        out = []
+        out: list[tuple[str, float, float]] = []
         for item in items:
             try:
                 name, (low, high) = item
@@ -421,7 +421,8 @@ class FurutaConfig:
         if not ranges:
             return self.params, self.mdc
         plant_names = {f.name for f in fields(FurutaParams)}
-        plant, mdc = {}, {}
+        plant: dict[str, float] = {}
+        mdc: dict[str, float] = {}
         for name, low, high in ranges:
             (plant if name in plant_names else mdc)[name] = float(uniform(low, high))
         return (

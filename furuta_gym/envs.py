@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -32,10 +32,10 @@ def observation_space(task: Task = HOLD) -> spaces.Box:
     clipped to them. ``task="swingup"`` appends ``sin θ2, cos θ2`` (in [-1, 1])
     and θ2 is the wrapped angle in [-π, π).
     """
-    high = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
+    bounds = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
     if task == SWINGUP:
-        high += [1.0, 1.0]
-    high = np.array(high, dtype=np.float32)
+        bounds += [1.0, 1.0]
+    high = np.array(bounds, dtype=np.float32)
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -176,7 +176,8 @@ class FurutaEnv(gym.Env):
     """
 
     #: ``render_fps`` is replaced per instance by the control rate (see :func:`render_fps`).
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
+    # An instance attribute as in gymnasium's Env (so not a ClassVar); never mutated in place.
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012
 
     def __init__(self, task: Task = HOLD, render_mode: str | None = None, **options: Any):
         self.config = FurutaConfig.from_options(task=task, **options)

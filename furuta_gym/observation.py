@@ -107,10 +107,10 @@ class AgentObservation:
     def reset(self, rows: Sequence[int] | np.ndarray | None, raw: np.ndarray) -> None:
         """Start the episodes of ``rows`` (None: all) from their raw observations ``raw``."""
         o = self._masked(raw)
-        rows = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
+        index = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
         k = max(self.history, 1)
-        self.obs[rows, : self._n_obs] = np.tile(o.reshape(-1, self.raw_size), (1, k))
-        self.obs[rows, self._n_obs :] = 0.0
+        self.obs[index, : self._n_obs] = np.tile(o.reshape(-1, self.raw_size), (1, k))
+        self.obs[index, self._n_obs :] = 0.0
 
     def push(self, raw: np.ndarray, actions: np.ndarray) -> None:
         """One step of every env: the new raw observations (num_envs, 5) after ``actions``

@@ -222,8 +222,8 @@ class FurutaRenderer:
         self.caption = caption
         self.geometry = geometry or Geometry()
         self._auto_geometry = geometry is None  # the swing-up's when drawing its batch
-        self._window = None
-        self._clock = None
+        self._window: Any = None  # pygame's display surface, once open
+        self._clock: Any = None
         self._fonts: dict[int, Any] = {}
         self._hist = np.empty((1024, _COLUMNS))  # time and the traced values, one row a sample
         self._n = 0
@@ -394,6 +394,7 @@ class FurutaRenderer:
         self._clock = pg.time.Clock()
 
     def _too_soon(self) -> bool:
+        assert self._latest is not None  # render() checked it
         last, t = self._shown_time, self._latest.time
         return last is not None and 0.0 <= t - last < 1.0 / self.fps - 1e-9
 
@@ -404,6 +405,7 @@ class FurutaRenderer:
         pg.event.pump()
         pg.display.flip()
         if self.pace:
+            assert self._latest is not None  # render() checked it
             t, last = self._latest.time, self._shown_time
             gap = t - last if last is not None and t > last else 1.0 / self.fps
             self._clock.tick(1.0 / gap)

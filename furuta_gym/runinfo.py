@@ -165,7 +165,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO[Any]]:
         prefix=f".{target.name}.{TEMP_MARKER}-{os.getpid()}-", suffix=".tmp", dir=target.parent
     )
     try:
-        with os.fdopen(fd, mode, **({"encoding": "utf-8"} if mode == "w" else {})) as f:
+        text: dict[str, Any] = {"encoding": "utf-8"} if mode == "w" else {}
+        with os.fdopen(fd, mode, **text) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
@@ -227,7 +228,7 @@ def _git(*args: str) -> str | None:
 
 def provenance() -> dict[str, Any]:
     """Versions, platform and git commit, for the metadata of a run."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in PACKAGES:
         try:
             versions[name] = metadata.version(name)
@@ -458,9 +459,8 @@ def atomic_write_set(
             temps[name] = tmp = temp_path(targets[name])
             binary = isinstance(data, bytes)
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            with os.fdopen(
-                fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})
-            ) as f:
+            text: dict[str, Any] = {} if binary else {"encoding": "utf-8"}
+            with os.fdopen(fd, "wb" if binary else "w", **text) as f:
                 f.write(data)
                 f.flush()
                 os.fsync(f.fileno())

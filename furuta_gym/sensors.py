@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -69,7 +70,7 @@ class SensorConfig:
             raise ValueError(f"encoder_counts must be an integer, got {self.encoder_counts!r}")
         if self.encoder_counts < 0:
             raise ValueError(f"encoder_counts must be >= 0, got {self.encoder_counts}")
-        noise = self.noise_std
+        noise: Any = self.noise_std  # any input until checked
         if isinstance(noise, (int, float, np.floating)) and not isinstance(noise, bool):
             noise = (float(noise), float(noise))
         try:

@@ -244,7 +244,8 @@ class FurutaVectorEnv(VectorEnv):
             raise ValueError("actions must be finite")
 
         pending = self._autoreset
-        any_pending = np.count_nonzero(pending) > 0  # (cheaper than .any() on small arrays)
+        # (cheaper than .any() on small arrays)
+        any_pending: bool | np.bool_ = np.count_nonzero(pending) > 0
         if any_pending and self.autoreset_mode == AutoresetMode.DISABLED:
             raise RuntimeError(
                 "sub-environments "
@@ -338,6 +339,7 @@ def _stack(infos: list[dict[str, Any]], rows: np.ndarray, n: int) -> dict[str, A
     """Per-env info dicts of ``rows`` as a vector info (arrays of length n with masks)."""
     out: dict[str, Any] = {}
     for key in INFO_KEYS:
+        column: np.ndarray
         if key == "state":
             column = np.zeros((n, 4))
         else:
