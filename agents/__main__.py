@@ -11,6 +11,7 @@ from __future__ import annotations
 from agents.errors import RunError
 from agents.evaluation import evaluate, summarize
 from agents.policy import load_policy
+from furuta_gym.policy import Policy
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,14 +37,15 @@ def main(argv: list[str] | None = None) -> int:
         from baselines.controllers import HInfObserverController
 
         env_id, env_kwargs = args.env or "FurutaHold-v0", {}
-        policy = HInfObserverController()
+        policy: Policy = HInfObserverController()
     else:
         try:
-            policy = load_policy(args.policy)
+            loaded = load_policy(args.policy)
         except RunError as exc:
             parser.error(str(exc))
-        env_id = args.env or policy.metadata["env_id"]
-        env_kwargs = policy.metadata["env_kwargs"]
+        env_id = args.env or loaded.metadata["env_id"]
+        env_kwargs = loaded.metadata["env_kwargs"]
+        policy = loaded
     episodes = evaluate(policy, env_id, env_kwargs, n_episodes=args.episodes, seed=args.seed)
     summary = summarize(episodes)
     rms = ", ".join(f"{e['rms_theta2']:.3f}" for e in episodes)

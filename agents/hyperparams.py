@@ -37,16 +37,20 @@ runs use the native batched VecEnv. Every problem raises
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from agents.errors import HyperparamError
 from furuta_gym.safeio import InputError, load_yaml, read_text, short
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 __all__ = [
     "ALGOS",
@@ -136,7 +140,9 @@ def safe_eval(text: str, *, what: str = "expression") -> Any:
         if isinstance(node, ast.Dict):
             if any(k is None for k in node.keys):
                 raise HyperparamError(f"{what}: ** is not allowed in {short(text)}")
-            return {ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True)}
+            return {
+                ev(k): ev(v) for k, v in zip(node.keys, node.values, strict=True) if k is not None
+            }
         if isinstance(node, ast.Call):
             if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args:
                 raise HyperparamError(
@@ -269,7 +275,7 @@ class Hyperparams:
     source: str = ""
 
 
-def algo_class(algo: str) -> type:
+def algo_class(algo: str) -> type[BaseAlgorithm]:
     """The model class of ``algo``: from stable_baselines3, or sb3_contrib (:data:`CONTRIB`).
 
     Raises
@@ -279,10 +285,7 @@ def algo_class(algo: str) -> type:
     """
     if algo not in ALGOS:
         raise HyperparamError(f"unknown algorithm {short(algo)}; valid: {', '.join(ALGOS)}")
-    if algo in CONTRIB:
-        import sb3_contrib as package
-    else:
-        import stable_baselines3 as package
+    package = importlib.import_module("sb3_contrib" if algo in CONTRIB else "stable_baselines3")
     return getattr(package, ALGOS[algo])
 
 
@@ -380,7 +383,7 @@ def _action_noise(noise_type: Any, noise_std: Any, where: str) -> Any:
     return cls(mean=np.zeros(1), sigma=float(noise_std) * np.ones(1))
 
 
-def _check_types(cls: type, entry: dict[str, Any], where: str) -> None:
+def _check_types(cls: type[BaseAlgorithm], entry: dict[str, Any], where: str) -> None:
     """Check each value against the type of the constructor's default (bool, int, float).
 
     So that a bad value (``--override n_epochs=abc``) is refused before training starts,

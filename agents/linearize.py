@@ -182,9 +182,9 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
             # point of ā = π(0, …, 0, ā, …, ā): linearize there, not at zero actions.
             with torch.no_grad():
                 for _ in range(500):
-                    a = float(module(point).reshape(-1)[0])
-                    done = abs(a - float(point[0, OBS_SIZE * k])) < 1e-9
-                    point[0, OBS_SIZE * k :] = a
+                    a_bar = float(module(point).reshape(-1)[0])
+                    done = abs(a_bar - float(point[0, OBS_SIZE * k])) < 1e-9
+                    point[0, OBS_SIZE * k :] = a_bar
                     if done:
                         break
         x = point.clone().requires_grad_(True)

@@ -50,6 +50,7 @@ from __future__ import annotations
 import io
 import json
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -312,13 +313,16 @@ class PolicyGraph(torch.nn.Module):
     memoryless and ``forward`` takes and returns an empty state.
     """
 
+    # An ActorModule (``network(x)``), or a recurrent actor (``step``, ``labels``, ``size``).
+    network: Any
+
     def __init__(
         self,
         *,
         raw_size: int,
         torque_limit: float,
         network: torch.nn.Module | None = None,
-        observation: dict[str, Any] | None = None,
+        observation: Mapping[str, Any] | None = None,
         base: _Controller | None = None,
     ) -> None:
         super().__init__()
@@ -339,7 +343,7 @@ class PolicyGraph(torch.nn.Module):
             layout.append("last action")
         if self.lstm_size:
             assert network is not None
-            layout += list(network.labels)
+            layout += list(self.network.labels)
         if base is not None:
             layout += list(base.labels)
         self.memory = bool(layout)
@@ -405,6 +409,7 @@ class PolicyGraph(torch.nn.Module):
         pushed.append(last)
         if k > 1:
             pushed.append(old[:, n : n + k - 1])
+        assert started is not None  # a history is a memory
         return torch.where(started, torch.cat(pushed, dim=1), fresh)
 
 
@@ -514,7 +519,9 @@ def export_onnx(
         torch.onnx.export(
             module,
             args,
-            buffer,
+            # torch annotates ``f`` as a path only; its TorchScript exporter (dynamo=False)
+            # writes to a binary file object as well (torch's stubs are too narrow).
+            buffer,  # type: ignore[arg-type]
             dynamo=False,
             input_names=inputs,
             output_names=outputs,

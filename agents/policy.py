@@ -39,8 +39,9 @@ which converts a run the user trusts.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -49,9 +50,16 @@ from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
 from agents.residual import RESIDUALS, make_residual
 from agents.rundir import RunError, read_metadata
-from furuta_gym.observation import OBS_SIZE, AgentObservation, observation_options
-from furuta_gym.policy import Policy
+from furuta_gym.observation import (
+    OBS_SIZE,
+    AgentObservation,
+    ObservationOptions,
+    observation_options,
+)
 from furuta_gym.safeio import short
+
+if TYPE_CHECKING:
+    from baselines.controllers import Controller
 
 __all__ = ["LoadedPolicy", "load_policy", "run_observation"]
 
@@ -64,7 +72,7 @@ def raw_observation_size(metadata: dict[str, Any]) -> int:
     return SWINGUP_OBS_SIZE if metadata.get("env_id") == "FurutaSwingUp-v0" else OBS_SIZE
 
 
-def run_observation(metadata: dict[str, Any]) -> dict[str, Any]:
+def run_observation(metadata: dict[str, Any]) -> ObservationOptions:
     """A run's observation options (``mask_theta1``, ``history``) from its metadata."""
     recorded = metadata.get("observation")
     if recorded is None:  # runs recorded before the option existed: their env options
@@ -96,10 +104,10 @@ class LoadedPolicy:
         self,
         model: Any,
         normalizer: Any = None,
-        residual: Policy | None = None,
+        residual: Controller | None = None,
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
-        observation: dict[str, Any] | None = None,
+        observation: Mapping[str, Any] | None = None,
     ) -> None:
         self.model = model
         self.normalizer = normalizer

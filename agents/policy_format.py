@@ -171,9 +171,10 @@ def _namespaces() -> dict[str, Any]:
 def _encode(value: Any) -> Any:
     """A JSON value for a constructor argument (classes by name, inf as strings)."""
     if isinstance(value, type):
+        class_name = value.__name__
         for name, module in _namespaces().items():
-            if getattr(module, value.__name__, None) is value:
-                return {"__class__": f"{name}.{value.__name__}"}
+            if getattr(module, class_name, None) is value:
+                return {"__class__": f"{name}.{class_name}"}
         raise ValueError(
             f"cannot write class {_dotted(value)} into {POLICY_JSON}: only classes of "
             f"{', '.join(CLASS_NAMESPACES)} are allowed"
@@ -424,6 +425,12 @@ class ActorModule(torch.nn.Module):
     are buffers (float64, as VecNormalize computes), the network is the SB3
     policy itself (its parameters are this module's).
     """
+
+    # The buffers (registered in __init__; declared here for the type checker only).
+    mean: torch.Tensor
+    std: torch.Tensor
+    low: torch.Tensor
+    high: torch.Tensor
 
     def __init__(self, policy: Any, normalization: ObsNormalization | None) -> None:
         super().__init__()

@@ -22,12 +22,17 @@ with every episode, exactly as at evaluation, where
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from furuta_gym.policy import Policy
+
+if TYPE_CHECKING:
+    from gymnasium import spaces
+
+    from baselines.controllers import Controller
 
 __all__ = ["RESIDUALS", "SWINGUP_RESIDUALS", "ResidualVecEnv", "make_residual"]
 
@@ -44,7 +49,7 @@ RESIDUALS = {
 SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
 
 
-def make_residual(name: str, *, dt: float, torque_limit: float) -> Policy:
+def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller:
     """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
 
     Raises
@@ -88,6 +93,8 @@ class ResidualVecEnv(VecEnvWrapper):
         observations the envs return.
     """
 
+    action_space: spaces.Box  # (the Furuta envs' torque box; for the type checker)
+
     def __init__(self, venv: VecEnv, controller: Policy, raw_observations: Any = None) -> None:
         super().__init__(venv)
         self.controller = controller
@@ -98,7 +105,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self._high = np.asarray(self.action_space.high, dtype=np.float32)
 
     def reset(self) -> np.ndarray:
-        obs = self.venv.reset()
+        obs = cast(np.ndarray, self.venv.reset())  # a Box observation space: one array
         self.controller.reset()
         self._obs = obs if self._raw is None else self._raw()
         self._starts = np.ones(self.num_envs, dtype=bool)

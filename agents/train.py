@@ -201,6 +201,7 @@ def _saved(run_dir: Path) -> tuple[TrainConfig, Path, dict[str, Any]]:
 
 def _resume_config(given: TrainConfig) -> tuple[TrainConfig, Path, dict[str, Any]]:
     """The saved configuration of the run in ``given.resume`` and its newest checkpoint."""
+    assert given.resume is not None  # _plan calls it for a resumed run only
     run_dir = Path(given.resume)
     saved, checkpoint, meta = _saved(run_dir)
     if given.algo != saved.algo:
@@ -225,15 +226,17 @@ def _resume_config(given: TrainConfig) -> tuple[TrainConfig, Path, dict[str, Any
 def _make_env(plan: _Plan) -> tuple[Any, Any]:
     """The training VecEnv and its VecNormalize (or None)."""
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
     from agents.vec_env import FurutaSB3VecEnv
 
     cfg = plan.config
     seed = _training_seed(plan, 0)  # reseeded by the model (and on resume) anyway
+    env: VecEnv
+    native: FurutaSB3VecEnv | None = None
     try:
         if cfg.vec_env == "native":
-            env = FurutaSB3VecEnv(
+            env = native = FurutaSB3VecEnv(
                 cfg.env_id, plan.n_envs, env_kwargs=plan.env_kwargs, seed=seed, info_keys=()
             )
         else:
@@ -245,11 +248,11 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
     if cfg.residual is not None:
         raw = None
         if observation_options(plan.env_kwargs) != observation_options({}):
-            if cfg.vec_env != "native":
+            if native is None:  # (cfg.vec_env != "native")
                 raise ConfigError(
                     "a residual run with mask_theta1 or history needs the native vec_env"
                 )
-            batch = env.venv.batch  # the controller reads the raw sensors, as at evaluation
+            batch = native.venv.batch  # the controller reads the raw sensors, as at evaluation
             raw = batch.obs.copy
         env = ResidualVecEnv(env, _residual(plan), raw)
     normalizer = None
@@ -286,7 +289,8 @@ def _make_model(plan: _Plan, env: Any) -> Any:
                 f"{plan.hp.source}: rejected by {ALGOS[plan.config.algo]}: {short(str(exc), 200)}"
             ) from None
     try:
-        model = cls.load(
+        # (Any: the algorithm's own class; the off-policy ones add load_replay_buffer.)
+        model: Any = cls.load(
             plan.checkpoint / rundir.MODEL,
             env=env,
             device="cpu",
@@ -467,7 +471,7 @@ class _EvalCallback(_Periodic):
             n_episodes=cfg.n_eval_episodes,
             seed=cfg.eval_seed,
         )
-        summary = {
+        summary: dict[str, Any] = {
             "timesteps": int(self.num_timesteps),
             "wall_time_s": round(run.wall_time(), 3),
             **summarize(episodes),
@@ -722,6 +726,7 @@ def _env_config(env_id: str, env_kwargs: dict[str, Any]) -> Any:
 
 def _residual(plan: _Plan) -> Any:
     """A fresh base controller for the run's env (control period and torque limit)."""
+    assert plan.config.residual is not None  # called for residual runs only
     env_config = _env_config(plan.config.env_id, plan.env_kwargs)
     return make_residual(
         plan.config.residual, dt=env_config.dt, torque_limit=env_config.torque_limit

@@ -1144,11 +1144,19 @@ def tune(
                     p.join()
     trials = study.get_trials(deepcopy=False)
     counts = {s: sum(1 for t in trials if t.state == s) for s in TrialState}
+    entry: dict[str, Any]
     best_number, best_score, values, entry, out = None, -math.inf, {}, {}, None
     if counts[TrialState.COMPLETE]:
         best, entry = write_best(config, study)
         best_number, best_score, out = best.number, float(best.value), config.out_path
-        keys = ("falls", "not_navigated", "not_held", "fall_rate", "held_rate", "cost")
+        keys: tuple[str, ...] = (
+            "falls",
+            "not_navigated",
+            "not_held",
+            "fall_rate",
+            "held_rate",
+            "cost",
+        )
         keys += ("wall_time_s",)
         values = {k: best.user_attrs.get(k) for k in keys}
         values.update(

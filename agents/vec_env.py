@@ -115,7 +115,14 @@ class FurutaSB3VecEnv(VecEnv):
         a = np.asarray(actions)
         self._actions = a.reshape(self.num_envs, 1) if a.size == self.num_envs else a
 
-    def step_wait(self):
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """VecEnv.step (``step_async`` then ``step_wait``), typed: one observation array."""
+        self.step_async(actions)
+        return self.step_wait()
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         obs, rewards, terminated, truncated, final = self.venv.advance(self._actions)
         dones = terminated | truncated
         self._episode_returns += rewards  # in float64, as Monitor sums them
@@ -173,6 +180,7 @@ class FurutaSB3VecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """Attributes shared by all the environments (render_mode, config, spec, ...)."""
+        value: Any
         if attr_name == "render_mode":
             value = self.venv.render_mode
         elif attr_name == "spec":

@@ -25,14 +25,21 @@ its history observation has ``8k``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any, TypedDict
 
 import numpy as np
 from gymnasium import spaces
 
 from furuta_gym.safeio import short
 
-__all__ = ["OBSERVATION_OPTIONS", "OBS_SIZE", "AgentObservation", "observation_options"]
+__all__ = [
+    "OBSERVATION_OPTIONS",
+    "OBS_SIZE",
+    "AgentObservation",
+    "ObservationOptions",
+    "observation_options",
+]
 
 OBS_SIZE = 5  # the raw observation [θ1, θ2, θ̇1, θ̇2, command]
 #: The env options that change what an agent observes (not what the sensors measure).
@@ -41,7 +48,14 @@ OBSERVATION_OPTIONS = ("mask_theta1", "history")
 MAX_HISTORY = 1000
 
 
-def observation_options(options: dict | None) -> dict[str, object]:
+class ObservationOptions(TypedDict):
+    """The observation options (a plain dict): :class:`AgentObservation`'s keyword arguments."""
+
+    mask_theta1: bool
+    history: int
+
+
+def observation_options(options: Mapping[str, Any] | None) -> ObservationOptions:
     """The observation options (:data:`OBSERVATION_OPTIONS`) in ``options``, defaults filled."""
     options = options or {}
     return {
