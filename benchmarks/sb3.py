@@ -184,6 +184,7 @@ def ppo_rates(
     threads = torch.get_num_threads()
     torch.set_num_threads(torch_threads)
     try:
+        spent: dict[str, list[tuple[float, float]]]
         models, timers, spent = {}, {}, {}
         for kind in kinds:
             env = make_vec_env_of(kind, env_id, n_envs, seed)
@@ -222,7 +223,9 @@ def ppo_rates(
                 collect_s=collect,
                 update_s=update,
             )
-            models[kind].env.close()
+            env = models[kind].env
+            assert env is not None  # (made with one)
+            env.close()
         return out
     finally:
         torch.set_num_threads(threads)

@@ -119,11 +119,13 @@ def lmi_synthesis(repeat: int = 3) -> dict[str, Any]:
 
     import_s = time.perf_counter() - start
     A, B1, B2 = published_model()
-    times, result = [], None
+    times: list[float] = []
+    result = None
     for _ in range(repeat):
         start = time.perf_counter()
         result = synthesize(A, B1, B2, PAPER_C1, PAPER_D12)
         times.append(time.perf_counter() - start)
+    assert result is not None  # (repeat >= 1)
     return {
         "import_s": import_s,
         "first_s": times[0],
@@ -149,7 +151,14 @@ def memory(num_envs: int = 4096) -> dict[str, Any]:
         batch = FurutaBatch(FurutaConfig(task=task), num_envs)
         rngs = [np.random.default_rng(i) for i in range(num_envs)]
         batch.reset_envs(np.arange(num_envs), rngs)  # sizes the command schedules
-        arrays = (batch.coef, batch.mag, batch.x, batch.fs, batch.ist, batch.sched)
+        arrays: tuple[np.ndarray, ...] = (
+            batch.coef,
+            batch.mag,
+            batch.x,
+            batch.fs,
+            batch.ist,
+            batch.sched,
+        )
         arrays += (batch.ring, batch.noise, batch.obs)
         per_env[task] = sum(a.nbytes for a in arrays) / num_envs
     return {"peak_rss_mb": peak_rss_mb(), "state_bytes_per_env": per_env, "num_envs": num_envs}

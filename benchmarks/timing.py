@@ -12,8 +12,10 @@ from __future__ import annotations
 import statistics
 import sys
 import time
-from collections.abc import Callable, Mapping
-from typing import Any
+from collections.abc import Callable, Hashable, Mapping
+from typing import Any, TypeVar
+
+K = TypeVar("K", bound=Hashable)
 
 __all__ = ["Progress", "Stopwatch", "interleaved", "summary"]
 
@@ -71,8 +73,8 @@ def summary(seconds: list[tuple[float, float]], count: int) -> dict[str, Any]:
 
 
 def interleaved(
-    runs: Mapping[str, Callable[[], tuple[float, float]]], repeat: int, count: Mapping[str, int]
-) -> dict[str, dict[str, Any]]:
+    runs: Mapping[K, Callable[[], tuple[float, float]]], repeat: int, count: Mapping[K, int]
+) -> dict[K, dict[str, Any]]:
     """Run each timed callable ``repeat`` times, alternating between them.
 
     Each callable performs ``count[name]`` operations and returns the
@@ -80,7 +82,7 @@ def interleaved(
     Alternating spreads a change of load on a shared machine over all the
     candidates. Returns :func:`summary` per name.
     """
-    seconds: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
+    seconds: dict[K, list[tuple[float, float]]] = {name: [] for name in runs}
     for _ in range(repeat):
         for name, run in runs.items():
             seconds[name].append(run())

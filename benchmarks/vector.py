@@ -32,6 +32,7 @@ from benchmarks.kernels import bare_rk4
 from benchmarks.timing import Stopwatch, interleaved
 from furuta_gym.batch import FurutaBatch
 from furuta_gym.config import FurutaConfig
+from furuta_gym.tasks import Task
 
 __all__ = ["POLICIES", "steps_for", "vector_rates"]
 
@@ -82,7 +83,7 @@ def _env_runner(env_id: str, num_envs: int, policy: str, steps: int, seed: int):
 RESTART_EVERY = 20
 
 
-def _kernel_runners(num_envs: int, steps: int, task: str, seed: int):
+def _kernel_runners(num_envs: int, steps: int, task: Task, seed: int):
     """Timed callables of the compiled step alone and of the bare RK4, at ``num_envs``.
 
     Both start from the envs' initial tilts, with no torque, and go back to
@@ -147,7 +148,8 @@ def vector_rates(
     "substeps"}`` with :func:`benchmarks.timing.summary`'s rates.
     """
     steps = steps_for(num_envs, budget)
-    runs, closers = {}, []
+    runs: dict[str | tuple[str, str], Callable[[], tuple[float, float]]] = {}
+    closers = []
     for env_id in env_ids:
         for policy in policies:
             envs, run = _env_runner(env_id, num_envs, policy, steps, seed)
