@@ -28,6 +28,8 @@ test: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 	# The packages' layers (pyproject.toml's [tool.importlinter]), function-level imports included.
 	$(BIN)/lint-imports
+	# Static types of every package (pyproject.toml's [tool.mypy]; no baseline of known errors).
+	$(BIN)/mypy
 	# In a loopback-only network namespace where one can be made (benchmarks/loopback.py);
 	# the Ray tests make their own anyway, or skip saying why.
 	$(BIN)/python -m benchmarks.loopback --if-possible $(BIN)/pytest -n 2 --dist loadfile -q
@@ -49,4 +51,4 @@ check-kernels: $(STAMP)
 	$(BIN)/python -m benchmarks.check_kernels
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .import_linter_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .import_linter_cache .mypy_cache

@@ -42,7 +42,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
@@ -430,7 +430,7 @@ def remove_orphan_temp_files(directory: str | os.PathLike) -> list[Path]:
 
 
 def atomic_write_set(
-    directory: str | os.PathLike, files: dict[str, bytes | str]
+    directory: str | os.PathLike, files: Mapping[str, bytes | str]
 ) -> dict[str, Path]:
     """Write the files ``{name: data}`` into ``directory`` as one set: all of them, or none.
 
