@@ -109,7 +109,7 @@ def certify_specs(
                 records.append(rec)
                 continue
             d = cert.as_dict()
-            keys = ("stable", "spectral_radius", "hinf_norm", "gain_margin_db")
+            keys: tuple[str, ...] = ("stable", "spectral_radius", "hinf_norm", "gain_margin_db")
             keys += ("phase_margin_deg", "disk_margin", "delay_margin_steps", "delay_margin_s")
             keys += ("equilibrium_torque", "spectral_radius_by_delay")
             rec.update({k: d[k] for k in keys})

@@ -291,7 +291,9 @@ def targets(results: dict[str, Any], elapsed: float | None) -> list[dict[str, An
             500_000,
             "/s",
         )
-        bare = _at(results, TARGET_N)["bare_rk4"]
+        at = _at(results, TARGET_N)
+        assert at is not None  # (row is one of its envs)
+        bare = at["bare_rk4"]
         add(
             f"vector env >= 1/2 the bare RK4's steps/s at N={TARGET_N}",
             _ratio(row, bare, "cpu_per_s"),
@@ -392,16 +394,18 @@ def table(results: dict[str, Any], checks: list[dict[str, Any]]) -> str:
             f"batch {hp['batch_size']}, n_epochs {hp['n_epochs']}, VecNormalize; "
             f"torch threads {ppo['torch_threads']})"
         )
-        head = ("collect env-steps/s", "train env-steps/s", "policy", "VecNormalize", "env.step")
-        lines.append(f"  {'VecEnv':23s}" + "".join(f"{h:>22}" for h in head[:2]))
-        lines[-1] += "   CPU us per step:" + "".join(f"{h:>13}" for h in head[2:])
+        columns = ("collect env-steps/s", "train env-steps/s", "policy", "VecNormalize", "env.step")
+        lines.append(f"  {'VecEnv':23s}" + "".join(f"{h:>22}" for h in columns[:2]))
+        lines[-1] += "   CPU us per step:" + "".join(f"{h:>13}" for h in columns[2:])
         for kind in ("dummy", "native"):
             p = ppo[kind]
-            cells = f"{_rates(p['collect']):>22}{_rates(p['train']):>22}"
+            rate_cells = f"{_rates(p['collect']):>22}{_rates(p['train']):>22}"
             us = p["per_step_us"]
             parts = (us["policy"], us["vec_normalize"], us["env_step"])
             lines.append(
-                f"  {names[kind]:23s}{cells}" + " " * 18 + "".join(f"{_n(v):>13}" for v in parts)
+                f"  {names[kind]:23s}{rate_cells}"
+                + " " * 18
+                + "".join(f"{_n(v):>13}" for v in parts)
             )
         lines.append("")
     lmi = results.get("lmi")
@@ -435,11 +439,11 @@ def table(results: dict[str, Any], checks: list[dict[str, Any]]) -> str:
         for c in checks:
             verdict = {True: "PASS", False: "MISS", None: "-"}[c["passed"]]
             digits = 0 if c["unit"] == "/s" else 2
-            cells = []
+            figures = []
             for basis in ("cpu", "wall"):
                 mark = "*" if basis == c["basis"] else " "
-                cells.append(f"{_n(c[basis], digits) + ' ' + c['unit']:>11}{mark}")
-            lines.append(f"  {c['target']:58s} " + " ".join(cells) + f" {verdict}")
+                figures.append(f"{_n(c[basis], digits) + ' ' + c['unit']:>11}{mark}")
+            lines.append(f"  {c['target']:58s} " + " ".join(figures) + f" {verdict}")
         lines.append(
             "  * the figure of the verdict: CPU time for throughputs, wall clock for latencies"
         )

@@ -308,10 +308,10 @@ def _run_future_work(args: argparse.Namespace) -> int:
                 f"discrete H∞ state feedback and a Kalman filter for {design.nominal} steps of "
                 f"delay, checked over {design.delays[0]}-{design.delays[1]} steps; no solver"
             )
-            result = synthesize_delay(design, dt=config.dt)
-            for line in delay_lines(result):
+            delay_result = synthesize_delay(design, dt=config.dt)
+            for line in delay_lines(delay_result):
                 print(line)
-            ctrl = result.controller
+            ctrl = delay_result.controller
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     except SynthesisError as exc:

@@ -52,9 +52,12 @@ from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from furuta_gym.envs import FurutaEnv
 
 __all__ = [
     "KEYS",
@@ -241,8 +244,10 @@ class Recording:
         path = Path(path)
         if path.suffix.lower() == ".csv":
             return atomic_write(path, self.to_csv())
+        # (Any-valued for numpy's stubs, where ** could also fill allow_pickle)
+        arrays: dict[str, Any] = self.arrays
         with atomic_open(path, "wb") as f:
-            np.savez_compressed(f, meta=np.array(self._meta_json()), **self.arrays)
+            np.savez_compressed(f, meta=np.array(self._meta_json()), **arrays)
         return path
 
     def to_csv(self) -> str:
@@ -251,7 +256,7 @@ class Recording:
         out.write(f"# {FORMAT} {self._meta_json()}\n")
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow([c for _, cols in _ARRAYS.values() for c in cols])
-        columns = []
+        columns: list[list[Any]] = []
         for name, (dtype, cols) in _ARRAYS.items():
             a = self.arrays[name].reshape(len(self), len(cols))
             if dtype in ("bool", "int8"):
@@ -448,7 +453,7 @@ class PlaySession:
             raise ValueError(f"seed must be an integer, got {seed!r}")
         try:
             # The raw env: no TimeLimit (play as long as you like), no order checks.
-            self.env = gym.make(env_id, **kwargs).unwrapped
+            self.env = cast("FurutaEnv", gym.make(env_id, **kwargs).unwrapped)
         except (TypeError, gym.error.Error) as exc:
             raise ValueError(str(exc)) from None
         self.policy_names = names
@@ -539,13 +544,14 @@ class PlaySession:
         env.set_command(command)
         if nudge:
             env.nudge(nudge)
+        assert self.obs is not None  # (set by the reset in __init__)
         obs = self.obs.copy()
         obs[4] = command  # the switch state in force during this step, as the env reports it
         action, _ = self.policies[self.active].predict(obs, deterministic=True)
         self.obs, _, terminated, _, info = env.step(action)
         self.info = info
         w1, _, w3 = self.observer.update(self.obs, info["torque"])
-        self.w_hat = (w1, w3)
+        self.w_hat = (float(w1), float(w3))  # (floats already: one observation)
         self.rows.append(
             (
                 self._fresh,

@@ -257,11 +257,11 @@ def summarize_sets(
                     }
                 )
     references = {s.name: reference_baseline(s) for s in scenarios}
-    base = {
+    reference_rows = {
         (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
     }
     for r in rows:
-        b = base.get((r["scenario"], r["metric"]))
+        b = reference_rows.get((r["scenario"], r["metric"]))
         if b is not None and r["policy"] != references[r["scenario"]]:
             r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
     return rows
@@ -314,7 +314,7 @@ def _episode_rows(sets: Sequence[EpisodeSet]) -> list[dict[str, Any]]:
     rows = []
     for s in sets:
         for j in range(len(s.episode)):
-            row = {
+            row: dict[str, Any] = {
                 "policy": s.policy,
                 "source": s.source,
                 "train_seed": s.train_seed,

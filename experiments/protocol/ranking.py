@@ -314,7 +314,7 @@ def rank_policies(
             for g in group
         )
     }
-    entries = []
+    entries: list[dict[str, Any]] = []
     for spec in specs:
         names = {c.name for c in conditions}
         groups = {s: g for (p, s), g in by_key.items() if p == spec.label and s in names}
@@ -364,7 +364,7 @@ def rank_policies(
         e["position"] = i + 1
         above = entries[i - 1] if i else None
         e["tied_with_above"] = bool(above and above["p_better_than_next"] < P_DECIDED)
-        e["rank"] = above["rank"] if e["tied_with_above"] else i + 1
+        e["rank"] = above["rank"] if above is not None and e["tied_with_above"] else i + 1
     for e in entries:
         del e["_dists"], e["_key"]
     return entries

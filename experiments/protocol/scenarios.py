@@ -285,7 +285,11 @@ class Family:
 
     @property
     def values(self) -> list[float]:
-        return [float(s.level) for s in self.levels]
+        out = []
+        for s in self.levels:
+            assert s.level is not None  # (every level of a family has its value)
+            out.append(float(s.level))
+        return out
 
 
 def jsonable(value: Any) -> Any:

@@ -98,7 +98,7 @@ def better_direction(metric: str) -> str:
     return "higher" if worse_direction(metric) == "lower" else "lower"
 
 
-def as_matrix(groups: Sequence[Any]) -> np.ndarray:
+def as_matrix(groups: Sequence[Any] | np.ndarray) -> np.ndarray:
     """The S × n matrix of per-seed values (one row per training seed, same episodes).
 
     Raises ValueError on no group or groups of different lengths (the run-level
@@ -141,7 +141,10 @@ def _resampled_sums(values: np.ndarray, resamples: int, seed: int) -> tuple[np.n
 
 
 def bootstrap_means(
-    groups: Sequence[Any], *, resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED
+    groups: Sequence[Any] | np.ndarray,
+    *,
+    resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
 ) -> np.ndarray:
     """The B run-level bootstrap means (NaN where a resample has no valid value)."""
     if resamples < 1:
@@ -161,7 +164,7 @@ def _quantiles(dist: np.ndarray, level: float) -> tuple[float, float]:
 
 
 def bootstrap_ci(
-    groups: Sequence[Any],
+    groups: Sequence[Any] | np.ndarray,
     *,
     resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
@@ -197,8 +200,9 @@ def bootstrap_ci(
     return _quantiles(bootstrap_means(groups, resamples=resamples, seed=seed), level)
 
 
-def wilson_interval(k: int, n: int, level: float = CI_LEVEL) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k/n (NaN, NaN for n = 0)."""
+def wilson_interval(k: float, n: int, level: float = CI_LEVEL) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (NaN, NaN for n = 0); ``k`` may be
+    a rate times n (a float)."""
     from scipy import stats
 
     if n <= 0:

@@ -289,10 +289,10 @@ def plot_robustness(
             if paired is not None:
                 if p == paired:
                     continue
-                pts = [(lv, (r.get("paired") or {}).get(paired)) for lv, r in pts]
+                diffs = [(lv, (r.get("paired") or {}).get(paired)) for lv, r in pts]
                 pts = [
                     (lv, {"mean": c["diff"], "ci_low": c["diff_low"], "ci_high": c["diff_high"]})
-                    for lv, c in pts
+                    for lv, c in diffs
                     if c is not None
                 ]
                 if not pts:
@@ -433,9 +433,9 @@ def write_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 10.0)
     images = [
         Image.fromarray(a).quantize(palette=palette, dither=Image.Dither.NONE) for a in arrays
     ]
-    with atomic_open(path, "wb") as f:
+    with atomic_open(path, "wb") as out:
         images[0].save(
-            f,
+            out,
             format="GIF",
             save_all=True,
             append_images=images[1:],

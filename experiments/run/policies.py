@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.controllers import (
+    Controller,
     HInfObserverController,
     HInfStateFeedback,
     LQRController,
@@ -30,7 +31,7 @@ from furuta_gym.policy import Policy
 __all__ = ["BASELINES", "DEFAULT_ENV", "default_env", "list_policies", "make_policy"]
 
 #: name -> (class, description)
-BASELINES: dict[str, tuple[type, str]] = {
+BASELINES: dict[str, tuple[type[Controller], str]] = {
     "hinf": (HInfObserverController, "the paper's H∞ controller with compensators, eq. (16)"),
     "hinf-ideal": (HInfStateFeedback, "the H∞ state feedback (15) on the env's velocity estimates"),
     "lqr": (LQRController, "LQR on the reduced model (10), on the velocity estimates"),

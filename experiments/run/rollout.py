@@ -435,7 +435,9 @@ def _lockstep(
     keep_rows = np.array(
         [r for r in range(N) if order_arr[r] in keep], dtype=int
     )  # every scenario's kept episodes
-    obs_size = envs[0][0].single_observation_space.shape[0]  # 5, or 7 for FurutaSwingUp-v0
+    obs_shape = envs[0][0].single_observation_space.shape
+    assert obs_shape is not None  # (a Box)
+    obs_size = obs_shape[0]  # 5, or 7 for FurutaSwingUp-v0
     obs_rec = np.zeros((horizon, len(keep_rows), obs_size))
     est_rec = np.zeros((horizon, len(keep_rows), 3))
 

@@ -97,7 +97,8 @@ class ShardCache:
         if key is None:
             return
         self.directory.mkdir(parents=True, exist_ok=True)
-        arrays = _encode(sets)
+        # (Any-valued for numpy's stubs, where ** could also fill allow_pickle)
+        arrays: dict[str, Any] = _encode(sets)
         with atomic_open(self._path(key), "wb") as f:
             np.savez(f, **arrays)
 
