@@ -457,7 +457,8 @@ def run_compare(
         if algos
         else "2. agents: none trained"
     )
-    agent_specs, runs = [], []
+    agent_specs: list[PolicySpec] = []
+    runs: list[dict[str, Any]] = []
     if algos:
         agent_specs, runs = train_or_reuse(
             algos=algos,
