@@ -198,7 +198,7 @@ def render_episode(
     frames = []
 
     def grab() -> None:
-        frame = env.render()
+        frame = np.asarray(env.render())  # (the rgb_array frame itself: no copy)
         if scale != 1.0:
             h, w = frame.shape[:2]
             size = (max(1, round(w * scale)), max(1, round(h * scale)))
@@ -481,13 +481,17 @@ def write_report(
         design=design,
         runs=runs,
         figures=paths,
-        best=(best.label, best_src) if best is not None else None,
+        best=(best.label, best_src) if best is not None and best_src is not None else None,
         provenance=provenance(),
         gif_scenario=gif_scenario,
         warnings=warnings,
         swing_board=swing_board,
         swing_families=swing_families,
-        swing_best=(swing_best.label, swing_best_src) if swing_best is not None else None,
+        swing_best=(
+            (swing_best.label, swing_best_src)
+            if swing_best is not None and swing_best_src is not None
+            else None
+        ),
         swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
     )
     if cert_md:
@@ -1345,6 +1349,7 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
             groups[spec.label] = dirs
     if not groups:
         return "", None
+    assert setting is not None  # (set with the first group)
     first = Path(next(iter(groups.values()))[0])
     metric, name, unit, baselines = CURVE_METRICS.get(
         str(setting[0]), CURVE_METRICS["FurutaNav-v0"]
