@@ -111,9 +111,10 @@ def parse_policies(items: list[str]) -> list:
     Agents run on one torch thread (small MLPs are fastest on one; the CPU is shared).
     """
     from experiments.errors import UsageError
+    from experiments.protocol.records import PolicySpec
     from experiments.run.rollout import PolicySource, parse_policy
 
-    specs = []
+    specs: list[PolicySpec] = []
     for item in items:
         try:
             spec = parse_policy(item)

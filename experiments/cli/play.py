@@ -153,6 +153,7 @@ def run(args: argparse.Namespace) -> int:
     from experiments.play.window import (
         NUDGE_IMPULSE,
         Controls,
+        InputSource,
         KeyScript,
         PlaySession,
         RecordError,
@@ -176,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
             session = PlaySession.for_recording(rec, args.replay)
         except RecordError as exc:
             raise UsageError(str(exc)) from None
-        source = ReplayInput(rec, args.replay)
+        source: InputSource = ReplayInput(rec, args.replay)
     else:
         if args.env is None:
             args.env, why = default_env(args.policy or [])
@@ -236,7 +237,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _play(args: argparse.Namespace, session, source, script):
     """Set up the window (or not), run the loop, save the screenshot."""
-    from experiments.play.window import FixedClock, run_loop, to_pygame, translate
+    from experiments.play.window import Clock, FixedClock, run_loop, to_pygame, translate
 
     fps = min(WINDOW_FPS, float(session.env.metadata.get("render_fps", WINDOW_FPS)))
     max_steps = None if args.duration is None else round(args.duration / session.dt)
@@ -246,7 +247,7 @@ def _play(args: argparse.Namespace, session, source, script):
             from furuta_gym.render import FurutaRenderer
 
             renderer = FurutaRenderer("rgb_array", fps=fps)
-        clock = FixedClock()
+        clock: Clock = FixedClock()
 
         def events(t: float):
             return script.due(t) if script is not None else ()

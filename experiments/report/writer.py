@@ -51,6 +51,7 @@ from experiments.protocol.aggregate import (
 )
 from experiments.protocol.scenarios import FAMILIES, SWINGUP_FAMILIES, Scenario
 from experiments.run.rollout import EpisodeSet, PolicySource, PolicySpec
+from furuta_gym.tasks import Task
 
 __all__ = [
     "certificate_section",
@@ -115,7 +116,7 @@ def leaderboard(
     *,
     sets: Sequence[EpisodeSet],
     scenarios: Sequence[Scenario],
-    task: str = "hold",
+    task: Task = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (:func:`experiments.protocol.ranking.rank_policies`).
 
@@ -159,7 +160,7 @@ def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
     chosen = [s for s in own if s.scenario == scenario]
     from experiments.run.rollout import policy_task
 
-    task = "swingup" if policy_task(spec) == "swingup" else "hold"
+    task: Task = "swingup" if policy_task(spec) == "swingup" else "hold"
 
     def score(s: EpisodeSet) -> tuple[float, ...]:
         episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
