@@ -89,7 +89,7 @@ def evaluate(
                     results[i] = {**metrics, "return": returns[i], "length": len(recorders[i])}
     finally:
         env.close()
-    return results  # type: ignore[return-value]
+    return [r for r in results if r is not None]  # (all of them: the loop ran until then)
 
 
 def summarize(episodes: list[dict[str, float]]) -> dict[str, float]:

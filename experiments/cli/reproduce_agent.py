@@ -19,7 +19,7 @@ import shlex
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 __all__ = ["NOMINAL_METRICS", "Outcome", "recorded_config", "reproduce", "select"]
 
@@ -40,7 +40,7 @@ NOMINAL_METRICS = (
 class _Parser(argparse.ArgumentParser):
     """An argparse parser that raises instead of exiting (a recorded command is data)."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise ValueError(message)
 
 
