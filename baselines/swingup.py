@@ -1,4 +1,4 @@
-"""Swing-up by energy control (Åström & Furuta, Automatica 2000), then a delay-tolerant catch.
+"""Swing-up by energy control on the reduced energy, then a delay-tolerant catch.
 
 The policy ``swingup`` for FurutaSwingUp-v0, on the env's measured observation
 ``[θ1, θ2 (wrapped), θ̇1, θ̇2, c, sin θ2, cos θ2]`` (encoder angles, filtered
@@ -7,60 +7,58 @@ reads columns 0-3 only, so on FurutaHold-v0 and FurutaNav-v0 (whose |θ2| stays
 below the catch angle) it is its catch controller. It is designed once, on the
 nominal model (Table 2), and is never told the episode's delay, parameters or noise.
 
-Energy pumping
---------------
-The pendulum's energy about its joint, 0 upright at rest and -2·m·g·l_cg
-hanging at rest, is
+Energy pumping (issue 23, second design)
+----------------------------------------
+With the inertia matrix of (6)-(7'), ``m11 = J̄1 + J̄x sin²θ2 + J_y cos²θ2``,
+``m12 = h cos θ2`` (``h = m R_h l_cg``) and ``m22 = J̄z``, the disk's angular momentum is
+``p1 = m11 θ̇1 + h cos θ2 θ̇2`` and θ1 is cyclic, so ``ṗ1 = T1 − c1 θ̇1``. The total energy
+less the disk's share ``p1² / (2 m11)`` is the *reduced energy*
 
-    E = ½ J̄z θ̇2² + m g l_cg (cos θ2 - 1).
+    E_r = ½ (J̄z − h² cos²θ2 / m11) θ̇2² + m g l_cg (cos θ2 − 1),
 
-From (7'), ``J̄z θ̈2 = m g l_cg sin θ2 - m R_h l_cg cos θ2 · θ̈1 + ½(J̄x - J_y) sin 2θ2 θ̇1²``,
-so with the disk's acceleration θ̈1 = v as the input,
+0 upright at rest and −2 m g l_cg hanging, whatever the disk does, and
 
-    dE/dt = -m R_h l_cg cos θ2 · θ̇2 · v   (+ the centrifugal term, small while θ̇1 is).
+    dE_r/dt = −(h cos θ2 θ̇2 / m11) · (T1 − c1 θ̇1)   (+ a centrifugal term in p1²).
 
-Åström and Furuta's law drives E to a target E0 with a bounded pivot acceleration::
+So the sign of −θ̇2 cos θ2, which needs no model, is the sign of torque that pumps. The law
+is a torque law on it (Åström & Furuta's energy control, Automatica 2000, with the torque
+as the input)::
 
-    v = v_max · sat(k_E (E0 - E) / (m g l_cg)) · sign(-θ̇2 cos θ2) - k_p θ1 - k_d θ̇1
+    T1 = T_p · sat(k_E (E0 − Ê_r) / (m g l_cg)) · sign(−θ̇2 cos θ2) − k_p θ1 − k_d θ̇1,
 
-(the last terms keep the disk inside the cable). A Furuta pendulum's disk is not a cart,
-and here it is light next to the pendulum (coupling (m R_h l_cg)² / (J̄1 J̄z) = 0.35): a
-torque law on T1 directly stalls at E ≈ -0.4 m g l_cg (measured). So v is imposed by
-collocated partial feedback linearization (Spong 1994) on the nominal model, solving
-(6)-(7') for the T1 that gives θ̈1 = v; that torque is clipped to ``pump_limit`` (then to
-the env's limit). sign(0) is taken as +1, so a pendulum hanging exactly at rest is kicked.
+clipped to the env's limit (T_p = ``pump_limit``, by default the env's limit; the last terms
+keep the disk inside the cable). sign(0) is +1, so a pendulum hanging exactly at rest is
+kicked. The issue-23 first design (E = ½ J̄z θ̇2² + m g l_cg (cos θ2 − 1) driven through a
+PFL acceleration v) got 62 % of swingup-montecarlo: with the light disk (coupling
+h² / (J̄1 J̄z) = 0.35) E swings by ±0.4 m g l_cg within one swing as the disk accelerates,
+so the law pumped and braked on readings that were not the pendulum's energy, and its PFL
+spent the clipped torque on cancelling a reaction that a heavier draw (m g l_cg up to
+1.7× with the magnets' 20 g attachment) makes three times larger.
 
-Robustness (issue 23). The energy E is computed with the nominal J̄z and m g l_cg, the
-PFL with the nominal coupling; under a ±25 % parameter error both are wrong. The law is
-set for the worst case, not the nominal:
-
-* the target is above the upright energy, E0 = +0.3 m g l_cg: with J̄z/(m g l_cg) 25 %
-  too large in the model, E = 0 is reached at a true energy of -0.4 m g l_cg (the pendulum
-  would turn back 53° from the top), and E0 = 0.3 at -0.16 m g l_cg, 33° from the top,
-  inside the catch angle (0.6 rad, 34°); the excess at the nominal plant is absorbed by
-  the catch;
-* v_max = 25 rad/s² (not 50) with the PFL torque capped at 0.18 N·m: the pump does not
-  depend on the env's torque limit from 0.18 N·m up (at 0.3 N·m the old law overshot the
-  energy and ran into the cable), and the disk excursion stays inside the cable;
-* k_E = 4: full pumping until the energy is within 0.25 m g l_cg of the target, so the
-  weaker pump of a shorter arm (R_h −25 %) still gets there.
+Model error. Ê_r is computed with the nominal model; its kinetic term is where a ±25 %
+parameter error lands (h² enters it), and that term is largest low in the swing. So the
+energy is *read* only where ``cos θ2 > hold_cos`` (within 107° of upright by default) and
+held below, where the pump does most of its work on the last reading from above: near the
+top the kinetic term is small and the potential term ``cos θ2 − 1`` is exact. The target
+E0 = 0.013 m g l_cg is just above upright and the gain k_E = 1.68 pumps fully until the
+reading is within 0.6 m g l_cg of it, so the pendulum arrives slowly and the catch is soft.
 
 Catch
 -----
 Inside ``|θ2| < catch_angle`` the catch controller takes over; the pumping resumes only
-when ``|θ2| > release_angle`` (hysteresis, so that the switch does not chatter). The
-default catch is ``hinf-pole`` (:mod:`baselines.hinf_pole`: H∞ state feedback with its
-poles in a damped region, stable up to 4 steps of measurement delay by ``furuta certify``),
-where the old ``lqr`` catch was linearly unstable at 2 steps (20 ms). It is memoryless,
-so the switch needs no initialization. A catch with a memory (``lqg``, a
-:class:`baselines.controllers.StateSpaceController`) has its state initialized at the
-switch from the measurements, as the state of its design delay d predicts it: the
-estimated state ``[θ1 + dΔt θ̇1, θ̇1, θ2 + dΔt θ̇2, θ̇2]`` and the readings still in
-transit ``y[k−j] = θ + (d − j)Δt θ̇`` (θ, θ̇ the measured angles and rates); it runs only
-while catching.
+when ``|θ2| > release_angle`` (hysteresis, so that the switch does not chatter, and a
+re-pump after a lost catch). The default catch is ``lqg`` (:mod:`baselines.lqg`: a Kalman
+filter with the measurement delay of its design, 2 steps, in its state; stable up to its
+certified delay range by ``furuta certify``). Its state is initialized at the switch from
+the measurements, as the state of its design delay d predicts it: the estimated state
+``[θ1 + dΔt θ̇1, θ̇1, θ2 + dΔt θ̇2, θ̇2]`` and the readings still in transit
+``y[k−j] = θ + (d − j)Δt θ̇`` (θ, θ̇ the measured angles and rates); it runs only while
+catching. A memoryless catch (``hinf-pole``, the first design's) needs no initialization;
+it swings up as often at 20 ms of delay but holds a heavy Monte Carlo draw within 1° less
+surely (80 % against 90 % on the validation draws), since it filters no noise.
 
 The parameters were chosen on validation seeds (900 000 onwards, through the scenarios'
-options), never on the scenario seeds.
+options; :mod:`experiments.studies.swingup_design`), never on the scenario seeds.
 """
 
 from __future__ import annotations
@@ -99,13 +97,14 @@ __all__ = [
     "SwingUpV1Controller",
     "pendulum_energy",
     "pfl_torque",
+    "reduced_energy",
     "switch_initialization",
 ]
 
 #: Controllers that can catch the pendulum near upright (the first is the default).
 CATCH_CONTROLLERS: dict[str, type[Controller]] = {
-    "hinf-pole": HInfPoleController,
     "lqg": LQGController,
+    "hinf-pole": HInfPoleController,
     "lqr": LQRController,
     "hinf-ideal": HInfStateFeedback,
 }
@@ -131,6 +130,24 @@ def pendulum_energy(params: FurutaParams, theta2: Any, dtheta2: Any) -> np.ndarr
     th2 = np.asarray(theta2, dtype=np.float64)
     w2 = np.asarray(dtheta2, dtype=np.float64)
     return 0.5 * params.Jz_bar * w2**2 + params.mgl * (np.cos(th2) - 1.0)
+
+
+def reduced_energy(coef: np.ndarray, theta2: Any, dtheta2: Any) -> np.ndarray:
+    """The pendulum's energy with the disk's momentum taken out, per m·g·l_cg.
+
+    ``E_r / (m g l_cg) = ½ (J̄z − h² cos²θ2 / m11) θ̇2² / (m g l_cg) + cos θ2 − 1`` with
+    ``h = m R_h l_cg`` and ``m11 = J̄1 + J̄x sin²θ2 + J_y cos²θ2`` the inertia matrix of
+    (6)-(7'): the total energy less the disk's momentum ``p1 = m11 θ̇1 + h cos θ2 θ̇2``
+    term ``p1² / (2 m11)``. It is 0 upright at rest and −2 hanging at rest, whatever the
+    disk does. ``coef`` is :func:`furuta_gym.dynamics.coefficients` of the controller's
+    model; θ2 in rad (0 upright), θ̇2 in rad/s.
+    """
+    th2 = np.asarray(theta2, dtype=np.float64)
+    w2 = np.asarray(dtheta2, dtype=np.float64)
+    s, co = np.sin(th2), np.cos(th2)
+    m11 = coef[C_J1BAR] + coef[C_JXBAR] * s * s + coef[C_JY] * co * co
+    inertia = coef[C_JZBAR] - (coef[C_H] * co) ** 2 / m11
+    return 0.5 * inertia * w2 * w2 / coef[C_MGL] + co - 1.0
 
 
 def pfl_torque(
@@ -188,29 +205,32 @@ def _checked(
 
 
 class SwingUpController(Controller):
-    """Energy pumping (Åström-Furuta) with a hysteresis switch to a catch controller.
+    """A torque energy law on the reduced energy, then a hysteresis switch to a catch.
 
     Parameters
     ----------
     params : FurutaParams, optional
         The controller's model (default Table 2, the nominal plant; it never
         sees a randomized draw).
-    v_max : float
-        Bound of the pumping's disk acceleration, rad/s² (default 25).
-    k_energy : float
-        Gain on the energy error per m·g·l_cg (default 4).
     energy_target : float
-        The target energy E0 per m·g·l_cg (default 0.3, above the upright energy 0:
-        see the module notes).
-    pump_limit : float
-        Cap of the pumping torque, N·m (default 0.18), before the env's torque limit.
+        The target E0 of the reduced energy, per m·g·l_cg (default 0.013).
+    k_energy : float
+        Gain on the energy error per m·g·l_cg (default 1.68: full pumping until the
+        reduced energy is within 0.6 m·g·l_cg of the target).
+    pump_limit : float, optional
+        Amplitude of the pumping torque, N·m (default None: the env's torque limit).
     k_p, k_d : float
-        Centring of the disk (cable limit), 1/s² and 1/s (default 5 and 0).
-    catch : {"hinf-pole", "lqg", "lqr", "hinf-ideal"} or Controller
-        The controller that holds the pendulum upright (default ``hinf-pole``).
+        Centring of the disk (cable limit), N·m/rad and N·m·s/rad (default 0.0229 and
+        0.0121).
+    hold_cos : float
+        The energy is read where cos θ2 > hold_cos and held below (default -0.3: read
+        within 107° of upright).
+    catch : {"lqg", "hinf-pole", "lqr", "hinf-ideal"} or Controller
+        The controller that holds the pendulum upright (default ``lqg``, its state
+        initialized at the switch).
     catch_angle, release_angle : float
         Switch to the catch controller when |θ2| < catch_angle, back to
-        pumping when |θ2| > release_angle, rad (defaults 0.6 and 1.0).
+        pumping when |θ2| > release_angle, rad (defaults 0.51 and 0.98).
     torque_limit, dt : float
         As :class:`baselines.controllers.Controller`.
     """
@@ -221,42 +241,44 @@ class SwingUpController(Controller):
         self,
         params: FurutaParams | None = None,
         *,
-        v_max: float = 25.0,
-        k_energy: float = 4.0,
-        energy_target: float = 0.3,
-        pump_limit: float = 0.18,
-        k_p: float = 5.0,
-        k_d: float = 0.0,
-        catch: str | Controller = "hinf-pole",
-        catch_angle: float = 0.6,
-        release_angle: float = 1.0,
+        energy_target: float = 0.013,
+        k_energy: float = 1.68,
+        pump_limit: float | None = None,
+        k_p: float = 0.0229,
+        k_d: float = 0.0121,
+        hold_cos: float = -0.3,
+        catch: str | Controller = "lqg",
+        catch_angle: float = 0.51,
+        release_angle: float = 0.98,
         torque_limit: float = 0.2,
         dt: float = 0.01,
     ) -> None:
         super().__init__(torque_limit=torque_limit, dt=dt)
+        settings = {
+            "energy_target": energy_target,
+            "k_energy": k_energy,
+            "k_p": k_p,
+            "k_d": k_d,
+            "catch_angle": catch_angle,
+            "release_angle": release_angle,
+        }
+        if pump_limit is not None:
+            settings["pump_limit"] = pump_limit
         self.params, self.catch = _checked(
-            params,
-            {
-                "v_max": v_max,
-                "k_energy": k_energy,
-                "energy_target": energy_target,
-                "pump_limit": pump_limit,
-                "k_p": k_p,
-                "k_d": k_d,
-                "catch_angle": catch_angle,
-                "release_angle": release_angle,
-            },
-            catch,
-            CATCH_CONTROLLERS,
-            torque_limit,
-            dt,
+            params, settings, catch, CATCH_CONTROLLERS, torque_limit, dt
         )
-        self.v_max, self.k_energy = float(v_max), float(k_energy)
-        self.energy_target, self.pump_limit = float(energy_target), float(pump_limit)
-        self.k_p, self.k_d = float(k_p), float(k_d)
+        if isinstance(hold_cos, bool) or not isinstance(hold_cos, (int, float)):
+            raise ValueError(f"hold_cos must be a number, got {hold_cos!r}")
+        if not -1.0 <= hold_cos < 1.0:
+            raise ValueError(f"hold_cos must be in [-1, 1), got {hold_cos!r}")
+        self.energy_target, self.k_energy = float(energy_target), float(k_energy)
+        self.pump_limit = None if pump_limit is None else float(pump_limit)
+        self.k_p, self.k_d, self.hold_cos = float(k_p), float(k_d), float(hold_cos)
         self.catch_angle, self.release_angle = float(catch_angle), float(release_angle)
         self._coef = coefficients(self.params)
         self.catching = np.zeros(0, dtype=bool)
+        #: the reduced energy per m g l_cg last read (cos θ2 > hold_cos), per row
+        self.held_energy = np.zeros(0)
         # A catch with a memory: its realization, run here only while catching.
         self._ss: DiscreteController | None = (
             self.catch.realization if isinstance(self.catch, StateSpaceController) else None
@@ -269,9 +291,16 @@ class SwingUpController(Controller):
         dt, limit = control_settings(env)
         return cls(torque_limit=limit, dt=dt, **kwargs)
 
+    @property
+    def pump_amplitude(self) -> float:
+        """The pumping torque's amplitude, N·m: ``pump_limit``, at most the torque limit."""
+        limit = self.torque_limit
+        return limit if self.pump_limit is None else min(self.pump_limit, limit)
+
     def reset(self) -> None:
         super().reset()
         self.catching = np.zeros(0, dtype=bool)
+        self.held_energy = np.zeros(0)
         self.xi = np.zeros((0, self.xi.shape[1]))
 
     def discrete_realization(self) -> DiscreteController:
@@ -284,21 +313,22 @@ class SwingUpController(Controller):
         n = obs.shape[0]
         if self.catching.shape != (n,):
             self.catching = np.zeros(n, dtype=bool)
+            self.held_energy = np.zeros(n)
             self.xi = np.zeros((n, self.xi.shape[1]))
         self.catching[rows] = False  # the first step decides (a row starting upright catches)
+        self.held_energy[rows] = reduced_energy(self._coef, obs[rows, 1], obs[rows, 3])
 
     def pump_torque(self, obs: np.ndarray) -> np.ndarray:
-        """The energy-pumping torque T1 (N·m, capped at ``pump_limit``) per row."""
-        c = self._coef
+        """The energy-pumping torque T1 (N·m, within the torque limit) per row; updates
+        :attr:`held_energy` (call once per control step, as ``predict`` does)."""
         th1, th2, w1, w2 = obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3]
-        mgl, jz = c[C_MGL], c[C_JZBAR]
         co = np.cos(th2)
-        energy = 0.5 * jz * w2 * w2 + mgl * (co - 1.0)
+        live = reduced_energy(self._coef, th2, w2)
+        self.held_energy = np.where(co > self.hold_cos, live, self.held_energy)
         direction = np.where(-w2 * co >= 0.0, 1.0, -1.0)
-        gain = np.clip(self.k_energy * (self.energy_target - energy / mgl), -1.0, 1.0)
-        v = self.v_max * gain * direction - (self.k_p * th1 + self.k_d * w1)
-        torque = pfl_torque(c, th2, w1, w2, v)
-        return np.clip(torque, -self.pump_limit, self.pump_limit)
+        gain = np.clip(self.k_energy * (self.energy_target - self.held_energy), -1.0, 1.0)
+        torque = self.pump_amplitude * gain * direction - (self.k_p * th1 + self.k_d * w1)
+        return np.clip(torque, -self.torque_limit, self.torque_limit)
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         angle = np.abs(obs[:, 1])
