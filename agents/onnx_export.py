@@ -35,9 +35,10 @@ The classical controllers are rebuilt from their matrices: the state feedback
 (``hinf``, two states), any discrete state-space controller
 (:class:`baselines.controllers.StateSpaceController`: ``lqg``'s Kalman filter
 and LQR, ``hinf-delay``), and ``swingup``'s energy pumping with its hysteresis
-switch to the catch controller, exported as graph logic (one state: catching
-or not). The env's velocity filter is part of the env, not of any policy: the
-observation already holds its estimates.
+switch to the catch controller, exported as graph logic (states: catching or not,
+the held energy and the catch's own; ``swingup-v1``: catching or not). The env's
+velocity filter is part of the env, not of any policy: the observation already holds
+its estimates.
 
 The state's layout is written into the model's metadata (``state_layout``),
 with the env id and options it expects, the observation layout, the control
@@ -169,11 +170,10 @@ class _StateSpace(_Controller):
         return u[:, 0], xi @ self.Ac.T + o @ self.Bc.T
 
 
-class _SwingUp(_Controller):
-    """Energy pumping and the hysteresis switch to a memoryless catch controller
-    (:class:`baselines.swingup.SwingUpController`, and ``swingup-v1``,
-    :class:`baselines.swingup.SwingUpV1Controller`, whose energy target is 0 and whose pump
-    is clipped by the torque limit only); the memory is ``catching`` (0 or 1)."""
+class _SwingUpV1(_Controller):
+    """``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`): PFL energy pumping
+    (energy target 0, the pump clipped by the torque limit only) and the hysteresis switch
+    to a memoryless catch controller; the memory is ``catching`` (0 or 1)."""
 
     size = 1
     labels = ("swingup catching (0 or 1)",)
@@ -191,8 +191,6 @@ class _SwingUp(_Controller):
             float(c[C_C1]),
         )
         self.v_max, self.k_energy = controller.v_max, controller.k_energy
-        self.energy_target = float(getattr(controller, "energy_target", 0.0))
-        self.pump_limit = getattr(controller, "pump_limit", None)
         self.k_p, self.k_d = controller.k_p, controller.k_d
         self.catch_angle, self.release_angle = controller.catch_angle, controller.release_angle
         self.catch = _controller(controller.catch)
@@ -205,10 +203,7 @@ class _SwingUp(_Controller):
         s, co = torch.sin(th2), torch.cos(th2)
         energy = 0.5 * jz * w2 * w2 + mgl * (co - 1.0)
         direction = torch.where(-w2 * co >= 0.0, 1.0, -1.0).to(torch.float64)
-        if self.energy_target == 0.0:  # swingup-v1's form, to the last bit
-            error = torch.clamp(self.k_energy * (0.0 - energy) / mgl, -1.0, 1.0)
-        else:
-            error = torch.clamp(self.k_energy * (self.energy_target - energy / mgl), -1.0, 1.0)
+        error = torch.clamp(self.k_energy * (0.0 - energy) / mgl, -1.0, 1.0)
         v = self.v_max * error * direction
         v = v - (self.k_p * th1 + self.k_d * w1)
         dj = self.jx - self.jy
@@ -216,10 +211,7 @@ class _SwingUp(_Controller):
         m12 = h * co
         f2 = dj * s * co * w1 * w1 + mgl * s
         f1 = m11 * v + m12 * (f2 - m12 * v) / jz
-        torque = f1 + self.c1 * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
-        if self.pump_limit is not None:
-            torque = torch.clamp(torque, -self.pump_limit, self.pump_limit)
-        return torque
+        return f1 + self.c1 * w1 + 2.0 * dj * s * co * w1 * w2 - h * s * w2 * w2
 
     def forward(self, obs, memory, started):
         angle = torch.abs(obs[:, 1])
@@ -232,6 +224,81 @@ class _SwingUp(_Controller):
         return torque, catching[:, None]
 
 
+class _SwingUp(_Controller):
+    """``swingup`` (:class:`baselines.swingup.SwingUpController`): the torque energy law on
+    the reduced energy, read where cos θ2 > ``hold_cos`` and held below, and the hysteresis
+    switch to the catch controller, whose state (``lqg``'s) is initialized at the switch
+    from the measurements; the memory is ``catching`` (0 or 1), the held energy (per
+    m g l_cg) and the catch's state."""
+
+    def __init__(self, controller: Any) -> None:
+        super().__init__()
+        from furuta_gym.dynamics import C_H, C_J1BAR, C_JXBAR, C_JY, C_JZBAR, C_MGL
+
+        c = controller._coef
+        self.mgl, self.h, self.jz = float(c[C_MGL]), float(c[C_H]), float(c[C_JZBAR])
+        self.jx, self.jy, self.j1 = float(c[C_JXBAR]), float(c[C_JY]), float(c[C_J1BAR])
+        self.amplitude, self.limit = controller.pump_amplitude, controller.torque_limit
+        self.k_energy, self.energy_target = controller.k_energy, controller.energy_target
+        self.k_p, self.k_d, self.hold_cos = controller.k_p, controller.k_d, controller.hold_cos
+        self.catch_angle, self.release_angle = controller.catch_angle, controller.release_angle
+        r = controller._ss
+        self.order = 0 if r is None else r.order
+        if r is None:
+            self.catch = _controller(controller.catch)
+            if self.catch.size:
+                raise ExportError(
+                    f"swingup's catch controller {controller.catch.name} has a memory"
+                )
+        else:
+            for name, value in (
+                ("Ac", r.Ac),
+                ("Bc", r.Bc),
+                ("Cc", r.Cc),
+                ("Dc", r.Dc),
+                ("init", controller._init),
+            ):
+                self.register_buffer(name, _f64(value))
+        self.size = 2 + self.order
+        self.labels = (
+            "swingup catching (0 or 1)",
+            "swingup held reduced energy (per m g l_cg)",
+            *(f"swingup catch {controller.catch.name} xi{i}" for i in range(self.order)),
+        )
+
+    def energy(self, th2: torch.Tensor, w2: torch.Tensor) -> torch.Tensor:
+        s, co = torch.sin(th2), torch.cos(th2)
+        m11 = self.j1 + self.jx * s * s + self.jy * co * co
+        inertia = self.jz - (self.h * co) ** 2 / m11
+        return 0.5 * inertia * w2 * w2 / self.mgl + co - 1.0
+
+    def forward(self, obs, memory, started):
+        th1, th2, w1, w2 = obs[:, 0], obs[:, 1], obs[:, 2], obs[:, 3]
+        angle, co = torch.abs(th2), torch.cos(th2)
+        before = torch.logical_and(started[:, 0], memory[:, 0] > 0.5)
+        held = (angle <= self.release_angle).to(torch.float64)  # (onnxruntime has no Where
+        near = (angle < self.catch_angle).to(torch.float64)  # on booleans: 0/1 floats)
+        catching = torch.where(before, held, near)
+        live = self.energy(th2, w2)
+        energy = torch.where(started[:, 0], memory[:, 1], live)
+        energy = torch.where(co > self.hold_cos, live, energy)
+        direction = torch.where(-w2 * co >= 0.0, 1.0, -1.0).to(torch.float64)
+        gain = torch.clamp(self.k_energy * (self.energy_target - energy), -1.0, 1.0)
+        pump = self.amplitude * gain * direction - (self.k_p * th1 + self.k_d * w1)
+        pump = torch.clamp(pump, -self.limit, self.limit)
+        if self.order == 0:
+            caught, _ = self.catch(obs, memory[:, :0], started)
+            xi_next = memory[:, 2:]
+        else:
+            o = obs[:, :4]
+            entering = torch.logical_and(catching > 0.5, torch.logical_not(before))
+            xi = torch.where(entering[:, None], o @ self.init.T, memory[:, 2:])
+            caught = (xi @ self.Cc.T + o @ self.Dc.T)[:, 0]
+            xi_next = torch.where(catching[:, None] > 0.5, xi @ self.Ac.T + o @ self.Bc.T, xi)
+        torque = torch.where(catching > 0.5, caught, pump)
+        return torque, torch.cat([catching[:, None], energy[:, None], xi_next], dim=1)
+
+
 def _controller(controller: Any) -> _Controller:
     """The torch form of a :mod:`baselines` controller, or ExportError naming why not."""
     from baselines.controllers import (
@@ -242,8 +309,10 @@ def _controller(controller: Any) -> _Controller:
     )
     from baselines.swingup import SwingUpController, SwingUpV1Controller
 
-    if isinstance(controller, (SwingUpController, SwingUpV1Controller)):
+    if isinstance(controller, SwingUpController):
         return _SwingUp(controller)
+    if isinstance(controller, SwingUpV1Controller):
+        return _SwingUpV1(controller)
     if isinstance(controller, HInfObserverController):
         return _Observer(controller)
     if isinstance(controller, StateSpaceController):
