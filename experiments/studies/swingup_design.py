@@ -65,6 +65,16 @@ CANDIDATES: dict[str, dict[str, Any]] = {
         "catch_angle": 0.2765,
         "release_angle": 1.2147,
     },
+    "pump capped at 0.18 N·m": {
+        "energy_target": 0.0088,
+        "k_energy": 1.7131,
+        "k_p": 0.0312,
+        "k_d": 0.0082,
+        "hold_cos": -0.371,
+        "catch_angle": 0.411,
+        "release_angle": 0.8055,
+        "pump_limit": 0.18,
+    },
     "stronger gain": {
         "energy_target": 0.0125,
         "k_energy": 2.2038,
