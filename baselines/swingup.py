@@ -47,15 +47,18 @@ Catch
 -----
 Inside ``|θ2| < catch_angle`` the catch controller takes over; the pumping resumes only
 when ``|θ2| > release_angle`` (hysteresis, so that the switch does not chatter, and a
-re-pump after a lost catch). The default catch is ``lqg`` (:mod:`baselines.lqg`: a Kalman
-filter with the measurement delay of its design, 2 steps, in its state; stable up to its
-certified delay range by ``furuta certify``). Its state is initialized at the switch from
-the measurements, as the state of its design delay d predicts it: the estimated state
-``[θ1 + dΔt θ̇1, θ̇1, θ2 + dΔt θ̇2, θ̇2]`` and the readings still in transit
-``y[k−j] = θ + (d − j)Δt θ̇`` (θ, θ̇ the measured angles and rates); it runs only while
-catching. A memoryless catch (``hinf-pole``, the first design's) needs no initialization;
-it swings up as often at 20 ms of delay but holds a heavy Monte Carlo draw within 1° less
-surely (80 % against 90 % on the validation draws), since it filters no noise.
+re-pump after a lost catch). The default catch is ``lqg-catch`` (:class:`CatchLQG`: the
+LQR gain of ``lqg`` on a Kalman filter with 1 step of delay in its state and heavier process
+noise, 10 mN·m of torque and 4 mrad of w per step, so that it trusts its model less; stable
+from 0 to 4 steps of delay by ``furuta certify --policy swingup``, delay margin 5 steps). Its
+state is initialized at the switch from the measurements, as the state of its design delay
+d predicts it: the estimated state ``[θ1 + dΔt θ̇1, θ̇1, θ2 + dΔt θ̇2, θ̇2]`` and the
+readings still in transit ``y[k−j] = θ + (d − j)Δt θ̇`` (θ, θ̇ the measured angles and
+rates); it runs only while catching. ``catch="lqg"`` (the holding ``lqg``, 2 steps) and the
+memoryless ``hinf-pole`` (the first design's, no initialization) are also available; on
+the 500 Monte Carlo validation draws they swing up 88 % and about 70 %, ``lqg-catch`` 91 %:
+a heavy draw at 20 ms of delay arrives fast, and a filter that trusts the nominal model
+loses it, while a memoryless catch lets it hover outside 1° in the noise.
 
 The parameters were chosen on validation seeds (900 000 onwards, through the scenarios'
 options; :mod:`experiments.studies.swingup_design`), never on the scenario seeds.
@@ -77,7 +80,7 @@ from baselines.controllers import (
 )
 from baselines.hinf_pole import HInfPoleController
 from baselines.loop import DiscreteController
-from baselines.lqg import LQGController
+from baselines.lqg import LQGController, lqg_design
 from furuta_gym.dynamics import (
     C_C1,
     C_H,
@@ -92,7 +95,9 @@ from furuta_gym.params import FurutaParams
 
 __all__ = [
     "CATCH_CONTROLLERS",
+    "CATCH_LQG_DESIGN",
     "V1_CATCH_CONTROLLERS",
+    "CatchLQG",
     "SwingUpController",
     "SwingUpV1Controller",
     "pendulum_energy",
@@ -101,8 +106,32 @@ __all__ = [
     "switch_initialization",
 ]
 
+#: The Kalman design of :class:`CatchLQG`: 1 step of design delay, process noise 4 mrad of w
+#: and 10 mN·m of torque per step (``lqg``'s: 2 steps, 2 mrad, 2 mN·m); chosen on validation
+#: draws (:mod:`experiments.studies.swingup_design`).
+CATCH_LQG_DESIGN: dict[str, float] = {"delay": 1, "w_std": 4e-3, "torque_std": 1e-2}
+
+
+class CatchLQG(StateSpaceController):
+    """``lqg-catch``: :func:`baselines.lqg.lqg_design` (the same LQR gain on a Kalman filter)
+    with :data:`CATCH_LQG_DESIGN`'s weights, a filter that trusts its model less: the
+    swing-up's catch meets a heavy or delayed plant draw moving fast, as the holding
+    ``lqg`` does not. Stable from 0 to 4 steps of delay (``furuta certify --policy
+    swingup``)."""
+
+    name = "lqg-catch"
+
+    def __init__(self, *, torque_limit: float = 0.2, dt: float = 0.01) -> None:
+        d = CATCH_LQG_DESIGN
+        design = lqg_design(
+            dt, delay=int(d["delay"]), w_std=d["w_std"], torque_std=d["torque_std"], name=self.name
+        )
+        super().__init__(design, torque_limit=torque_limit, dt=dt)
+
+
 #: Controllers that can catch the pendulum near upright (the first is the default).
 CATCH_CONTROLLERS: dict[str, type[Controller]] = {
+    "lqg-catch": CatchLQG,
     "lqg": LQGController,
     "hinf-pole": HInfPoleController,
     "lqr": LQRController,
@@ -225,8 +254,8 @@ class SwingUpController(Controller):
     hold_cos : float
         The energy is read where cos θ2 > hold_cos and held below (default -0.3: read
         within 107° of upright).
-    catch : {"lqg", "hinf-pole", "lqr", "hinf-ideal"} or Controller
-        The controller that holds the pendulum upright (default ``lqg``, its state
+    catch : {"lqg-catch", "lqg", "hinf-pole", "lqr", "hinf-ideal"} or Controller
+        The controller that holds the pendulum upright (default ``lqg-catch``, its state
         initialized at the switch).
     catch_angle, release_angle : float
         Switch to the catch controller when |θ2| < catch_angle, back to
@@ -247,7 +276,7 @@ class SwingUpController(Controller):
         k_p: float = 0.0229,
         k_d: float = 0.0121,
         hold_cos: float = -0.3,
-        catch: str | Controller = "lqg",
+        catch: str | Controller = "lqg-catch",
         catch_angle: float = 0.51,
         release_angle: float = 0.98,
         torque_limit: float = 0.2,

@@ -12,12 +12,13 @@ shortest mean time to upright. Each episode's failure is also classified
 (:func:`failure`): never near the top, near but never caught, caught and lost, upright
 only after the deadline, or the cable.
 
-The candidates are the first design (``hinf-pole`` catch on the issue-23 PFL law, kept
-here by its catch only: its law is gone), the shipped settings with each catch, and the
-runners-up of a random search around them on the same validation episodes.
+The candidates are the shipped settings with each catch (``lqg-catch``, ``lqg``, and
+``hinf-pole``, the first design's), the runners-up of a random search around them on the
+same validation episodes, and with ``--catch-grid`` the Kalman weights of the ``lqg`` catch
+(:func:`catch_grid`), where ``lqg-catch`` came from.
 
-Run: ``python -m experiments.studies.swingup_design [--episodes 100]`` (about a minute per
-candidate on one core with 100 episodes; the Monte Carlo set gets twice as many).
+Run: ``python -m experiments.studies.swingup_design [--episodes 100] [--catch-grid]`` (about
+20 s per candidate on one core with 100 episodes; the Monte Carlo set gets twice as many).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ __all__ = [
     "CANDIDATES",
     "TARGETS",
     "VALIDATION_SEED",
+    "catch_grid",
     "choose",
     "failure",
     "main",
@@ -54,7 +56,8 @@ TARGETS = (
 )
 #: Candidate settings (name -> SwingUpController keyword arguments); the first is shipped.
 CANDIDATES: dict[str, dict[str, Any]] = {
-    "shipped (lqg catch)": {},
+    "shipped (lqg-catch)": {},
+    "lqg catch": {"catch": "lqg"},
     "hinf-pole catch": {"catch": "hinf-pole"},
     "narrow catch": {
         "energy_target": 0.0084,
@@ -85,6 +88,23 @@ CANDIDATES: dict[str, dict[str, Any]] = {
         "release_angle": 0.79,
     },
 }
+
+
+def catch_grid() -> dict[str, dict[str, Any]]:
+    """The Kalman weights of the ``lqg`` catch tried (``--catch-grid``): design delay 1 or 2
+    steps, torque noise 10, 20 or 40 mN·m and process noise 1, 2 or 4 mrad of w per step
+    (``lqg``'s own: 2 steps, 2 mN·m, 2 mrad); the shipped ``lqg-catch`` is 1, 10, 4."""
+    from baselines.controllers import StateSpaceController
+    from baselines.lqg import lqg_design
+
+    out = {}
+    for delay in (1, 2):
+        for torque_std in (1e-2, 2e-2, 4e-2):
+            for w_std in (1e-3, 2e-3, 4e-3):
+                design = lqg_design(0.01, delay=delay, torque_std=torque_std, w_std=w_std)
+                name = f"lqg d={delay} torque {torque_std * 1e3:g} mN·m w {w_std * 1e3:g} mrad"
+                out[name] = {"catch": StateSpaceController(design)}
+    return out
 
 
 def validation_scenarios(episodes: int = 100) -> list:
@@ -167,12 +187,18 @@ def choose(rows: dict[str, dict[str, dict[str, Any]]]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100, help="validation episodes")
+    parser.add_argument(
+        "--catch-grid", action="store_true", help="also the catch's Kalman weights (18 more)"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     scenarios = validation_scenarios(args.episodes)
+    candidates = dict(CANDIDATES)
+    if args.catch_grid:
+        candidates.update(catch_grid())
     rows = {}
-    for name, settings in CANDIDATES.items():
+    for name, settings in candidates.items():
         rows[name] = score(settings, scenarios)
         print(name)
         for s, r in rows[name].items():

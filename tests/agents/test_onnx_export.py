@@ -125,13 +125,13 @@ def test_baselines_match_predict_along_episodes(name, env_id, tmp_path):
 
 def test_swingup_switch_and_lqg_catch_inside_the_graph(tmp_path):
     """A whole swing-up at 10 ms of delay: the graph pumps on its held energy, switches to
-    the lqg catch with the catch's state initialized at the switch, and holds, as predict."""
+    the lqg-catch with the catch's state initialized at the switch, and holds, as predict."""
     out = _export("swingup", tmp_path / "swingup.onnx", "--env", "FurutaSwingUp-v0")
     env = gym.make("FurutaSwingUp-v0", angle_noise_std=1e-3, measurement_delay=1)
     runner = Runner(out)
     layout = read_metadata(out)["state_layout"]
     assert any("held reduced energy" in label for label in layout)
-    assert any("catch lqg xi" in label for label in layout)
+    assert any("catch lqg-catch xi" in label for label in layout)
     states = _compare(make_policy("swingup", env), runner, env, episodes=1, steps=600, seed=4)
     catching = np.array([s[layout.index("swingup catching (0 or 1)")] for s in states])
     assert catching[0] == 0.0 and catching[-1] == 1.0

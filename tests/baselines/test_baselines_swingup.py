@@ -8,6 +8,8 @@ from baselines.controllers import LQRController
 from baselines.hinf_pole import HInfPoleController
 from baselines.lqg import LQGController
 from baselines.swingup import (
+    CATCH_LQG_DESIGN,
+    CatchLQG,
     SwingUpController,
     SwingUpV1Controller,
     pendulum_energy,
@@ -157,7 +159,7 @@ def test_swings_up_a_plant_it_was_not_designed_on(changes):
     assert not terminated and m["swung_up"] == 1.0 and m["max_theta1"] < 360.0
 
 
-@pytest.mark.parametrize("catch", ["hinf-pole", "lqg"])
+@pytest.mark.parametrize("catch", ["lqg-catch", "hinf-pole", "lqg"])
 def test_swings_up_with_two_steps_of_measurement_delay(catch):
     """20 ms of delay: the delay-tolerant catch holds (the old lqr catch does not: v1)."""
     env = FurutaSwingUpEnv(measurement_delay=2)
@@ -196,12 +198,22 @@ def test_lqg_catch_state_initialized_at_the_switch_from_the_measurements():
 
 
 def test_certified_as_its_catch():
-    ctl, catch = SwingUpController(), LQGController()
+    ctl, catch = SwingUpController(), CatchLQG()
     for part in ("Ac", "Bc", "Cc", "Dc"):
         np.testing.assert_array_equal(
             getattr(ctl.discrete_realization(), part), getattr(catch.discrete_realization(), part)
         )
     assert ctl.discrete_realization().name == "swingup"
+    # lqg's design with heavier Kalman weights and 1 step of delay: order 4 + 2·1, same gain
+    assert CATCH_LQG_DESIGN["delay"] == 1 and catch.realization.order == 6
+    assert catch.realization.order < LQGController().realization.order
+
+
+@pytest.mark.parametrize("catch", ["lqg-catch", "lqg", "hinf-pole"])
+def test_every_catch_swings_up_the_nominal_plant(catch):
+    env = FurutaSwingUpEnv(measurement_delay=1)
+    m, terminated = run_episode(SwingUpController.for_env(env, catch=catch), env, 3)
+    assert not terminated and m["swung_up"] == 1.0
 
 
 def test_bad_arguments():

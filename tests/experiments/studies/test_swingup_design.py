@@ -74,6 +74,6 @@ def test_choice_by_the_worst_target_then_falls():
 
 def test_scores_the_shipped_settings_on_a_few_validation_episodes():
     (nominal,) = [s for s in validation_scenarios(2) if s.name == "swingup"]
-    result = score(CANDIDATES["shipped (lqg catch)"], [nominal])["swingup"]
+    result = score(CANDIDATES["shipped (lqg-catch)"], [nominal])["swingup"]
     assert result["swung_up"] == 1.0 and result["falls"] == 0 and result["failures"] == {}
     assert 1.5 < result["time_to_upright"] < 3.5
