@@ -138,6 +138,31 @@ def test_swingup_switch_and_lqg_catch_inside_the_graph(tmp_path):
     env.close()
 
 
+def test_swingup_graph_with_a_memoryless_catch_matches_predict():
+    """The same graph logic with the memoryless ``hinf-pole`` catch (no catch state): the
+    torch graph gives predict's actions along a swing-up, through the switch."""
+    import torch
+
+    from baselines.swingup import SwingUpController
+
+    env = gym.make("FurutaSwingUp-v0", measurement_delay=1)
+    ctl = SwingUpController.for_env(env, catch="hinf-pole")
+    graph = policy_graph(ctl)
+    assert graph.state_size == 3  # started, catching, held energy
+    obs, _ = env.reset(seed=6)
+    state = torch.zeros((1, graph.state_size), dtype=torch.float64)
+    caught = []
+    for _ in range(500):
+        expected, _ = ctl.predict(obs)
+        with torch.no_grad():
+            action, state = graph(torch.tensor(obs[None, :]), state)
+        np.testing.assert_allclose(action.numpy()[0], expected, atol=1e-5, rtol=0)
+        caught.append(bool(ctl.catching[0]))
+        obs, *_ = env.step(expected)
+    assert caught[0] is False and caught[-1] is True
+    env.close()
+
+
 def test_a_batch_with_rows_reset_apart_matches_episode_start(tmp_path):
     """Rows of one batch: zeroing one row's state is that row's episode_start."""
     out = _export("ppo-residual-lqr", tmp_path / "agent.onnx")
