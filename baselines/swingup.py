@@ -37,11 +37,11 @@ spent the clipped torque on cancelling a reaction that a heavier draw (m g l_cg 
 
 Model error. Ê_r is computed with the nominal model; its kinetic term is where a ±25 %
 parameter error lands (h² enters it), and that term is largest low in the swing. So the
-energy is *read* only where ``cos θ2 > hold_cos`` (within 107° of upright by default) and
+energy is *read* only where ``cos θ2 > hold_cos`` (within 112° of upright by default) and
 held below, where the pump does most of its work on the last reading from above: near the
 top the kinetic term is small and the potential term ``cos θ2 − 1`` is exact. The target
-E0 = 0.013 m g l_cg is just above upright and the gain k_E = 1.68 pumps fully until the
-reading is within 0.6 m g l_cg of it, so the pendulum arrives slowly and the catch is soft.
+E0 = 0.013 m g l_cg is just above upright and the gain k_E = 1.78 pumps fully until the
+reading is within 0.56 m g l_cg of it, so the pendulum arrives slowly and the catch is soft.
 
 Catch
 -----
@@ -244,22 +244,22 @@ class SwingUpController(Controller):
     energy_target : float
         The target E0 of the reduced energy, per m·g·l_cg (default 0.013).
     k_energy : float
-        Gain on the energy error per m·g·l_cg (default 1.68: full pumping until the
-        reduced energy is within 0.6 m·g·l_cg of the target).
+        Gain on the energy error per m·g·l_cg (default 1.78: full pumping until the
+        reduced energy is within 0.56 m·g·l_cg of the target).
     pump_limit : float, optional
         Amplitude of the pumping torque, N·m (default None: the env's torque limit).
     k_p, k_d : float
-        Centring of the disk (cable limit), N·m/rad and N·m·s/rad (default 0.0229 and
-        0.0121).
+        Centring of the disk (cable limit), N·m/rad and N·m·s/rad (default 0.0217 and
+        0.0101).
     hold_cos : float
-        The energy is read where cos θ2 > hold_cos and held below (default -0.3: read
-        within 107° of upright).
+        The energy is read where cos θ2 > hold_cos and held below (default -0.37: read
+        within 112° of upright).
     catch : {"lqg-catch", "lqg", "hinf-pole", "lqr", "hinf-ideal"} or Controller
         The controller that holds the pendulum upright (default ``lqg-catch``, its state
         initialized at the switch).
     catch_angle, release_angle : float
         Switch to the catch controller when |θ2| < catch_angle, back to
-        pumping when |θ2| > release_angle, rad (defaults 0.51 and 0.98).
+        pumping when |θ2| > release_angle, rad (defaults 0.42 and 0.99).
     torque_limit, dt : float
         As :class:`baselines.controllers.Controller`.
     """
@@ -271,14 +271,14 @@ class SwingUpController(Controller):
         params: FurutaParams | None = None,
         *,
         energy_target: float = 0.013,
-        k_energy: float = 1.68,
+        k_energy: float = 1.78,
         pump_limit: float | None = None,
-        k_p: float = 0.0229,
-        k_d: float = 0.0121,
-        hold_cos: float = -0.3,
+        k_p: float = 0.0217,
+        k_d: float = 0.0101,
+        hold_cos: float = -0.37,
         catch: str | Controller = "lqg-catch",
-        catch_angle: float = 0.51,
-        release_angle: float = 0.98,
+        catch_angle: float = 0.42,
+        release_angle: float = 0.99,
         torque_limit: float = 0.2,
         dt: float = 0.01,
     ) -> None:

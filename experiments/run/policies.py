@@ -48,8 +48,8 @@ BASELINES: dict[str, tuple[type[Controller], str]] = {
     ),
     "swingup": (
         SwingUpController,
-        "FurutaSwingUp-v0: a torque energy law on the reduced energy, then lqg inside "
-        "|θ2| < 0.51 rad",
+        "FurutaSwingUp-v0: a torque energy law on the reduced energy, then lqg-catch inside "
+        "|θ2| < 0.42 rad",
     ),
 }
 

@@ -59,6 +59,15 @@ CANDIDATES: dict[str, dict[str, Any]] = {
     "shipped (lqg-catch)": {},
     "lqg catch": {"catch": "lqg"},
     "hinf-pole catch": {"catch": "hinf-pole"},
+    "before the second search": {
+        "energy_target": 0.013,
+        "k_energy": 1.68,
+        "k_p": 0.0229,
+        "k_d": 0.0121,
+        "hold_cos": -0.3,
+        "catch_angle": 0.51,
+        "release_angle": 0.98,
+    },
     "narrow catch": {
         "energy_target": 0.0084,
         "k_energy": 1.48,

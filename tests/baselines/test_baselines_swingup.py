@@ -93,7 +93,7 @@ def test_the_energy_is_read_near_the_top_and_held_below():
     """Below cos θ2 = hold_cos the law pumps on the last reading from above: a fast
     pendulum low in the swing, whose live reading is past the target, is still pumped at
     full torque after a low reading higher up, and braked by a fresh controller."""
-    high = obs(1.5, rate2=1.0)  # cos θ2 = 0.07 > -0.3: read, E_r ≈ -0.9
+    high = obs(1.5, rate2=1.0)  # cos θ2 = 0.07 > -0.37: read, E_r ≈ -0.9
     low = obs(2.8, rate2=-15.0)  # cos θ2 = -0.94: not read; live E_r ≈ +0.6
     c = coefficients(FurutaParams.table2())
     assert reduced_energy(c, 2.8, -15.0) > 0.3 and reduced_energy(c, 1.5, 1.0) < -0.8
