@@ -56,12 +56,14 @@ d predicts it: the estimated state ``[θ1 + dΔt θ̇1, θ̇1, θ2 + dΔt θ̇2,
 readings still in transit ``y[k−j] = θ + (d − j)Δt θ̇`` (θ, θ̇ the measured angles and
 rates); it runs only while catching. ``catch="lqg"`` (the holding ``lqg``, 2 steps) and the
 memoryless ``hinf-pole`` (the first design's, no initialization) are also available; on
-the 500 Monte Carlo validation draws they swing up 88 % and about 70 %, ``lqg-catch`` 91 %:
-a heavy draw at 20 ms of delay arrives fast, and a filter that trusts the nominal model
-loses it, while a memoryless catch lets it hover outside 1° in the noise.
+the 500 Monte Carlo validation draws (at the first search's law) they swing up 88 % and about
+70 %, ``lqg-catch`` 91 %: a heavy draw at 20 ms of delay arrives fast, and a filter that
+trusts the nominal model loses it, while a memoryless catch lets it hover outside 1° in the
+noise.
 
 The parameters were chosen on validation seeds (900 000 onwards, through the scenarios'
-options; :mod:`experiments.studies.swingup_design`), never on the scenario seeds.
+options; :mod:`experiments.studies.swingup_design`; the last search confirmed on 500 fresh
+Monte Carlo draws from 980 000), never on the scenario seeds.
 """
 
 from __future__ import annotations
