@@ -15,7 +15,10 @@ only after the deadline, or the cable.
 The candidates are the shipped settings with each catch (``lqg-catch``, ``lqg``, and
 ``hinf-pole``, the first design's), the runners-up of a random search around them on the
 same validation episodes, and with ``--catch-grid`` the Kalman weights of the ``lqg`` catch
-(:func:`catch_grid`), where ``lqg-catch`` came from.
+(:func:`catch_grid`), where ``lqg-catch`` came from. The shipped settings come from a second
+random search (19 points around "before the second search", on the Monte Carlo twin with
+500 episodes), its best confirmed on 500 fresh Monte Carlo draws (seeds 980 000 onwards):
+94 % against 90 %.
 
 Run: ``python -m experiments.studies.swingup_design [--episodes 100] [--catch-grid]`` (about
 20 s per candidate on one core with 100 episodes; the Monte Carlo set gets twice as many).
