@@ -226,6 +226,7 @@ def dump_designs() -> dict[str, dict[str, Any]]:
     from baselines.lqg import LQGController
     from baselines.lqr import lqr_gain
     from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
+    from baselines.swingup import CatchLQG
     from furuta_gym.linear import published_model
 
     A, B1, B2 = published_model()
@@ -253,6 +254,7 @@ def dump_designs() -> dict[str, dict[str, Any]]:
         "hinf-delay": realization(delay.gamma, delay.controller),
         "lqr": static(None, lqr_gain(A, B2)),
         "lqg": realization(None, LQGController().discrete_realization()),
+        "lqg-catch (swingup's catch)": realization(None, CatchLQG().discrete_realization()),
     }
 
 
