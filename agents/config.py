@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from agents.bases import RESIDUALS, SWINGUP_RESIDUALS
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS
-from agents.residual import RESIDUALS, SWINGUP_RESIDUALS
 from furuta_gym.safeio import short
 
 __all__ = [
@@ -112,7 +112,7 @@ class TrainConfig:
         ``agents/hyperparams/<algo>.yml``.
     overrides : dict
         Hyperparameters replacing the file's (same keys and formats).
-    residual : {"hinf", "lqr", "swingup", "swingup-v1"}, optional
+    residual : {"hinf", "lqr", "lqg", "lqg-track", "swingup", "swingup-v1"}, optional
         Learn a residual on top of this controller (see :mod:`agents.residual`).
     out : Path, optional
         The run directory; None: ``runs/<algo>-<env_id>-<seed>`` (with

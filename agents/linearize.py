@@ -225,7 +225,7 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
         r = residual.discrete_realization()
         if not math.isclose(r.dt, dt, rel_tol=1e-9):
             raise ValueError(f"the residual base runs at Δt = {r.dt} s, the env at {dt} s")
-        ctrl = _parallel(ctrl, r, name)
+        ctrl = _parallel(ctrl, r, name, getattr(residual, "torque_input", None))
     return Linearization(ctrl, gain, u_star, saturated)
 
 
@@ -237,15 +237,25 @@ def _slope(policy: Any, zero: np.ndarray, base: np.ndarray, i: int, h: float) ->
     return (float(np.asarray(policy.normalize(probe), dtype=np.float64)[0, i]) - base[i]) / h
 
 
-def _parallel(a: Any, b: Any, name: str) -> Any:
-    """The sum of two controllers' torques on the same observation."""
+def _parallel(a: Any, b: Any, name: str, feed: np.ndarray | None = None) -> Any:
+    """The sum of two controllers' torques on the same observation.
+
+    ``feed`` (nb, 1): the base ``b``'s filter is also fed ``a``'s torque, ``ξ_b⁺ = Ac_b ξ_b +
+    Bc_b o + feed · u_a`` (:class:`agents.residual.FilteredBase`: lqg's Kalman prediction
+    sees the torque applied, the residual's included).
+    """
     from scipy.linalg import block_diag
 
     from baselines.loop import DiscreteController
 
+    Ac = block_diag(a.Ac, b.Ac)
+    Bb = b.Bc
+    if feed is not None:
+        Ac[a.Ac.shape[0] :, : a.Ac.shape[0]] = feed @ a.Cc
+        Bb = b.Bc + feed @ a.Dc
     return DiscreteController(
-        block_diag(a.Ac, b.Ac),
-        np.vstack([a.Bc, b.Bc]),
+        Ac,
+        np.vstack([a.Bc, Bb]),
         np.hstack([a.Cc, b.Cc]),
         a.Dc + b.Dc,
         a.dt,

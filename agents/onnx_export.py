@@ -428,6 +428,14 @@ def policy_graph(policy: Any) -> PolicyGraph:
             network = _recurrent_actor(_sb3_policy(policy), policy.normalizer)
         else:
             network = policy.model.torch_module()
+        from agents.residual import FilteredBase
+
+        if isinstance(policy.residual, FilteredBase):
+            raise ExportError(
+                f"cannot export a residual on {policy.residual.name}: its Kalman filter is fed "
+                "the action applied (policy included), which the ONNX graph does not model; "
+                "evaluate it with furuta evaluate instead"
+            )
         base = None if policy.residual is None else _controller(policy.residual)
         limit = float((policy.metadata.get("control") or {}).get("torque_limit", 0.2))
         if policy.residual is not None:

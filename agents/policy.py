@@ -48,7 +48,7 @@ import numpy as np
 from agents import rundir
 from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
-from agents.residual import RESIDUALS, make_residual
+from agents.residual import RESIDUALS, feed_applied, make_residual
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import (
     OBS_SIZE,
@@ -205,6 +205,7 @@ class LoadedPolicy:
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
+            feed_applied(self.residual, base, action)
         self._last_action = np.clip(action[:, 0], -1.0, 1.0)
         return (action[0] if single else action), state
 

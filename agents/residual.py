@@ -18,6 +18,15 @@ VecNormalize, so the controller sees unnormalized observations); it passes the
 done flags as ``episode_start`` so the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
 :class:`agents.policy.LoadedPolicy` adds the same controller's action.
+
+``--residual lqg`` and ``--residual lqg-track`` (:class:`baselines.lqg.LQGController`,
+:class:`baselines.lqg_track.LQGTrackController`) have a state the residual must not
+corrupt: a Kalman filter on the delay-augmented plant (and lqg-track's reference). The
+base runs inside the wrapper on the raw observation (its filter, and the command's
+reference, restart with every episode) and :class:`FilteredBase` feeds its prediction the
+action the env applied, policy included (clipped as the env clips it); with a zero
+residual it is the base alone, bit for bit. The names are :data:`agents.bases.RESIDUALS`,
+the one list the CLI's ``--residual`` choices come from.
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
+from agents.bases import RESIDUALS, STATEFUL_RESIDUALS, SWINGUP_RESIDUALS
 from furuta_gym.policy import Policy
 
 if TYPE_CHECKING:
@@ -34,22 +44,20 @@ if TYPE_CHECKING:
 
     from baselines.controllers import Controller
 
-__all__ = ["RESIDUALS", "SWINGUP_RESIDUALS", "ResidualVecEnv", "make_residual"]
-
-#: name -> description of the base controllers a residual policy can learn on
-RESIDUALS = {
-    "hinf": "the paper's observer-based H∞ controller (16)",
-    "lqr": "LQR on the reduced model (10), on the velocity estimates",
-    "swingup": "the energy-pumping swing-up controller with its hinf-pole catch (FurutaSwingUp-v0)",
-    "swingup-v1": "issue 16's swing-up controller with its LQR catch, the base of the shipped "
-    "ppo-residual-swingup (FurutaSwingUp-v0)",
-}
-
-#: the residual bases of FurutaSwingUp-v0 (the others are of the holding envs)
-SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
+__all__ = [
+    "RESIDUALS",
+    "STATEFUL_RESIDUALS",
+    "SWINGUP_RESIDUALS",
+    "FilteredBase",
+    "ResidualVecEnv",
+    "feed_applied",
+    "make_residual",
+]
 
 
-def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller:
+def make_residual(
+    name: str, *, dt: float, torque_limit: float
+) -> Controller | FilteredBase:
     """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
 
     Raises
@@ -65,6 +73,14 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller:
         from baselines.controllers import LQRController
 
         return LQRController(dt=dt, torque_limit=torque_limit)
+    if name == "lqg":
+        from baselines.lqg import LQGController
+
+        return FilteredBase(LQGController(dt=dt, torque_limit=torque_limit))
+    if name == "lqg-track":
+        from baselines.lqg_track import LQGTrackController
+
+        return FilteredBase(LQGTrackController(dt=dt, torque_limit=torque_limit))
     if name == "swingup":
         from baselines.swingup import SwingUpController
 
@@ -74,6 +90,93 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller:
 
         return SwingUpV1Controller(dt=dt, torque_limit=torque_limit)
     raise ValueError(f"unknown residual base {name!r}; valid: {', '.join(RESIDUALS)}")
+
+
+class FilteredBase:
+    """A base whose Kalman filter is fed the torque the env applied, not its own command.
+
+    ``lqg`` and ``lqg-track`` (:mod:`baselines.lqg`, :mod:`baselines.lqg_track`) predict the
+    plant's next state from the torque they command: ``ξ_{k+1} = A x̂_{k|k} + Bu u_k`` with
+    ``u_k`` their own (unclipped) torque, as they run alone. Under a residual the env applies
+    ``a = clip(a_policy + a_base)``, so after the base's step :meth:`applied` adds what the
+    prediction missed, ``Bu · τ (a − a_base)`` (τ the torque limit, ``a_base`` the base's
+    clipped action). The filter then predicts with the torque the env actually applied
+    during the step (the env delays the readings, never the torque: the filter's delay
+    states model that), under the base's own saturation convention. With a zero residual
+    ``a = a_base`` exactly, the correction is 0 and the base runs bit for bit as alone.
+
+    Parameters
+    ----------
+    controller : StateSpaceController
+        An ``lqg``-family controller (its realization's state is the filter's prediction
+        on the delay-augmented plant of :func:`baselines.lqg.augmented_plant`).
+    """
+
+    def __init__(self, controller: Any) -> None:
+        from baselines.lqg import DESIGN_DELAY, augmented_plant
+
+        self.controller = controller
+        self.name = controller.name
+        self.dt = controller.dt
+        self.torque_limit = controller.torque_limit
+        _, Bu, _, _ = augmented_plant(controller.dt, DESIGN_DELAY)
+        if Bu.shape != (controller.realization.order, 1):
+            raise ValueError(
+                f"{controller.name}: its filter has {controller.realization.order} states, "
+                f"the delay-augmented plant {Bu.shape[0]}"
+            )
+        self._Bu = Bu[:, 0].copy()
+
+    def reset(self) -> None:
+        """Clear the filter of every row (new episodes)."""
+        self.controller.reset()
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """The base's action (see :meth:`baselines.controllers.Controller.predict`); follow
+        it with :meth:`applied` once the action the env applies is known."""
+        return self.controller.predict(observation, state, episode_start, deterministic)
+
+    def applied(self, base_action: np.ndarray, action: np.ndarray) -> None:
+        """Feed the filter the action the env applied this step.
+
+        Parameters
+        ----------
+        base_action : numpy.ndarray
+            What :meth:`predict` returned this step, shape (N, 1), normalized torque.
+        action : numpy.ndarray
+            The action the env applies, shape (N, 1), in [-1, 1].
+        """
+        delta = np.asarray(action, dtype=np.float64).reshape(-1) - np.asarray(
+            base_action, dtype=np.float64
+        ).reshape(-1)
+        if delta.shape != (self.controller.xi.shape[0],):
+            raise ValueError(
+                f"expected {self.controller.xi.shape[0]} actions, got {np.shape(action)}"
+            )
+        if np.any(delta != 0.0):
+            self.controller.xi = self.controller.xi + np.outer(self.torque_limit * delta, self._Bu)
+
+    @property
+    def torque_input(self) -> np.ndarray:
+        """``Bu`` (nc, 1): how a torque (N·m) applied beyond the base's own enters its filter."""
+        return self._Bu[:, None].copy()
+
+    def discrete_realization(self) -> Any:
+        """The base's realization alone (:attr:`torque_input` adds the residual's torque;
+        :func:`agents.linearize.linearize_policy` closes it)."""
+        return self.controller.discrete_realization()
+
+
+def feed_applied(base: Any, base_action: np.ndarray, action: np.ndarray) -> None:
+    """Tell a stateful base (:class:`FilteredBase`) the action the env applied; others ignore it."""
+    if isinstance(base, FilteredBase):
+        base.applied(base_action, action)
 
 
 class ResidualVecEnv(VecEnvWrapper):
@@ -121,7 +224,9 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         policy = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        total = np.clip(policy + self.base_action(), self._low, self._high)
+        base = self.base_action()
+        total = np.clip(policy + base, self._low, self._high)
+        feed_applied(self.controller, base, total)
         self.venv.step_async(total)
 
     def step_wait(self):

@@ -25,6 +25,7 @@ from furuta_gym.tasks import HOLD, NAV, SWINGUP, TASKS, Task
 
 __all__ = [
     "MAX_SUBSTEPS",
+    "REWARD_PRESETS",
     "SENSOR_RANGE_NAMES",
     "TASKS",
     "FurutaConfig",
@@ -98,6 +99,15 @@ class RewardWeights:
                 )
 
 
+#: Named ``reward_weights`` (FurutaEnv's Rewards). ``"tracking"`` (FurutaNav-v0, issue 24):
+#: the operator's target weighs 0.8 at a scale of 45° instead of 0.5 at 90°, so each
+#: degree² of mean-square tracking error costs 0.8/45² per step. Over a 2000-step episode
+#: (20 s) an RMS tracking of 15° then costs 178 of return and 10° costs 79 (a gap of 99,
+#: against 15 with the default weights); errors beyond 45° cost the full 0.8, which leaves
+#: 0.2 per step for holding upright, so holding still pays far from the target.
+REWARD_PRESETS = {"tracking": {"track": 0.8, "track_scale": math.pi / 4}}
+
+
 def _positive(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {short(value)}")
@@ -167,8 +177,9 @@ class FurutaConfig:
     theta1_limit : float, optional
         The episode terminates when |θ1| exceeds it [rad] (the pendulum
         encoder's cable); default ∞ for hold and nav, 2π for swingup.
-    reward_weights : mapping, optional
-        Fields of RewardWeights.
+    reward_weights : mapping or str, optional
+        Fields of RewardWeights, or the name of a preset of :data:`REWARD_PRESETS`
+        (``"tracking"``: the operator's target weighted for tracking, FurutaNav-v0).
     sensor_ranges : mapping of name -> (low, high), optional
         Per-episode randomization of the sensors and the actuator: at every
         reset each named setting of :data:`SENSOR_RANGE_NAMES` is drawn
@@ -275,6 +286,13 @@ class FurutaConfig:
         weights = self.reward_weights
         # The swing-up pumps at full torque: its penalties weigh 0.05 (FurutaSwingUpEnv's Rewards).
         base = RewardWeights(rate=0.05, effort=0.05) if self.task == SWINGUP else None
+        if isinstance(weights, str):
+            if weights not in REWARD_PRESETS:
+                raise ValueError(
+                    f"unknown reward_weights preset {short(weights)}; valid: "
+                    f"{', '.join(REWARD_PRESETS)} (or a mapping of RewardWeights fields)"
+                )
+            weights = REWARD_PRESETS[weights]
         if weights is None:
             weights = base or RewardWeights()
         elif isinstance(weights, Mapping):

@@ -139,6 +139,15 @@ class FurutaEnv(gym.Env):
     rate term is the smoothness cost, the torque term the effort cost. The
     reward is a training choice: evaluation never uses it.
 
+    Tracking-aware reward (FurutaNav-v0): ``reward_weights="tracking"``
+    (:data:`furuta_gym.config.REWARD_PRESETS`) weighs the target term 0.8 at
+    a scale of π/4 (45°) instead of 0.5 at π/2. The target is the operator's
+    (``info["target"]``), which the observation never shows: the policy sees
+    the command only. Each step then costs ``0.8·(e/45°)²`` for a tracking
+    error e below 45°, so over a 20 s episode an RMS tracking of 15° costs
+    178 of return and 10° costs 79 (a gap of 99, against 15 under the default
+    weights). The default is unchanged.
+
     ## Starting State
 
     θ1 = θ̇1 = θ̇2 = 0 and θ2 ~ Uniform(-init_tilt, init_tilt), init_tilt =

@@ -21,7 +21,7 @@ This module parses the arguments; experiments.pipeline runs the graph.
 --pretrained: no training; the shipped pretrained agents (agents.pretrained,
 every training seed of each) are the agents.
 
---residual hinf / lqr: also train a residual agent of each algorithm on top
+--residual hinf / lqr / lqg / lqg-track: also train a residual agent of each algorithm on top
 of that controller (agents.residual); it enters the comparison as an agent
 of its own, labelled <algo>-residual-<base>.
 
@@ -64,6 +64,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.bases import RESIDUALS
+
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
 QUICK_TIMESTEPS = {"ppo": 60_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
@@ -94,10 +96,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--residual",
         nargs="*",
         default=[],
-        choices=("hinf", "lqr", "swingup"),
+        choices=tuple(RESIDUALS),  # agents.bases, the list furuta train offers
         metavar="BASE",
-        help="also train a residual agent of each algorithm on this controller (hinf, lqr; "
-        "swingup with --train-env FurutaSwingUp-v0); "
+        help="also train a residual agent of each algorithm on this controller (hinf, lqr, "
+        "lqg, lqg-track; swingup or swingup-v1 with --train-env FurutaSwingUp-v0); "
         "each enters the comparison as <algo>-residual-<base>",
     )
     parser.add_argument(

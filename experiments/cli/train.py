@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from agents.bases import RESIDUALS
 from agents.hyperparams import ALGOS  # rl_zoo3's names: ppo_lstm is RecurrentPPO
 from experiments.cli.common import add_env_arguments, integer_at_least, parse_env_kwargs
 
@@ -84,10 +85,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--residual",
-        # agents.residual.RESIDUALS, without importing SB3 for --help (a test checks they agree)
-        choices=("hinf", "lqr", "swingup", "swingup-v1"),
+        choices=tuple(RESIDUALS),  # agents.bases: no SB3 import for --help
         help="learn a residual added to this controller's action: hinf (the paper's H∞ "
-        "observer controller, 16) or lqr; on FurutaSwingUp-v0, swingup (energy pumping "
+        "observer controller, 16), lqr, lqg or lqg-track (their Kalman filter fed the "
+        "torque applied); on FurutaSwingUp-v0, swingup (energy pumping "
         "with its hinf-pole catch) or swingup-v1 (the earlier swing-up, with its LQR catch: the "
         "shipped ppo-residual-swingup's base)",
     )
