@@ -30,14 +30,16 @@ Everything ``predict`` does is inside the graph, in its order and precision:
 4. for a residual run, the base controller's action on the raw observation
    (float64, with its memory in ``state``), added and clipped to [-1, 1].
 
-The classical controllers are rebuilt from their matrices: the state feedback
-(15) (``hinf-ideal``, ``lqr``, ``hinf-pole``), the compensators of (16)
-(``hinf``, two states), any discrete state-space controller
-(:class:`baselines.controllers.StateSpaceController`: ``lqg``'s Kalman filter
-and LQR, ``hinf-delay``), and ``swingup``'s energy pumping with its hysteresis
-switch to the catch controller, exported as graph logic (one state: catching
-or not). The env's velocity filter is part of the env, not of any policy: the
-observation already holds its estimates.
+The classical controllers are rebuilt from their matrices: the state feedback (15)
+(``hinf-ideal``, ``lqr``, ``hinf-pole``), the compensators of (16) (``hinf``, two
+states), any discrete state-space controller
+(:class:`baselines.controllers.StateSpaceController`: ``lqg``'s Kalman filter and LQR,
+``hinf-delay``; ``lqg-track`` with its command path), and ``swingup``'s energy pumping
+with its hysteresis switch to the catch controller, exported as graph logic (one state:
+catching or not). The env's velocity filter is part of the env, not of any policy: the
+observation already holds its estimates. A residual on ``lqg`` or ``lqg-track``
+(:class:`agents.residual.FilteredBase`, whose filter is fed the action applied) is
+refused with :class:`ExportError`.
 
 The state's layout is written into the model's metadata (``state_layout``),
 with the env id and options it expects, the observation layout, the control
@@ -169,6 +171,40 @@ class _StateSpace(_Controller):
         return u[:, 0], xi @ self.Ac.T + o @ self.Bc.T
 
 
+class _CommandStateSpace(_Controller):
+    """``lqg-track``: ``u = Cc z + Dc o + Dcmd c``, ``z⁺ = Ac z + Bc o + Bcmd c`` with ``z =
+    [ξ, f]`` (:meth:`baselines.lqg_track.LQGTrackController.command_path`), the command ``c =
+    clip(obs[4], −1, 1)``; started with ξ at rest for the first reading and ``f = c``."""
+
+    def __init__(self, controller: Any) -> None:
+        super().__init__()
+        path = controller.command_path()
+        r = path.controller
+        self.size = r.order
+        nc = controller.realization.order
+        self.labels = (
+            *(f"{controller.name} xi{i}" for i in range(nc)),
+            f"{controller.name} command low-pass f",
+        )
+        for name, value in (
+            ("Ac", r.Ac),
+            ("Bc", r.Bc),
+            ("Cc", r.Cc),
+            ("Dc", r.Dc),
+            ("Bcmd", path.Bcmd),
+            ("Dcmd", path.Dcmd),
+            ("rest", controller._rest),
+        ):
+            self.register_buffer(name, _f64(value))
+
+    def forward(self, obs, memory, started):
+        o = obs[:, :4]
+        c = torch.clamp(obs[:, 4:5], -1.0, 1.0)
+        z = torch.where(started, memory, torch.cat([o @ self.rest.T, c], dim=1))
+        u = z @ self.Cc.T + o @ self.Dc.T + c @ self.Dcmd.T
+        return u[:, 0], z @ self.Ac.T + o @ self.Bc.T + c @ self.Bcmd.T
+
+
 class _SwingUp(_Controller):
     """Energy pumping and the hysteresis switch to a memoryless catch controller
     (:class:`baselines.swingup.SwingUpController`, and ``swingup-v1``,
@@ -240,8 +276,11 @@ def _controller(controller: Any) -> _Controller:
         StateSpaceController,
         ZeroController,
     )
+    from baselines.lqg_track import LQGTrackController
     from baselines.swingup import SwingUpController, SwingUpV1Controller
 
+    if isinstance(controller, LQGTrackController):  # before its base class: the command path
+        return _CommandStateSpace(controller)
     if isinstance(controller, (SwingUpController, SwingUpV1Controller)):
         return _SwingUp(controller)
     if isinstance(controller, HInfObserverController):

@@ -30,6 +30,7 @@ AGENTS = [
     for seed in range(len(shipped().get(name, ())))
 ]
 BASELINES = [("lqr", "FurutaNav-v0"), ("lqg", "FurutaNav-v0"), ("hinf", "FurutaNav-v0")]
+BASELINES += [("lqg-track", "FurutaNav-v0")]  # its command feedforward is in the graph
 BASELINES += [("hinf-pole", "FurutaNav-v0"), ("swingup", "FurutaSwingUp-v0")]
 
 

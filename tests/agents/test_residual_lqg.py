@@ -106,7 +106,9 @@ def test_reset_and_episode_start_clear_the_filter(name):
     assert again[0] == first[0] and again[1] != first[1]
 
 
-def test_a_saved_lqg_track_residual_loads_with_its_filter_fed_and_refuses_onnx(tmp_path, kit):
+def test_a_saved_lqg_track_residual_loads_with_its_filter_fed_and_refuses_onnx(
+    tmp_path, kit, capsys
+):
     """The saved run loads as lqg-track + the network, the filter fed the applied action;
     furuta export-policy refuses it with one line naming why."""
     from agents.onnx_export import ExportError, policy_graph
@@ -141,6 +143,14 @@ def test_a_saved_lqg_track_residual_loads_with_its_filter_fed_and_refuses_onnx(t
     assert differs > 0  # the residual is not zero, so the filter was corrected
     with pytest.raises(ExportError, match="Kalman filter"):
         policy_graph(policy)
+    pytest.importorskip("onnx")
+    from experiments.cli import main
+
+    out = tmp_path / "lt.onnx"
+    assert main(["export-policy", str(run_dir), "--onnx", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot export a residual on lqg-track" in err[0]
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("name", STATEFUL_RESIDUALS)
