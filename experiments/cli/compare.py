@@ -64,7 +64,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.bases import RESIDUALS
+from agents.bases import RESIDUALS, SWINGUP_RESIDUALS
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
@@ -280,10 +280,11 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown baseline {b!r}; valid: {', '.join(BASELINES)}")
     swing_env = furuta_gym.ENV_IDS[args.train_env][0] == "swingup"
     for base in args.residual:
-        if (base == "swingup") != swing_env:
+        if (base in SWINGUP_RESIDUALS) != swing_env:
             raise UsageError(
-                f"--residual {base} does not fit --train-env {args.train_env}: swingup is the "
-                "base of FurutaSwingUp-v0, hinf and lqr of the holding envs"
+                f"--residual {base} does not fit --train-env {args.train_env}: "
+                f"{' and '.join(SWINGUP_RESIDUALS)} are the bases of FurutaSwingUp-v0, the "
+                "others of the holding envs"
             )
     timesteps = _timesteps(args.timesteps, algos, quick)
     env_kwargs = parse_env_kwargs(args.train_env_kwargs)

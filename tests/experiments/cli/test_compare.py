@@ -125,6 +125,8 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--policy", "runs/missing"], "unknown policy 'runs/missing'"),
         (["--residual", "swingup"], "--residual swingup does not fit --train-env FurutaNav-v0"),
         (["--train-env", "FurutaSwingUp-v0", "--residual", "lqr"], "--residual lqr does not fit"),
+        (["--residual", "swingup-v1"], "--residual swingup-v1 does not fit"),
+        (["--train-env", "FurutaSwingUp-v0", "--residual", "lqg"], "--residual lqg does not fit"),
     ],
 )
 def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
