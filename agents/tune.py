@@ -505,6 +505,9 @@ class TuneConfig:
         The base file whose entry the samples are laid over; None: the shipped one.
     env_kwargs : dict
         Training env options (over the entry's).
+    residual : str, optional
+        Tune a residual on this base (:data:`agents.bases.RESIDUALS`); its trials train and
+        validate the sum, as ``furuta train --residual`` does.
     sampler : {"tpe", "random"}
     pruner : {"median", "none"}
     n_startup_trials : int
@@ -529,6 +532,7 @@ class TuneConfig:
     out: Path | None = None
     hyperparams: Path | None = None
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    residual: str | None = None
     sampler: str = "tpe"
     pruner: str = "median"
     n_startup_trials: int = 5
@@ -592,6 +596,8 @@ class TuneConfig:
             _env_config(self.env_id, {**entry.env_kwargs, **self.env_kwargs})
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"bad env options for {self.env_id}: {exc}") from None
+        # the residual's name, and that it fits the env, as furuta train checks them
+        TrainConfig(algo=self.algo, env_id=self.env_id, residual=self.residual).validate()
         budget = self.budget()
         if budget < self.n_evaluations:
             raise ConfigError(
@@ -682,6 +688,7 @@ def _fingerprint(config: TuneConfig) -> dict[str, Any]:
         "n_evaluations": config.n_evaluations,
         "seed": config.seed,
         "env_kwargs": config.env_kwargs,
+        "residual": config.residual,
         "base_entry": read_entry(config.base_file(), config.env_id)[0],  # its content, not path
         "validation": [
             [v.name, v.env_id, v.options, v.episodes, v.seed] for v in config.validation
@@ -811,7 +818,14 @@ class _ValidationCallback(BaseCallback):
         # env (its raw observation size): the policy builds what the network sees itself.
         observation = observation_options(self.env_kwargs)
         meta = {"env_id": self.config.env_id}
-        policy = LoadedPolicy(self.model, frozen, None, meta, observation=observation)
+        residual = None
+        if self.config.residual is not None:
+            from agents.residual import make_residual
+            from agents.train import _env_config
+
+            env = _env_config(self.config.env_id, self.env_kwargs)
+            residual = make_residual(self.config.residual, dt=env.dt, torque_limit=env.torque_limit)
+        policy = LoadedPolicy(self.model, frozen, residual, meta, observation=observation)
         result = _evaluate(policy, self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)
@@ -853,6 +867,7 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
                     timesteps=budget,
                     seed=config.seed,
                     env_kwargs=dict(config.env_kwargs),
+                    residual=config.residual,
                     hyperparams=entry_file,
                     out=tmp / "run",
                     overwrite=True,

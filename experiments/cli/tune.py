@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 
+from agents.bases import RESIDUALS
 from agents.hyperparams import ALGOS
 from experiments.cli.common import add_env_arguments, integer_at_least, parse_env_kwargs
 
@@ -106,6 +107,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=integer_at_least(0),
         default=0,
         help="training seed of every trial, and the sampler's seed (default 0)",
+    )
+    parser.add_argument(
+        "--residual",
+        choices=tuple(RESIDUALS),  # agents.bases: the list furuta train offers
+        help="tune a residual on this base controller (as furuta train --residual): every "
+        "trial trains and is validated as the base plus the network",
     )
     parser.add_argument(
         "--out",
@@ -214,6 +221,7 @@ def _config(args: argparse.Namespace):
         out=Path(args.out) if args.out else None,
         hyperparams=Path(args.hyperparams) if args.hyperparams else None,
         env_kwargs=parse_env_kwargs(args.env_kwargs),
+        residual=args.residual,
         sampler=args.sampler,
         pruner=args.pruner,
         n_startup_trials=args.startup_trials,

@@ -143,6 +143,8 @@ def test_validation_seeds_must_meet_no_other_seed(tmp_path, validation, changes,
         ({"timesteps": 1}, "at least n_evaluations"),
         ({"sampler": "grid"}, "unknown sampler"),
         ({"validation": ()}, "no validation set"),
+        ({"residual": "pid"}, "unknown residual base 'pid'"),
+        ({"residual": "swingup"}, "does not fit FurutaHold-v0"),
     ],
 )
 def test_bad_configs_are_refused(tmp_path, changes, message):
@@ -263,6 +265,28 @@ def test_a_trial_with_a_history_entry_is_validated_on_raw_observations(tmp_path,
     result = tune(_config(tmp_path, hyperparams=base, n_trials=1))
     assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
     assert result.hyperparams["env_kwargs"] == {"mask_theta1": True, "history": 2}
+
+
+def test_a_residual_study_trains_and_validates_the_base_plus_the_network(tmp_path, monkeypatch):
+    """--residual lqg: the trials train on the wrapper and are validated as lqg + network, so
+    a tiny trial scores as lqg does (no fall); the study remembers the base."""
+    from agents import policy as policy_module
+
+    monkeypatch.chdir(tmp_path)
+    seen = []
+
+    real = policy_module.LoadedPolicy
+
+    def spy(model, normalization, residual, *args, **kwargs):
+        seen.append(residual)
+        return real(model, normalization, residual, *args, **kwargs)
+
+    monkeypatch.setattr(policy_module, "LoadedPolicy", spy)
+    result = tune(_config(tmp_path, n_trials=1, residual="lqg"))
+    assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
+    assert seen and all(getattr(r, "name", None) == "lqg" for r in seen)
+    with pytest.raises(ConfigError, match="residual"):  # a resumed study must keep its base
+        tune(_config(tmp_path, n_trials=2, resume=True))
 
 
 def _swing(up=1.0, fell=0.0, t_up=2.8, work=1.9, uptime=0.7):
