@@ -91,7 +91,7 @@ def bad(text: str) -> list[str]:
         (["--algo", "ppo", "--timesteps", "-5"], "--timesteps: must be positive"),
         (["--algo", "ppo", "--timesteps", "1.5"], "--timesteps: expected an integer"),
         (["--algo", "ppo", "--n-envs", "0"], "--n-envs: must be positive"),
-        (["--algo", "ppo", "--residual", "lqg"], "invalid choice: 'lqg'"),
+        (["--algo", "ppo", "--residual", "pid"], "invalid choice: 'pid'"),
         (["--algo", "ppo", "--env-kwargs", "speed"], "--env-kwargs expects key=value"),
         (["--algo", "ppo", "--env-kwargs", "speed=1"], "bad env options"),
         ([], "--algo is required"),
