@@ -12,6 +12,11 @@
 #   policy never sees, weighs 0.8 at 45° (15° against 10° RMS: 99 of return per 20 s episode);
 # * log_std_init -2 (σ ≈ 0.14 of the torque limit): lqg-track's torques are ~1 % of the limit;
 # * learning_rate lin_3e-4 and 300k steps (the base is good: a smaller, shorter correction).
+# Not shipped (docs/site/training.md): on seeds 0-4 nothing falls and Monte Carlo navigated
+# rises from the base's 0.18 to 0.73-0.79, but the operator tracking worsens to 17.9-20.9°
+# (the base: 15.4°), seed 0 navigates 0.86 of the nominal operator episodes, and without the
+# magnets every seed's disk runs away: the critic cannot see the target (explained variance
+# ~0), so the updates drift away from the base's feedforward.
 FurutaNav-v0:
   n_timesteps: 300000
   policy: MlpPolicy
