@@ -48,7 +48,7 @@ import numpy as np
 from agents import rundir
 from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
-from agents.residual import RESIDUALS, feed_applied, make_residual
+from agents.residual import RESIDUALS, FilteredBase, feed_applied, make_residual
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import (
     OBS_SIZE,
@@ -104,7 +104,7 @@ class LoadedPolicy:
         self,
         model: Any,
         normalizer: Any = None,
-        residual: Controller | None = None,
+        residual: Controller | FilteredBase | None = None,
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
         observation: Mapping[str, Any] | None = None,

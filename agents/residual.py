@@ -55,9 +55,7 @@ __all__ = [
 ]
 
 
-def make_residual(
-    name: str, *, dt: float, torque_limit: float
-) -> Controller | FilteredBase:
+def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller | FilteredBase:
     """The base controller called ``name``, for a control period ``dt`` (s) and torque limit (N·m).
 
     Raises
