@@ -34,11 +34,13 @@ The classical controllers are rebuilt from their matrices: the state feedback
 (15) (``hinf-ideal``, ``lqr``, ``hinf-pole``), the compensators of (16)
 (``hinf``, two states), any discrete state-space controller
 (:class:`baselines.controllers.StateSpaceController`: ``lqg``'s Kalman filter
-and LQR, ``hinf-delay``), and ``swingup``'s energy pumping with its hysteresis
-switch to the catch controller, exported as graph logic (states: catching or not,
-the held energy and the catch's own; ``swingup-v1``: catching or not). The env's
-velocity filter is part of the env, not of any policy: the observation already holds
-its estimates.
+and LQR, ``hinf-delay``; ``lqg-track`` with its command path), and ``swingup``'s
+energy pumping with its hysteresis switch to the catch controller, exported as graph
+logic (states: catching or not, the held energy and the catch's own; ``swingup-v1``:
+catching or not). The env's velocity filter is part of the env, not of any policy: the
+observation already holds its estimates. A residual on ``lqg`` or ``lqg-track``
+(:class:`agents.residual.FilteredBase`, whose filter is fed the action applied) is
+refused with :class:`ExportError`.
 
 The state's layout is written into the model's metadata (``state_layout``),
 with the env id and options it expects, the observation layout, the control
@@ -168,6 +170,40 @@ class _StateSpace(_Controller):
         xi = torch.where(started, memory, o @ self.rest.T)
         u = xi @ self.Cc.T + o @ self.Dc.T
         return u[:, 0], xi @ self.Ac.T + o @ self.Bc.T
+
+
+class _CommandStateSpace(_Controller):
+    """``lqg-track``: ``u = Cc z + Dc o + Dcmd c``, ``z⁺ = Ac z + Bc o + Bcmd c`` with ``z =
+    [ξ, f]`` (:meth:`baselines.lqg_track.LQGTrackController.command_path`), the command ``c =
+    clip(obs[4], −1, 1)``; started with ξ at rest for the first reading and ``f = c``."""
+
+    def __init__(self, controller: Any) -> None:
+        super().__init__()
+        path = controller.command_path()
+        r = path.controller
+        self.size = r.order
+        nc = controller.realization.order
+        self.labels = (
+            *(f"{controller.name} xi{i}" for i in range(nc)),
+            f"{controller.name} command low-pass f",
+        )
+        for name, value in (
+            ("Ac", r.Ac),
+            ("Bc", r.Bc),
+            ("Cc", r.Cc),
+            ("Dc", r.Dc),
+            ("Bcmd", path.Bcmd),
+            ("Dcmd", path.Dcmd),
+            ("rest", controller._rest),
+        ):
+            self.register_buffer(name, _f64(value))
+
+    def forward(self, obs, memory, started):
+        o = obs[:, :4]
+        c = torch.clamp(obs[:, 4:5], -1.0, 1.0)
+        z = torch.where(started, memory, torch.cat([o @ self.rest.T, c], dim=1))
+        u = z @ self.Cc.T + o @ self.Dc.T + c @ self.Dcmd.T
+        return u[:, 0], z @ self.Ac.T + o @ self.Bc.T + c @ self.Bcmd.T
 
 
 class _SwingUpV1(_Controller):
@@ -307,8 +343,11 @@ def _controller(controller: Any) -> _Controller:
         StateSpaceController,
         ZeroController,
     )
+    from baselines.lqg_track import LQGTrackController
     from baselines.swingup import SwingUpController, SwingUpV1Controller
 
+    if isinstance(controller, LQGTrackController):  # before its base class: the command path
+        return _CommandStateSpace(controller)
     if isinstance(controller, SwingUpController):
         return _SwingUp(controller)
     if isinstance(controller, SwingUpV1Controller):
@@ -497,6 +536,14 @@ def policy_graph(policy: Any) -> PolicyGraph:
             network = _recurrent_actor(_sb3_policy(policy), policy.normalizer)
         else:
             network = policy.model.torch_module()
+        from agents.residual import FilteredBase
+
+        if isinstance(policy.residual, FilteredBase):
+            raise ExportError(
+                f"cannot export a residual on {policy.residual.name}: its Kalman filter is fed "
+                "the action applied (policy included), which the ONNX graph does not model; "
+                "evaluate it with furuta evaluate instead"
+            )
         base = None if policy.residual is None else _controller(policy.residual)
         limit = float((policy.metadata.get("control") or {}).get("torque_limit", 0.2))
         if policy.residual is not None:
