@@ -294,7 +294,7 @@ def test_bad_configs_raise_config_errors(tmp_path, kit):
     with pytest.raises(ConfigError, match="JSON"):
         train(kit.tiny_config("ppo", tmp_path / "x", env_kwargs={"params": object()}))
     with pytest.raises(ConfigError, match="unknown residual"):
-        train(kit.tiny_config("ppo", tmp_path / "x", residual="lqg"))
+        train(kit.tiny_config("ppo", tmp_path / "x", residual="pid"))
     with pytest.raises(ConfigError, match="rejected by PPO"):
         train(kit.tiny_config("ppo", tmp_path / "x", overrides={"n_steps": 32, "batch_size": 0}))
     with pytest.raises(ConfigError, match="no complete checkpoint"):
