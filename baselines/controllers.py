@@ -48,6 +48,7 @@ __all__ = [
     "StateSpaceController",
     "ZeroController",
     "control_settings",
+    "row_products",
 ]
 
 OBS_SIZE = 5
@@ -59,6 +60,31 @@ def control_settings(env: Any) -> tuple[float, float]:
     :func:`furuta_gym.envinfo.config_of`."""
     config = config_of(env)
     return config.dt, config.torque_limit
+
+
+def row_products(X: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """``X @ M.T``, row by row, computed without BLAS.
+
+    A controller's step multiplies a batch of states (N, n) by small matrices. NumPy's
+    ``@`` hands that to the BLAS library, whose kernel is chosen for the CPU at run time
+    (OpenBLAS: Haswell, Zen, SkylakeX, Sandybridge...) and sums in a kernel-dependent order:
+    the same state and matrices give torques whose last bits depend on the machine
+    (measured: Haswell and Zen agree, Sandybridge and Nehalem differ). ``np.einsum`` without
+    ``optimize`` never calls BLAS, and its loops are NumPy's own: the same bits under any
+    ``OPENBLAS_CORETYPE`` or ``NPY_DISABLE_CPU_FEATURES``. (The design matrices themselves
+    come from LAPACK and still carry kernel-dependent last bits, about 1e-16 to 1e-11
+    relative; ``make check-kernels`` bounds them.)
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, n)
+    M : ndarray, shape (m, n)
+
+    Returns
+    -------
+    ndarray, shape (N, m)
+    """
+    return np.einsum("nj,ij->ni", X, M, optimize=False)
 
 
 class Controller:
@@ -324,13 +350,13 @@ class StateSpaceController(Controller):
     def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
         if self.xi.shape[0] != obs.shape[0]:
             self.xi = np.zeros((obs.shape[0], self.realization.order))
-        self.xi[rows] = obs[rows, :4] @ self._rest.T
+        self.xi[rows] = row_products(obs[rows, :4], self._rest)
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         r = self.realization
         o = obs[:, :4]
-        u = self.xi @ r.Cc.T + o @ r.Dc.T
-        self.xi = self.xi @ r.Ac.T + o @ r.Bc.T
+        u = row_products(self.xi, r.Cc) + row_products(o, r.Dc)
+        self.xi = row_products(self.xi, r.Ac) + row_products(o, r.Bc)
         return u[:, 0]
 
 

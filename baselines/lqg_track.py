@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-from baselines.controllers import StateSpaceController
+from baselines.controllers import StateSpaceController, row_products
 from baselines.loop import CommandPath, DiscreteController
 from baselines.lqg import DESIGN_DELAY, augmented_plant, lqg_design, lqr_discrete
 from furuta_gym.linear import published_model
@@ -223,6 +223,6 @@ class LQGTrackController(StateSpaceController):
         self.f = self._a * self.f + (1.0 - self._a) * c
         r = self.realization
         o = obs[:, :4]
-        u = self.xi @ r.Cc.T + o @ r.Dc.T + ref[:, None] @ self._Dr.T
-        self.xi = self.xi @ r.Ac.T + o @ r.Bc.T + ref[:, None] @ self._Br.T
+        u = row_products(self.xi, r.Cc) + row_products(o, r.Dc) + ref[:, None] * self._Dr.T
+        self.xi = row_products(self.xi, r.Ac) + row_products(o, r.Bc) + ref[:, None] * self._Br.T
         return u[:, 0]

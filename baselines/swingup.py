@@ -79,6 +79,7 @@ from baselines.controllers import (
     LQRController,
     StateSpaceController,
     control_settings,
+    row_products,
 )
 from baselines.hinf_pole import HInfPoleController
 from baselines.loop import DiscreteController
@@ -374,10 +375,10 @@ class SwingUpController(Controller):
         r, o = self._ss, obs[:, :4]
         if entering.any():
             assert self._init is not None  # set whenever self._ss is
-            self.xi[entering] = o[entering] @ self._init.T
+            self.xi[entering] = row_products(o[entering], self._init)
         xi, oc = self.xi[catching], o[catching]
-        torque[catching] = (xi @ r.Cc.T + oc @ r.Dc.T)[:, 0]
-        self.xi[catching] = xi @ r.Ac.T + oc @ r.Bc.T
+        torque[catching] = (row_products(xi, r.Cc) + row_products(oc, r.Dc))[:, 0]
+        self.xi[catching] = row_products(xi, r.Ac) + row_products(oc, r.Bc)
         return torque
 
 

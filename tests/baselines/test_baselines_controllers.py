@@ -193,3 +193,34 @@ def test_for_env_accepts_a_vector_env_of_any_mode(mode):
             obs, *_ = envs.step(action)
     finally:
         envs.close()
+
+
+@pytest.mark.parametrize(("n", "d", "m"), [(1, 4, 1), (3, 4, 6), (12, 9, 9), (0, 4, 2)])
+def test_row_products_is_x_times_m_transposed(n, d, m):
+    # The BLAS-free product of a controller's step (baselines.controllers.row_products).
+    from baselines.controllers import row_products
+
+    rng = np.random.default_rng(n + d + m)
+    X, M = rng.standard_normal((n, d)), rng.standard_normal((m, d))
+    out = row_products(X, M)
+    assert out.shape == (n, m)
+    np.testing.assert_allclose(out, X @ M.T, rtol=1e-13, atol=1e-15)
+
+
+def test_a_state_space_step_is_its_realization():
+    from baselines.controllers import StateSpaceController
+    from baselines.lqg import LQGController
+
+    # One step of lqg from a non-zero state: u = Cc ξ + Dc o, ξ⁺ = Ac ξ + Bc o.
+    ctrl = LQGController()
+    assert isinstance(ctrl, StateSpaceController)
+    r = ctrl.realization
+    rng = np.random.default_rng(0)
+    obs = np.zeros((3, 5))
+    obs[:, :4] = 0.01 * rng.standard_normal((3, 4))
+    ctrl._start_rows(obs, np.arange(3))
+    xi = 0.01 * rng.standard_normal((3, r.order))
+    ctrl.xi = xi.copy()
+    u = ctrl._torque(obs)
+    np.testing.assert_allclose(u, (xi @ r.Cc.T + obs[:, :4] @ r.Dc.T)[:, 0], rtol=1e-12)
+    np.testing.assert_allclose(ctrl.xi, xi @ r.Ac.T + obs[:, :4] @ r.Bc.T, rtol=1e-12)
