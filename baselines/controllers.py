@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.designs import frozen
 from baselines.loop import DiscreteController
 from baselines.paper import PAPER_COMPENSATOR_A, PAPER_COMPENSATOR_B, PAPER_K, PAPER_SCALE
 from furuta_gym.envinfo import config_of
@@ -48,6 +49,8 @@ __all__ = [
     "StateSpaceController",
     "ZeroController",
     "control_settings",
+    "frozen_realization",
+    "rest_gain",
     "row_products",
 ]
 
@@ -302,9 +305,13 @@ class LQRController(HInfStateFeedback):
         from baselines.lqr import lqr_gain
         from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B2
 
+        default = A is None and B2 is None and Q is None and R is None
         A = PUBLISHED_A if A is None else A
         B2 = PUBLISHED_B2 if B2 is None else B2
-        super().__init__(lqr_gain(A, B2, Q, R), torque_limit=torque_limit, dt=dt)
+        K = lqr_gain(A, B2, Q, R)
+        if default:  # the committed bits (baselines.designs), checked against K
+            K = frozen("lqr", dt, {"K": K})["K"]
+        super().__init__(K, torque_limit=torque_limit, dt=dt)
 
 
 class StateSpaceController(Controller):
@@ -319,12 +326,20 @@ class StateSpaceController(Controller):
     ----------
     realization : DiscreteController
         The controller at the control period.
+    rest : ndarray, shape (nc, 4), optional
+        The map from a first observation to the rest state; default :func:`rest_gain`
+        (designs pass their committed one, :func:`frozen_realization`).
     """
 
     name = "state-space"
 
     def __init__(
-        self, realization: DiscreteController, *, torque_limit: float = 0.2, dt: float = 0.01
+        self,
+        realization: DiscreteController,
+        *,
+        rest: np.ndarray | None = None,
+        torque_limit: float = 0.2,
+        dt: float = 0.01,
     ) -> None:
         super().__init__(torque_limit=torque_limit, dt=dt)
         if not math.isclose(realization.dt, self.dt, rel_tol=1e-9):
@@ -333,10 +348,9 @@ class StateSpaceController(Controller):
             )
         self.realization = realization
         nc = realization.order
-        try:
-            self._rest = np.linalg.solve(np.eye(nc) - realization.Ac, realization.Bc)
-        except np.linalg.LinAlgError:
-            self._rest = np.zeros((nc, 4))
+        self._rest = rest_gain(realization) if rest is None else np.asarray(rest, dtype=float)
+        if self._rest.shape != (nc, 4):
+            raise ValueError(f"rest must have shape ({nc}, 4), got {self._rest.shape}")
         self.xi = np.zeros((0, nc))
 
     def reset(self) -> None:
@@ -371,6 +385,36 @@ class ZeroController(Controller):
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
         return np.zeros(obs.shape[0])
+
+
+def rest_gain(realization: DiscreteController) -> np.ndarray:
+    """``(I − Ac)⁻¹ Bc``, shape (nc, 4): the controller's rest state per observation
+    (zeros if ``I − Ac`` is singular)."""
+    nc = realization.order
+    try:
+        return np.linalg.solve(np.eye(nc) - realization.Ac, realization.Bc)
+    except np.linalg.LinAlgError:
+        return np.zeros((nc, 4))
+
+
+def frozen_realization(
+    name: str, realization: DiscreteController, **extra: np.ndarray
+) -> tuple[DiscreteController, np.ndarray, dict[str, np.ndarray]]:
+    """A design's realization, rest map (:func:`rest_gain`) and ``extra`` matrices, as
+    committed in :mod:`baselines.designs` at its Δt (checked against these fresh ones), or
+    as given where the table has no ``(name, Δt)``. Call only for a design's default
+    parameters.
+
+    Returns
+    -------
+    (DiscreteController, ndarray, dict)
+        The realization (named as ``realization``), its rest map and the extra matrices.
+    """
+    r = realization
+    fresh = {"Ac": r.Ac, "Bc": r.Bc, "Cc": r.Cc, "Dc": r.Dc, "rest": rest_gain(r), **extra}
+    m = frozen(name, r.dt, fresh)
+    ctrl = DiscreteController(m["Ac"], m["Bc"], m["Cc"], m["Dc"], r.dt, r.name)
+    return ctrl, m["rest"], {k: m[k] for k in extra}
 
 
 def _gain(K: Any) -> np.ndarray:

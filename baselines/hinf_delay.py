@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from baselines.controllers import StateSpaceController
+from baselines.controllers import StateSpaceController, frozen_realization
 from baselines.hinf import SynthesisError
 from baselines.loop import DiscreteController, build_loop, zoh
 from baselines.lqg import QUANTIZATION_STD, lqg_design
@@ -366,7 +366,10 @@ class HInfDelayController(StateSpaceController):
         self, design: DelayDesign = DEFAULT_DESIGN, *, torque_limit: float = 0.2, dt: float = 0.01
     ) -> None:
         self.synthesis = _cached(design, float(dt))
-        super().__init__(self.synthesis.controller, torque_limit=torque_limit, dt=dt)
+        ctrl, rest = self.synthesis.controller, None
+        if design == DEFAULT_DESIGN:  # the committed bits (baselines.designs), checked
+            ctrl, rest, _ = frozen_realization("hinf-delay", ctrl)
+        super().__init__(ctrl, rest=rest, torque_limit=torque_limit, dt=dt)
 
 
 def describe(result: DelayResult) -> dict[str, Any]:

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from baselines.controllers import HInfStateFeedback
+from baselines.designs import frozen
 from baselines.hinf import (
     SynthesisError,
     SynthesisResult,
@@ -260,5 +261,8 @@ class HInfPoleController(HInfStateFeedback):
         dt: float = 0.01,
     ) -> None:
         result = _cached(region)
-        super().__init__(result.K, torque_limit=torque_limit, dt=dt)
-        self.synthesis = result
+        K = result.K
+        if region == DEFAULT_REGION:  # the committed bits (baselines.designs), checked against K
+            K = frozen("hinf-pole", dt, {"K": K})["K"]
+        super().__init__(K, torque_limit=torque_limit, dt=dt)
+        self.synthesis = result  # its K: this run's solve (within 1e-6 of self.K)

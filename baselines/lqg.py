@@ -31,7 +31,7 @@ import math
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from baselines.controllers import StateSpaceController
+from baselines.controllers import StateSpaceController, frozen_realization
 from baselines.loop import DiscreteController, plant_model, zoh
 from furuta_gym.linear import published_model
 
@@ -160,4 +160,7 @@ class LQGController(StateSpaceController):
     def __init__(
         self, *, delay: int = DESIGN_DELAY, torque_limit: float = 0.2, dt: float = 0.01
     ) -> None:
-        super().__init__(lqg_design(dt, delay=delay), torque_limit=torque_limit, dt=dt)
+        ctrl, rest = lqg_design(dt, delay=delay), None
+        if delay == DESIGN_DELAY:  # the committed bits (baselines.designs), checked
+            ctrl, rest, _ = frozen_realization(self.name, ctrl)
+        super().__init__(ctrl, rest=rest, torque_limit=torque_limit, dt=dt)

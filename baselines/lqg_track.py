@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-from baselines.controllers import StateSpaceController, row_products
+from baselines.controllers import StateSpaceController, frozen_realization, row_products
 from baselines.loop import CommandPath, DiscreteController
 from baselines.lqg import DESIGN_DELAY, augmented_plant, lqg_design, lqr_discrete
 from furuta_gym.linear import published_model
@@ -172,7 +172,11 @@ class LQGTrackController(StateSpaceController):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= low):
                 raise ValueError(f"{label} must be a number >= {low:g}, got {value!r}")
         ctrl, self._Br, self._Dr = lqg_track_design(dt, delay=delay)
-        super().__init__(ctrl, torque_limit=torque_limit, dt=dt)
+        rest = None
+        if delay == DESIGN_DELAY:  # the committed bits (baselines.designs), checked
+            ctrl, rest, ff = frozen_realization(self.name, ctrl, Br=self._Br, Dr=self._Dr)
+            self._Br, self._Dr = ff["Br"], ff["Dr"]
+        super().__init__(ctrl, rest=rest, torque_limit=torque_limit, dt=dt)
         self.speed, self.boost, self.boost_tau = float(speed), float(boost), float(boost_tau)
         self._a = _pole(self.boost_tau, self.dt)
         # r_k = g_c c_k + g_f f_{k-1},  f_k = a f_{k-1} + (1 - a) c_k

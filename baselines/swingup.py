@@ -79,6 +79,7 @@ from baselines.controllers import (
     LQRController,
     StateSpaceController,
     control_settings,
+    frozen_realization,
     row_products,
 )
 from baselines.hinf_pole import HInfPoleController
@@ -129,7 +130,9 @@ class CatchLQG(StateSpaceController):
         design = lqg_design(
             dt, delay=int(d["delay"]), w_std=d["w_std"], torque_std=d["torque_std"], name=self.name
         )
-        super().__init__(design, torque_limit=torque_limit, dt=dt)
+        # the committed bits (baselines.designs), checked against this design
+        design, rest, _ = frozen_realization(self.name, design)
+        super().__init__(design, rest=rest, torque_limit=torque_limit, dt=dt)
 
 
 #: Controllers that can catch the pendulum near upright (the first is the default).
