@@ -9,12 +9,17 @@ subprocesses whose environment alone sets ``OPENBLAS_CORETYPE``:
    ``cli/test_reproduce.py``);
 2. ``furuta reproduce --out …`` (the paper's claims);
 3. ``python -m benchmarks.check_kernels --dump FILE``, which writes every design's γ and
-   gain (or controller realization) as JSON.
+   gain (or controller realization) as JSON, and every baseline policy as built for its env
+   (``make_policy``'s ``cls.for_env``): the matrices it runs and its actions on a fixed
+   batch of observations (:func:`dump_policies`).
 
-It then prints one table of the runs and one of the designs, and exits 1 if any run failed
-or if any design's γ, gain or claim value differs between two kernels by more than
+It then prints one table of the runs and one of the designs, and exits 1 if any run failed,
+if any design's γ, gain or claim value differs between two kernels by more than
 :data:`RTOL` relative (norm-wise: ``max|a − b| / max(max|a|, max|b|)``, see
-:func:`relative_difference`). Where the machine already sets ``OPENBLAS_CORETYPE`` or
+:func:`relative_difference`), or if any built policy's matrix or action differs at all
+(rows named ``policy …``, :data:`EXACT_PREFIX`: the policies run the committed designs of
+:mod:`baselines.designs` and row-wise products, so their bits must not depend on the
+kernel). Where the machine already sets ``OPENBLAS_CORETYPE`` or
 ``OPENBLAS_L2_SIZE`` (some processors need them), they are left alone and the check says so;
 with ``OPENBLAS_CORETYPE`` set it runs once, on that kernel. Each run also asks OpenBLAS
 which core it loaded (``OPENBLAS_VERBOSE=2``): Zen, for example, runs the Haswell kernels.
@@ -41,9 +46,11 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "EXACT_PREFIX",
     "RTOL",
     "compare",
     "dump_designs",
+    "dump_policies",
     "kernels_for",
     "main",
     "preset_variables",
@@ -52,6 +59,9 @@ __all__ = [
 
 #: Largest relative difference of a γ, a gain or a claim value between two kernels.
 RTOL = 1e-6
+
+#: Designs (dump entries) whose name starts with this must be equal bit for bit across kernels.
+EXACT_PREFIX = "policy "
 
 #: Kernels checked on every x86-64 CPU; SkylakeX is added where AVX-512 exists.
 BASE_KERNELS = ("Haswell", "Zen", "Sandybridge")
@@ -167,13 +177,15 @@ def compare(
         ``{kernel: {design: {quantity: value or {name: array}}}}``, as written by
         :func:`dump_designs` (one entry per kernel).
     rtol : float
-        The largest accepted :func:`relative_difference`.
+        The largest accepted :func:`relative_difference`; 0 (exact) for the designs named
+        with :data:`EXACT_PREFIX`.
 
     Returns
     -------
     list of dict
         One row per design and quantity: ``design``, ``quantity``, ``max_rel`` (the largest
-        difference between any kernel and the first), ``worst`` (that kernel) and ``ok``.
+        difference between any kernel and the first), ``worst`` (that kernel), ``rtol`` (the
+        tolerance applied) and ``ok``.
         A design or quantity missing from one kernel's dump is a row with ``max_rel = inf``.
     """
     kernels = list(dumps)
@@ -202,13 +214,15 @@ def compare(
                     worst, max_rel = k, d
             if len(kernels) == 1 and (ref is None or q not in ref):
                 max_rel = math.inf
+            tol = 0.0 if name.startswith(EXACT_PREFIX) else rtol
             rows.append(
                 {
                     "design": name,
                     "quantity": q,
                     "max_rel": max_rel,
                     "worst": worst,
-                    "ok": max_rel <= rtol,
+                    "rtol": tol,
+                    "ok": max_rel <= tol,
                 }
             )
     return rows
@@ -217,16 +231,17 @@ def compare(
 # ------------------------------------------------------------------------------ designs
 def dump_designs() -> dict[str, dict[str, Any]]:
     """Every design's γ and gain (static K, or the controller realization), as computed by
-    the code the policies and ``furuta design`` / ``furuta reproduce`` run."""
+    the code the policies and ``furuta design`` / ``furuta reproduce`` run (the fresh
+    computations: the policies' committed bits are :func:`dump_policies`')."""
     import numpy as np
 
     from baselines.hinf import certify, synthesize, synthesize_brl
     from baselines.hinf_delay import HInfDelayController
     from baselines.hinf_pole import HInfPoleController
-    from baselines.lqg import LQGController
+    from baselines.lqg import lqg_design
     from baselines.lqr import lqr_gain
     from baselines.paper import PAPER_C1, PAPER_D12, PAPER_GAMMA, PAPER_K
-    from baselines.swingup import CatchLQG
+    from baselines.swingup import CATCH_LQG_DESIGN as catch
     from furuta_gym.linear import published_model
 
     A, B1, B2 = published_model()
@@ -253,9 +268,70 @@ def dump_designs() -> dict[str, dict[str, Any]]:
         "hinf-pole": static(pole.gamma, pole.K),
         "hinf-delay": realization(delay.gamma, delay.controller),
         "lqr": static(None, lqr_gain(A, B2)),
-        "lqg": realization(None, LQGController().discrete_realization()),
-        "lqg-catch (swingup's catch)": realization(None, CatchLQG().discrete_realization()),
+        # the computations, not the committed bits LQGController and CatchLQG run
+        "lqg": realization(None, lqg_design(0.01)),
+        "lqg-catch (swingup's catch)": realization(
+            None,
+            lqg_design(
+                0.01,
+                delay=int(catch["delay"]),
+                w_std=catch["w_std"],
+                torque_std=catch["torque_std"],
+            ),
+        ),
     }
+
+
+#: The baseline policies of ``make_policy`` (experiments.run.policies.BASELINES, which
+#: benchmarks may not import) and their env: (name, controller class path, swing-up env).
+POLICIES = (
+    ("hinf", "baselines.controllers:HInfObserverController", False),
+    ("hinf-ideal", "baselines.controllers:HInfStateFeedback", False),
+    ("lqr", "baselines.controllers:LQRController", False),
+    ("lqg", "baselines.lqg:LQGController", False),
+    ("lqg-track", "baselines.lqg_track:LQGTrackController", False),
+    ("hinf-pole", "baselines.hinf_pole:HInfPoleController", False),
+    ("hinf-delay", "baselines.hinf_delay:HInfDelayController", False),
+    ("swingup", "baselines.swingup:SwingUpController", True),
+)
+
+
+def dump_policies(steps: int = 40, rows: int = 4) -> dict[str, dict[str, Any]]:
+    """Every baseline policy as built for its env: the matrices it runs and its actions.
+
+    Per policy (keys ``policy <name>``): its ``discrete_realization()`` (Ac, Bc, Cc, Dc),
+    the start map of a state-space controller (``rest``), the command path of ``lqg-track``
+    (Bcmd, Dcmd), and ``actions``: ``predict`` on ``steps`` batches of ``rows`` observations
+    drawn from a fixed seed (θ2 up to ±0.6 rad, so the swing-up both pumps and catches).
+    """
+    import importlib
+
+    import numpy as np
+
+    from baselines.controllers import StateSpaceController
+    from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
+
+    rng = np.random.default_rng(20261218)
+    obs = rng.uniform(-1.0, 1.0, size=(steps, rows, 5)) * [0.5, 0.6, 2.0, 4.0, 1.0]
+    out: dict[str, dict[str, Any]] = {}
+    for name, path, swingup in POLICIES:
+        module, cls_name = path.split(":")
+        cls = getattr(importlib.import_module(module), cls_name)
+        env = FurutaSwingUpEnv() if swingup else FurutaEnv()
+        policy = cls.for_env(env)
+        env.close()
+        r = policy.discrete_realization()
+        mats = {m: np.asarray(getattr(r, m), dtype=float).tolist() for m in ("Ac", "Bc", "Cc")}
+        mats["Dc"] = np.asarray(r.Dc, dtype=float).tolist()
+        if isinstance(policy, StateSpaceController):
+            mats["rest"] = np.asarray(policy._rest, dtype=float).tolist()
+        if hasattr(policy, "command_path"):
+            cp = policy.command_path()
+            mats["Bcmd"] = np.asarray(cp.Bcmd, dtype=float).tolist()
+            mats["Dcmd"] = np.asarray(cp.Dcmd, dtype=float).tolist()
+        actions = [policy.predict(o)[0].astype(float).tolist() for o in obs]
+        out[f"{EXACT_PREFIX}{name}"] = {"matrices": mats, "actions": actions}
+    return out
 
 
 # ------------------------------------------------------------------------------ runs
@@ -337,11 +413,15 @@ def check(kernels: Sequence[str], workdir: Path) -> int:
         print(f"| {kernel} | {core} | {' | '.join(verdict)} | {t:.0f} |")
     rows = compare(dumps)
     print()
-    print(f"| design | quantity | max relative difference | kernel | within {RTOL:g} |")
-    print("|---|---|---|---|---|")
+    print("| design | quantity | max relative difference | kernel | tolerance | within |")
+    print("|---|---|---|---|---|---|")
     for r in rows:
         mark = "yes" if r["ok"] else "NO"
-        print(f"| {r['design']} | {r['quantity']} | {r['max_rel']:.2e} | {r['worst']} | {mark} |")
+        tol = "exact" if r["rtol"] == 0 else f"{r['rtol']:g}"
+        print(
+            f"| {r['design']} | {r['quantity']} | {r['max_rel']:.2e} | {r['worst']} | {tol} "
+            f"| {mark} |"
+        )
     failed_runs = [(k, log) for k, _, a, b, c, _, log in runs if not (a and b and c)]
     differing = [r for r in rows if not r["ok"]]
     print()
@@ -349,11 +429,14 @@ def check(kernels: Sequence[str], workdir: Path) -> int:
         print(f"check-kernels: {kernel} failed; its log: {log} (kept with --keep DIR)")
     if differing:
         names = sorted({r["design"] for r in differing})
-        print(f"check-kernels: {len(differing)} quantities differ by more than {RTOL:g}: {names}")
+        print(f"check-kernels: {len(differing)} quantities differ beyond their tolerance: {names}")
     if failed_runs or differing or not dumps:
         print("check-kernels: FAILED")
         return 1
-    print(f"check-kernels: {len(runs)} kernels pass and agree within {RTOL:g}")
+    print(
+        f"check-kernels: {len(runs)} kernels pass; designs agree within {RTOL:g}, "
+        "the built policies exactly"
+    )
     return 0
 
 
@@ -371,7 +454,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.dump:
         from furuta_gym.runinfo import atomic_write_json
 
-        atomic_write_json(args.dump, dump_designs())
+        atomic_write_json(args.dump, {**dump_designs(), **dump_policies()})
         return 0
     if args.kernel:
         unknown = [k for k in args.kernel if k not in KNOWN_KERNELS]

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from benchmarks.check_kernels import (
     BASE_KERNELS,
+    EXACT_PREFIX,
     compare,
+    dump_policies,
     kernels_for,
     main,
     preset_variables,
@@ -77,8 +80,51 @@ def test_compare_with_a_tighter_tolerance_and_a_missing_design():
     assert compare({}) == []
     one = compare({"Haswell": {"a": {"gamma": 1.0}}})
     assert one == [
-        {"design": "a", "quantity": "gamma", "max_rel": 0.0, "worst": "Haswell", "ok": True}
+        {
+            "design": "a",
+            "quantity": "gamma",
+            "max_rel": 0.0,
+            "worst": "Haswell",
+            "rtol": 1e-6,
+            "ok": True,
+        }
     ]
+
+
+def test_built_policies_must_agree_exactly():
+    # a last-bit difference passes for a design, fails for a built policy
+    a, b = {"K": [[0.1, 0.2]]}, {"K": [[0.1, 0.2 + 2**-55]]}
+    dumps = {
+        "Haswell": {"lqr": a, f"{EXACT_PREFIX}lqr": {"matrices": a}},
+        "Sandybridge": {"lqr": b, f"{EXACT_PREFIX}lqr": {"matrices": b}},
+    }
+    rows = {r["design"]: r for r in compare(dumps)}
+    assert 0 < rows["lqr"]["max_rel"] < 1e-15 and rows["lqr"]["ok"]
+    exact = rows[f"{EXACT_PREFIX}lqr"]
+    assert exact["quantity"] == "matrices.K" and exact["rtol"] == 0.0 and not exact["ok"]
+    same = compare({"Haswell": {f"{EXACT_PREFIX}lqr": a}, "Zen": {f"{EXACT_PREFIX}lqr": a}})
+    assert [r["ok"] for r in same] == [True]
+
+
+def test_dump_policies_holds_every_baseline_and_its_actions():
+    steps, rows = 3, 2
+    dump = dump_policies(steps=steps, rows=rows)
+    assert {name.removeprefix(EXACT_PREFIX) for name in dump} == {
+        "hinf",
+        "hinf-ideal",
+        "lqr",
+        "lqg",
+        "lqg-track",
+        "hinf-pole",
+        "hinf-delay",
+        "swingup",
+    }
+    lqg = dump[f"{EXACT_PREFIX}lqg"]
+    assert set(lqg["matrices"]) == {"Ac", "Bc", "Cc", "Dc", "rest"}
+    assert np.asarray(lqg["actions"]).shape == (steps, rows, 1)
+    assert np.all(np.abs(np.asarray(lqg["actions"])) <= 1.0)
+    assert {"Bcmd", "Dcmd"} <= set(dump[f"{EXACT_PREFIX}lqg-track"]["matrices"])
+    assert np.all(np.isfinite(np.asarray(dump[f"{EXACT_PREFIX}swingup"]["actions"])))
 
 
 def test_unknown_kernel_is_a_usage_error(capsys):
