@@ -10,7 +10,7 @@ kernel-dependent bits of a policy's torque.
 ``designs.json`` (next to this module) holds, for every design a policy builds at the
 settings the envs and scenarios use (the control period Δt = 10 ms, :data:`COMMITTED_DTS`;
 the torque limit and the env's delay never enter a matrix), the matrices exactly as this
-project computed them when the table was written (floats as :meth:`float.hex`, which
+project computed them when the table was written (floats as ``float.hex()``, which
 round-trip exactly). A design constructor asks :func:`frozen` for its matrices:
 
 * at a committed setting it computes the design as always, checks it agrees with the table

@@ -143,16 +143,11 @@ def relative_difference(a: Any, b: Any) -> float:
     float
         The relative difference (≥ 0).
     """
-    import numpy as np
+    from baselines.designs import relative_difference as arrays_difference
 
     if a is None or b is None:
         return 0.0 if a is None and b is None else math.inf
-    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if x.shape != y.shape or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        return math.inf
-    scale = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(np.abs(y), initial=0.0)))
-    diff = float(np.max(np.abs(x - y), initial=0.0))
-    return 0.0 if diff == 0.0 else diff / scale
+    return arrays_difference(a, b)
 
 
 def _flatten(design: Mapping[str, Any]) -> dict[str, Any]:
