@@ -99,6 +99,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except JobFailed as exc:  # the work failed in a worker: which job, and why
         print(f"furuta {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except RuntimeError as exc:  # a committed design gone stale (baselines.designs)
+        designs = sys.modules.get("baselines.designs")
+        if designs is None or not isinstance(exc, designs.StaleDesignError):
+            raise
+        print(f"furuta {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as exc:
         print(f"furuta {args.command}: interrupted", file=sys.stderr)
         return Terminated.exit_code if isinstance(exc, Terminated) else 130

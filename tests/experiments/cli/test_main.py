@@ -105,3 +105,16 @@ def test_a_full_disk_is_one_line_and_loses_nothing(tmp_path, capsys, monkeypatch
     err = capsys.readouterr().err
     assert "No space left on device" in err and len(err.strip().splitlines()) == 1
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no .tmp, no half file
+
+
+def test_a_stale_committed_design_is_one_line(capsys, monkeypatch):
+    import baselines.designs as designs
+
+    table = dict(designs.committed_table())
+    K = table[("lqr", 0.01)]["K"]
+    table[("lqr", 0.01)] = {"K": K * (1 + 1e-3)}  # as if the design had changed since
+    monkeypatch.setattr(designs, "committed_table", lambda: table)
+    assert main(["certify", "--policy", "lqr"]) == 1
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "furuta certify: error: design 'lqr'" in err
+    assert "python -m baselines.designs --write" in err
