@@ -61,7 +61,12 @@ __all__ = [
 DESIGNS_PATH = Path(__file__).with_name("designs.json")
 
 #: Largest norm-wise relative difference between a fresh design and its committed matrix.
-RTOL = 1e-6
+#: The LMI design (``hinf-pole``, an interior-point solve) differs by up to 5.8e-7 between
+#: OpenBLAS kernels (Haswell, Sandybridge, Nehalem; the Riccati designs by 1e-16 to 3e-11),
+#: so the limit leaves a margin of 170× for CPUs not measured (AVX-512's SkylakeX kernel),
+#: while any real change of a design (a weight, a model parameter) moves its matrices by far
+#: more than 1e-4.
+RTOL = 1e-4
 
 #: The control periods (s) the envs and scenarios build designs for (``control_hz`` = 100).
 COMMITTED_DTS: tuple[float, ...] = (0.01,)
