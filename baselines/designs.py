@@ -25,21 +25,21 @@ and ``lqg-catch`` (Ac, Bc, Cc, Dc and ``rest``, the start-of-episode map
 (those and its feedforward Br, Dr). ``hinf`` (16) and ``hinf-ideal`` build their matrices
 from the paper's constants with scalar arithmetic only (no BLAS) and need no entry.
 
-Regenerate the table after a deliberate design change (and say so in the CHANGELOG)::
+Regenerate the table after a deliberate design change (and say so in the CHANGELOG) with
+:mod:`baselines.regenerate`, which builds every design's controller (so this module imports
+no controller, and no import cycle forms)::
 
-    python -m baselines.designs --write     # rewrite baselines/designs.json
-    python -m baselines.designs             # check only: exit 1 if the table is stale
+    python -m baselines.regenerate --write     # rewrite baselines/designs.json
+    python -m baselines.regenerate             # check only: exit 1 if the table is stale
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import functools
 import json
 import math
-import sys
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +51,7 @@ __all__ = [
     "RTOL",
     "StaleDesignError",
     "committed_table",
-    "compute_designs",
     "frozen",
-    "main",
     "relative_difference",
 ]
 
@@ -74,7 +72,8 @@ COMMITTED_DTS: tuple[float, ...] = (0.01,)
 #: The table's format version.
 FORMAT = 1
 
-#: While :func:`compute_designs` runs: the fresh matrices recorded, the table not consulted.
+#: While :func:`baselines.regenerate.compute_designs` runs: the fresh matrices recorded,
+#: the table not consulted.
 _recording: dict[tuple[str, float], dict[str, np.ndarray]] | None = None
 
 
@@ -95,7 +94,7 @@ def relative_difference(a: Any, b: Any) -> float:
     return 0.0 if diff == 0.0 else diff / scale
 
 
-def _encode(M: np.ndarray) -> dict[str, Any]:
+def encode(M: np.ndarray) -> dict[str, Any]:
     M = np.asarray(M, dtype=np.float64)
     return {"shape": list(M.shape), "hex": [float(v).hex() for v in M.reshape(-1)]}
 
@@ -125,7 +124,7 @@ def committed_table() -> dict[tuple[str, float], dict[str, np.ndarray]]:
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise StaleDesignError(
             f"cannot read the committed designs {DESIGNS_PATH.name} ({exc}); regenerate it with "
-            "`python -m baselines.designs --write`"
+            "`python -m baselines.regenerate --write`"
         ) from exc
 
 
@@ -151,7 +150,7 @@ def frozen(name: str, dt: float, fresh: Mapping[str, np.ndarray]) -> dict[str, n
     ------
     StaleDesignError
         If the table holds ``(name, dt)`` but a matrix is missing, extra, or differs from the
-        fresh one by more than :data:`RTOL` (regenerate with ``python -m baselines.designs
+        fresh one by more than :data:`RTOL` (regenerate with ``python -m baselines.regenerate
         --write``).
     """
     dt = float(dt)
@@ -163,7 +162,7 @@ def frozen(name: str, dt: float, fresh: Mapping[str, np.ndarray]) -> dict[str, n
     if (name, dt) not in table:
         return fresh
     stored = table[(name, dt)]
-    fix = "regenerate the table with `python -m baselines.designs --write`"
+    fix = "regenerate the table with `python -m baselines.regenerate --write`"
     if set(stored) != set(fresh):
         raise StaleDesignError(
             f"design {name!r} at Δt = {dt:g} s has matrices {sorted(fresh)}, the committed "
@@ -180,116 +179,10 @@ def frozen(name: str, dt: float, fresh: Mapping[str, np.ndarray]) -> dict[str, n
 
 
 @contextlib.contextmanager
-def _record() -> Iterator[dict[tuple[str, float], dict[str, np.ndarray]]]:
+def record() -> Iterator[dict[tuple[str, float], dict[str, np.ndarray]]]:
     global _recording
     previous, _recording = _recording, {}
     try:
         yield _recording
     finally:
         _recording = previous
-
-
-def compute_designs(
-    dts: Sequence[float] = COMMITTED_DTS,
-) -> dict[tuple[str, float], dict[str, np.ndarray]]:
-    """Every committed design computed afresh (the table not consulted), at each Δt in ``dts``.
-
-    Builds the policies' controllers themselves (``lqr``, ``hinf-pole``, ``hinf-delay``,
-    ``lqg``, ``lqg-track``, ``swingup`` with its catch ``lqg-catch``), recording what each asks
-    :func:`frozen` for, so the table's keys are exactly what the constructors look up.
-    """
-    from baselines.controllers import LQRController
-    from baselines.hinf_delay import HInfDelayController
-    from baselines.hinf_pole import HInfPoleController
-    from baselines.lqg import LQGController
-    from baselines.lqg_track import LQGTrackController
-    from baselines.swingup import SwingUpController
-
-    with _record() as rec:
-        for dt in dts:
-            for cls in (
-                LQRController,
-                HInfPoleController,
-                HInfDelayController,
-                LQGController,
-                LQGTrackController,
-                SwingUpController,
-            ):
-                cls(dt=dt)
-    return dict(rec)
-
-
-def _document(designs: Mapping[tuple[str, float], Mapping[str, np.ndarray]]) -> dict[str, Any]:
-    return {
-        "format": FORMAT,
-        "about": "baselines/designs.py: committed design matrices (float.hex); regenerate with "
-        "`python -m baselines.designs --write`",
-        "designs": [
-            {
-                "name": name,
-                "dt": float(dt).hex(),
-                "matrices": {k: _encode(v) for k, v in sorted(mats.items())},
-            }
-            for (name, dt), mats in sorted(designs.items())
-        ],
-    }
-
-
-def stale_rows(
-    designs: Mapping[tuple[str, float], Mapping[str, np.ndarray]],
-    table: Mapping[tuple[str, float], Mapping[str, np.ndarray]],
-) -> list[str]:
-    """One line per difference between fresh ``designs`` and the committed ``table``
-    (a design or matrix missing on either side, or differing by more than :data:`RTOL`)."""
-    rows = []
-    for key in sorted(set(designs) | set(table)):
-        name = f"{key[0]} at Δt = {key[1]:g} s"
-        if key not in table or key not in designs:
-            rows.append(f"{name}: {'not in the table' if key not in table else 'no longer built'}")
-            continue
-        for m in sorted(set(designs[key]) | set(table[key])):
-            if m not in designs[key] or m not in table[key]:
-                side = "table" if m in table[key] else "code"
-                rows.append(f"{name}: matrix {m} only in the {side}")
-                continue
-            d = relative_difference(designs[key][m], table[key][m])
-            if not d <= RTOL:
-                rows.append(f"{name}: {m} differs by {d:.2e} relative")
-    return rows
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m baselines.designs [--write]``: check (exit 1 if stale) or rewrite the table."""
-    parser = argparse.ArgumentParser(
-        prog="python -m baselines.designs", description=__doc__.split("\n\n")[0]
-    )
-    parser.add_argument("--write", action="store_true", help="rewrite baselines/designs.json")
-    args = parser.parse_args(argv)
-    designs = compute_designs()
-    if args.write:
-        from furuta_gym.runinfo import atomic_write_json
-
-        atomic_write_json(DESIGNS_PATH, _document(designs))
-        committed_table.cache_clear()
-        print(f"wrote {len(designs)} designs to {DESIGNS_PATH.name}")
-        return 0
-    try:
-        rows = stale_rows(designs, committed_table())
-    except StaleDesignError as exc:
-        print(f"designs: {exc}", file=sys.stderr)
-        return 1
-    for row in rows:
-        print(f"designs: {row}", file=sys.stderr)
-    if rows:
-        print("designs: the table is stale: `python -m baselines.designs --write`", file=sys.stderr)
-        return 1
-    print(f"designs: {len(designs)} committed designs agree within {RTOL:g}")
-    return 0
-
-
-if __name__ == "__main__":
-    # Run the imported module's main: the constructors call baselines.designs.frozen, whose
-    # recording state is that module's, not this __main__ copy's.
-    from baselines.designs import main as _main
-
-    sys.exit(_main())

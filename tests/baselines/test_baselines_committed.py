@@ -9,18 +9,18 @@ import numpy as np
 import pytest
 
 import baselines.designs as designs
+import baselines.regenerate as regenerate
 from baselines.controllers import LQRController
 from baselines.designs import (
     COMMITTED_DTS,
     RTOL,
     StaleDesignError,
     committed_table,
-    compute_designs,
     frozen,
-    stale_rows,
 )
 from baselines.lqg import LQGController, lqg_design
 from baselines.lqr import lqr_gain
+from baselines.regenerate import compute_designs, stale_rows
 from experiments.run.policies import make_policy
 from furuta_gym.envs import FurutaEnv, FurutaSwingUpEnv
 from furuta_gym.linear import PUBLISHED_A, PUBLISHED_B2
@@ -34,7 +34,7 @@ def _bits(*arrays):
 
 
 def test_the_table_equals_a_fresh_computation():
-    # fails when a design changed and `python -m baselines.designs --write` was not run
+    # fails when a design changed and `python -m baselines.regenerate --write` was not run
     fresh = compute_designs()
     table = committed_table()
     assert set(fresh) == set(table)
@@ -114,7 +114,7 @@ def test_a_changed_design_raises_instead_of_keeping_stale_bits():
     # within RTOL: the committed bits come back
     near = K * (1 + 0.1 * RTOL)
     assert _bits(frozen("lqr", DT, {"K": near})["K"]) == _bits(K)
-    with pytest.raises(StaleDesignError, match=r"python -m baselines\.designs --write"):
+    with pytest.raises(StaleDesignError, match=r"python -m baselines\.regenerate --write"):
         frozen("lqr", DT, {"K": K * (1 + 10 * RTOL)})
     with pytest.raises(StaleDesignError, match="matrices"):
         frozen("lqr", DT, {"K": K, "extra": K})
@@ -124,5 +124,5 @@ def test_a_changed_design_raises_instead_of_keeping_stale_bits():
 
 
 def test_the_cli_checks_the_table(capsys):
-    assert designs.main([]) == 0
+    assert regenerate.main([]) == 0
     assert "agree" in capsys.readouterr().out

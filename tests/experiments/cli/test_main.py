@@ -117,4 +117,4 @@ def test_a_stale_committed_design_is_one_line(capsys, monkeypatch):
     assert main(["certify", "--policy", "lqr"]) == 1
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "furuta certify: error: design 'lqr'" in err
-    assert "python -m baselines.designs --write" in err
+    assert "python -m baselines.regenerate --write" in err
