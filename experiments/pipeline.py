@@ -397,6 +397,59 @@ def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, prog
         )
 
 
+def print_boards(
+    board: list[dict[str, Any]],
+    swing_board: list[dict[str, Any]],
+    marked: frozenset[str] | set[str] = frozenset(),
+    mark: str = "new",
+) -> None:
+    """Print the holding and the swing-up leaderboards (``rank_policies`` entries, or the
+    ones results.json keeps); the policies in ``marked`` get ``<- mark`` after their line."""
+
+    def tail(e: dict[str, Any]) -> str:
+        return f"  <- {mark}" if e["policy"] in marked else ""
+
+    if board:
+        print(
+            "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
+            "conditions, the worst seed's navigated rate):"
+        )
+    for e in board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        fall, held, nav = e["fall_rate"], e["held_rate"], e["navigated_rate"]
+        text = (
+            f"fell {fall:.3f}, navigated {nav:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        )
+        worst = e.get("worst_seed_success_rate")
+        text += "" if worst is None else f", worst seed navigated {worst:.3f}"
+        print(f"  {rank:>3s}. {e['policy']:12s} {text}{tail(e)}")
+    if swing_board:
+        print("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
+    for e in swing_board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        print(
+            f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
+            f"fell {e['fall_rate']:.3f}{tail(e)}"
+        )
+
+
+def report_kept_shards(cache: Any, specs: Any, scenarios: Any, episodes: int | None) -> int:
+    """Print how many of the evaluation's shards an interrupted run left in ``cache``
+    (an :class:`experiments.shard_cache.ShardCache`) and return the count."""
+    from experiments.evaluate import plan_shards
+    from experiments.report import TRACE_SCENARIOS
+
+    if not cache.directory.is_dir():
+        return 0
+    shards, _ = plan_shards(
+        specs, scenarios, episodes, keep=[0], estimates=True, keep_in=TRACE_SCENARIOS
+    )
+    kept = sum(cache.has(s) for s in shards)
+    if kept:
+        print(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
+    return kept
+
+
 def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     """Design, train, evaluate, certify and report as ``config`` says; print the steps.
 
@@ -486,24 +539,27 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
-    from experiments.run.rollout import plan_shards
+    from experiments.episode_store import float32_metrics
+    from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.shard_cache import ShardCache
 
     cache = ShardCache(config.out / SHARDS_DIR)
-    if cache.directory.is_dir():
-        shards, _ = plan_shards(specs, scenarios, episodes, keep=[0], estimates=True)
-        kept = sum(cache.has(s) for s in shards)
-        if kept:
-            print(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
-    sets = evaluate(
-        specs,
-        scenarios,
-        episodes,
-        keep=[0],
-        estimates=True,
-        progress=progress,
-        executor=executor,
-        cache=cache,
+    report_kept_shards(cache, specs, scenarios, episodes)
+    # Episode 0's traces only where the figures draw them (memory), and the metrics as
+    # float32 from here on: what the lean result files hold, so the numbers of this run
+    # and of its files (furuta leaderboard) are the same.
+    sets = float32_metrics(
+        evaluate(
+            specs,
+            scenarios,
+            episodes,
+            keep=[0],
+            estimates=True,
+            progress=progress,
+            executor=executor,
+            cache=cache,
+            keep_in=TRACE_SCENARIOS,
+        )
     )
 
     from experiments.protocol.aggregate import summarize_sets
@@ -537,32 +593,12 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         progress=progress,
         warnings=warnings,
         certificates=certificates,
+        lean=True,
     )
     cache.clear()  # the report holds everything now
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    if board:
-        print(
-            "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
-            "conditions, the worst seed's navigated rate):"
-        )
-    for e in board:
-        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        fall, held, nav = e["fall_rate"], e["held_rate"], e["navigated_rate"]
-        text = (
-            f"fell {fall:.3f}, navigated {nav:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
-        )
-        worst = e.get("worst_seed_success_rate")
-        text += "" if worst is None else f", worst seed navigated {worst:.3f}"
-        print(f"  {rank:>3s}. {e['policy']:12s} {text}")
     swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
-    if swing_board:
-        print("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
-    for e in swing_board:
-        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        print(
-            f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
-            f"fell {e['fall_rate']:.3f}"
-        )
+    print_boards(board, swing_board)
     print(f"wrote {paths['report']} and {len(paths) - 1} more files")
     print(f"wall time {time.perf_counter() - started:.0f} s")
     return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

@@ -379,8 +379,10 @@ def write_results(
     warnings: Sequence[str] = (),
     board: list[dict[str, Any]] | None = None,
     swingup_board: list[dict[str, Any]] | None = None,
+    lean: bool = False,
 ) -> dict[str, Path]:
-    """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``.
+    """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``
+    (``lean``: results.json, episodes.npz and results.md).
 
     Parameters
     ----------
@@ -402,11 +404,22 @@ def write_results(
         holding and navigation scenarios (``leaderboard``) and of the
         swing-up ones (``swingup_leaderboard``, ranked by the swing-up rule;
         written when there are swing-up scenarios).
+    lean : bool
+        The lean set of ``furuta compare`` and ``furuta leaderboard`` (see
+        :data:`LEAN_FILES`): the episodes in :data:`experiments.episode_store.EPISODES_FILE`
+        (metrics as float32: pass sets already rounded by
+        :func:`experiments.episode_store.float32_metrics`), no summary rows in
+        results.json (computed on demand: :func:`read_result_set`, :func:`summarize_sets`),
+        results.md for the scenarios outside the robustness families only, every
+        project path relative (:func:`agents.config.portable_path`), and nothing
+        that changes from one run to the next (no date, no wall time): the same
+        evaluation gives the same bytes.
 
     Returns
     -------
     dict of str -> Path
-        ``json``, ``csv``, ``episodes``, ``markdown``.
+        ``json``, ``csv``, ``episodes``, ``markdown`` (lean: ``json``, ``episodes``,
+        ``markdown``).
     """
     from experiments.protocol.ranking import (
         RANKING_RULE,
@@ -510,32 +523,31 @@ def write_results(
             "table": "results.md",
         },
     }
+    if lean:
+        doc = _lean_doc(doc)
     out.mkdir(parents=True, exist_ok=True)
-    texts = {
-        "csv": ("results.csv", _csv([_flat(r) for r in rows], SUMMARY_COLUMNS)),
-        "episodes": (
-            "episodes.csv",
-            _csv(
-                _episode_rows(sets),
-                (
-                    "policy",
-                    "source",
-                    "train_seed",
-                    "scenario",
-                    "episode",
-                    "seed",
-                    "steps",
-                    *METRICS,
-                ),
-            ),
-        ),
-        "markdown": (
-            "results.md",
-            f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
-            "mean of the worst 10 % of episodes; ×hinf (×swingup on the swing-up scenarios): "
-            "mean over the baseline's.\n\n" + markdown_tables(rows, scenarios),
-        ),
-    }
+    table_scenarios = scenarios
+    if lean:  # the families' levels: report.md's robustness tables, and on demand
+        table_scenarios = [s for s in scenarios if not _family_level(s)]
+    markdown = (
+        f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
+        "mean of the worst 10 % of episodes; ×hinf (×swingup on the swing-up scenarios): "
+        "mean over the baseline's.\n\n" + markdown_tables(rows, table_scenarios)
+    )
+    texts: dict[str, tuple[str, str | bytes]]
+    if lean:
+        from experiments.episode_store import EPISODES_FILE, episodes_archive
+
+        texts = {
+            "episodes": (EPISODES_FILE, episodes_archive(sets, list(METRICS), _portable)),
+            "markdown": ("results.md", markdown),
+        }
+    else:
+        texts = {
+            "csv": ("results.csv", _csv([_flat(r) for r in rows], SUMMARY_COLUMNS)),
+            "episodes": ("episodes.csv", _csv(_episode_rows(sets), EPISODE_COLUMNS)),
+            "markdown": ("results.md", markdown),
+        }
     # One generation: one writer at a time (a lock); the whole set written to temporary
     # files first, then renamed in, results.json last with the SHA-256 of the others (a
     # full disk leaves the previous set as it was: atomic_write_set; check_result_set
@@ -543,14 +555,75 @@ def write_results(
     for name in (*(name for name, _ in texts.values()), "results.json"):
         check_output_path(out / name)  # before the lock creates the directory
     doc["sha256"] = {
-        name: hashlib.sha256(text.encode("utf-8")).hexdigest() for name, text in texts.values()
+        name: hashlib.sha256(data if isinstance(data, bytes) else data.encode("utf-8")).hexdigest()
+        for name, data in texts.values()
     }
-    files = {name: text for name, text in texts.values()}
+    files: dict[str, str | bytes] = {name: data for name, data in texts.values()}
     files["results.json"] = json_text(doc)
     with directory_lock(out, "a result set"), deferred_interrupts():
         remove_orphan_temp_files(out)
         written = atomic_write_set(out, files)
     return {"json": written["results.json"], **{k: written[n] for k, (n, _) in texts.items()}}
+
+
+#: the files of a lean result set (``write_results(..., lean=True)``), results.json last
+LEAN_FILES = ("episodes.npz", "results.md", "results.json")
+#: the columns of episodes.csv
+EPISODE_COLUMNS = (
+    "policy",
+    "source",
+    "train_seed",
+    "scenario",
+    "episode",
+    "seed",
+    "steps",
+    *METRICS,
+)
+
+
+def _family_level(scenario: Scenario) -> bool:
+    """Whether a scenario is a level of a robustness family (holding or swing-up)."""
+    from experiments.scenarios import SWINGUP_FAMILIES
+
+    swing_levels = {s.name for f in SWINGUP_FAMILIES.values() for s in f.levels}
+    return scenario.family is not None or scenario.name in swing_levels
+
+
+def _lean_doc(doc: dict[str, Any]) -> dict[str, Any]:
+    """results.json of a lean set: no summary rows, no date or wall time, the scoring's
+    version recorded, and every path inside the project relative to it."""
+    from furuta_gym import __version__
+
+    out = {k: v for k, v in doc.items() if k not in ("created", "wall_time_s", "summary")}
+    out["layout"] = "lean"
+    out["scoring"] = {
+        "package": "furuta-gym",
+        "version": __version__,
+        "metrics": list(METRICS),
+        "protocol": "v3",
+    }
+    from experiments.episode_store import EPISODES_FILE
+
+    out["files"] = {"episodes": EPISODES_FILE, "table": "results.md"}
+    return _portable(out)
+
+
+def _portable(value: Any) -> Any:
+    """``value`` with every string that is an absolute path inside the project made relative
+    (:func:`agents.config.portable_path`): a committed result set names no machine's path."""
+    from agents.config import PROJECT_ROOT, portable_path
+
+    if isinstance(value, dict):
+        return {k: _portable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_portable(v) for v in value]
+    if isinstance(value, str) and value.startswith("/"):
+        try:
+            Path(value).resolve().relative_to(PROJECT_ROOT)
+        except (ValueError, OSError):
+            return value
+        return portable_path(value)
+    return value
 
 
 def check_result_set(out_dir: str | Path) -> dict[str, Any]:
@@ -583,3 +656,46 @@ def check_result_set(out_dir: str | Path) -> dict[str, Any]:
                 "mixes two writes (an interrupted one, or an edit)"
             )
     return doc
+
+
+def read_result_set(
+    out_dir: str | Path,
+) -> tuple[dict[str, Any], list[EpisodeSet], list[PolicySpec]]:
+    """A lean result set (``write_results(..., lean=True)``): its results.json, episodes
+    and policies.
+
+    The set is checked first (:func:`check_result_set`). The episodes are the
+    float32 metrics of :data:`experiments.episode_store.EPISODES_FILE`; the
+    policies are results.json's, with the sources the episodes name. The
+    summary rows are ``summarize_sets(sets, specs, scenarios)``.
+
+    Raises
+    ------
+    ValueError
+        Not a lean set, a set mixing two writes, or an archive that does not fit
+        its results.json.
+    """
+    from experiments.episode_store import EPISODES_FILE, read_episodes
+
+    out = Path(out_dir)
+    doc = check_result_set(out)
+    if (doc.get("files") or {}).get("episodes") != EPISODES_FILE:
+        raise ValueError(f"{out / 'results.json'} is not a lean result set (no {EPISODES_FILE})")
+    sets, metrics = read_episodes(out / EPISODES_FILE)
+    if metrics != list(METRICS):
+        raise ValueError(
+            f"{out / EPISODES_FILE} holds the metrics {metrics}, this version scores "
+            f"{list(METRICS)}"
+        )
+    specs = [
+        PolicySpec(str(p["label"]), str(p["kind"]), tuple(str(x) for x in p["sources"]))
+        for p in (doc.get("policies") or {}).values()
+    ]
+    known = {(s.label, x) for s in specs for x in s.sources}
+    for s in sets:
+        if (s.policy, s.source) not in known:
+            raise ValueError(
+                f"{out / EPISODES_FILE} holds episodes of {s.policy} ({s.source}), which "
+                f"{out / 'results.json'} does not list"
+            )
+    return doc, sets, specs

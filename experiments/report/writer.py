@@ -78,6 +78,8 @@ LEADERBOARD_COLUMNS = (
     ("montecarlo", "held"),
     ("montecarlo", "navigated"),
 )
+#: the scenarios whose episode 0 the time-series figures draw (the only traces kept)
+TRACE_SCENARIOS = ("pulses", "operator", "swingup")
 #: metrics of the bar chart and the per-scenario tables
 MAIN_METRICS = (
     "fell",
@@ -292,6 +294,8 @@ def write_report(
     progress: bool = True,
     warnings: Sequence[str] = (),
     certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
+    lean: bool = False,
+    marked: Sequence[str] = (),
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
 
@@ -324,6 +328,13 @@ def write_report(
     certificates : (records, roa_maps), optional
         :func:`experiments.certify.certificates.certify_specs`'s output: the "Linear certificate"
         section, certificates.json and roa.png.
+    lean : bool
+        The lean result set (``furuta compare``, ``furuta leaderboard``:
+        :func:`experiments.aggregate.write_results`' ``lean``); report.md then holds
+        nothing that changes between two runs of the same evaluation: the date and the
+        wall time go to run.json, outside the result set.
+    marked : sequence of str
+        Policies marked "new" on the leaderboards (``furuta leaderboard --add``).
     """
     from tqdm.auto import tqdm
 
@@ -351,7 +362,7 @@ def write_report(
 
     tasks: list[tuple[str, Any]] = []
     pairs = ((baseline, BASELINE), (best, best_src))
-    for scenario in ("pulses", "operator"):
+    for scenario in TRACE_SCENARIOS[:2]:
         if scenario in names:
             tasks.append((f"timeseries_{scenario}.png", ("trace", (scenario, pairs))))
     if "swingup" in names:
@@ -454,6 +465,7 @@ def write_report(
         warnings=warnings,
         board=[{k: v for k, v in e.items() if k != "columns"} for e in board],
         swingup_board=[{k: v for k, v in e.items() if k != "columns"} for e in swing_board],
+        lean=lean,
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
     cert_md: list[str] = []
@@ -489,12 +501,27 @@ def write_report(
         swing_families=swing_families,
         swing_best=(swing_best.label, swing_best_src) if swing_best is not None else None,
         swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
+        lean=lean,
+        marked=marked,
     )
     if cert_md:
         text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
     training, curves = training_section(specs, out)
     if curves is not None:
         paths["learning_curves"] = curves
+    if lean:  # what changes from one run to the next: beside the result set, not in it
+        from datetime import datetime, timezone
+
+        from furuta_gym.runinfo import atomic_write_json
+
+        paths["run"] = atomic_write_json(
+            out / "run.json",
+            {
+                "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "command": command,
+                "wall_time_s": round(time.perf_counter() - started, 1),
+            },
+        )
     paths["report"] = atomic_write(out / "report.md", text + training)
     return paths
 
@@ -530,13 +557,18 @@ def _report_text(
     swing_families: Sequence[Any] = (),
     swing_best: tuple[str, str] | None = None,
     swing_gif_scenario: Scenario | None = None,
+    lean: bool = False,
+    marked: Sequence[str] = (),
 ) -> str:
     cells = _cells(rows)
     names = [s.name for s in scenarios]
     md: list[str] = ["# furuta-gym: learned policies against the H∞ baseline", ""]
     md += [
         f"Command: `{command}`  ",
-        f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
+        "Wall time: in `run.json` (with the date; kept out of the result files, which a "
+        "rerun of the same evaluation writes byte for byte the same)  "
+        if lean
+        else f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
         f"Git commit: `{provenance.get('git_commit')}`"
         + (" (uncommitted changes)" if provenance.get("git_dirty") else "")
         + f"; Python {provenance.get('python')} on {provenance.get('platform')}",
@@ -561,6 +593,16 @@ def _report_text(
         md += ["**Agents evaluated off their training set-up:**", ""]
         md += [f"* {w}" for w in warnings] + [""]
 
+    if marked:
+        md += [
+            "New entries (`furuta leaderboard --add`), marked **new**: "
+            + ", ".join(f"`{m}`" for m in marked)
+            + "; evaluated on the committed conditions and ranked among the committed "
+            "entries by the same rule and the same paired bootstrap.",
+            "",
+        ]
+        board = [{**e, "new": e["policy"] in marked} for e in board]
+        swing_board = [{**e, "new": e["policy"] in marked} for e in swing_board]
     if board:
         md += _leaderboard_section(board, names)
     if swing_board:
@@ -700,6 +742,26 @@ def _report_text(
         md += [f"The same episodes as MP4 videos (H.264, real time): {links}.", ""]
 
     md += ["## Files", ""]
+    if lean:
+        md += [
+            "* `results.json`: the summary (config, provenance, the scoring's version, "
+            "scenarios with their env options and seeds, policies with their runs' metadata, "
+            f"the leaderboards); schema `{SCHEMA}`, documented in `experiments/aggregate.py` "
+            "and checked by `experiments/results.schema.json`.",
+            "* `episodes.npz`: one row per policy source × scenario × episode (policy, source, "
+            "train_seed, scenario, episode, seed, steps, every metric as float32), "
+            "`experiments/episode_store.py`. The summary rows and paired comparisons of every "
+            "policy × scenario × metric are computed from it on demand "
+            "(`experiments.aggregate.read_result_set`, then `summarize_sets`).",
+            "* `results.md`: the summary rows of the scenarios outside the robustness "
+            "families as Markdown tables (the families' levels: the Robustness section).",
+            "* `run.json`: the date and wall time of the run that wrote them.",
+            "",
+            "Versions: "
+            + ", ".join(f"{k} {v}" for k, v in (provenance.get("versions") or {}).items() if v),
+            "",
+        ]
+        return "\n".join(md)
     md += [
         "* `results.json`: everything (config, provenance, scenarios with their env options "
         "and seeds, policies with their runs' metadata, one summary row per policy × "
@@ -864,6 +926,7 @@ def _board_table(
     for e in board:
         seeds = e["seeds"]
         policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        policy += " **new**" if e.get("new") else ""
         rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
         line = [rank, policy]
         for _, criterion, complement in rates:

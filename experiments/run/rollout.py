@@ -577,6 +577,7 @@ def plan_shards(
     *,
     keep: Sequence[int] = (),
     estimates: bool = False,
+    keep_in: Sequence[str] | None = None,
 ) -> tuple[list[Shard], list[list[tuple[int, int]]]]:
     """The shards of :func:`evaluate`, and where each scenario's result comes from.
 
@@ -585,7 +586,8 @@ def plan_shards(
     ``(-1, -1)`` where the policy is for another task (:func:`plays`: a
     swing-up policy plays only the swing-up scenarios, a holding policy only
     the others). Scenarios with equal :meth:`Scenario.key` and episode count
-    are played once per source.
+    are played once per source. ``keep_in``: keep the traces of ``keep`` only in the
+    shards that play one of these scenarios (None: in every shard).
     """
     sources = [(spec, i) for spec in specs for i in range(len(spec.sources))]
     position = {s.name: j for j, s in enumerate(scenarios)}
@@ -615,7 +617,9 @@ def plan_shards(
                         i,
                         tuple(todo),
                         episodes,
-                        tuple(k for k in sorted({int(k) for k in keep}) if k < fewest),
+                        tuple(k for k in sorted({int(k) for k in keep}) if k < fewest)
+                        if keep_in is None or any(t.name in keep_in for t in todo)
+                        else (),
                         estimates,
                     )
                 )
@@ -635,6 +639,7 @@ def evaluate(
     progress: bool = True,
     executor: Any = None,
     cache: Any = None,
+    keep_in: Sequence[str] | None = None,
 ) -> list[EpisodeSet]:
     """Every source of every policy on every scenario of its task, as shards run by ``executor``.
 
@@ -667,6 +672,10 @@ def evaluate(
     cache : experiments.run.shard_cache.ShardCache, optional
         Shards found there are loaded, not played; each shard played is saved
         there as soon as it is done (so a killed run loses none it finished).
+    keep_in : sequence of str, optional
+        Keep the traces only where these scenarios are played (:func:`plan_shards`):
+        ``furuta compare`` keeps episode 0 of the scenarios its figures draw, not of
+        every scenario (memory).
 
     Returns
     -------
@@ -677,7 +686,9 @@ def evaluate(
 
     from experiments.run.executors import Job, SequentialExecutor
 
-    shards, where = plan_shards(specs, scenarios, episodes, keep=keep, estimates=estimates)
+    shards, where = plan_shards(
+        specs, scenarios, episodes, keep=keep, estimates=estimates, keep_in=keep_in
+    )
     results: list[Any] = [None] * len(shards)
     todo = []
     for k, shard in enumerate(shards):
