@@ -148,8 +148,8 @@ def read_episodes(path: str | Path) -> tuple[list[EpisodeSet], list[str]]:
     """The EpisodeSets of an :data:`EPISODES_FILE` and its metric names.
 
     One set per entry of the archive's ``set_rows`` (its rows, consecutive, of one
-    policy source and scenario), in file order; metrics as float64 arrays of the stored float32 values; no
-    traces. Loading runs no code (``allow_pickle=False``).
+    policy source and scenario), in file order; metrics as float64 arrays of the
+    stored float32 values; no traces. Loading runs no code (``allow_pickle=False``).
 
     Raises
     ------
