@@ -565,7 +565,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     from experiments.protocol.aggregate import summarize_sets
     from experiments.report.writer import leaderboard, write_report
 
-    rows = summarize_sets(sets, specs, scenarios)
+    rows = summarize_sets(sets, specs, scenarios, executor=executor, progress=progress)
     certificates = None
     if config.roa_grid:
         from experiments.certify.certificates import certify_specs

@@ -105,6 +105,8 @@ __all__ = [
     "check_result_set",
     "format_value",
     "markdown_tables",
+    "read_result_set",
+    "summarize_policies",
     "summarize_sets",
     "write_results",
 ]
@@ -197,9 +199,18 @@ def reference_baseline(scenario: Scenario) -> str:
 
 
 def summarize_sets(
-    sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec], scenarios: Sequence[Scenario]
+    sets: Sequence[EpisodeSet],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    *,
+    executor: Any = None,
+    progress: bool = False,
 ) -> list[dict[str, Any]]:
     """One summary row per policy × scenario × metric (see the module docstring).
+
+    ``executor`` (:mod:`experiments.executors`) with more than one worker: one
+    job per policy (its episodes and the paired baselines'); the rows are the
+    same as here, in the same order. ``progress``: a bar over those jobs.
 
     The episodes of a policy's sources (training seeds) in a scenario form the
     S × n matrix of :mod:`experiments.protocol.stats`. ``paired`` holds the paired
@@ -211,9 +222,56 @@ def summarize_sets(
     no valid episode, e.g. where one of them fell in every episode of a
     survivor-only metric).
     """
+    if executor is None or executor.workers <= 1 or len(specs) < 2:
+        rows = summarize_policies(sets, specs, scenarios)
+    else:
+        import dataclasses
+
+        from experiments.executors import Job
+
+        bare = [  # no traces: a job needs the metrics only
+            dataclasses.replace(s, traces={}, estimates={}, observations={}) for s in sets
+        ]
+        bases = [spec for spec in specs if spec.label in PAIRED_BASELINES]
+        jobs = []
+        for spec in specs:
+            wanted = {spec.label, *PAIRED_BASELINES}
+            own = [s for s in bare if s.policy in wanted]
+            others = [b for b in bases if b.label != spec.label]
+            jobs.append(
+                Job(
+                    f"summary {spec.label}",
+                    summarize_policies,
+                    (own, [spec, *others], scenarios),
+                    {"only": [spec.label]},
+                )
+            )
+        parts = executor.map(jobs, desc="summary", progress=progress)
+        rows = [r for part in parts for r in part]
+    references = {s.name: reference_baseline(s) for s in scenarios}
+    base = {
+        (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
+    }
+    for r in rows:
+        b = base.get((r["scenario"], r["metric"]))
+        if b is not None and r["policy"] != references[r["scenario"]]:
+            r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
+    return rows
+
+
+def summarize_policies(
+    sets: Sequence[EpisodeSet],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    only: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
+    """The rows of :func:`summarize_sets` of the policies ``only`` (default: all of
+    ``specs``), without ``ratio_cvar10`` (which needs the baseline's row)."""
     by_key = _matrices(sets, specs)
     rows: list[dict[str, Any]] = []
     for spec in specs:
+        if only is not None and spec.label not in only:
+            continue
         for scenario in scenarios:
             group = by_key.get((spec.label, scenario.name))
             if not group:
@@ -256,14 +314,6 @@ def summarize_sets(
                         "paired": comparisons,
                     }
                 )
-    references = {s.name: reference_baseline(s) for s in scenarios}
-    base = {
-        (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
-    }
-    for r in rows:
-        b = base.get((r["scenario"], r["metric"]))
-        if b is not None and r["policy"] != references[r["scenario"]]:
-            r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
     return rows
 
 

@@ -197,15 +197,37 @@ def bootstrap_ci(
     return _quantiles(bootstrap_means(groups, resamples=resamples, seed=seed), level)
 
 
-def wilson_interval(k: int, n: int, level: float = CI_LEVEL) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k/n (NaN, NaN for n = 0)."""
+# scipy's distribution calls cost about a millisecond each, and a full comparison makes
+# tens of thousands of them with few distinct arguments: the same values, cached.
+@lru_cache(maxsize=64)
+def _normal_quantile(q: float) -> float:
     from scipy import stats
 
+    return float(stats.norm.ppf(q))
+
+
+@lru_cache(maxsize=1024)
+def _t_quantile(q: float, df: int) -> float:
+    from scipy import stats
+
+    return float(stats.t.ppf(q, df))
+
+
+@lru_cache(maxsize=65536)
+def _sign_test(wins: int, decided: int) -> float:
+    """Two-sided sign test: the binomial test of ``wins`` of ``decided`` at p = 1/2."""
+    from scipy import stats
+
+    return float(stats.binomtest(wins, decided, 0.5).pvalue) if decided else 1.0
+
+
+def wilson_interval(k: int, n: int, level: float = CI_LEVEL) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (NaN, NaN for n = 0)."""
     if n <= 0:
         return math.nan, math.nan
     if not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n, got k={k}, n={n}")
-    z = float(stats.norm.ppf(0.5 + level / 2))
+    z = _normal_quantile(0.5 + level / 2)
     p = k / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
@@ -231,12 +253,10 @@ def cvar(values: Any, metric: str, fraction: float = CVAR_FRACTION) -> float:
 
 
 def _t_interval(means: np.ndarray, metric: str, level: float = CI_LEVEL) -> tuple[float, float]:
-    from scipy import stats
-
     if means.size < 2:
         return math.nan, math.nan
     m = float(np.mean(means))
-    half = float(stats.t.ppf(0.5 + level / 2, means.size - 1) * np.std(means, ddof=1))
+    half = float(_t_quantile(0.5 + level / 2, int(means.size - 1)) * np.std(means, ddof=1))
     half /= math.sqrt(means.size)
     low, high = RANGES[metric]
     return max(low, m - half), min(high, m + half)
@@ -325,8 +345,6 @@ def paired(
         ``ratio_high`` (None when undefined), ``wins``, ``ties``, ``losses``,
         ``p_value`` (sign test) and ``better`` (see the module docstring).
     """
-    from scipy import stats
-
     P = as_matrix(groups)
     Bm = as_matrix(baseline)
     if Bm.shape[1] != P.shape[1]:
@@ -359,9 +377,7 @@ def paired(
     wins = int(np.count_nonzero(sign * d > TIE_TOLERANCE))
     losses = int(np.count_nonzero(sign * d < -TIE_TOLERANCE))
     out.update(wins=wins, losses=losses, ties=int(d.size) - wins - losses)
-    out["p_value"] = (
-        float(stats.binomtest(wins, wins + losses, 0.5).pvalue) if wins + losses else 1.0
-    )
+    out["p_value"] = _sign_test(wins, wins + losses)
     out["diff"] = float(np.mean(d))
     sums, counts = _resampled_sums(D, resamples, seed)
     with np.errstate(invalid="ignore", divide="ignore"):
