@@ -577,6 +577,8 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         if held:
             certificates = certify_specs(held, roa_n=n, progress=progress)
     print(f"4. report: {config.out}/")
+    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     paths = write_report(
         config.out,
         sets=sets,
@@ -594,10 +596,9 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         warnings=warnings,
         certificates=certificates,
         lean=True,
+        boards=(board, swing_board),
     )
     cache.clear()  # the report holds everything now
-    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     print_boards(board, swing_board)
     print(f"wrote {paths['report']} and {len(paths) - 1} more files")
     print(f"wall time {time.perf_counter() - started:.0f} s")

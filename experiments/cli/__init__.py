@@ -29,6 +29,7 @@ COMMANDS = {
     "evaluate": "experiments.cli.evaluate",
     "reproduce": "experiments.cli.reproduce",
     "compare": "experiments.cli.compare",
+    "leaderboard": "experiments.cli.leaderboard",
     "bench": "experiments.cli.bench",
     "export-policy": "experiments.cli.export",
 }

@@ -716,8 +716,10 @@ def read_result_set(
 
     The set is checked first (:func:`check_result_set`). The episodes are the
     float32 metrics of :data:`experiments.episode_store.EPISODES_FILE`; the
-    policies are results.json's, with the sources the episodes name. The
-    summary rows are ``summarize_sets(sets, specs, scenarios)``.
+    policies are results.json's, with the sources the episodes name (a path
+    recorded relative to the project: where it is in this checkout,
+    :func:`agents.config.project_file`). The summary rows are
+    ``summarize_sets(sets, specs, scenarios)``.
 
     Raises
     ------
@@ -737,10 +739,17 @@ def read_result_set(
             f"{out / EPISODES_FILE} holds the metrics {metrics}, this version scores "
             f"{list(METRICS)}"
         )
+    from agents.config import project_file
+
+    def where(source: str) -> str:  # a project path, recorded relative: where it is here
+        return str(project_file(source)) if not Path(source).is_absolute() else source
+
     specs = [
-        PolicySpec(str(p["label"]), str(p["kind"]), tuple(str(x) for x in p["sources"]))
+        PolicySpec(str(p["label"]), str(p["kind"]), tuple(where(str(x)) for x in p["sources"]))
         for p in (doc.get("policies") or {}).values()
     ]
+    for s in sets:
+        s.source = where(s.source)
     known = {(s.label, x) for s in specs for x in s.sources}
     for s in sets:
         if (s.policy, s.source) not in known:

@@ -296,6 +296,7 @@ def write_report(
     certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
     lean: bool = False,
     marked: Sequence[str] = (),
+    boards: tuple[list[dict[str, Any]], list[dict[str, Any]]] | None = None,
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
 
@@ -318,9 +319,10 @@ def write_report(
         ``timesteps``, ``wall_time_s``).
     gifs : bool
         Render one GIF (and MP4) per policy.
-    video_policies : {"all", "key"}
+    video_policies : {"all", "key", "marked"}
         With ``gifs``: every policy's video, or (``"key"``, ``furuta compare --quick``)
-        only hinf's and the best agents' (of the holding and of the swing-up leaderboard).
+        only hinf's and the best agents' (of the holding and of the swing-up leaderboard),
+        or (``"marked"``, ``furuta leaderboard --add``) only the ``marked`` policies'.
     progress : bool
         Progress bar over the figures and GIFs.
     warnings : sequence of str
@@ -335,6 +337,8 @@ def write_report(
         wall time go to run.json, outside the result set.
     marked : sequence of str
         Policies marked "new" on the leaderboards (``furuta leaderboard --add``).
+    boards : (board, swing-up board), optional
+        The :func:`leaderboard` entries, when the caller has them already.
     """
     from tqdm.auto import tqdm
 
@@ -346,8 +350,11 @@ def write_report(
     out = Path(out_dir)
     names = {r["scenario"] for r in rows}  # the scenarios some policy played
     by_name = {s.name: s for s in scenarios}
-    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+    if boards is None:
+        board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+        swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+    else:
+        board, swing_board = boards
 
     def first_agent(entries: list[dict[str, Any]]) -> tuple[PolicySpec | None, str | None]:
         agents = [e for e in entries if e["kind"] == "agent"]
@@ -391,10 +398,12 @@ def write_report(
     swing_scenarios = [s for s in scenarios if s.task == "swingup"]
     gif_scenario = by_name.get("operator") or (hold_scenarios or scenarios)[0]
     swing_gif_scenario = by_name.get("swingup") or (swing_scenarios or scenarios)[0]
-    if video_policies not in ("all", "key"):
-        raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
+    if video_policies not in ("all", "key", "marked"):
+        raise ValueError(f"video_policies must be 'all', 'key' or 'marked', got {video_policies!r}")
     if gifs:
         key = {BASELINE} | {x.label for x in (best, swing_best) if x is not None}
+        if video_policies == "marked":
+            key = set(marked)
         for spec in specs:
             if spec.label in played and (video_policies == "all" or spec.label in key):
                 tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))

@@ -9,6 +9,16 @@ SCENARIOS = ["--scenario", "hold", "--scenario", "pulses"]
 SCENARIOS += ["--scenario", "m_w@-50%", "--scenario", "m_w@0%"]
 
 
+def summary_rows(out):
+    """The summary rows of a lean result set, computed from its episodes (results.json
+    keeps none)."""
+    from experiments.aggregate import read_result_set, summarize_sets
+    from experiments.scenarios import get_scenario
+
+    doc, sets, specs = read_result_set(out)
+    return summarize_sets(sets, specs, [get_scenario(n) for n in doc["scenarios"]])
+
+
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
     root = tmp_path_factory.mktemp("compare")
@@ -25,7 +35,7 @@ def test_compare_writes_the_report(compared, capsys):
     root, _ = compared
     report = root / "report"
     names = {p.name for p in report.iterdir()}
-    expected = {"report.md", "results.json", "results.csv", "episodes.csv", "results.md"}
+    expected = {"report.md", "results.json", "episodes.npz", "results.md", "run.json"}
     expected |= {"timeseries_pulses.png", "bars.png", "robustness_fell.png"}
     expected |= {"robustness_held.png", "robustness_steady_max_theta2.png"}
     expected |= {
@@ -70,14 +80,16 @@ def test_compare_writes_the_report(compared, capsys):
     assert doc["config"]["design"]["gamma"] == pytest.approx(4.1608, abs=1e-3)
     assert [r["seed"] for r in doc["config"]["runs"]] == [0]
     assert doc["policies"]["ppo"]["kind"] == "agent"
-    assert {r["scenario"] for r in doc["summary"]} == {
+    assert "summary" not in doc and "created" not in doc  # the lean set: no dates
+    assert {r["scenario"] for r in summary_rows(report)} == {
         "hold",
         "pulses",
         "m_w@-50%",
         "m_w@0%",
         "delay@10ms",
     }
-    assert doc["wall_time_s"] > 0
+    assert json.loads((report / "run.json").read_text())["wall_time_s"] > 0
+    assert not {"results.csv", "episodes.csv"} & names  # the lean set
 
 
 def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, capsys, monkeypatch):
@@ -179,7 +191,8 @@ def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
     assert "swing-up leaderboard" in printed and "1. swingup" in printed
     doc = json.loads((out / "results.json").read_text())
     validate_against_the_schema(doc)
-    played = {(r["policy"], r["scenario"]) for r in doc["summary"]}
+    summary = summary_rows(out)
+    played = {(r["policy"], r["scenario"]) for r in summary}
     assert ("hinf", "hold") in played and not any(p == "hinf" and s != "hold" for p, s in played)
     assert {s for p, s in played if p in ("ppo", "swingup")} == {
         "swingup",
@@ -191,7 +204,7 @@ def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
     assert [e["policy"] for e in swing["entries"]] == ["swingup", "ppo"]  # 256 steps: no swing
     assert swing["conditions"] == ["swingup", "swingup_torque@0.1Nm"]  # 0.2 N·m is nominal
     assert swing["entries"][0]["swung_up_rate"] == pytest.approx(0.5)  # 0.1 N·m: none
-    rows = {(r["policy"], r["scenario"], r["metric"]): r for r in doc["summary"]}
+    rows = {(r["policy"], r["scenario"], r["metric"]): r for r in summary}
     assert rows[("ppo", "swingup", "work")]["paired"].keys() == {"swingup"}
     text = (out / "report.md").read_text()
     assert "## Swing-up leaderboard" in text and "## Swing-up robustness" in text
