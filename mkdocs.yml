@@ -52,6 +52,7 @@ nav:
   - Physics: physics.md
   - Baselines: baselines.md
   - Training: training.md
+  - Leaderboard: leaderboard.md
   - Protocol: protocol.md
   - Deploy: deploy.md
   - Play and speed: play.md
