@@ -433,11 +433,42 @@ def print_boards(
         )
 
 
+def summary_rows(
+    sets: Any, specs: Any, scenarios: Any, executor: Any = None, progress: bool = False
+) -> list[dict[str, Any]]:
+    """:func:`experiments.protocol.aggregate.summarize_sets`, one job per policy on
+    ``executor`` when it has more than one worker (its episodes and the paired
+    baselines', without traces): the same rows, in the same order."""
+    import dataclasses
+
+    from experiments.protocol.aggregate import (
+        PAIRED_BASELINES,
+        add_cvar_ratios,
+        summarize_policies,
+        summarize_sets,
+    )
+    from experiments.run.executors import Job
+
+    if executor is None or executor.workers <= 1 or len(specs) < 2:
+        return summarize_sets(sets, specs, scenarios)
+    bare = [dataclasses.replace(s, traces={}, estimates={}, observations={}) for s in sets]
+    bases = [spec for spec in specs if spec.label in PAIRED_BASELINES]
+    jobs = []
+    for spec in specs:
+        wanted = {spec.label, *PAIRED_BASELINES}
+        own = [s for s in bare if s.policy in wanted]
+        others = [b for b in bases if b.label != spec.label]
+        args = (own, [spec, *others], scenarios)
+        jobs.append(Job(f"summary {spec.label}", summarize_policies, args, {"only": [spec.label]}))
+    parts = executor.map(jobs, desc="summary", progress=progress)
+    return add_cvar_ratios([r for part in parts for r in part], scenarios)
+
+
 def report_kept_shards(cache: Any, specs: Any, scenarios: Any, episodes: int | None) -> int:
     """Print how many of the evaluation's shards an interrupted run left in ``cache``
-    (an :class:`experiments.shard_cache.ShardCache`) and return the count."""
-    from experiments.evaluate import plan_shards
-    from experiments.report import TRACE_SCENARIOS
+    (an :class:`experiments.run.shard_cache.ShardCache`) and return the count."""
+    from experiments.report.writer import TRACE_SCENARIOS
+    from experiments.run.rollout import plan_shards
 
     if not cache.directory.is_dir():
         return 0
@@ -539,7 +570,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
-    from experiments.episode_store import float32_metrics
+    from experiments.protocol.episode_store import float32_metrics
     from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.shard_cache import ShardCache
 
@@ -562,10 +593,9 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         )
     )
 
-    from experiments.protocol.aggregate import summarize_sets
     from experiments.report.writer import leaderboard, write_report
 
-    rows = summarize_sets(sets, specs, scenarios, executor=executor, progress=progress)
+    rows = summary_rows(sets, specs, scenarios, executor, progress)
     certificates = None
     if config.roa_grid:
         from experiments.certify.certificates import certify_specs

@@ -102,6 +102,7 @@ __all__ = [
     "SCHEMA",
     "SUMMARY_COLUMNS",
     "SWINGUP_BASELINE",
+    "add_cvar_ratios",
     "check_result_set",
     "format_value",
     "markdown_tables",
@@ -199,18 +200,13 @@ def reference_baseline(scenario: Scenario) -> str:
 
 
 def summarize_sets(
-    sets: Sequence[EpisodeSet],
-    specs: Sequence[PolicySpec],
-    scenarios: Sequence[Scenario],
-    *,
-    executor: Any = None,
-    progress: bool = False,
+    sets: Sequence[EpisodeSet], specs: Sequence[PolicySpec], scenarios: Sequence[Scenario]
 ) -> list[dict[str, Any]]:
     """One summary row per policy × scenario × metric (see the module docstring).
 
-    ``executor`` (:mod:`experiments.executors`) with more than one worker: one
-    job per policy (its episodes and the paired baselines'); the rows are the
-    same as here, in the same order. ``progress``: a bar over those jobs.
+    The rows are :func:`summarize_policies`' with ``ratio_cvar10`` filled in
+    (:func:`add_cvar_ratios`); ``experiments.pipeline.summary_rows`` computes
+    the same rows one job per policy on an executor.
 
     The episodes of a policy's sources (training seeds) in a scenario form the
     S × n matrix of :mod:`experiments.protocol.stats`. ``paired`` holds the paired
@@ -222,32 +218,14 @@ def summarize_sets(
     no valid episode, e.g. where one of them fell in every episode of a
     survivor-only metric).
     """
-    if executor is None or executor.workers <= 1 or len(specs) < 2:
-        rows = summarize_policies(sets, specs, scenarios)
-    else:
-        import dataclasses
+    return add_cvar_ratios(summarize_policies(sets, specs, scenarios), scenarios)
 
-        from experiments.executors import Job
 
-        bare = [  # no traces: a job needs the metrics only
-            dataclasses.replace(s, traces={}, estimates={}, observations={}) for s in sets
-        ]
-        bases = [spec for spec in specs if spec.label in PAIRED_BASELINES]
-        jobs = []
-        for spec in specs:
-            wanted = {spec.label, *PAIRED_BASELINES}
-            own = [s for s in bare if s.policy in wanted]
-            others = [b for b in bases if b.label != spec.label]
-            jobs.append(
-                Job(
-                    f"summary {spec.label}",
-                    summarize_policies,
-                    (own, [spec, *others], scenarios),
-                    {"only": [spec.label]},
-                )
-            )
-        parts = executor.map(jobs, desc="summary", progress=progress)
-        rows = [r for part in parts for r in part]
+def add_cvar_ratios(
+    rows: list[dict[str, Any]], scenarios: Sequence[Scenario]
+) -> list[dict[str, Any]]:
+    """Fill each row's ``ratio_cvar10``: its CVaR over the reference baseline's
+    (:func:`reference_baseline`) in the same scenario and metric; returns ``rows``."""
     references = {s.name: reference_baseline(s) for s in scenarios}
     base = {
         (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
@@ -456,9 +434,10 @@ def write_results(
         written when there are swing-up scenarios).
     lean : bool
         The lean set of ``furuta compare`` and ``furuta leaderboard`` (see
-        :data:`LEAN_FILES`): the episodes in :data:`experiments.episode_store.EPISODES_FILE`
-        (metrics as float32: pass sets already rounded by
-        :func:`experiments.episode_store.float32_metrics`), no summary rows in
+        :data:`LEAN_FILES`): the episodes in
+        :data:`experiments.protocol.episode_store.EPISODES_FILE` (metrics as float32:
+        pass sets already rounded by
+        :func:`experiments.protocol.episode_store.float32_metrics`), no summary rows in
         results.json (computed on demand: :func:`read_result_set`, :func:`summarize_sets`),
         results.md for the scenarios outside the robustness families only, every
         project path relative (:func:`agents.config.portable_path`), and nothing
@@ -586,7 +565,7 @@ def write_results(
     )
     texts: dict[str, tuple[str, str | bytes]]
     if lean:
-        from experiments.episode_store import EPISODES_FILE, episodes_archive
+        from experiments.protocol.episode_store import EPISODES_FILE, episodes_archive
 
         texts = {
             "episodes": (EPISODES_FILE, episodes_archive(sets, list(METRICS), _portable)),
@@ -633,7 +612,7 @@ EPISODE_COLUMNS = (
 
 def _family_level(scenario: Scenario) -> bool:
     """Whether a scenario is a level of a robustness family (holding or swing-up)."""
-    from experiments.scenarios import SWINGUP_FAMILIES
+    from experiments.protocol.scenarios import SWINGUP_FAMILIES
 
     swing_levels = {s.name for f in SWINGUP_FAMILIES.values() for s in f.levels}
     return scenario.family is not None or scenario.name in swing_levels
@@ -652,7 +631,7 @@ def _lean_doc(doc: dict[str, Any]) -> dict[str, Any]:
         "metrics": list(METRICS),
         "protocol": "v3",
     }
-    from experiments.episode_store import EPISODES_FILE
+    from experiments.protocol.episode_store import EPISODES_FILE
 
     out["files"] = {"episodes": EPISODES_FILE, "table": "results.md"}
     return _portable(out)
@@ -715,7 +694,7 @@ def read_result_set(
     and policies.
 
     The set is checked first (:func:`check_result_set`). The episodes are the
-    float32 metrics of :data:`experiments.episode_store.EPISODES_FILE`; the
+    float32 metrics of :data:`experiments.protocol.episode_store.EPISODES_FILE`; the
     policies are results.json's, with the sources the episodes name (a path
     recorded relative to the project: where it is in this checkout,
     :func:`agents.config.project_file`). The summary rows are
@@ -727,7 +706,7 @@ def read_result_set(
         Not a lean set, a set mixing two writes, or an archive that does not fit
         its results.json.
     """
-    from experiments.episode_store import EPISODES_FILE, read_episodes
+    from experiments.protocol.episode_store import EPISODES_FILE, read_episodes
 
     out = Path(out_dir)
     doc = check_result_set(out)

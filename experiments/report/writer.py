@@ -332,7 +332,7 @@ def write_report(
         section, certificates.json and roa.png.
     lean : bool
         The lean result set (``furuta compare``, ``furuta leaderboard``:
-        :func:`experiments.aggregate.write_results`' ``lean``); report.md then holds
+        :func:`experiments.protocol.aggregate.write_results`' ``lean``); report.md then holds
         nothing that changes between two runs of the same evaluation: the date and the
         wall time go to run.json, outside the result set.
     marked : sequence of str
@@ -755,13 +755,14 @@ def _report_text(
         md += [
             "* `results.json`: the summary (config, provenance, the scoring's version, "
             "scenarios with their env options and seeds, policies with their runs' metadata, "
-            f"the leaderboards); schema `{SCHEMA}`, documented in `experiments/aggregate.py` "
-            "and checked by `experiments/results.schema.json`.",
+            f"the leaderboards); schema `{SCHEMA}`, documented in "
+            "`experiments/protocol/aggregate.py` and checked by "
+            "`experiments/report/results.schema.json`.",
             "* `episodes.npz`: one row per policy source × scenario × episode (policy, source, "
             "train_seed, scenario, episode, seed, steps, every metric as float32), "
-            "`experiments/episode_store.py`. The summary rows and paired comparisons of every "
-            "policy × scenario × metric are computed from it on demand "
-            "(`experiments.aggregate.read_result_set`, then `summarize_sets`).",
+            "`experiments/protocol/episode_store.py`. The summary rows and paired comparisons "
+            "of every policy × scenario × metric are computed from it on demand "
+            "(`experiments.protocol.aggregate.read_result_set`, then `summarize_sets`).",
             "* `results.md`: the summary rows of the scenarios outside the robustness "
             "families as Markdown tables (the families' levels: the Robustness section).",
             "* `run.json`: the date and wall time of the run that wrote them.",

@@ -12,8 +12,8 @@ SCENARIOS += ["--scenario", "m_w@-50%", "--scenario", "m_w@0%"]
 def summary_rows(out):
     """The summary rows of a lean result set, computed from its episodes (results.json
     keeps none)."""
-    from experiments.aggregate import read_result_set, summarize_sets
-    from experiments.scenarios import get_scenario
+    from experiments.protocol.aggregate import read_result_set, summarize_sets
+    from experiments.protocol.scenarios import get_scenario
 
     doc, sets, specs = read_result_set(out)
     return summarize_sets(sets, specs, [get_scenario(n) for n in doc["scenarios"]])

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from experiments.episode_store import (
+from experiments.protocol.episode_store import (
     EPISODES_FILE,
     episodes_archive,
     float32_metrics,
     read_episodes,
 )
-from experiments.evaluate import EpisodeSet
+from experiments.protocol.records import EpisodeSet
 from furuta_gym.metrics import METRICS
 
 
@@ -79,10 +79,11 @@ def test_a_file_that_is_not_an_archive_is_refused(tmp_path):
 
 
 def test_summary_rows_on_processes_are_the_sequential_ones():
-    from experiments.aggregate import summarize_sets
-    from experiments.evaluate import PolicySpec
-    from experiments.executors import ProcessExecutor
-    from experiments.scenarios import get_scenario
+    from experiments.pipeline import summary_rows
+    from experiments.protocol.aggregate import summarize_sets
+    from experiments.protocol.records import PolicySpec
+    from experiments.protocol.scenarios import get_scenario
+    from experiments.run.executors import ProcessExecutor
 
     sets = float32_metrics(_sets())
     specs = [
@@ -92,7 +93,7 @@ def test_summary_rows_on_processes_are_the_sequential_ones():
     scenarios = [get_scenario("hold"), get_scenario("m_w@0%")]
     here = summarize_sets(sets, specs, scenarios)
     with ProcessExecutor(2) as executor:
-        there = summarize_sets(sets, specs, scenarios, executor=executor)
+        there = summary_rows(sets, specs, scenarios, executor)
     import json
 
     assert json.dumps(here, sort_keys=True) == json.dumps(there, sort_keys=True)  # NaN too

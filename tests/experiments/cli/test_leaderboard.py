@@ -120,7 +120,7 @@ def test_other_conditions_exit_1_and_say_what_differs(boards, tmp_path, capsys):
 def test_an_interrupt_leaves_no_board_and_the_rerun_reuses_the_shards(
     boards, tmp_path, capsys, monkeypatch
 ):
-    import experiments.report
+    import experiments.report.writer
 
     root, argv = boards
     out = tmp_path / "added"
@@ -130,7 +130,7 @@ def test_an_interrupt_leaves_no_board_and_the_rerun_reuses_the_shards(
         raise KeyboardInterrupt
 
     with monkeypatch.context() as m:
-        m.setattr(experiments.report, "write_report", killed)
+        m.setattr(experiments.report.writer, "write_report", killed)
         assert main(argv) == 130
     assert not (out / "report.md").exists() and not (out / "results.json").exists()
     kept = list((out / ".shards").glob("*.npz"))

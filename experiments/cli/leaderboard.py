@@ -8,7 +8,7 @@ that the lean result set in --results (default docs/report, as
 training seeds of one agent; a baseline's name): evaluate only the new
 policies, on every condition of their task in the committed results (the same
 scenarios, seeds and episode counts), then rank them among the committed
-entries with the same ranking code (experiments.ranking) and the same paired
+entries with the same ranking code (experiments.protocol.ranking) and the same paired
 run-level bootstrap as ``furuta compare``: the board is the one a full
 ``furuta compare`` with those policies added would give. The committed
 episodes are read, never played again: evaluation is deterministic, so they
@@ -72,7 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-gif", action="store_true", help="no video of the new entries")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
-    from experiments.executors import add_executor_arguments
+    from experiments.run.executors import add_executor_arguments
 
     add_executor_arguments(parser)
 
@@ -101,8 +101,8 @@ def condition_differences(doc: dict[str, Any]) -> tuple[list[str], list[Any]]:
     seeds) and episode count, the scoring (package version, metrics), and the
     bootstrap's resamples, seed and level.
     """
-    from experiments.scenarios import get_scenario
-    from experiments.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CI_LEVEL
+    from experiments.protocol.scenarios import get_scenario
+    from experiments.protocol.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CI_LEVEL
     from furuta_gym import __version__
     from furuta_gym.metrics import METRICS
 
@@ -148,9 +148,9 @@ def condition_differences(doc: dict[str, Any]) -> tuple[list[str], list[Any]]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``furuta leaderboard`` with the parsed ``args``; return the exit status."""
-    from experiments.aggregate import read_result_set
     from experiments.errors import UsageError
     from experiments.pipeline import print_boards
+    from experiments.protocol.aggregate import read_result_set
 
     results = _results_dir(args.results)
     try:
@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
         )
         return 0
 
-    from experiments.cli_evaluate import parse_policies
+    from experiments.cli.evaluate import parse_policies
 
     started = time.perf_counter()
     new = parse_policies(args.add)  # a bad RUN: the loader's one line, exit 2
@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    from experiments.evaluate import plays, policy_task
+    from experiments.run.rollout import plays, policy_task
 
     for spec in new:
         if not any(plays(spec, s) for s in scenarios):
@@ -209,10 +209,10 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or DEFAULT_OUT)
     if out.resolve() == results.resolve():
         raise UsageError(f"--out {out}: that is the committed result set; pick another --out")
-    from experiments.cli_common import check_out_dir
+    from experiments.cli.common import check_out_dir
 
     check_out_dir(out)
-    from experiments.executors import executor_from_args
+    from experiments.run.executors import executor_from_args
 
     with executor_from_args(args) as executor:
         board, swing_board = add_to_board(
@@ -261,17 +261,16 @@ def add_to_board(
     ``sets``/``specs`` and write the report to ``out``; returns the two boards.
 
     The new policies' episodes are played as ``furuta compare`` plays them
-    (:func:`experiments.evaluate.evaluate`, the same shards, kept in
+    (:func:`experiments.run.rollout.evaluate`, the same shards, kept in
     ``out/.shards`` until the report is written), their metrics rounded to
-    float32 like the committed ones (:func:`experiments.episode_store.float32_metrics`);
-    the boards are :func:`experiments.report.leaderboard` of every entry.
+    float32 like the committed ones (:func:`experiments.protocol.episode_store.float32_metrics`);
+    the boards are :func:`experiments.report.writer.leaderboard` of every entry.
     """
-    from experiments.aggregate import summarize_sets
-    from experiments.episode_store import float32_metrics
-    from experiments.evaluate import evaluate, training_mismatches
-    from experiments.pipeline import SHARDS_DIR, report_kept_shards
-    from experiments.report import TRACE_SCENARIOS, leaderboard, write_report
-    from experiments.shard_cache import ShardCache
+    from experiments.pipeline import SHARDS_DIR, report_kept_shards, summary_rows
+    from experiments.protocol.episode_store import float32_metrics
+    from experiments.report.writer import TRACE_SCENARIOS, leaderboard, write_report
+    from experiments.run.rollout import evaluate, training_mismatches
+    from experiments.run.shard_cache import ShardCache
 
     started = time.perf_counter() if started is None else started
     episodes = (doc.get("config") or {}).get("episodes")
@@ -303,7 +302,7 @@ def add_to_board(
     # result set go last, each atomically (an interrupt before leaves no board at all).
     for name in ("report.md", "results.json"):
         (out / name).unlink(missing_ok=True)
-    rows = summarize_sets(all_sets, all_specs, scenarios, executor=executor, progress=progress)
+    rows = summary_rows(all_sets, all_specs, scenarios, executor, progress)
     board = leaderboard(rows, all_specs, sets=all_sets, scenarios=scenarios)
     swing_board = leaderboard(rows, all_specs, sets=all_sets, scenarios=scenarios, task="swingup")
     config = {

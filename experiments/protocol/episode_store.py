@@ -7,8 +7,8 @@ train_seed, episode, seed, steps; ``set_rows``: the rows of each set, in order) 
 :data:`furuta_gym.metrics.METRICS` as float32, one array per column. The
 full comparison (about 64,000 episodes, 18 metrics) takes about 2 MB. The
 summary rows and the paired comparisons of
-:func:`experiments.aggregate.summarize_sets` are computed from it on demand
-(:func:`read_result_set`), and :mod:`experiments.ranking` ranks from it.
+:func:`experiments.protocol.aggregate.summarize_sets` are computed from it on demand
+(:func:`read_result_set`), and :mod:`experiments.protocol.ranking` ranks from it.
 
 Why compressed NumPy rather than Parquet: the table is small (one number
 type, a few string tables), NumPy is already a dependency (pyarrow would be
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from experiments.evaluate import EpisodeSet
+from experiments.protocol.records import EpisodeSet
 
 __all__ = [
     "EPISODES_FILE",
