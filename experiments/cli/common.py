@@ -157,3 +157,18 @@ def make_env(env_id: str, env_kwargs: dict[str, Any], **extra: Any):
         return gym.make(env_id, **env_kwargs, **extra)
     except (TypeError, ValueError) as exc:
         raise UsageError(str(exc)) from None
+
+
+def furuta_command_line() -> str | None:
+    """The command line as ``furuta ...`` when this process is the ``furuta`` command (the
+    script, or ``python -m experiments.cli``), else None (called from Python)."""
+    import shlex
+    import sys
+    from pathlib import Path
+
+    if not sys.argv:
+        return None
+    first = Path(sys.argv[0])
+    if first.name == "furuta" or first.parts[-3:] == ("experiments", "cli", "__main__.py"):
+        return shlex.join(["furuta", *sys.argv[1:]])
+    return None

@@ -61,7 +61,6 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
@@ -222,11 +221,9 @@ def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int
 
 
 def _command(args: argparse.Namespace) -> str:
-    import shlex
+    from experiments.cli.common import furuta_command_line
 
-    if sys.argv and Path(sys.argv[0]).name == "furuta":
-        return shlex.join(["furuta", *sys.argv[1:]])
-    return f"furuta compare (from Python: {args.argv_text})"
+    return furuta_command_line() or f"furuta compare (from Python: {args.argv_text})"
 
 
 def run(args: argparse.Namespace) -> int:

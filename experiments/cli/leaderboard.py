@@ -238,9 +238,10 @@ def run(args: argparse.Namespace) -> int:
 def _command(args: argparse.Namespace) -> str:
     import shlex
 
-    if sys.argv and Path(sys.argv[0]).name == "furuta":
-        return shlex.join(["furuta", *sys.argv[1:]])
-    return shlex.join(["furuta", "leaderboard", *(f"--add={a}" for a in args.add)])
+    from experiments.cli.common import furuta_command_line
+
+    default = shlex.join(["furuta", "leaderboard", *(f"--add={a}" for a in args.add)])
+    return furuta_command_line() or default
 
 
 def add_to_board(
