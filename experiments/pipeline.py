@@ -500,8 +500,10 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     from experiments.errors import UsageError
     from experiments.run.executors import SequentialExecutor
     from experiments.run.rollout import PolicySpec
+    from furuta_gym.runinfo import provenance
 
     started = time.perf_counter()
+    prov = provenance()  # the code's git state, before the report files are replaced
     executor = executor or SequentialExecutor()
     progress = config.progress
     algos, seeds = config.algos, config.seeds
@@ -627,6 +629,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         certificates=certificates,
         lean=True,
         boards=(board, swing_board),
+        provenance_record=prov,
     )
     cache.clear()  # the report holds everything now
     print_boards(board, swing_board)

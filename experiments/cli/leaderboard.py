@@ -272,8 +272,10 @@ def add_to_board(
     from experiments.report.writer import TRACE_SCENARIOS, leaderboard, write_report
     from experiments.run.rollout import evaluate, training_mismatches
     from experiments.run.shard_cache import ShardCache
+    from furuta_gym.runinfo import provenance
 
     started = time.perf_counter() if started is None else started
+    prov = provenance()  # the code's git state, before the report files are replaced
     episodes = (doc.get("config") or {}).get("episodes")
     cache = ShardCache(out / SHARDS_DIR)
     print(
@@ -331,6 +333,7 @@ def add_to_board(
         lean=True,
         marked=[s.label for s in new],
         boards=(board, swing_board),
+        provenance_record=prov,
     )
     cache.clear()  # the report holds everything now
     return board, swing_board

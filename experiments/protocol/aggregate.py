@@ -408,6 +408,7 @@ def write_results(
     board: list[dict[str, Any]] | None = None,
     swingup_board: list[dict[str, Any]] | None = None,
     lean: bool = False,
+    provenance_record: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``
     (``lean``: results.json, episodes.npz and results.md).
@@ -443,6 +444,8 @@ def write_results(
         project path relative (:func:`agents.config.portable_path`), and nothing
         that changes from one run to the next (no date, no wall time): the same
         evaluation gives the same bytes.
+    provenance_record : dict, optional
+        :func:`furuta_gym.runinfo.provenance` as the command started (default: now).
 
     Returns
     -------
@@ -512,7 +515,7 @@ def write_results(
         },
         "fairness": FAIRNESS,
         "warnings": list(warnings),
-        "provenance": provenance(),
+        "provenance": provenance() if provenance_record is None else provenance_record,
         "metrics": {
             name: {
                 "unit": unit,

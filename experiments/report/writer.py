@@ -297,6 +297,7 @@ def write_report(
     lean: bool = False,
     marked: Sequence[str] = (),
     boards: tuple[list[dict[str, Any]], list[dict[str, Any]]] | None = None,
+    provenance_record: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
 
@@ -339,6 +340,10 @@ def write_report(
         Policies marked "new" on the leaderboards (``furuta leaderboard --add``).
     boards : (board, swing-up board), optional
         The :func:`leaderboard` entries, when the caller has them already.
+    provenance_record : mapping, optional
+        :func:`furuta_gym.runinfo.provenance` as the command started (default: now).
+        Taken before the report directory is written, the git state it records is the
+        code's, not that of the report files being replaced.
     """
     from tqdm.auto import tqdm
 
@@ -348,6 +353,7 @@ def write_report(
     from furuta_gym.runinfo import atomic_write, provenance
 
     out = Path(out_dir)
+    prov = dict(provenance_record) if provenance_record is not None else provenance()
     names = {r["scenario"] for r in rows}  # the scenarios some policy played
     by_name = {s.name: s for s in scenarios}
     if boards is None:
@@ -475,6 +481,7 @@ def write_report(
         board=[{k: v for k, v in e.items() if k != "columns"} for e in board],
         swingup_board=[{k: v for k, v in e.items() if k != "columns"} for e in swing_board],
         lean=lean,
+        provenance_record=prov,
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
     cert_md: list[str] = []
@@ -503,7 +510,7 @@ def write_report(
         runs=runs,
         figures=paths,
         best=(best.label, best_src) if best is not None else None,
-        provenance=provenance(),
+        provenance=prov,
         gif_scenario=gif_scenario,
         warnings=warnings,
         swing_board=swing_board,
