@@ -17,6 +17,12 @@ policy's training seeds are pooled). :func:`write_results` writes, atomically:
 ``results.md``
     A Markdown table per scenario (rows: policy × metric).
 
+The lean set (``lean=True``: ``furuta compare``, ``furuta leaderboard``) is
+results.json without the summary rows, dates or wall time (``"layout": "lean"``,
+with ``scoring``), ``episodes.npz`` instead of the CSVs
+(:mod:`experiments.protocol.episode_store`) and results.md for the scenarios
+outside the robustness families; :func:`read_result_set` reads it back.
+
 A set is one generation: written by one process at a time (the directory's
 lock, :func:`furuta_gym.runinfo.directory_lock`), all four files to temporary
 files first, then renamed into place together, results.json last with the

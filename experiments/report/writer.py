@@ -4,7 +4,9 @@
 
     report.md                 the report (leaderboard, tables, figures, provenance)
     results.json, results.csv, episodes.csv, results.md
-                              the results (experiments.protocol.aggregate; schema there)
+                              the results (experiments.protocol.aggregate; schema there);
+                              lean (furuta compare, furuta leaderboard): results.json,
+                              episodes.npz, results.md, and run.json (date, wall time)
     timeseries_pulses.png     figs. 8-13 in simulation on the pulse train: θ2, θ1 with the
                               command, torque, w with the observer's ŵ1, ŵ3; the baseline
                               and the best agent overlaid (episode 0)
