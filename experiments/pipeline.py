@@ -464,6 +464,45 @@ def summary_rows(
     return add_cvar_ratios([r for part in parts for r in part], scenarios)
 
 
+def play_for_report(
+    specs: Any,
+    scenarios: Any,
+    episodes: int | None,
+    *,
+    cache: Any,
+    executor: Any = None,
+    progress: bool = True,
+) -> list[Any]:
+    """Every source of ``specs`` on the scenarios of its task, as the report needs them
+    (:func:`experiments.run.rollout.evaluate`, the finished shards in ``cache`` reused and
+    counted first: :func:`report_kept_shards`).
+
+    Episode 0's traces are kept only where the figures draw them
+    (:data:`experiments.report.writer.TRACE_SCENARIOS`: memory), and the metrics are
+    rounded to float32 (:func:`experiments.protocol.episode_store.float32_metrics`): what
+    the lean result files hold, so the numbers of a run and of its files (``furuta
+    leaderboard``) are the same.
+    """
+    from experiments.protocol.episode_store import float32_metrics
+    from experiments.report.writer import TRACE_SCENARIOS
+    from experiments.run.rollout import evaluate
+
+    report_kept_shards(cache, specs, scenarios, episodes)
+    return float32_metrics(
+        evaluate(
+            specs,
+            scenarios,
+            episodes,
+            keep=[0],
+            estimates=True,
+            progress=progress,
+            executor=executor,
+            cache=cache,
+            keep_in=TRACE_SCENARIOS,
+        )
+    )
+
+
 def report_kept_shards(cache: Any, specs: Any, scenarios: Any, episodes: int | None) -> int:
     """Print how many of the evaluation's shards an interrupted run left in ``cache``
     (an :class:`experiments.run.shard_cache.ShardCache`) and return the count."""
@@ -545,7 +584,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
             executor=executor,
         )
     agent_specs = shipped_specs + agent_specs
-    from experiments.run.rollout import evaluate, training_mismatches
+    from experiments.run.rollout import training_mismatches
 
     specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(config.baselines)]
     specs += agent_specs + list(config.extra)
@@ -572,27 +611,11 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
-    from experiments.protocol.episode_store import float32_metrics
-    from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.shard_cache import ShardCache
 
     cache = ShardCache(config.out / SHARDS_DIR)
-    report_kept_shards(cache, specs, scenarios, episodes)
-    # Episode 0's traces only where the figures draw them (memory), and the metrics as
-    # float32 from here on: what the lean result files hold, so the numbers of this run
-    # and of its files (furuta leaderboard) are the same.
-    sets = float32_metrics(
-        evaluate(
-            specs,
-            scenarios,
-            episodes,
-            keep=[0],
-            estimates=True,
-            progress=progress,
-            executor=executor,
-            cache=cache,
-            keep_in=TRACE_SCENARIOS,
-        )
+    sets = play_for_report(
+        specs, scenarios, episodes, cache=cache, executor=executor, progress=progress
     )
 
     from experiments.report.writer import leaderboard, write_report

@@ -267,10 +267,9 @@ def add_to_board(
     float32 like the committed ones (:func:`experiments.protocol.episode_store.float32_metrics`);
     the boards are :func:`experiments.report.writer.leaderboard` of every entry.
     """
-    from experiments.pipeline import SHARDS_DIR, report_kept_shards, summary_rows
-    from experiments.protocol.episode_store import float32_metrics
-    from experiments.report.writer import TRACE_SCENARIOS, leaderboard, write_report
-    from experiments.run.rollout import evaluate, training_mismatches
+    from experiments.pipeline import SHARDS_DIR, play_for_report, summary_rows
+    from experiments.report.writer import leaderboard, write_report
+    from experiments.run.rollout import training_mismatches
     from experiments.run.shard_cache import ShardCache
     from furuta_gym.runinfo import provenance
 
@@ -285,19 +284,8 @@ def add_to_board(
     warnings = training_mismatches(new, scenarios)
     for w in warnings:
         print(f"  warning: {w}")
-    report_kept_shards(cache, new, scenarios, episodes)
-    played = float32_metrics(
-        evaluate(
-            new,
-            scenarios,
-            episodes,
-            keep=[0],
-            estimates=True,
-            progress=progress,
-            executor=executor,
-            cache=cache,
-            keep_in=TRACE_SCENARIOS,
-        )
+    played = play_for_report(
+        new, scenarios, episodes, cache=cache, executor=executor, progress=progress
     )
     all_sets = [*sets, *played]
     all_specs = [*specs, *new]

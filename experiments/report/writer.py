@@ -775,28 +775,23 @@ def _report_text(
             "* `results.md`: the summary rows of the scenarios outside the robustness "
             "families as Markdown tables (the families' levels: the Robustness section).",
             "* `run.json`: the date and wall time of the run that wrote them.",
-            "",
-            "Versions: "
-            + ", ".join(f"{k} {v}" for k, v in (provenance.get("versions") or {}).items() if v),
-            "",
         ]
-        return "\n".join(md)
-    md += [
-        "* `results.json`: everything (config, provenance, scenarios with their env options "
-        "and seeds, policies with their runs' metadata, one summary row per policy × "
-        f"scenario × metric); schema `{SCHEMA}`, documented in `experiments/protocol/aggregate.py` "
-        "and checked by `experiments/report/results.schema.json`.",
-        "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
-        "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
-        "seed_means, seed_ci_low, seed_ci_high, sources).",
-        "* `episodes.csv`: one row per episode (policy, source, train_seed, scenario, "
-        "episode, seed, steps, every metric).",
-        "* `results.md`: every summary row as Markdown tables.",
-        "",
-        "Versions: "
-        + ", ".join(f"{k} {v}" for k, v in (provenance.get("versions") or {}).items() if v),
-        "",
-    ]
+    else:
+        md += [
+            "* `results.json`: everything (config, provenance, scenarios with their env options "
+            "and seeds, policies with their runs' metadata, one summary row per policy × "
+            f"scenario × metric); schema `{SCHEMA}`, documented in "
+            "`experiments/protocol/aggregate.py` and checked by "
+            "`experiments/report/results.schema.json`.",
+            "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
+            "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
+            "seed_means, seed_ci_low, seed_ci_high, sources).",
+            "* `episodes.csv`: one row per episode (policy, source, train_seed, scenario, "
+            "episode, seed, steps, every metric).",
+            "* `results.md`: every summary row as Markdown tables.",
+        ]
+    versions = provenance.get("versions") or {}
+    md += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if v), ""]
     return "\n".join(md)
 
 
