@@ -112,6 +112,7 @@ __all__ = [
     "check_result_set",
     "format_value",
     "markdown_tables",
+    "portable",
     "read_result_set",
     "summarize_policies",
     "summarize_sets",
@@ -577,7 +578,7 @@ def write_results(
         from experiments.protocol.episode_store import EPISODES_FILE, episodes_archive
 
         texts = {
-            "episodes": (EPISODES_FILE, episodes_archive(sets, list(METRICS), _portable)),
+            "episodes": (EPISODES_FILE, episodes_archive(sets, list(METRICS), portable)),
             "markdown": ("results.md", markdown),
         }
     else:
@@ -628,11 +629,18 @@ def _family_level(scenario: Scenario) -> bool:
 
 
 def _lean_doc(doc: dict[str, Any]) -> dict[str, Any]:
-    """results.json of a lean set: no summary rows, no date or wall time, the scoring's
-    version recorded, and every path inside the project relative to it."""
+    """results.json of a lean set: no summary rows, no date, wall time or git commit (in
+    run.json), the scoring's version recorded, and every path inside the project relative
+    to it."""
     from furuta_gym import __version__
 
     out = {k: v for k, v in doc.items() if k not in ("created", "wall_time_s", "summary")}
+    # the git commit changes with every commit, the results do not: it is in run.json
+    out["provenance"] = {
+        k: v
+        for k, v in (doc.get("provenance") or {}).items()
+        if k not in ("git_commit", "git_dirty")
+    }
     out["layout"] = "lean"
     out["scoring"] = {
         "package": "furuta-gym",
@@ -643,18 +651,18 @@ def _lean_doc(doc: dict[str, Any]) -> dict[str, Any]:
     from experiments.protocol.episode_store import EPISODES_FILE
 
     out["files"] = {"episodes": EPISODES_FILE, "table": "results.md"}
-    return _portable(out)
+    return portable(out)
 
 
-def _portable(value: Any) -> Any:
+def portable(value: Any) -> Any:
     """``value`` with every string that is an absolute path inside the project made relative
     (:func:`agents.config.portable_path`): a committed result set names no machine's path."""
     from agents.config import PROJECT_ROOT, portable_path
 
     if isinstance(value, dict):
-        return {k: _portable(v) for k, v in value.items()}
+        return {k: portable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_portable(v) for v in value]
+        return [portable(v) for v in value]
     if isinstance(value, str) and value.startswith("/"):
         try:
             Path(value).resolve().relative_to(PROJECT_ROOT)

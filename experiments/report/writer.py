@@ -335,9 +335,10 @@ def write_report(
         section, certificates.json and roa.png.
     lean : bool
         The lean result set (``furuta compare``, ``furuta leaderboard``:
-        :func:`experiments.protocol.aggregate.write_results`' ``lean``); report.md then holds
-        nothing that changes between two runs of the same evaluation: the date and the
-        wall time go to run.json, outside the result set.
+        :func:`experiments.protocol.aggregate.write_results`' ``lean``); report.md and
+        certificates.json then hold nothing that changes between two runs of the same
+        evaluation (no date, wall time or git commit: those go to run.json, outside the
+        result set; project paths relative).
     marked : sequence of str
         Policies marked "new" on the leaderboards (``furuta leaderboard --add``).
     boards : (board, swing-up board), optional
@@ -494,10 +495,15 @@ def write_report(
         records, roa_maps = certificates
         if roa_maps:
             paths["roa.png"] = plot_roa(roa_maps, out / "roa.png")
-        paths["certificates"] = atomic_write_json(
-            out / "certificates.json",
-            {"certificates": list(records), "roa": {k: v.as_dict() for k, v in roa_maps.items()}},
-        )
+        certs = {
+            "certificates": list(records),
+            "roa": {k: v.as_dict() for k, v in roa_maps.items()},
+        }
+        if lean:  # no machine's path in a committed file
+            from experiments.protocol.aggregate import portable
+
+            certs = portable(certs)
+        paths["certificates"] = atomic_write_json(out / "certificates.json", certs)
         cert_md = certificate_section(records, rows, "roa.png" if roa_maps else None)
     text = _report_text(
         board=board,
@@ -538,6 +544,8 @@ def write_report(
                 "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 "command": command,
                 "wall_time_s": round(time.perf_counter() - started, 1),
+                "git_commit": prov.get("git_commit"),
+                "git_dirty": prov.get("git_dirty"),
             },
         )
     paths["report"] = atomic_write(out / "report.md", text + training)
@@ -583,15 +591,18 @@ def _report_text(
     md: list[str] = ["# furuta-gym: learned policies against the H∞ baseline", ""]
     md += [
         f"Command: `{command}`  ",
-        "Wall time: in `run.json` (with the date; kept out of the result files, which a "
-        "rerun of the same evaluation writes byte for byte the same)  "
+        "Wall time, date and git commit: in `run.json` (kept out of the result files and "
+        "this report, which a rerun of the same evaluation writes byte for byte the same)  "
         if lean
         else f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
-        f"Git commit: `{provenance.get('git_commit')}`"
+        ""
+        if lean
+        else f"Git commit: `{provenance.get('git_commit')}`"
         + (" (uncommitted changes)" if provenance.get("git_dirty") else "")
-        + f"; Python {provenance.get('python')} on {provenance.get('platform')}",
-        "",
+        + "; ",
     ]
+    md[-1] += f"Python {provenance.get('python')} on {provenance.get('platform')}"
+    md.append("")
     if config.get("quick"):
         md += [
             "> **Quick run** (`--quick`): tiny training budgets, few episodes and a subset of",

@@ -65,7 +65,8 @@ def test_compare_writes_the_report(compared, capsys):
     assert "## Leaderboard" in text and "| 1 | hinf |" in text
     assert "| rank | policy | fall rate | success rate | held rate |" in text  # protocol v3
     assert "## Seeds" not in text  # one seed: nothing to compare
-    assert "same episode seeds" in text and "Wall time:" in text and "Git commit:" in text
+    assert "same episode seeds" in text and "Wall time, date and git commit: in `run.json`" in text
+    assert "Git commit:" not in text  # the lean report: the same bytes at any commit
     assert "K = [0.1202, 2.4531, 0.4280]" in text and "| ppo (1 seed) |" in text
     assert "![Pulse train (figs. 8-13 in simulation)](timeseries_pulses.png)" in text
     assert "[hinf](episode_hinf.mp4)" in text and "[ppo](episode_ppo.mp4)" in text
@@ -88,7 +89,9 @@ def test_compare_writes_the_report(compared, capsys):
         "m_w@0%",
         "delay@10ms",
     }
-    assert json.loads((report / "run.json").read_text())["wall_time_s"] > 0
+    run = json.loads((report / "run.json").read_text())
+    assert run["wall_time_s"] > 0 and len(run["git_commit"]) == 40
+    assert "git_commit" not in doc["provenance"] and doc["provenance"]["python"]
     assert not {"results.csv", "episodes.csv"} & names  # the lean set
 
 
