@@ -277,8 +277,11 @@ def add_to_board(
     prov = provenance()  # the code's git state, before the report files are replaced
     episodes = (doc.get("config") or {}).get("episodes")
     cache = ShardCache(out / SHARDS_DIR)
+    from experiments.run.rollout import plays
+
+    played_here = sum(any(plays(spec, s) for spec in new) for s in scenarios)
     print(
-        f"evaluation: {', '.join(s.label for s in new)} on the {len(scenarios)} committed "
+        f"evaluation: {', '.join(s.label for s in new)} on the {played_here} committed "
         f"scenarios of their task ({len(specs)} committed entries, not played again)"
     )
     warnings = training_mismatches(new, scenarios)
