@@ -26,8 +26,10 @@ numbers.
 
 from __future__ import annotations
 
+import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,12 @@ __all__ = [
     "train_job",
     "train_or_reuse",
 ]
+
+_LOG = logging.getLogger(__name__)
+
+#: Where the pipeline reports its steps: one line at a time (``furuta compare`` passes
+#: ``print``; by default the lines go to this module's logger at INFO level).
+Say = Callable[[str], None]
 
 
 #: where, in the report directory, finished evaluation shards wait for the report
@@ -282,6 +290,7 @@ def train_or_reuse(
     residuals: list[str | None] | None = None,
     label_suffix: str = "",
     executor: Any = None,
+    say: Say | None = None,
 ) -> tuple[list[Any], list[dict[str, Any]]]:
     """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
 
@@ -310,7 +319,7 @@ def train_or_reuse(
         residuals=residuals,
     )
     for p in plan:
-        print(f"  {p.name}: {p.action} {p.path} ({p.why})")
+        (say or _LOG.info)(f"  {p.name}: {p.action} {p.path} ({p.why})")
     todo = [p for p in plan if p.action != "reuse"]
     jobs = [
         Job(
@@ -402,15 +411,17 @@ def print_boards(
     swing_board: list[dict[str, Any]],
     marked: frozenset[str] | set[str] = frozenset(),
     mark: str = "new",
+    say: Say = print,
 ) -> None:
-    """Print the holding and the swing-up leaderboards (``rank_policies`` entries, or the
-    ones results.json keeps); the policies in ``marked`` get ``<- mark`` after their line."""
+    """Report the holding and the swing-up leaderboards (``rank_policies`` entries, or the
+    ones results.json keeps) a line at a time to ``say``; the policies in ``marked`` get
+    ``<- mark`` after their line."""
 
     def tail(e: dict[str, Any]) -> str:
         return f"  <- {mark}" if e["policy"] in marked else ""
 
     if board:
-        print(
+        say(
             "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
             "conditions, the worst seed's navigated rate):"
         )
@@ -422,12 +433,12 @@ def print_boards(
         )
         worst = e.get("worst_seed_success_rate")
         text += "" if worst is None else f", worst seed navigated {worst:.3f}"
-        print(f"  {rank:>3s}. {e['policy']:12s} {text}{tail(e)}")
+        say(f"  {rank:>3s}. {e['policy']:12s} {text}{tail(e)}")
     if swing_board:
-        print("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
+        say("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
     for e in swing_board:
         rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        print(
+        say(
             f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
             f"fell {e['fall_rate']:.3f}{tail(e)}"
         )
@@ -472,6 +483,7 @@ def play_for_report(
     cache: Any,
     executor: Any = None,
     progress: bool = True,
+    say: Say = print,
 ) -> list[Any]:
     """Every source of ``specs`` on the scenarios of its task, as the report needs them
     (:func:`experiments.run.rollout.evaluate`, the finished shards in ``cache`` reused and
@@ -487,7 +499,7 @@ def play_for_report(
     from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.rollout import evaluate
 
-    report_kept_shards(cache, specs, scenarios, episodes)
+    report_kept_shards(cache, specs, scenarios, episodes, say)
     return float32_metrics(
         evaluate(
             specs,
@@ -503,8 +515,10 @@ def play_for_report(
     )
 
 
-def report_kept_shards(cache: Any, specs: Any, scenarios: Any, episodes: int | None) -> int:
-    """Print how many of the evaluation's shards an interrupted run left in ``cache``
+def report_kept_shards(
+    cache: Any, specs: Any, scenarios: Any, episodes: int | None, say: Say = print
+) -> int:
+    """Report (to ``say``) how many of the evaluation's shards an interrupted run left in ``cache``
     (an :class:`experiments.run.shard_cache.ShardCache`) and return the count."""
     from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.rollout import plan_shards
@@ -516,18 +530,24 @@ def report_kept_shards(cache: Any, specs: Any, scenarios: Any, episodes: int | N
     )
     kept = sum(cache.has(s) for s in shards)
     if kept:
-        print(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
+        say(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
     return kept
 
 
-def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
-    """Design, train, evaluate, certify and report as ``config`` says; print the steps.
+def run_compare(
+    config: CompareConfig, executor: Any = None, say: Say | None = None
+) -> dict[str, Any]:
+    """Design, train, evaluate, certify and report as ``config`` says; report the steps.
 
     Parameters
     ----------
     config : CompareConfig
     executor : experiments.run.executors.Executor, optional
         Runs the training and evaluation jobs (default: one after the other, here).
+    say : callable, optional
+        Gets each progress line (the steps, the leaderboards, the files written); by
+        default they go to this module's logger at INFO level. Progress bars follow
+        ``config.progress``.
 
     Returns
     -------
@@ -541,24 +561,25 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     from experiments.run.rollout import PolicySpec
     from furuta_gym.runinfo import provenance
 
+    say = say or _LOG.info
     started = time.perf_counter()
     prov = provenance()  # the code's git state, before the report files are replaced
     executor = executor or SequentialExecutor()
     progress = config.progress
     algos, seeds = config.algos, config.seeds
 
-    print("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
+    say("1. H∞ design (Theorem 1, LMI (13), published model of section 5.2)")
     from experiments.certify.claims import synthesis_claims
 
     claims, design = synthesis_claims()
     for c in claims:
-        print("  " + c.line())
+        say("  " + c.line())
 
     shipped_specs = list(config.shipped or [])
     if config.shipped is not None:
         names = ", ".join(f"{s.label} ({len(s.sources)} seeds)" for s in shipped_specs)
-        print(f"2. shipped pretrained agents: {names or 'none'}")
-    print(
+        say(f"2. shipped pretrained agents: {names or 'none'}")
+    say(
         f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
         + (f" (and residual on {', '.join(config.residuals)})" if config.residuals else "")
         + f", seeds {seeds}, on {config.train_env}"
@@ -566,7 +587,8 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         if algos
         else "2. agents: none trained"
     )
-    agent_specs, runs = [], []
+    agent_specs: list[PolicySpec] = []
+    runs: list[dict[str, Any]] = []
     if algos:
         agent_specs, runs = train_or_reuse(
             algos=algos,
@@ -582,6 +604,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
             residuals=[None, *dict.fromkeys(config.residuals)],
             label_suffix="-quick" if config.quick else "",
             executor=executor,
+            say=say,
         )
     agent_specs = shipped_specs + agent_specs
     from experiments.run.rollout import training_mismatches
@@ -598,24 +621,24 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
     idle = [s for s in specs if not any(plays(s, sc) for sc in scenarios)]
     for s in idle:
         task = "swing-up" if policy_task(s) == "swingup" else "holding"
-        print(f"   {s.label}: a {task} policy, and no scenario of its task: left out")
+        say(f"   {s.label}: a {task} policy, and no scenario of its task: left out")
     specs = [s for s in specs if s not in idle]
     if not specs:
         raise UsageError("no policy plays any of the scenarios")
     unplayed = [sc.name for sc in scenarios if not any(plays(s, sc) for s in specs)]
     if unplayed:
-        print(f"   no policy of their task plays {', '.join(unplayed)}: left out")
+        say(f"   no policy of their task plays {', '.join(unplayed)}: left out")
         scenarios = [sc for sc in scenarios if sc.name not in unplayed]
     n_text = episodes if episodes is not None else "default"
-    print(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
+    say(f"3. evaluation: {len(specs)} policies × {len(scenarios)} scenarios, episodes {n_text}")
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
-        print(f"  warning: {w}")
+        say(f"  warning: {w}")
     from experiments.run.shard_cache import ShardCache
 
     cache = ShardCache(config.out / SHARDS_DIR)
     sets = play_for_report(
-        specs, scenarios, episodes, cache=cache, executor=executor, progress=progress
+        specs, scenarios, episodes, cache=cache, executor=executor, progress=progress, say=say
     )
 
     from experiments.report.writer import leaderboard, write_report
@@ -626,12 +649,12 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         from experiments.certify.certificates import certify_specs
 
         n = config.roa_grid
-        print(f"   linear certificates and regions of attraction ({n}×{n} grid)")
+        say(f"   linear certificates and regions of attraction ({n}×{n} grid)")
         # the linear certificate is of the upright equilibrium of the holding task
         held = [s for s in specs if policy_task(s) != "swingup"]
         if held:
             certificates = certify_specs(held, roa_n=n, progress=progress)
-    print(f"4. report: {config.out}/")
+    say(f"4. report: {config.out}/")
     board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
     swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     paths = write_report(
@@ -655,7 +678,7 @@ def run_compare(config: CompareConfig, executor: Any = None) -> dict[str, Any]:
         provenance_record=prov,
     )
     cache.clear()  # the report holds everything now
-    print_boards(board, swing_board)
-    print(f"wrote {paths['report']} and {len(paths) - 1} more files")
-    print(f"wall time {time.perf_counter() - started:.0f} s")
+    print_boards(board, swing_board, say=say)
+    say(f"wrote {paths['report']} and {len(paths) - 1} more files")
+    say(f"wall time {time.perf_counter() - started:.0f} s")
     return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

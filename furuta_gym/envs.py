@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -32,10 +32,10 @@ def observation_space(task: Task = HOLD) -> spaces.Box:
     clipped to them. ``task="swingup"`` appends ``sin θ2, cos θ2`` (in [-1, 1])
     and θ2 is the wrapped angle in [-π, π).
     """
-    high = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
+    bounds = [OBS_THETA1_BOUND, math.pi, OBS_RATE_BOUND, OBS_RATE_BOUND, 1.0]
     if task == SWINGUP:
-        high += [1.0, 1.0]
-    high = np.array(high, dtype=np.float32)
+        bounds += [1.0, 1.0]
+    high = np.array(bounds, dtype=np.float32)
     return spaces.Box(-high, high, dtype=np.float32)
 
 
@@ -139,6 +139,15 @@ class FurutaEnv(gym.Env):
     rate term is the smoothness cost, the torque term the effort cost. The
     reward is a training choice: evaluation never uses it.
 
+    Tracking-aware reward (FurutaNav-v0): ``reward_weights="tracking"``
+    (:data:`furuta_gym.config.REWARD_PRESETS`) weighs the target term 0.8 at
+    a scale of π/4 (45°) instead of 0.5 at π/2. The target is the operator's
+    (``info["target"]``), which the observation never shows: the policy sees
+    the command only. Each step then costs ``0.8·(e/45°)²`` for a tracking
+    error e below 45°, so over a 20 s episode an RMS tracking of 15° costs
+    178 of return and 10° costs 79 (a gap of 99, against 15 under the default
+    weights). The default is unchanged.
+
     ## Starting State
 
     θ1 = θ̇1 = θ̇2 = 0 and θ2 ~ Uniform(-init_tilt, init_tilt), init_tilt =
@@ -176,7 +185,8 @@ class FurutaEnv(gym.Env):
     """
 
     #: ``render_fps`` is replaced per instance by the control rate (see :func:`render_fps`).
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
+    # An instance attribute as in gymnasium's Env (so not a ClassVar); never mutated in place.
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012
 
     def __init__(self, task: Task = HOLD, render_mode: str | None = None, **options: Any):
         self.config = FurutaConfig.from_options(task=task, **options)
@@ -303,7 +313,7 @@ class FurutaSwingUpEnv(FurutaEnv):
 
     ``Box(-1, 1, (1,), float32)``: motor torque T1 = action·torque_limit,
     0.2 N·m by default as in the other envs. 0.2 N·m swings this pendulum
-    up in one to two swings (the README's swing-up section measures it);
+    up in one to two swings (the environments page's torque table measures it);
     the disk turns less than the cable limit on the way.
 
     ## Observation Space

@@ -42,7 +42,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
@@ -165,7 +165,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO[Any]]:
         prefix=f".{target.name}.{TEMP_MARKER}-{os.getpid()}-", suffix=".tmp", dir=target.parent
     )
     try:
-        with os.fdopen(fd, mode, **({"encoding": "utf-8"} if mode == "w" else {})) as f:
+        text: dict[str, Any] = {"encoding": "utf-8"} if mode == "w" else {}
+        with os.fdopen(fd, mode, **text) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
@@ -227,7 +228,7 @@ def _git(*args: str) -> str | None:
 
 def provenance() -> dict[str, Any]:
     """Versions, platform and git commit, for the metadata of a run."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in PACKAGES:
         try:
             versions[name] = metadata.version(name)
@@ -429,7 +430,7 @@ def remove_orphan_temp_files(directory: str | os.PathLike) -> list[Path]:
 
 
 def atomic_write_set(
-    directory: str | os.PathLike, files: dict[str, bytes | str]
+    directory: str | os.PathLike, files: Mapping[str, bytes | str]
 ) -> dict[str, Path]:
     """Write the files ``{name: data}`` into ``directory`` as one set: all of them, or none.
 
@@ -458,9 +459,8 @@ def atomic_write_set(
             temps[name] = tmp = temp_path(targets[name])
             binary = isinstance(data, bytes)
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            with os.fdopen(
-                fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8"})
-            ) as f:
+            text: dict[str, Any] = {} if binary else {"encoding": "utf-8"}
+            with os.fdopen(fd, "wb" if binary else "w", **text) as f:
                 f.write(data)
                 f.flush()
                 os.fsync(f.fileno())

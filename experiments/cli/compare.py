@@ -21,7 +21,7 @@ This module parses the arguments; experiments.pipeline runs the graph.
 --pretrained: no training; the shipped pretrained agents (agents.pretrained,
 every training seed of each) are the agents.
 
---residual hinf / lqr: also train a residual agent of each algorithm on top
+--residual hinf / lqr / lqg / lqg-track: also train a residual agent of each algorithm on top
 of that controller (agents.residual); it enters the comparison as an agent
 of its own, labelled <algo>-residual-<base>.
 
@@ -63,6 +63,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents.bases import RESIDUALS, SWINGUP_RESIDUALS
+
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
 QUICK_TIMESTEPS = {"ppo": 60_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
@@ -93,10 +95,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--residual",
         nargs="*",
         default=[],
-        choices=("hinf", "lqr", "swingup"),
+        choices=tuple(RESIDUALS),  # agents.bases, the list furuta train offers
         metavar="BASE",
-        help="also train a residual agent of each algorithm on this controller (hinf, lqr; "
-        "swingup with --train-env FurutaSwingUp-v0); "
+        help="also train a residual agent of each algorithm on this controller (hinf, lqr, "
+        "lqg, lqg-track; swingup or swingup-v1 with --train-env FurutaSwingUp-v0); "
         "each enters the comparison as <algo>-residual-<base>",
     )
     parser.add_argument(
@@ -275,10 +277,11 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"unknown baseline {b!r}; valid: {', '.join(BASELINES)}")
     swing_env = furuta_gym.ENV_IDS[args.train_env][0] == "swingup"
     for base in args.residual:
-        if (base == "swingup") != swing_env:
+        if (base in SWINGUP_RESIDUALS) != swing_env:
             raise UsageError(
-                f"--residual {base} does not fit --train-env {args.train_env}: swingup is the "
-                "base of FurutaSwingUp-v0, hinf and lqr of the holding envs"
+                f"--residual {base} does not fit --train-env {args.train_env}: "
+                f"{' and '.join(SWINGUP_RESIDUALS)} are the bases of FurutaSwingUp-v0, the "
+                "others of the holding envs"
             )
     timesteps = _timesteps(args.timesteps, algos, quick)
     env_kwargs = parse_env_kwargs(args.train_env_kwargs)
@@ -373,5 +376,5 @@ def run(args: argparse.Namespace) -> int:
     if quick and args.jobs is None and args.ray is None:
         args.jobs = 0  # --quick uses every core (the numbers are the same on any executor)
     with executor_from_args(args) as executor:
-        run_compare(config, executor)
+        run_compare(config, executor, say=print)
     return 0

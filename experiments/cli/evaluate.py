@@ -12,7 +12,7 @@ directory, or LABEL=DIR1,DIR2,... for one agent trained with several seeds
 operator, montecarlo, swingup, swingup-montecarlo, a family level such as
 m_w@+20%), a family name (all its levels), main, quick, all (holding and
 navigation) or swingup-all; --list shows them. --scenario-file FILE.yaml
-adds your own (see the README).
+adds your own (see docs/site/protocol.md).
 
 Examples:
   furuta evaluate --policy hinf --policy lqr --scenario operator --episodes 20 --out eval
@@ -111,9 +111,10 @@ def parse_policies(items: list[str]) -> list:
     Agents run on one torch thread (small MLPs are fastest on one; the CPU is shared).
     """
     from experiments.errors import UsageError
+    from experiments.protocol.records import PolicySpec
     from experiments.run.rollout import PolicySource, parse_policy
 
-    specs = []
+    specs: list[PolicySpec] = []
     for item in items:
         try:
             spec = parse_policy(item)

@@ -349,7 +349,7 @@ def _episode_rows(sets: Sequence[EpisodeSet]) -> list[dict[str, Any]]:
     rows = []
     for s in sets:
         for j in range(len(s.episode)):
-            row = {
+            row: dict[str, Any] = {
                 "policy": s.policy,
                 "source": s.source,
                 "train_seed": s.train_seed,

@@ -285,7 +285,11 @@ class Family:
 
     @property
     def values(self) -> list[float]:
-        return [float(s.level) for s in self.levels]
+        out = []
+        for s in self.levels:
+            assert s.level is not None  # (every level of a family has its value)
+            out.append(float(s.level))
+        return out
 
 
 def jsonable(value: Any) -> Any:
@@ -373,8 +377,9 @@ OPERATOR = Scenario(
 MAIN: tuple[Scenario, ...] = (HOLD, PULSES, OPERATOR)
 
 _NOMINAL = FurutaParams.table2()
-#: episodes per robustness level (the levels of a family run in lockstep; see the README's
-#: budget: 8 policies over every scenario in about 15 min of CPU on 2 cores)
+#: episodes per robustness level (the levels of a family run in lockstep; the protocol's
+#: budget in docs/site/protocol.md: 8 policies over every scenario in about 15 min of CPU on
+#: 2 cores)
 LEVEL_EPISODES = 20
 #: levels per family (the delay family has 5: whole 10 ms control steps)
 LEVELS = 21

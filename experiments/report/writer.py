@@ -53,6 +53,7 @@ from experiments.protocol.aggregate import (
 )
 from experiments.protocol.scenarios import FAMILIES, SWINGUP_FAMILIES, Scenario
 from experiments.run.rollout import EpisodeSet, PolicySource, PolicySpec
+from furuta_gym.tasks import Task
 
 __all__ = [
     "certificate_section",
@@ -119,7 +120,7 @@ def leaderboard(
     *,
     sets: Sequence[EpisodeSet],
     scenarios: Sequence[Scenario],
-    task: str = "hold",
+    task: Task = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (:func:`experiments.protocol.ranking.rank_policies`).
 
@@ -163,7 +164,7 @@ def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
     chosen = [s for s in own if s.scenario == scenario]
     from experiments.run.rollout import policy_task
 
-    task = "swingup" if policy_task(spec) == "swingup" else "hold"
+    task: Task = "swingup" if policy_task(spec) == "swingup" else "hold"
 
     def score(s: EpisodeSet) -> tuple[float, ...]:
         episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
@@ -202,7 +203,7 @@ def render_episode(
     frames = []
 
     def grab() -> None:
-        frame = env.render()
+        frame = np.asarray(env.render())  # (the rgb_array frame itself: no copy)
         if scale != 1.0:
             h, w = frame.shape[:2]
             size = (max(1, round(w * scale)), max(1, round(h * scale)))
@@ -517,13 +518,17 @@ def write_report(
         design=design,
         runs=runs,
         figures=paths,
-        best=(best.label, best_src) if best is not None else None,
+        best=(best.label, best_src) if best is not None and best_src is not None else None,
         provenance=prov,
         gif_scenario=gif_scenario,
         warnings=warnings,
         swing_board=swing_board,
         swing_families=swing_families,
-        swing_best=(swing_best.label, swing_best_src) if swing_best is not None else None,
+        swing_best=(
+            (swing_best.label, swing_best_src)
+            if swing_best is not None and swing_best_src is not None
+            else None
+        ),
         swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
         lean=lean,
         marked=marked,
@@ -1433,6 +1438,7 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
             groups[spec.label] = dirs
     if not groups:
         return "", None
+    assert setting is not None  # (set with the first group)
     first = Path(next(iter(groups.values()))[0])
     metric, name, unit, baselines = CURVE_METRICS.get(
         str(setting[0]), CURVE_METRICS["FurutaNav-v0"]

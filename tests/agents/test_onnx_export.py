@@ -30,6 +30,7 @@ AGENTS = [
     for seed in range(len(shipped().get(name, ())))
 ]
 BASELINES = [("lqr", "FurutaNav-v0"), ("lqg", "FurutaNav-v0"), ("hinf", "FurutaNav-v0")]
+BASELINES += [("lqg-track", "FurutaNav-v0")]  # its command feedforward is in the graph
 BASELINES += [("hinf-pole", "FurutaNav-v0"), ("swingup", "FurutaSwingUp-v0")]
 
 
@@ -120,6 +121,46 @@ def test_baselines_match_predict_along_episodes(name, env_id, tmp_path):
     info = read_metadata(out)
     assert info["env_id"] == env_id and info["source"] == f"baseline {name}"
     assert re.fullmatch(r"[0-9a-f]{64}", info["source_sha256"])
+    env.close()
+
+
+def test_swingup_switch_and_lqg_catch_inside_the_graph(tmp_path):
+    """A whole swing-up at 10 ms of delay: the graph pumps on its held energy, switches to
+    the lqg-catch with the catch's state initialized at the switch, and holds, as predict."""
+    out = _export("swingup", tmp_path / "swingup.onnx", "--env", "FurutaSwingUp-v0")
+    env = gym.make("FurutaSwingUp-v0", angle_noise_std=1e-3, measurement_delay=1)
+    runner = Runner(out)
+    layout = read_metadata(out)["state_layout"]
+    assert any("held reduced energy" in label for label in layout)
+    assert any("catch lqg-catch xi" in label for label in layout)
+    states = _compare(make_policy("swingup", env), runner, env, episodes=1, steps=600, seed=4)
+    catching = np.array([s[layout.index("swingup catching (0 or 1)")] for s in states])
+    assert catching[0] == 0.0 and catching[-1] == 1.0
+    env.close()
+
+
+def test_swingup_graph_with_a_memoryless_catch_matches_predict():
+    """The same graph logic with the memoryless ``hinf-pole`` catch (no catch state): the
+    torch graph gives predict's actions along a swing-up, through the switch."""
+    import torch
+
+    from baselines.swingup import SwingUpController
+
+    env = gym.make("FurutaSwingUp-v0", measurement_delay=1)
+    ctl = SwingUpController.for_env(env, catch="hinf-pole")
+    graph = policy_graph(ctl)
+    assert graph.state_size == 3  # started, catching, held energy
+    obs, _ = env.reset(seed=6)
+    state = torch.zeros((1, graph.state_size), dtype=torch.float64)
+    caught = []
+    for _ in range(500):
+        expected, _ = ctl.predict(obs)
+        with torch.no_grad():
+            action, state = graph(torch.tensor(obs[None, :]), state)
+        np.testing.assert_allclose(action.numpy()[0], expected, atol=1e-5, rtol=0)
+        caught.append(bool(ctl.catching[0]))
+        obs, *_ = env.step(expected)
+    assert caught[0] is False and caught[-1] is True
     env.close()
 
 
@@ -236,14 +277,13 @@ def test_an_unknown_controller_is_not_exported():
         policy_graph(Mystery())
 
 
-def test_the_readme_deploy_loop_runs(tmp_path, monkeypatch):
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
-    section = text.split("## Deploy a policy", 1)[1].split("\n## ", 1)[0]
-    (block,) = re.findall(r"```py\n(.*?)```", section, flags=re.S)
+def test_the_deploy_page_loop_runs(tmp_path, monkeypatch):
+    page = Path(__file__).resolve().parents[2] / "docs" / "site" / "deploy.md"
+    (block,) = re.findall(r"```py\n(.*?)```", page.read_text(encoding="utf-8"), flags=re.S)
     monkeypatch.chdir(tmp_path)
     _export("hinf", tmp_path / "hinf.onnx")
-    scope: dict = {"__name__": "readme"}
-    exec(compile(block, "README.md", "exec"), scope)
+    scope: dict = {"__name__": "deploy"}
+    exec(compile(block, "docs/site/deploy.md", "exec"), scope)
     hinf = make_policy("hinf", gym.make("FurutaNav-v0"))
     expected = [hinf.predict(o)[0][0] * 0.2 for o in scope["observations"]]
     np.testing.assert_allclose(scope["torques"], expected, atol=1e-6, rtol=0)
