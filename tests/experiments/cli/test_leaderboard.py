@@ -129,9 +129,13 @@ def test_an_interrupt_leaves_no_board_and_the_rerun_reuses_the_shards(
     def killed(*args, **kwargs):
         raise KeyboardInterrupt
 
+    out.mkdir()
+    for stale in ("report.md", "results.json"):  # a board of an earlier run there
+        (out / stale).write_text("an earlier board")
     with monkeypatch.context() as m:
         m.setattr(experiments.report.writer, "write_report", killed)
         assert main(argv) == 130
+    # no board at all rather than one that does not go with the files beside it
     assert not (out / "report.md").exists() and not (out / "results.json").exists()
     kept = list((out / ".shards").glob("*.npz"))
     assert len(kept) == 2  # hold, and the m_w levels in lockstep
