@@ -53,6 +53,7 @@ nav:
   - Physics: physics.md
   - Baselines: baselines.md
   - Training: training.md
+  - Leaderboard: leaderboard.md
   - Protocol: protocol.md
   - Distributed runs: distributed.md
   - Deploy: deploy.md

@@ -406,6 +406,134 @@ def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, prog
         )
 
 
+def print_boards(
+    board: list[dict[str, Any]],
+    swing_board: list[dict[str, Any]],
+    marked: frozenset[str] | set[str] = frozenset(),
+    mark: str = "new",
+    say: Say = print,
+) -> None:
+    """Report the holding and the swing-up leaderboards (``rank_policies`` entries, or the
+    ones results.json keeps) a line at a time to ``say``; the policies in ``marked`` get
+    ``<- mark`` after their line."""
+
+    def tail(e: dict[str, Any]) -> str:
+        return f"  <- {mark}" if e["policy"] in marked else ""
+
+    if board:
+        say(
+            "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
+            "conditions, the worst seed's navigated rate):"
+        )
+    for e in board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        fall, held, nav = e["fall_rate"], e["held_rate"], e["navigated_rate"]
+        text = (
+            f"fell {fall:.3f}, navigated {nav:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
+        )
+        worst = e.get("worst_seed_success_rate")
+        text += "" if worst is None else f", worst seed navigated {worst:.3f}"
+        say(f"  {rank:>3s}. {e['policy']:12s} {text}{tail(e)}")
+    if swing_board:
+        say("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
+    for e in swing_board:
+        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
+        say(
+            f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
+            f"fell {e['fall_rate']:.3f}{tail(e)}"
+        )
+
+
+def summary_rows(
+    sets: Any, specs: Any, scenarios: Any, executor: Any = None, progress: bool = False
+) -> list[dict[str, Any]]:
+    """:func:`experiments.protocol.aggregate.summarize_sets`, one job per policy on
+    ``executor`` when it has more than one worker (its episodes and the paired
+    baselines', without traces): the same rows, in the same order."""
+    import dataclasses
+
+    from experiments.protocol.aggregate import (
+        PAIRED_BASELINES,
+        add_cvar_ratios,
+        summarize_policies,
+        summarize_sets,
+    )
+    from experiments.run.executors import Job
+
+    if executor is None or executor.workers <= 1 or len(specs) < 2:
+        return summarize_sets(sets, specs, scenarios)
+    bare = [dataclasses.replace(s, traces={}, estimates={}, observations={}) for s in sets]
+    bases = [spec for spec in specs if spec.label in PAIRED_BASELINES]
+    jobs = []
+    for spec in specs:
+        wanted = {spec.label, *PAIRED_BASELINES}
+        own = [s for s in bare if s.policy in wanted]
+        others = [b for b in bases if b.label != spec.label]
+        args = (own, [spec, *others], scenarios)
+        jobs.append(Job(f"summary {spec.label}", summarize_policies, args, {"only": [spec.label]}))
+    parts = executor.map(jobs, desc="summary", progress=progress)
+    return add_cvar_ratios([r for part in parts for r in part], scenarios)
+
+
+def play_for_report(
+    specs: Any,
+    scenarios: Any,
+    episodes: int | None,
+    *,
+    cache: Any,
+    executor: Any = None,
+    progress: bool = True,
+    say: Say = print,
+) -> list[Any]:
+    """Every source of ``specs`` on the scenarios of its task, as the report needs them
+    (:func:`experiments.run.rollout.evaluate`, the finished shards in ``cache`` reused and
+    counted first: :func:`report_kept_shards`).
+
+    Episode 0's traces are kept only where the figures draw them
+    (:data:`experiments.report.writer.TRACE_SCENARIOS`: memory), and the metrics are
+    rounded to float32 (:func:`experiments.protocol.episode_store.float32_metrics`): what
+    the lean result files hold, so the numbers of a run and of its files (``furuta
+    leaderboard``) are the same.
+    """
+    from experiments.protocol.episode_store import float32_metrics
+    from experiments.report.writer import TRACE_SCENARIOS
+    from experiments.run.rollout import evaluate
+
+    report_kept_shards(cache, specs, scenarios, episodes, say)
+    return float32_metrics(
+        evaluate(
+            specs,
+            scenarios,
+            episodes,
+            keep=[0],
+            estimates=True,
+            progress=progress,
+            executor=executor,
+            cache=cache,
+            keep_in=TRACE_SCENARIOS,
+        )
+    )
+
+
+def report_kept_shards(
+    cache: Any, specs: Any, scenarios: Any, episodes: int | None, say: Say = print
+) -> int:
+    """Report (to ``say``) how many of the evaluation's shards an interrupted run left in ``cache``
+    (an :class:`experiments.run.shard_cache.ShardCache`) and return the count."""
+    from experiments.report.writer import TRACE_SCENARIOS
+    from experiments.run.rollout import plan_shards
+
+    if not cache.directory.is_dir():
+        return 0
+    shards, _ = plan_shards(
+        specs, scenarios, episodes, keep=[0], estimates=True, keep_in=TRACE_SCENARIOS
+    )
+    kept = sum(cache.has(s) for s in shards)
+    if kept:
+        say(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
+    return kept
+
+
 def run_compare(
     config: CompareConfig, executor: Any = None, say: Say | None = None
 ) -> dict[str, Any]:
@@ -431,9 +559,11 @@ def run_compare(
     from experiments.errors import UsageError
     from experiments.run.executors import SequentialExecutor
     from experiments.run.rollout import PolicySpec
+    from furuta_gym.runinfo import provenance
 
     say = say or _LOG.info
     started = time.perf_counter()
+    prov = provenance()  # the code's git state, before the report files are replaced
     executor = executor or SequentialExecutor()
     progress = config.progress
     algos, seeds = config.algos, config.seeds
@@ -477,7 +607,7 @@ def run_compare(
             say=say,
         )
     agent_specs = shipped_specs + agent_specs
-    from experiments.run.rollout import evaluate, training_mismatches
+    from experiments.run.rollout import training_mismatches
 
     specs = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(config.baselines)]
     specs += agent_specs + list(config.extra)
@@ -504,30 +634,16 @@ def run_compare(
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         say(f"  warning: {w}")
-    from experiments.run.rollout import plan_shards
     from experiments.run.shard_cache import ShardCache
 
     cache = ShardCache(config.out / SHARDS_DIR)
-    if cache.directory.is_dir():
-        shards, _ = plan_shards(specs, scenarios, episodes, keep=[0], estimates=True)
-        kept = sum(cache.has(s) for s in shards)
-        if kept:
-            say(f"   {kept} of {len(shards)} shards kept by an interrupted run: not played again")
-    sets = evaluate(
-        specs,
-        scenarios,
-        episodes,
-        keep=[0],
-        estimates=True,
-        progress=progress,
-        executor=executor,
-        cache=cache,
+    sets = play_for_report(
+        specs, scenarios, episodes, cache=cache, executor=executor, progress=progress, say=say
     )
 
-    from experiments.protocol.aggregate import summarize_sets
     from experiments.report.writer import leaderboard, write_report
 
-    rows = summarize_sets(sets, specs, scenarios)
+    rows = summary_rows(sets, specs, scenarios, executor, progress)
     certificates = None
     if config.roa_grid:
         from experiments.certify.certificates import certify_specs
@@ -539,6 +655,8 @@ def run_compare(
         if held:
             certificates = certify_specs(held, roa_n=n, progress=progress)
     say(f"4. report: {config.out}/")
+    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
     paths = write_report(
         config.out,
         sets=sets,
@@ -555,32 +673,12 @@ def run_compare(
         progress=progress,
         warnings=warnings,
         certificates=certificates,
+        lean=True,
+        boards=(board, swing_board),
+        provenance_record=prov,
     )
     cache.clear()  # the report holds everything now
-    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    if board:
-        say(
-            "leaderboard (protocol v3; rank, fall, navigated and held rates over the distinct "
-            "conditions, the worst seed's navigated rate):"
-        )
-    for e in board:
-        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        fall, held, nav = e["fall_rate"], e["held_rate"], e["navigated_rate"]
-        text = (
-            f"fell {fall:.3f}, navigated {nav:.3f}, held {held:.3f}" if math.isfinite(fall) else "-"
-        )
-        worst = e.get("worst_seed_success_rate")
-        text += "" if worst is None else f", worst seed navigated {worst:.3f}"
-        say(f"  {rank:>3s}. {e['policy']:12s} {text}")
-    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
-    if swing_board:
-        say("swing-up leaderboard (rank, swung-up rate and fall rate over the conditions):")
-    for e in swing_board:
-        rank = f"={e['rank']}" if e["tied_with_above"] else f"{e['rank']}"
-        say(
-            f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
-            f"fell {e['fall_rate']:.3f}"
-        )
+    print_boards(board, swing_board, say=say)
     say(f"wrote {paths['report']} and {len(paths) - 1} more files")
     say(f"wall time {time.perf_counter() - started:.0f} s")
     return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

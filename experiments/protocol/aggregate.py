@@ -17,6 +17,12 @@ policy's training seeds are pooled). :func:`write_results` writes, atomically:
 ``results.md``
     A Markdown table per scenario (rows: policy × metric).
 
+The lean set (``lean=True``: ``furuta compare``, ``furuta leaderboard``) is
+results.json without the summary rows, dates or wall time (``"layout": "lean"``,
+with ``scoring``), ``episodes.npz`` instead of the CSVs
+(:mod:`experiments.protocol.episode_store`) and results.md for the scenarios
+outside the robustness families; :func:`read_result_set` reads it back.
+
 A set is one generation: written by one process at a time (the directory's
 lock, :func:`furuta_gym.runinfo.directory_lock`), all four files to temporary
 files first, then renamed into place together, results.json last with the
@@ -102,9 +108,13 @@ __all__ = [
     "SCHEMA",
     "SUMMARY_COLUMNS",
     "SWINGUP_BASELINE",
+    "add_cvar_ratios",
     "check_result_set",
     "format_value",
     "markdown_tables",
+    "portable",
+    "read_result_set",
+    "summarize_policies",
     "summarize_sets",
     "write_results",
 ]
@@ -201,6 +211,10 @@ def summarize_sets(
 ) -> list[dict[str, Any]]:
     """One summary row per policy × scenario × metric (see the module docstring).
 
+    The rows are :func:`summarize_policies`' with ``ratio_cvar10`` filled in
+    (:func:`add_cvar_ratios`); ``experiments.pipeline.summary_rows`` computes
+    the same rows one job per policy on an executor.
+
     The episodes of a policy's sources (training seeds) in a scenario form the
     S × n matrix of :mod:`experiments.protocol.stats`. ``paired`` holds the paired
     comparison (:func:`experiments.protocol.stats.paired`) with each of
@@ -211,9 +225,38 @@ def summarize_sets(
     no valid episode, e.g. where one of them fell in every episode of a
     survivor-only metric).
     """
+    return add_cvar_ratios(summarize_policies(sets, specs, scenarios), scenarios)
+
+
+def add_cvar_ratios(
+    rows: list[dict[str, Any]], scenarios: Sequence[Scenario]
+) -> list[dict[str, Any]]:
+    """Fill each row's ``ratio_cvar10``: its CVaR over the reference baseline's
+    (:func:`reference_baseline`) in the same scenario and metric; returns ``rows``."""
+    references = {s.name: reference_baseline(s) for s in scenarios}
+    base = {
+        (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
+    }
+    for r in rows:
+        b = base.get((r["scenario"], r["metric"]))
+        if b is not None and r["policy"] != references[r["scenario"]]:
+            r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
+    return rows
+
+
+def summarize_policies(
+    sets: Sequence[EpisodeSet],
+    specs: Sequence[PolicySpec],
+    scenarios: Sequence[Scenario],
+    only: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
+    """The rows of :func:`summarize_sets` of the policies ``only`` (default: all of
+    ``specs``), without ``ratio_cvar10`` (which needs the baseline's row)."""
     by_key = _matrices(sets, specs)
     rows: list[dict[str, Any]] = []
     for spec in specs:
+        if only is not None and spec.label not in only:
+            continue
         for scenario in scenarios:
             group = by_key.get((spec.label, scenario.name))
             if not group:
@@ -256,14 +299,6 @@ def summarize_sets(
                         "paired": comparisons,
                     }
                 )
-    references = {s.name: reference_baseline(s) for s in scenarios}
-    reference_rows = {
-        (r["scenario"], r["metric"]): r for r in rows if r["policy"] == references[r["scenario"]]
-    }
-    for r in rows:
-        b = reference_rows.get((r["scenario"], r["metric"]))
-        if b is not None and r["policy"] != references[r["scenario"]]:
-            r["ratio_cvar10"] = ratio(r["cvar10"], b["cvar10"])
     return rows
 
 
@@ -379,8 +414,11 @@ def write_results(
     warnings: Sequence[str] = (),
     board: list[dict[str, Any]] | None = None,
     swingup_board: list[dict[str, Any]] | None = None,
+    lean: bool = False,
+    provenance_record: dict[str, Any] | None = None,
 ) -> dict[str, Path]:
-    """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``.
+    """Write results.json, results.csv, episodes.csv and results.md into ``out_dir``
+    (``lean``: results.json, episodes.npz and results.md).
 
     Parameters
     ----------
@@ -402,11 +440,25 @@ def write_results(
         holding and navigation scenarios (``leaderboard``) and of the
         swing-up ones (``swingup_leaderboard``, ranked by the swing-up rule;
         written when there are swing-up scenarios).
+    lean : bool
+        The lean set of ``furuta compare`` and ``furuta leaderboard`` (see
+        :data:`LEAN_FILES`): the episodes in
+        :data:`experiments.protocol.episode_store.EPISODES_FILE` (metrics as float32:
+        pass sets already rounded by
+        :func:`experiments.protocol.episode_store.float32_metrics`), no summary rows in
+        results.json (computed on demand: :func:`read_result_set`, :func:`summarize_sets`),
+        results.md for the scenarios outside the robustness families only, every
+        project path relative (:func:`agents.config.portable_path`), and nothing
+        that changes from one run to the next (no date, no wall time): the same
+        evaluation gives the same bytes.
+    provenance_record : dict, optional
+        :func:`furuta_gym.runinfo.provenance` as the command started (default: now).
 
     Returns
     -------
     dict of str -> Path
-        ``json``, ``csv``, ``episodes``, ``markdown``.
+        ``json``, ``csv``, ``episodes``, ``markdown`` (lean: ``json``, ``episodes``,
+        ``markdown``).
     """
     from experiments.protocol.ranking import (
         RANKING_RULE,
@@ -470,7 +522,7 @@ def write_results(
         },
         "fairness": FAIRNESS,
         "warnings": list(warnings),
-        "provenance": provenance(),
+        "provenance": provenance() if provenance_record is None else provenance_record,
         "metrics": {
             name: {
                 "unit": unit,
@@ -510,32 +562,31 @@ def write_results(
             "table": "results.md",
         },
     }
+    if lean:
+        doc = _lean_doc(doc)
     out.mkdir(parents=True, exist_ok=True)
-    texts = {
-        "csv": ("results.csv", _csv([_flat(r) for r in rows], SUMMARY_COLUMNS)),
-        "episodes": (
-            "episodes.csv",
-            _csv(
-                _episode_rows(sets),
-                (
-                    "policy",
-                    "source",
-                    "train_seed",
-                    "scenario",
-                    "episode",
-                    "seed",
-                    "steps",
-                    *METRICS,
-                ),
-            ),
-        ),
-        "markdown": (
-            "results.md",
-            f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
-            "mean of the worst 10 % of episodes; ×hinf (×swingup on the swing-up scenarios): "
-            "mean over the baseline's.\n\n" + markdown_tables(rows, scenarios),
-        ),
-    }
+    table_scenarios = scenarios
+    if lean:  # the families' levels: report.md's robustness tables, and on demand
+        table_scenarios = [s for s in scenarios if not _family_level(s)]
+    markdown = (
+        f"# Results\n\n`{command}`\n\n{FAIRNESS}\n\nMean with its {CI_TEXT}; CVaR 10 %: "
+        "mean of the worst 10 % of episodes; ×hinf (×swingup on the swing-up scenarios): "
+        "mean over the baseline's.\n\n" + markdown_tables(rows, table_scenarios)
+    )
+    texts: dict[str, tuple[str, str | bytes]]
+    if lean:
+        from experiments.protocol.episode_store import EPISODES_FILE, episodes_archive
+
+        texts = {
+            "episodes": (EPISODES_FILE, episodes_archive(sets, list(METRICS), portable)),
+            "markdown": ("results.md", markdown),
+        }
+    else:
+        texts = {
+            "csv": ("results.csv", _csv([_flat(r) for r in rows], SUMMARY_COLUMNS)),
+            "episodes": ("episodes.csv", _csv(_episode_rows(sets), EPISODE_COLUMNS)),
+            "markdown": ("results.md", markdown),
+        }
     # One generation: one writer at a time (a lock); the whole set written to temporary
     # files first, then renamed in, results.json last with the SHA-256 of the others (a
     # full disk leaves the previous set as it was: atomic_write_set; check_result_set
@@ -543,14 +594,82 @@ def write_results(
     for name in (*(name for name, _ in texts.values()), "results.json"):
         check_output_path(out / name)  # before the lock creates the directory
     doc["sha256"] = {
-        name: hashlib.sha256(text.encode("utf-8")).hexdigest() for name, text in texts.values()
+        name: hashlib.sha256(data if isinstance(data, bytes) else data.encode("utf-8")).hexdigest()
+        for name, data in texts.values()
     }
-    files = {name: text for name, text in texts.values()}
+    files: dict[str, str | bytes] = {name: data for name, data in texts.values()}
     files["results.json"] = json_text(doc)
     with directory_lock(out, "a result set"), deferred_interrupts():
         remove_orphan_temp_files(out)
         written = atomic_write_set(out, files)
     return {"json": written["results.json"], **{k: written[n] for k, (n, _) in texts.items()}}
+
+
+#: the files of a lean result set (``write_results(..., lean=True)``), results.json last
+LEAN_FILES = ("episodes.npz", "results.md", "results.json")
+#: the columns of episodes.csv
+EPISODE_COLUMNS = (
+    "policy",
+    "source",
+    "train_seed",
+    "scenario",
+    "episode",
+    "seed",
+    "steps",
+    *METRICS,
+)
+
+
+def _family_level(scenario: Scenario) -> bool:
+    """Whether a scenario is a level of a robustness family (holding or swing-up)."""
+    from experiments.protocol.scenarios import SWINGUP_FAMILIES
+
+    swing_levels = {s.name for f in SWINGUP_FAMILIES.values() for s in f.levels}
+    return scenario.family is not None or scenario.name in swing_levels
+
+
+def _lean_doc(doc: dict[str, Any]) -> dict[str, Any]:
+    """results.json of a lean set: no summary rows, no date, wall time or git commit (in
+    run.json), the scoring's version recorded, and every path inside the project relative
+    to it."""
+    from furuta_gym import __version__
+
+    out = {k: v for k, v in doc.items() if k not in ("created", "wall_time_s", "summary")}
+    # the git commit changes with every commit, the results do not: it is in run.json
+    out["provenance"] = {
+        k: v
+        for k, v in (doc.get("provenance") or {}).items()
+        if k not in ("git_commit", "git_dirty")
+    }
+    out["layout"] = "lean"
+    out["scoring"] = {
+        "package": "furuta-gym",
+        "version": __version__,
+        "metrics": list(METRICS),
+        "protocol": "v3",
+    }
+    from experiments.protocol.episode_store import EPISODES_FILE
+
+    out["files"] = {"episodes": EPISODES_FILE, "table": "results.md"}
+    return portable(out)
+
+
+def portable(value: Any) -> Any:
+    """``value`` with every string that is an absolute path inside the project made relative
+    (:func:`agents.config.portable_path`): a committed result set names no machine's path."""
+    from agents.config import PROJECT_ROOT, portable_path
+
+    if isinstance(value, dict):
+        return {k: portable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [portable(v) for v in value]
+    if isinstance(value, str) and value.startswith("/"):
+        try:
+            Path(value).resolve().relative_to(PROJECT_ROOT)
+        except (ValueError, OSError):
+            return value
+        return portable_path(value)
+    return value
 
 
 def check_result_set(out_dir: str | Path) -> dict[str, Any]:
@@ -583,3 +702,55 @@ def check_result_set(out_dir: str | Path) -> dict[str, Any]:
                 "mixes two writes (an interrupted one, or an edit)"
             )
     return doc
+
+
+def read_result_set(
+    out_dir: str | Path,
+) -> tuple[dict[str, Any], list[EpisodeSet], list[PolicySpec]]:
+    """A lean result set (``write_results(..., lean=True)``): its results.json, episodes
+    and policies.
+
+    The set is checked first (:func:`check_result_set`). The episodes are the
+    float32 metrics of :data:`experiments.protocol.episode_store.EPISODES_FILE`; the
+    policies are results.json's, with the sources the episodes name (a path
+    recorded relative to the project: where it is in this checkout,
+    :func:`agents.config.project_file`). The summary rows are
+    ``summarize_sets(sets, specs, scenarios)``.
+
+    Raises
+    ------
+    ValueError
+        Not a lean set, a set mixing two writes, or an archive that does not fit
+        its results.json.
+    """
+    from experiments.protocol.episode_store import EPISODES_FILE, read_episodes
+
+    out = Path(out_dir)
+    doc = check_result_set(out)
+    if (doc.get("files") or {}).get("episodes") != EPISODES_FILE:
+        raise ValueError(f"{out / 'results.json'} is not a lean result set (no {EPISODES_FILE})")
+    sets, metrics = read_episodes(out / EPISODES_FILE)
+    if metrics != list(METRICS):
+        raise ValueError(
+            f"{out / EPISODES_FILE} holds the metrics {metrics}, this version scores "
+            f"{list(METRICS)}"
+        )
+    from agents.config import project_file
+
+    def where(source: str) -> str:  # a project path, recorded relative: where it is here
+        return str(project_file(source)) if not Path(source).is_absolute() else source
+
+    specs = [
+        PolicySpec(str(p["label"]), str(p["kind"]), tuple(where(str(x)) for x in p["sources"]))
+        for p in (doc.get("policies") or {}).values()
+    ]
+    for s in sets:
+        s.source = where(s.source)
+    known = {(s.label, x) for s in specs for x in s.sources}
+    for s in sets:
+        if (s.policy, s.source) not in known:
+            raise ValueError(
+                f"{out / EPISODES_FILE} holds episodes of {s.policy} ({s.source}), which "
+                f"{out / 'results.json'} does not list"
+            )
+    return doc, sets, specs

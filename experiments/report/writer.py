@@ -4,7 +4,9 @@
 
     report.md                 the report (leaderboard, tables, figures, provenance)
     results.json, results.csv, episodes.csv, results.md
-                              the results (experiments.protocol.aggregate; schema there)
+                              the results (experiments.protocol.aggregate; schema there);
+                              lean (furuta compare, furuta leaderboard): results.json,
+                              episodes.npz, results.md, and run.json (date, wall time)
     timeseries_pulses.png     figs. 8-13 in simulation on the pulse train: θ2, θ1 with the
                               command, torque, w with the observer's ŵ1, ŵ3; the baseline
                               and the best agent overlaid (episode 0)
@@ -79,6 +81,8 @@ LEADERBOARD_COLUMNS = (
     ("montecarlo", "held"),
     ("montecarlo", "navigated"),
 )
+#: the scenarios whose episode 0 the time-series figures draw (the only traces kept)
+TRACE_SCENARIOS = ("pulses", "operator", "swingup")
 #: metrics of the bar chart and the per-scenario tables
 MAIN_METRICS = (
     "fell",
@@ -293,6 +297,10 @@ def write_report(
     progress: bool = True,
     warnings: Sequence[str] = (),
     certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
+    lean: bool = False,
+    marked: Sequence[str] = (),
+    boards: tuple[list[dict[str, Any]], list[dict[str, Any]]] | None = None,
+    provenance_record: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
 
@@ -315,9 +323,10 @@ def write_report(
         ``timesteps``, ``wall_time_s``).
     gifs : bool
         Render one GIF (and MP4) per policy.
-    video_policies : {"all", "key"}
+    video_policies : {"all", "key", "marked"}
         With ``gifs``: every policy's video, or (``"key"``, ``furuta compare --quick``)
-        only hinf's and the best agents' (of the holding and of the swing-up leaderboard).
+        only hinf's and the best agents' (of the holding and of the swing-up leaderboard),
+        or (``"marked"``, ``furuta leaderboard --add``) only the ``marked`` policies'.
     progress : bool
         Progress bar over the figures and GIFs.
     warnings : sequence of str
@@ -325,6 +334,20 @@ def write_report(
     certificates : (records, roa_maps), optional
         :func:`experiments.certify.certificates.certify_specs`'s output: the "Linear certificate"
         section, certificates.json and roa.png.
+    lean : bool
+        The lean result set (``furuta compare``, ``furuta leaderboard``:
+        :func:`experiments.protocol.aggregate.write_results`' ``lean``); report.md and
+        certificates.json then hold nothing that changes between two runs of the same
+        evaluation (no date, wall time or git commit: those go to run.json, outside the
+        result set; project paths relative).
+    marked : sequence of str
+        Policies marked "new" on the leaderboards (``furuta leaderboard --add``).
+    boards : (board, swing-up board), optional
+        The :func:`leaderboard` entries, when the caller has them already.
+    provenance_record : mapping, optional
+        :func:`furuta_gym.runinfo.provenance` as the command started (default: now).
+        Taken before the report directory is written, the git state it records is the
+        code's, not that of the report files being replaced.
     """
     from tqdm.auto import tqdm
 
@@ -334,10 +357,14 @@ def write_report(
     from furuta_gym.runinfo import atomic_write, provenance
 
     out = Path(out_dir)
+    prov = dict(provenance_record) if provenance_record is not None else provenance()
     names = {r["scenario"] for r in rows}  # the scenarios some policy played
     by_name = {s.name: s for s in scenarios}
-    board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-    swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+    if boards is None:
+        board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
+        swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
+    else:
+        board, swing_board = boards
 
     def first_agent(entries: list[dict[str, Any]]) -> tuple[PolicySpec | None, str | None]:
         agents = [e for e in entries if e["kind"] == "agent"]
@@ -352,7 +379,7 @@ def write_report(
 
     tasks: list[tuple[str, Any]] = []
     pairs = ((baseline, BASELINE), (best, best_src))
-    for scenario in ("pulses", "operator"):
+    for scenario in TRACE_SCENARIOS[:2]:
         if scenario in names:
             tasks.append((f"timeseries_{scenario}.png", ("trace", (scenario, pairs))))
     if "swingup" in names:
@@ -381,10 +408,12 @@ def write_report(
     swing_scenarios = [s for s in scenarios if s.task == "swingup"]
     gif_scenario = by_name.get("operator") or (hold_scenarios or scenarios)[0]
     swing_gif_scenario = by_name.get("swingup") or (swing_scenarios or scenarios)[0]
-    if video_policies not in ("all", "key"):
-        raise ValueError(f"video_policies must be 'all' or 'key', got {video_policies!r}")
+    if video_policies not in ("all", "key", "marked"):
+        raise ValueError(f"video_policies must be 'all', 'key' or 'marked', got {video_policies!r}")
     if gifs:
         key = {BASELINE} | {x.label for x in (best, swing_best) if x is not None}
+        if video_policies == "marked":
+            key = set(marked)
         for spec in specs:
             if spec.label in played and (video_policies == "all" or spec.label in key):
                 tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
@@ -455,6 +484,8 @@ def write_report(
         warnings=warnings,
         board=[{k: v for k, v in e.items() if k != "columns"} for e in board],
         swingup_board=[{k: v for k, v in e.items() if k != "columns"} for e in swing_board],
+        lean=lean,
+        provenance_record=prov,
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
     cert_md: list[str] = []
@@ -465,10 +496,15 @@ def write_report(
         records, roa_maps = certificates
         if roa_maps:
             paths["roa.png"] = plot_roa(roa_maps, out / "roa.png")
-        paths["certificates"] = atomic_write_json(
-            out / "certificates.json",
-            {"certificates": list(records), "roa": {k: v.as_dict() for k, v in roa_maps.items()}},
-        )
+        certs = {
+            "certificates": list(records),
+            "roa": {k: v.as_dict() for k, v in roa_maps.items()},
+        }
+        if lean:  # no machine's path in a committed file
+            from experiments.protocol.aggregate import portable
+
+            certs = portable(certs)
+        paths["certificates"] = atomic_write_json(out / "certificates.json", certs)
         cert_md = certificate_section(records, rows, "roa.png" if roa_maps else None)
     text = _report_text(
         board=board,
@@ -483,7 +519,7 @@ def write_report(
         runs=runs,
         figures=paths,
         best=(best.label, best_src) if best is not None and best_src is not None else None,
-        provenance=provenance(),
+        provenance=prov,
         gif_scenario=gif_scenario,
         warnings=warnings,
         swing_board=swing_board,
@@ -494,12 +530,29 @@ def write_report(
             else None
         ),
         swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
+        lean=lean,
+        marked=marked,
     )
     if cert_md:
         text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
     training, curves = training_section(specs, out)
     if curves is not None:
         paths["learning_curves"] = curves
+    if lean:  # what changes from one run to the next: beside the result set, not in it
+        from datetime import datetime, timezone
+
+        from furuta_gym.runinfo import atomic_write_json
+
+        paths["run"] = atomic_write_json(
+            out / "run.json",
+            {
+                "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "command": command,
+                "wall_time_s": round(time.perf_counter() - started, 1),
+                "git_commit": prov.get("git_commit"),
+                "git_dirty": prov.get("git_dirty"),
+            },
+        )
     paths["report"] = atomic_write(out / "report.md", text + training)
     return paths
 
@@ -535,18 +588,26 @@ def _report_text(
     swing_families: Sequence[Any] = (),
     swing_best: tuple[str, str] | None = None,
     swing_gif_scenario: Scenario | None = None,
+    lean: bool = False,
+    marked: Sequence[str] = (),
 ) -> str:
     cells = _cells(rows)
     names = [s.name for s in scenarios]
     md: list[str] = ["# furuta-gym: learned policies against the H∞ baseline", ""]
     md += [
         f"Command: `{command}`  ",
-        f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
-        f"Git commit: `{provenance.get('git_commit')}`"
+        "Wall time, date and git commit: in `run.json` (kept out of the result files and "
+        "this report, which a rerun of the same evaluation writes byte for byte the same)  "
+        if lean
+        else f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
+        ""
+        if lean
+        else f"Git commit: `{provenance.get('git_commit')}`"
         + (" (uncommitted changes)" if provenance.get("git_dirty") else "")
-        + f"; Python {provenance.get('python')} on {provenance.get('platform')}",
-        "",
+        + "; ",
     ]
+    md[-1] += f"Python {provenance.get('python')} on {provenance.get('platform')}"
+    md.append("")
     if config.get("quick"):
         md += [
             "> **Quick run** (`--quick`): tiny training budgets, few episodes and a subset of",
@@ -566,6 +627,16 @@ def _report_text(
         md += ["**Agents evaluated off their training set-up:**", ""]
         md += [f"* {w}" for w in warnings] + [""]
 
+    if marked:
+        md += [
+            "New entries (`furuta leaderboard --add`), marked **new**: "
+            + ", ".join(f"`{m}`" for m in marked)
+            + "; evaluated on the committed conditions and ranked among the committed "
+            "entries by the same rule and the same paired bootstrap.",
+            "",
+        ]
+        board = [{**e, "new": e["policy"] in marked} for e in board]
+        swing_board = [{**e, "new": e["policy"] in marked} for e in swing_board]
     if board:
         md += _leaderboard_section(board, names)
     if swing_board:
@@ -705,22 +776,38 @@ def _report_text(
         md += [f"The same episodes as MP4 videos (H.264, real time): {links}.", ""]
 
     md += ["## Files", ""]
-    md += [
-        "* `results.json`: everything (config, provenance, scenarios with their env options "
-        "and seeds, policies with their runs' metadata, one summary row per policy × "
-        f"scenario × metric); schema `{SCHEMA}`, documented in `experiments/protocol/aggregate.py` "
-        "and checked by `experiments/report/results.schema.json`.",
-        "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
-        "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
-        "seed_means, seed_ci_low, seed_ci_high, sources).",
-        "* `episodes.csv`: one row per episode (policy, source, train_seed, scenario, "
-        "episode, seed, steps, every metric).",
-        "* `results.md`: every summary row as Markdown tables.",
-        "",
-        "Versions: "
-        + ", ".join(f"{k} {v}" for k, v in (provenance.get("versions") or {}).items() if v),
-        "",
-    ]
+    if lean:
+        md += [
+            "* `results.json`: the summary (config, provenance, the scoring's version, "
+            "scenarios with their env options and seeds, policies with their runs' metadata, "
+            f"the leaderboards); schema `{SCHEMA}`, documented in "
+            "`experiments/protocol/aggregate.py` and checked by "
+            "`experiments/report/results.schema.json`.",
+            "* `episodes.npz`: one row per policy source × scenario × episode (policy, source, "
+            "train_seed, scenario, episode, seed, steps, every metric as float32), "
+            "`experiments/protocol/episode_store.py`. The summary rows and paired comparisons "
+            "of every policy × scenario × metric are computed from it on demand "
+            "(`experiments.protocol.aggregate.read_result_set`, then `summarize_sets`).",
+            "* `results.md`: the summary rows of the scenarios outside the robustness "
+            "families as Markdown tables (the families' levels: the Robustness section).",
+            "* `run.json`: the date and wall time of the run that wrote them.",
+        ]
+    else:
+        md += [
+            "* `results.json`: everything (config, provenance, scenarios with their env options "
+            "and seeds, policies with their runs' metadata, one summary row per policy × "
+            f"scenario × metric); schema `{SCHEMA}`, documented in "
+            "`experiments/protocol/aggregate.py` and checked by "
+            "`experiments/report/results.schema.json`.",
+            "* `results.csv`: the summary rows (policy, kind, scenario, family, level, metric, "
+            "unit, worse, n, n_valid, mean, ci_low, ci_high, cvar10, ratio, ratio_cvar10, "
+            "seed_means, seed_ci_low, seed_ci_high, sources).",
+            "* `episodes.csv`: one row per episode (policy, source, train_seed, scenario, "
+            "episode, seed, steps, every metric).",
+            "* `results.md`: every summary row as Markdown tables.",
+        ]
+    versions = provenance.get("versions") or {}
+    md += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if v), ""]
     return "\n".join(md)
 
 
@@ -869,6 +956,7 @@ def _board_table(
     for e in board:
         seeds = e["seeds"]
         policy = e["policy"] + (f" ({seeds} seed{'s' if seeds > 1 else ''})" if seeds else "")
+        policy += " **new**" if e.get("new") else ""
         rank = f"={e['rank']}" if e["tied_with_above"] else str(e["rank"])
         line = [rank, policy]
         for _, criterion, complement in rates:
