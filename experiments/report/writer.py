@@ -37,7 +37,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -51,11 +52,35 @@ from experiments.protocol.aggregate import (
     SWINGUP_BASELINE,
     format_value,
 )
-from experiments.protocol.scenarios import FAMILIES, SWINGUP_FAMILIES, Scenario
-from experiments.run.rollout import EpisodeSet, PolicySource, PolicySpec
-from furuta_gym.tasks import Task
+from experiments.protocol.scenarios import Scenario
+from experiments.report.figures import (
+    MAIN_METRICS,
+    PARTS,
+    ROBUSTNESS_METRICS,
+    SWINGUP_MAIN_METRICS,
+    SWINGUP_ROBUSTNESS_METRICS,
+    TRACE_SCENARIOS,
+    Comparison,
+    ReportSection,
+    VideoPolicies,
+    draw,
+    median_source,
+    part_of,
+    plan_figures,
+    render_episode,
+    render_gif,
+    report_sections,
+)
+from experiments.run.rollout import EpisodeSet, PolicySpec, scenario_task
+from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
+    "MAIN_METRICS",
+    "ROBUSTNESS_METRICS",
+    "SWINGUP_MAIN_METRICS",
+    "SWINGUP_ROBUSTNESS_METRICS",
+    "TRACE_SCENARIOS",
+    "ReportRecord",
     "certificate_section",
     "leaderboard",
     "median_source",
@@ -81,20 +106,6 @@ LEADERBOARD_COLUMNS = (
     ("montecarlo", "held"),
     ("montecarlo", "navigated"),
 )
-#: the scenarios whose episode 0 the time-series figures draw (the only traces kept)
-TRACE_SCENARIOS = ("pulses", "operator", "swingup")
-#: metrics of the bar chart and the per-scenario tables
-MAIN_METRICS = (
-    "fell",
-    "held",
-    "navigated",
-    "steady_max_theta2",
-    "rms_tracking",
-    "agreement",
-    "rms_torque",
-)
-#: metrics with a robustness figure
-ROBUSTNESS_METRICS = ("fell", "held", "navigated", "steady_max_theta2", "rms_tracking")
 #: (scenario, metric) columns of the swing-up leaderboard, when evaluated
 SWINGUP_LEADERBOARD_COLUMNS = (
     ("swingup", "time_to_upright"),
@@ -104,10 +115,6 @@ SWINGUP_LEADERBOARD_COLUMNS = (
     ("swingup-montecarlo", "swung_up"),
     ("swingup-montecarlo", "fell"),
 )
-#: metrics of the swing-up bar chart and the swing-up scenarios' tables
-SWINGUP_MAIN_METRICS = ("swung_up", "fell", "time_to_upright", "max_theta1", "work", "rms_torque")
-#: metrics with a swing-up robustness figure
-SWINGUP_ROBUSTNESS_METRICS = ("swung_up", "time_to_upright")
 
 
 def _cells(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
@@ -120,7 +127,7 @@ def leaderboard(
     *,
     sets: Sequence[EpisodeSet],
     scenarios: Sequence[Scenario],
-    task: Task = "hold",
+    task: str = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (:func:`experiments.protocol.ranking.rank_policies`).
 
@@ -143,110 +150,6 @@ def leaderboard(
             (s, m): cells[(e["policy"], s, m)] for s, m in columns if (e["policy"], s, m) in cells
         }
     return board
-
-
-def median_source(sets: Sequence[EpisodeSet], spec: PolicySpec) -> str:
-    """The median training seed's source of ``spec`` on ``operator`` (a swing-up policy:
-    ``swingup``; else its first scenario).
-
-    The sources are sorted by :func:`furuta_gym.metrics.protocol_score` of
-    their episodes (the swing-up score on a swing-up scenario), and the
-    middle one (the lower middle for an even count) is returned: the figures
-    show a typical seed, not the best one.
-    """
-    from furuta_gym.metrics import protocol_score
-
-    own = [s for s in sets if s.policy == spec.label]
-    if not own:
-        raise ValueError(f"policy {spec.label!r} was not evaluated")
-    played = {s.scenario for s in own}
-    scenario = next((n for n in ("operator", "swingup") if n in played), own[0].scenario)
-    chosen = [s for s in own if s.scenario == scenario]
-    from experiments.run.rollout import policy_task
-
-    task: Task = "swingup" if policy_task(spec) == "swingup" else "hold"
-
-    def score(s: EpisodeSet) -> tuple[float, ...]:
-        episodes = [{m: float(s.metrics[m][j]) for m in s.metrics} for j in range(len(s.episode))]
-        return protocol_score(episodes, task)
-
-    ordered = sorted(chosen, key=score)
-    return ordered[(len(ordered) - 1) // 2].source
-
-
-def render_episode(
-    source: PolicySource,
-    scenario: Scenario,
-    *,
-    episode: int = 0,
-    every: int = 10,
-    scale: float = 1.0,
-) -> list[np.ndarray]:
-    """The frames of episode ``episode`` of ``scenario`` played by one policy source.
-
-    The env is ``gymnasium.make(scenario.env_id, render_mode="rgb_array", **options)``
-    reset with the episode's seed, so it is the evaluated episode. The first frame
-    and every ``every``-th step are kept (at 100 Hz, ``every=10`` is 10 frames per
-    simulated second), scaled by ``scale``.
-    """
-    import gymnasium as gym
-    from PIL import Image
-
-    import furuta_gym  # noqa: F401
-
-    options, idx = next((o, i) for o, i in scenario.episode_groups(episode + 1) if episode in i)
-    del idx
-    env = gym.make(scenario.env_id, render_mode="rgb_array", **options)
-    policy = source.for_env(env)
-    obs, _ = env.reset(seed=int(scenario.seed + episode))
-    policy.reset()
-    frames = []
-
-    def grab() -> None:
-        frame = np.asarray(env.render())  # (the rgb_array frame itself: no copy)
-        if scale != 1.0:
-            h, w = frame.shape[:2]
-            size = (max(1, round(w * scale)), max(1, round(h * scale)))
-            frame = np.asarray(Image.fromarray(frame).resize(size, Image.Resampling.BILINEAR))
-        frames.append(frame)
-
-    grab()
-    k = 0
-    while True:
-        action, _ = policy.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, _ = env.step(action)
-        k += 1
-        if k % every == 0 or terminated or truncated:
-            grab()
-        if terminated or truncated:
-            break
-    env.close()
-    return frames
-
-
-def render_gif(
-    source: PolicySource,
-    scenario: Scenario,
-    path: str | Path,
-    *,
-    episode: int = 0,
-    every: int = 10,
-    scale: float = 1.0,
-    fps: float = 10.0,
-    mp4: str | Path | None = None,
-) -> Path:
-    """Render episode ``episode`` of ``scenario`` with one policy source as a GIF
-    (see :func:`render_episode`), and the same frames as an MP4 at ``mp4`` if given.
-
-    10 fps at ``every=10`` is real time at 100 Hz; full size compresses best
-    (about 3 MB of GIF for 20 s).
-    """
-    from experiments.report.plots import write_gif, write_mp4
-
-    frames = render_episode(source, scenario, episode=episode, every=every, scale=scale)
-    if mp4 is not None:
-        write_mp4(frames, mp4, fps=fps)
-    return write_gif(frames, path, fps=fps)
 
 
 def _md_table(header: Sequence[str], lines: Sequence[Sequence[str]], align: str = "") -> str:
@@ -280,6 +183,41 @@ def _metric_label(metric: str) -> str:
     return f"{metric} ({unit})" if unit else metric
 
 
+@dataclass(frozen=True)
+class ReportRecord:
+    """What the command records in report.md beside the comparison.
+
+    Attributes
+    ----------
+    command : str
+        The command line.
+    config : mapping
+        The command's settings.
+    design : mapping or None
+        The H∞ design (``K``, ``gamma``, ``hinf_norm``, ``paper_K``, ``paper_K_norm``).
+    runs : tuple of mapping
+        The agent runs (``algo``, ``seed``, ``path``, ``action``, ``timesteps``, ``wall_time_s``).
+    warnings : tuple of str
+        Agents evaluated off their training set-up.
+    provenance : mapping
+        :func:`furuta_gym.runinfo.provenance` as the command started.
+    lean : bool
+        The lean result set (the date, the wall time and the git commit in run.json, not
+        in report.md).
+    marked : tuple of str
+        Policies marked "new" on the leaderboards.
+    """
+
+    command: str
+    config: Mapping[str, Any]
+    design: Mapping[str, Any] | None
+    runs: tuple[Mapping[str, Any], ...]
+    warnings: tuple[str, ...]
+    provenance: Mapping[str, Any]
+    lean: bool = False
+    marked: tuple[str, ...] = ()
+
+
 def write_report(
     out_dir: str | Path,
     *,
@@ -293,7 +231,7 @@ def write_report(
     design: Mapping[str, Any] | None = None,
     runs: Sequence[Mapping[str, Any]] = (),
     gifs: bool = True,
-    video_policies: str = "all",
+    video_policies: VideoPolicies = "all",
     progress: bool = True,
     warnings: Sequence[str] = (),
     certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]] | None = None,
@@ -303,6 +241,10 @@ def write_report(
     provenance_record: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
     """Write the report directory (see the module docstring); returns the files by name.
+
+    The figures are planned by :func:`experiments.report.figures.plan_figures` (one
+    typed task per figure, for each part of the report: holding, swing-up) and drawn
+    by their kind's renderer (:data:`experiments.report.figures.RENDERERS`).
 
     Parameters
     ----------
@@ -352,126 +294,24 @@ def write_report(
     from tqdm.auto import tqdm
 
     from experiments.protocol.aggregate import write_results
-    from experiments.report.plots import plot_metric_bars, plot_robustness, plot_trace
-    from experiments.run.rollout import policy_task
     from furuta_gym.runinfo import atomic_write, provenance
 
     out = Path(out_dir)
     prov = dict(provenance_record) if provenance_record is not None else provenance()
-    names = {r["scenario"] for r in rows}  # the scenarios some policy played
-    by_name = {s.name: s for s in scenarios}
+    comparison = Comparison(tuple(sets), tuple(specs), tuple(scenarios), tuple(rows))
     if boards is None:
-        board = leaderboard(rows, specs, sets=sets, scenarios=scenarios)
-        swing_board = leaderboard(rows, specs, sets=sets, scenarios=scenarios, task="swingup")
-    else:
-        board, swing_board = boards
-
-    def first_agent(entries: list[dict[str, Any]]) -> tuple[PolicySpec | None, str | None]:
-        agents = [e for e in entries if e["kind"] == "agent"]
-        spec = next((s for s in specs if agents and s.label == agents[0]["policy"]), None)
-        return spec, (median_source(sets, spec) if spec is not None else None)
-
-    best, best_src = first_agent(board)
-    swing_best, swing_best_src = first_agent(swing_board)
-    baseline = next((s for s in specs if s.label == BASELINE), None)
-    swing_baseline = next((s for s in specs if s.label == SWINGUP_BASELINE), None)
-    played = {s.policy for s in sets}
-
-    tasks: list[tuple[str, Any]] = []
-    pairs = ((baseline, BASELINE), (best, best_src))
-    for scenario in TRACE_SCENARIOS[:2]:
-        if scenario in names:
-            tasks.append((f"timeseries_{scenario}.png", ("trace", (scenario, pairs))))
-    if "swingup" in names:
-        swing_pairs = ((swing_baseline, SWINGUP_BASELINE), (swing_best, swing_best_src))
-        tasks.append(("timeseries_swingup.png", ("trace", ("swingup", swing_pairs))))
-    bar_scenarios = [s for s in ("hold", "pulses", "operator", "montecarlo") if s in names]
-    if bar_scenarios:
-        tasks.append(("bars.png", ("bars", (bar_scenarios, MAIN_METRICS))))
-    swing_bars = [s for s in ("swingup", "swingup-montecarlo") if s in names]
-    if swing_bars:
-        tasks.append(("bars_swingup.png", ("bars", (swing_bars, SWINGUP_MAIN_METRICS))))
-    families = [f for f in FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2]
-    if families:
-        for metric in ROBUSTNESS_METRICS:
-            tasks.append((f"robustness_{metric}.png", ("robustness", metric)))
-        tasks.append(("breaking_points.png", ("breaking", None)))
-        if BASELINE in {s.label for s in specs}:
-            tasks.append((f"robustness_navigated_vs_{BASELINE}.png", ("paired", "navigated")))
-    swing_families = [
-        f for f in SWINGUP_FAMILIES.values() if sum(s.name in names for s in f.levels) >= 2
-    ]
-    if swing_families:
-        for metric in SWINGUP_ROBUSTNESS_METRICS:
-            tasks.append((f"robustness_swingup_{metric}.png", ("swing_robustness", metric)))
-    hold_scenarios = [s for s in scenarios if s.task != "swingup"]
-    swing_scenarios = [s for s in scenarios if s.task == "swingup"]
-    gif_scenario = by_name.get("operator") or (hold_scenarios or scenarios)[0]
-    swing_gif_scenario = by_name.get("swingup") or (swing_scenarios or scenarios)[0]
-    if video_policies not in ("all", "key", "marked"):
-        raise ValueError(f"video_policies must be 'all', 'key' or 'marked', got {video_policies!r}")
-    if gifs:
-        key = {BASELINE} | {x.label for x in (best, swing_best) if x is not None}
-        if video_policies == "marked":
-            key = set(marked)
-        for spec in specs:
-            if spec.label in played and (video_policies == "all" or spec.label in key):
-                tasks.append((f"episode_{_slug(spec.label)}.gif", ("gif", spec)))
-
+        boards = (
+            leaderboard(rows, specs, sets=sets, scenarios=scenarios, task=HOLD),
+            leaderboard(rows, specs, sets=sets, scenarios=scenarios, task=SWINGUP),
+        )
+    sections = report_sections(comparison, boards)  # one per part of PARTS: hold, swing-up
+    plan = plan_figures(comparison, sections, gifs=gifs, videos=video_policies, marked=marked)
     paths: dict[str, Path] = {}
-    for name, (kind, arg) in tqdm(tasks, desc="report", unit="file", disable=not progress):
-        target = out / name
-        if kind == "trace":
-            arg, trace_pairs = arg
-            traces, estimates = {}, {}
-            for spec, src in trace_pairs:
-                if spec is None:
-                    continue
-                s = next(
-                    (x for x in sets if x.source == src and x.scenario == arg and 0 in x.traces),
-                    None,
-                )
-                if s is None:
-                    continue
-                label = (
-                    spec.label if spec.kind == "baseline" else f"{spec.label} ({Path(src).name})"
-                )
-                traces[label] = s.traces[0]
-                if 0 in s.estimates and arg != "swingup":  # (17) assumes upright
-                    estimates[label] = s.estimates[0][:, [0, 2]]
-            if traces:
-                paths[name] = plot_trace(
-                    traces,
-                    target,
-                    title=f"{arg}, episode 0 (seed {by_name[arg].seed})"
-                    + ("" if arg == "swingup" else ": figs. 8-13 in simulation"),
-                    estimates=estimates,
-                )
-        elif kind == "bars":
-            paths[name] = plot_metric_bars(rows, arg[0], arg[1], target)
-        elif kind == "robustness":
-            paths[name] = plot_robustness(_of(rows, families), families, arg, target)
-        elif kind == "swing_robustness":
-            paths[name] = plot_robustness(_of(rows, swing_families), swing_families, arg, target)
-        elif kind == "paired":
-            paths[name] = plot_robustness(
-                _of(rows, families), families, arg, target, paired=BASELINE
-            )
-        elif kind == "breaking":
-            from experiments.protocol.robustness import robustness_scores
-            from experiments.report.plots import plot_breaking_points
-
-            scores = robustness_scores(rows, families, [s.label for s in specs])
-            paths[name] = plot_breaking_points(scores, families, target)
-        elif kind == "gif":
-            spec = arg
-            index = spec.sources.index(median_source(sets, spec)) if spec.kind == "agent" else 0
-            video = target.with_suffix(".mp4")
-            shown = swing_gif_scenario if policy_task(spec) == "swingup" else gif_scenario
-            paths[name] = render_gif(PolicySource(spec, index), shown, target, mp4=video)
-            paths[video.name] = video
+    for task in tqdm(plan, desc="report", unit="file", disable=not progress):
+        paths.update(draw(task, comparison, out))
 
     wall = time.perf_counter() - started
+    board, swing_board = boards
     result_paths = write_results(
         out,
         sets,
@@ -488,127 +328,121 @@ def write_report(
         provenance_record=prov,
     )
     paths.update({f"results_{k}": v for k, v in result_paths.items()})
-    cert_md: list[str] = []
-    if certificates is not None:
-        from experiments.report.plots import plot_roa
-        from furuta_gym.runinfo import atomic_write_json
-
-        records, roa_maps = certificates
-        if roa_maps:
-            paths["roa.png"] = plot_roa(roa_maps, out / "roa.png")
-        certs = {
-            "certificates": list(records),
-            "roa": {k: v.as_dict() for k, v in roa_maps.items()},
-        }
-        if lean:  # no machine's path in a committed file
-            from experiments.protocol.aggregate import portable
-
-            certs = portable(certs)
-        paths["certificates"] = atomic_write_json(out / "certificates.json", certs)
-        cert_md = certificate_section(records, rows, "roa.png" if roa_maps else None)
-    text = _report_text(
-        board=board,
-        rows=rows,
-        specs=specs,
-        scenarios=scenarios,
-        families=families,
-        command=command,
-        wall=wall,
-        config=config,
-        design=design,
-        runs=runs,
-        figures=paths,
-        best=(best.label, best_src) if best is not None and best_src is not None else None,
-        provenance=prov,
-        gif_scenario=gif_scenario,
-        warnings=warnings,
-        swing_board=swing_board,
-        swing_families=swing_families,
-        swing_best=(
-            (swing_best.label, swing_best_src)
-            if swing_best is not None and swing_best_src is not None
-            else None
-        ),
-        swing_gif_scenario=swing_gif_scenario if swing_scenarios else None,
-        lean=lean,
-        marked=marked,
+    cert_md = (
+        [] if certificates is None else _write_certificates(out, certificates, rows, paths, lean)
     )
+    record = ReportRecord(
+        command, config, design, tuple(runs), tuple(warnings), prov, lean, tuple(marked)
+    )
+    text = _report_text(comparison, sections, record, figures=paths, wall=wall)
     if cert_md:
         text = text.rstrip("\n") + "\n\n" + "\n".join(cert_md)
     training, curves = training_section(specs, out)
     if curves is not None:
         paths["learning_curves"] = curves
     if lean:  # what changes from one run to the next: beside the result set, not in it
-        from datetime import datetime, timezone
-
-        from furuta_gym.runinfo import atomic_write_json
-
-        paths["run"] = atomic_write_json(
-            out / "run.json",
-            {
-                "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                "command": command,
-                "wall_time_s": round(time.perf_counter() - started, 1),
-                "git_commit": prov.get("git_commit"),
-                "git_dirty": prov.get("git_dirty"),
-            },
-        )
+        paths["run"] = _write_run_record(out, command, started, prov)
     paths["report"] = atomic_write(out / "report.md", text + training)
     return paths
 
 
-def _of(rows: Sequence[Mapping[str, Any]], families: Sequence[Any]) -> list[Mapping[str, Any]]:
-    """The summary rows of the families' levels (the policies that played them)."""
-    levels = {s.name for f in families for s in f.levels}
-    return [r for r in rows if r["scenario"] in levels]
+def _write_certificates(
+    out: Path,
+    certificates: tuple[Sequence[Mapping[str, Any]], Mapping[str, Any]],
+    rows: Sequence[Mapping[str, Any]],
+    paths: dict[str, Path],
+    lean: bool,
+) -> list[str]:
+    """certificates.json and roa.png into ``out`` (added to ``paths``; ``lean``: project
+    paths relative); returns the "Linear certificate" section."""
+    from experiments.report.plots import plot_roa
+    from furuta_gym.runinfo import atomic_write_json
+
+    records, roa_maps = certificates
+    if roa_maps:
+        paths["roa.png"] = plot_roa(roa_maps, out / "roa.png")
+    certs = {
+        "certificates": list(records),
+        "roa": {k: v.as_dict() for k, v in roa_maps.items()},
+    }
+    if lean:  # no machine's path in a committed file
+        from experiments.protocol.aggregate import portable
+
+        certs = portable(certs)
+    paths["certificates"] = atomic_write_json(out / "certificates.json", certs)
+    return certificate_section(records, rows, "roa.png" if roa_maps else None)
 
 
-def _slug(label: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_" else "_" for c in label)
+def _write_run_record(
+    out: Path, command: str, started: float, provenance: Mapping[str, Any]
+) -> Path:
+    """run.json: the date, the wall time and the git commit of the run (outside the lean
+    result set)."""
+    from datetime import datetime, timezone
+
+    from furuta_gym.runinfo import atomic_write_json
+
+    return atomic_write_json(
+        out / "run.json",
+        {
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "command": command,
+            "wall_time_s": round(time.perf_counter() - started, 1),
+            "git_commit": provenance.get("git_commit"),
+            "git_dirty": provenance.get("git_dirty"),
+        },
+    )
 
 
 def _report_text(
+    comparison: Comparison,
+    sections: Sequence[ReportSection],
+    record: ReportRecord,
     *,
-    board: list[dict[str, Any]],
-    rows: Sequence[Mapping[str, Any]],
-    specs: Sequence[PolicySpec],
-    scenarios: Sequence[Scenario],
-    families: Sequence[Any],
-    command: str,
-    wall: float,
-    config: Mapping[str, Any],
-    design: Mapping[str, Any] | None,
-    runs: Sequence[Mapping[str, Any]],
     figures: Mapping[str, Path],
-    best: tuple[str, str] | None,
-    provenance: Mapping[str, Any],
-    gif_scenario: Scenario,
-    warnings: Sequence[str] = (),
-    swing_board: Sequence[Mapping[str, Any]] = (),
-    swing_families: Sequence[Any] = (),
-    swing_best: tuple[str, str] | None = None,
-    swing_gif_scenario: Scenario | None = None,
-    lean: bool = False,
-    marked: Sequence[str] = (),
+    wall: float,
 ) -> str:
-    cells = _cells(rows)
-    names = [s.name for s in scenarios]
+    """report.md (the certificate and training sections aside): each part of the report
+    from its :class:`~experiments.report.figures.ReportSection`, in :data:`PARTS` order."""
+    names = [s.name for s in comparison.scenarios]
+    md = _header_text(record, wall)
+    for section in sections:
+        board = list(section.board)
+        if record.marked:
+            board = [{**e, "new": e["policy"] in record.marked} for e in board]
+        if board:
+            md += _BOARD_SECTIONS[section.part.task](board, names)
+    md += _seeds_section(comparison.rows, comparison.specs, comparison.scenarios)
+    md += _policies_text(comparison.specs, record)
+    md += _main_scenarios_text(comparison)
+    for section in sections:
+        if section.families:
+            md += _ROBUSTNESS_SECTIONS[section.part.task](comparison, section, figures)
+    md += _figures_text(sections, figures)
+    md += _files_text(record)
+    return "\n".join(md)
+
+
+def _header_text(record: ReportRecord, wall: float) -> list[str]:
+    """The title, the command and its provenance, the fair comparison, the warnings and
+    the new entries."""
+    prov = record.provenance
     md: list[str] = ["# furuta-gym: learned policies against the H∞ baseline", ""]
     md += [
-        f"Command: `{command}`  ",
+        f"Command: `{record.command}`  ",
         "Wall time, date and git commit: in `run.json` (kept out of the result files and "
         "this report, which a rerun of the same evaluation writes byte for byte the same)  "
-        if lean
+        if record.lean
         else f"Wall time: {wall:.0f} s ({wall / 60:.1f} min), figures and GIFs included  ",
         ""
-        if lean
-        else f"Git commit: `{provenance.get('git_commit')}`"
-        + (" (uncommitted changes)" if provenance.get("git_dirty") else "")
+        if record.lean
+        else f"Git commit: `{prov.get('git_commit')}`"
+        + (" (uncommitted changes)" if prov.get("git_dirty") else "")
         + "; ",
     ]
-    md[-1] += f"Python {provenance.get('python')} on {provenance.get('platform')}"
+    md[-1] += f"Python {prov.get('python')} on {prov.get('platform')}"
     md.append("")
-    if config.get("quick"):
+    if record.config.get("quick"):
         md += [
             "> **Quick run** (`--quick`): tiny training budgets, few episodes and a subset of",
             "> the scenarios, to check the pipeline end to end. The agents are barely trained;",
@@ -623,29 +457,25 @@ def _report_text(
         "its frozen normalization statistics, deterministic actions.",
         "",
     ]
-    if warnings:
+    if record.warnings:
         md += ["**Agents evaluated off their training set-up:**", ""]
-        md += [f"* {w}" for w in warnings] + [""]
-
-    if marked:
+        md += [f"* {w}" for w in record.warnings] + [""]
+    if record.marked:
         md += [
             "New entries (`furuta leaderboard --add`), marked **new**: "
-            + ", ".join(f"`{m}`" for m in marked)
+            + ", ".join(f"`{m}`" for m in record.marked)
             + "; evaluated on the committed conditions and ranked among the committed "
             "entries by the same rule and the same paired bootstrap.",
             "",
         ]
-        board = [{**e, "new": e["policy"] in marked} for e in board]
-        swing_board = [{**e, "new": e["policy"] in marked} for e in swing_board]
-    if board:
-        md += _leaderboard_section(board, names)
-    if swing_board:
-        md += _swingup_leaderboard_section(swing_board, names)
-    md += _seeds_section(rows, specs, scenarios)
+    return md
 
-    md += ["## Policies", ""]
+
+def _policies_text(specs: Sequence[PolicySpec], record: ReportRecord) -> list[str]:
+    """The "Policies" section: each policy, the H∞ design and the agent runs."""
     from experiments.run.policies import BASELINES
 
+    md = ["## Policies", ""]
     for spec in specs:
         if spec.kind == "baseline":
             md.append(f"* `{spec.label}`: {BASELINES[spec.label][1]}")
@@ -656,6 +486,7 @@ def _report_text(
                 + ", ".join(f"`{_shown_path(s)}`" for s in spec.sources)
             )
     md.append("")
+    design = record.design
     if design:
         K = ", ".join(f"{k:.4f}" for k in np.ravel(design["K"]))
         md += [
@@ -669,7 +500,7 @@ def _report_text(
             "controller (16) with this K.",
             "",
         ]
-    if runs:
+    if record.runs:
         md += ["### Agent runs", ""]
         md.append(
             _md_table(
@@ -683,26 +514,38 @@ def _report_text(
                         f"`{r['path']}`",
                         str(r["action"]),
                     ]
-                    for r in runs
+                    for r in record.runs
                 ],
             )
         )
         md.append("")
+    return md
 
-    md += ["## Main scenarios", ""]
+
+def _main_scenarios_text(comparison: Comparison) -> list[str]:
+    """The "Main scenarios" section: one table per scenario outside the robustness
+    families, of its task's main metrics."""
+    cells = _cells(comparison.rows)
+    specs = comparison.specs
+    md = ["## Main scenarios", ""]
     md += [
         f"Mean with its {CI_TEXT}; CVaR: mean of the worst 10 % of episodes (the highest "
         "values, or the lowest for uptime and agreement).",
         "",
     ]
-    swing_levels = {s.name for f in SWINGUP_FAMILIES.values() for s in f.levels}
-    for s in scenarios:
-        if s.family is not None or s.name in swing_levels:
+    levels = {s.name for part in PARTS for f in part.families for s in f.levels}
+    seeded = any(len(spec.sources) > 1 and spec.kind != "baseline" for spec in specs)
+    for s in comparison.scenarios:
+        if s.family is not None or s.name in levels:
             continue  # the families' levels: the robustness sections
-        md += [f"### {s.name}", "", f"{s.description}; {_episodes(rows, s.name)} episodes.", ""]
-        metrics = SWINGUP_MAIN_METRICS if s.task == "swingup" else MAIN_METRICS
+        md += [
+            f"### {s.name}",
+            "",
+            f"{s.description}; {_episodes(comparison.rows, s.name)} episodes.",
+            "",
+        ]
+        metrics = part_of(scenario_task(s)).main_metrics
         success = _success_metric(s)
-        seeded = any(len(spec.sources) > 1 and spec.kind != "baseline" for spec in specs)
         header = ["policy"] + [_metric_label(m) for m in metrics]
         header += [f"{success} per seed (worst)"] if seeded else []
         lines = []
@@ -721,50 +564,38 @@ def _report_text(
                 line.append(_seeds_text(r.get("seed_means") if r else None))
             lines.append(line)
         md += [_md_table(header, lines), ""]
+    return md
 
-    if families:
-        md += _robustness_section(rows, specs, families, figures)
-    if swing_families:
-        md += _swingup_robustness_section(rows, specs, swing_families, figures)
 
-    md += ["## Figures", ""]
-    if best:
-        md += [
-            f"Best agent (the first agent of the leaderboard): `{best[0]}`, shown with its "
-            f"median training seed's run `{_shown_path(best[1])}` (the middle of its seeds by "
-            "the protocol score on operator, not the best seed).",
-            "",
-        ]
-    if swing_best:
-        md += [
-            f"Best swing-up agent (the first agent of the swing-up leaderboard): "
-            f"`{swing_best[0]}`, shown with its median training seed's run "
-            f"`{_shown_path(swing_best[1])}` (by the swing-up score on swingup).",
-            "",
-        ]
-    for name, caption in (
-        ("timeseries_pulses.png", "Pulse train (figs. 8-13 in simulation)"),
-        ("timeseries_operator.png", "Operator scenario"),
-        ("timeseries_swingup.png", "Swing-up from hanging (θ2 = 180°: down, 0° and 360°: up)"),
-        (
-            "bars.png",
-            "Main metrics: mean, 95 % CI, CVaR 10 % (a policy that fell in every episode of "
-            "a scenario is shown in its fell panel only)",
-        ),
-        ("bars_swingup.png", "Swing-up metrics: mean, 95 % CI, CVaR 10 %"),
-    ):
+def _figures_text(sections: Sequence[ReportSection], figures: Mapping[str, Path]) -> list[str]:
+    """The "Figures" section: each part's best agent, the time series and bar charts
+    drawn, the videos."""
+    md = ["## Figures", ""]
+    for section in sections:
+        if section.best is not None and section.best_source is not None:
+            adjective = section.part.adjective
+            md += [
+                f"Best {adjective}agent (the first agent of the {adjective}leaderboard): "
+                f"`{section.best.label}`, shown with its median training seed's run "
+                f"`{_shown_path(section.best_source)}` ({section.part.median_note}).",
+                "",
+            ]
+    captions = [(f"timeseries_{n}.png", c) for s in sections for n, c in s.part.traces]
+    captions += [(s.part.bars_file, s.part.bars_caption) for s in sections]
+    for name, caption in captions:
         if name in figures:
             md += [f"**{caption}**", "", f"![{caption}]({name})", ""]
     gif_names = [n for n in figures if n.endswith(".gif")]
     if gif_names:
-        also = (
-            f"; the swing-up policies: of `{swing_gif_scenario.name}`"
-            if swing_gif_scenario is not None and swing_gif_scenario is not gif_scenario
-            else ""
+        first, *others = sections
+        also = "".join(
+            f"; the {s.part.adjective}policies: of `{s.video_scenario.name}`"
+            for s in others
+            if s.has_scenarios and s.video_scenario is not first.video_scenario
         )
         md += [
-            f"Episode 0 of `{gif_scenario.name}` per policy{also} (rendered, real time; an "
-            "agent: its median training seed):",
+            f"Episode 0 of `{first.video_scenario.name}` per policy{also} (rendered, real time; "
+            "an agent: its median training seed):",
             "",
         ]
         md += [" ".join(f"![{n}]({n})" for n in gif_names), ""]
@@ -774,9 +605,13 @@ def _report_text(
             f"[{n.removeprefix('episode_').removesuffix('.mp4')}]({n})" for n in mp4_names
         )
         md += [f"The same episodes as MP4 videos (H.264, real time): {links}.", ""]
+    return md
 
-    md += ["## Files", ""]
-    if lean:
+
+def _files_text(record: ReportRecord) -> list[str]:
+    """The "Files" section: what each result file holds, and the versions."""
+    md = ["## Files", ""]
+    if record.lean:
         md += [
             "* `results.json`: the summary (config, provenance, the scoring's version, "
             "scenarios with their env options and seeds, policies with their runs' metadata, "
@@ -806,20 +641,18 @@ def _report_text(
             "episode, seed, steps, every metric).",
             "* `results.md`: every summary row as Markdown tables.",
         ]
-    versions = provenance.get("versions") or {}
+    versions = record.provenance.get("versions") or {}
     md += ["", "Versions: " + ", ".join(f"{k} {v}" for k, v in versions.items() if v), ""]
-    return "\n".join(md)
+    return md
 
 
 def _robustness_section(
-    rows: Sequence[Mapping[str, Any]],
-    specs: Sequence[PolicySpec],
-    families: Sequence[Any],
-    figures: Mapping[str, Path],
+    comparison: Comparison, section: ReportSection, figures: Mapping[str, Path]
 ) -> list[str]:
     """Robustness scores per family and overall, passed ranges, and the robustness figures."""
     from experiments.protocol.robustness import LEVEL_PASSED, robustness_scores
 
+    rows, specs, families, part = comparison.rows, comparison.specs, section.families, section.part
     scores = robustness_scores(rows, families, [s.label for s in specs])
     md = ["## Robustness", ""]
     md += [
@@ -858,30 +691,27 @@ def _robustness_section(
         "differences to hinf and lqr per level are in results.json):",
         "",
     ]
-    for metric in ROBUSTNESS_METRICS:
-        name = f"robustness_{metric}.png"
+    for metric in part.robustness_metrics:
+        name = part.robustness_file(metric)
         if name in figures:
             md += [f"![robustness {metric}]({name})", ""]
-    name = f"robustness_navigated_vs_{BASELINE}.png"
-    if name in figures:
+    name, what = part.paired_file, f"{part.paired_metric} rate minus {part.baseline}'s"
+    if name is not None and name in figures:
         md += [
-            f"Paired per level: navigated rate minus {BASELINE}'s on the same episodes, with "
-            "the run-level bootstrap 95 % CI:",
+            f"Paired per level: {what} on the same episodes, with the run-level bootstrap 95 % CI:",
             "",
-            f"![navigated rate minus {BASELINE}'s]({name})",
+            f"![{what}]({name})",
             "",
         ]
     return md
 
 
 def _swingup_robustness_section(
-    rows: Sequence[Mapping[str, Any]],
-    specs: Sequence[PolicySpec],
-    families: Sequence[Any],
-    figures: Mapping[str, Path],
+    comparison: Comparison, section: ReportSection, figures: Mapping[str, Path]
 ) -> list[str]:
     """The swing-up rate per level of each swing-up family, and its figures."""
-    cells = _cells(rows)
+    specs, families = comparison.specs, section.families
+    cells = _cells(comparison.rows)
     md = ["## Swing-up robustness", ""]
     md += [
         "One change at a time from the swingup scenario (same episode seeds at every level). "
@@ -900,8 +730,8 @@ def _swingup_robustness_section(
             lines.append([spec.label] + [_cell(r, ci=False) if r else "" for r in found])
         if lines:
             md += [f"**{f.description}**", "", _md_table(header, lines), ""]
-    for metric in SWINGUP_ROBUSTNESS_METRICS:
-        name = f"robustness_swingup_{metric}.png"
+    for metric in section.part.robustness_metrics:
+        name = section.part.robustness_file(metric)
         if name in figures:
             md += [f"![swing-up robustness {metric}]({name})", ""]
     return md
@@ -1120,6 +950,20 @@ def _leaderboard_section(board: Sequence[Mapping[str, Any]], names: Sequence[str
         "",
     ]
     return md
+
+
+#: each part's leaderboard section, by its task: (entries, scenario names) -> Markdown lines
+_BOARD_SECTIONS: dict[Task, Callable[[Sequence[Mapping[str, Any]], Sequence[str]], list[str]]] = {
+    HOLD: _leaderboard_section,
+    SWINGUP: _swingup_leaderboard_section,
+}
+#: each part's robustness section, by its task
+_ROBUSTNESS_SECTIONS: dict[
+    Task, Callable[[Comparison, ReportSection, Mapping[str, Path]], list[str]]
+] = {
+    HOLD: _robustness_section,
+    SWINGUP: _swingup_robustness_section,
+}
 
 
 def _arrow(metric: str) -> str:
@@ -1438,7 +1282,6 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
             groups[spec.label] = dirs
     if not groups:
         return "", None
-    assert setting is not None  # (set with the first group)
     first = Path(next(iter(groups.values()))[0])
     metric, name, unit, baselines = CURVE_METRICS.get(
         str(setting[0]), CURVE_METRICS["FurutaNav-v0"]
