@@ -226,9 +226,11 @@ class Comparison:
 
     @property
     def labels(self) -> list[str]:
+        """The policies' labels, in order."""
         return [s.label for s in self.specs]
 
     def spec(self, label: str) -> PolicySpec | None:
+        """The policy labelled ``label`` (None: not compared)."""
         return next((s for s in self.specs if s.label == label), None)
 
 
@@ -354,6 +356,7 @@ class EpisodeVideo:
 
     @property
     def mp4(self) -> str:
+        """The MP4's file name (the GIF's, ``.mp4``)."""
         return str(Path(self.file).with_suffix(".mp4"))
 
 
@@ -385,8 +388,10 @@ def plan_figures(
     tasks: list[FigureTask] = []
     for section in sections:
         part = section.part
-        shown = [(comparison.spec(part.baseline), part.baseline)]
-        shown.append((section.best, section.best_source))
+        shown: list[tuple[PolicySpec | None, str | None]] = [
+            (comparison.spec(part.baseline), part.baseline),
+            (section.best, section.best_source),
+        ]
         policies = tuple(
             (spec.label if spec.kind == "baseline" else f"{spec.label} ({Path(src).name})", src)
             for spec, src in shown
@@ -465,6 +470,7 @@ def _draw_trace(task: TraceFigure, comparison: Comparison, target: Path) -> dict
 
 
 def _draw_bars(task: BarsFigure, comparison: Comparison, target: Path) -> dict[str, Path]:
+    """The bar chart of the task's scenarios and metrics."""
     from experiments.report.plots import plot_metric_bars
 
     return {task.file: plot_metric_bars(comparison.rows, task.scenarios, task.metrics, target)}
@@ -473,6 +479,7 @@ def _draw_bars(task: BarsFigure, comparison: Comparison, target: Path) -> dict[s
 def _draw_robustness(
     task: RobustnessFigure, comparison: Comparison, target: Path
 ) -> dict[str, Path]:
+    """The robustness curves of the task's families (paired: against its baseline)."""
     from experiments.report.plots import plot_robustness
 
     rows = family_rows(comparison.rows, task.families)
@@ -482,6 +489,7 @@ def _draw_robustness(
 def _draw_breaking_points(
     task: BreakingPointsFigure, comparison: Comparison, target: Path
 ) -> dict[str, Path]:
+    """The breaking points of the task's policies over its families."""
     from experiments.protocol.robustness import robustness_scores
     from experiments.report.plots import plot_breaking_points
 
@@ -490,6 +498,7 @@ def _draw_breaking_points(
 
 
 def _draw_video(task: EpisodeVideo, comparison: Comparison, target: Path) -> dict[str, Path]:
+    """The episode as a GIF and the same frames as an MP4 beside it."""
     del comparison  # the episode is played again, from its seed
     video = target.with_suffix(".mp4")
     gif = render_gif(PolicySource(task.spec, task.source), task.scenario, target, mp4=video)
@@ -582,7 +591,7 @@ def render_episode(
     frames = []
 
     def grab() -> None:
-        frame = env.render()
+        frame = np.asarray(env.render())  # (the rgb_array frame itself: no copy)
         if scale != 1.0:
             h, w = frame.shape[:2]
             size = (max(1, round(w * scale)), max(1, round(h * scale)))

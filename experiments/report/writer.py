@@ -127,7 +127,7 @@ def leaderboard(
     *,
     sets: Sequence[EpisodeSet],
     scenarios: Sequence[Scenario],
-    task: str = "hold",
+    task: Task = "hold",
 ) -> list[dict[str, Any]]:
     """The policies in leaderboard order (:func:`experiments.protocol.ranking.rank_policies`).
 
@@ -695,12 +695,12 @@ def _robustness_section(
         name = part.robustness_file(metric)
         if name in figures:
             md += [f"![robustness {metric}]({name})", ""]
-    name, what = part.paired_file, f"{part.paired_metric} rate minus {part.baseline}'s"
-    if name is not None and name in figures:
+    paired, what = part.paired_file, f"{part.paired_metric} rate minus {part.baseline}'s"
+    if paired is not None and paired in figures:
         md += [
             f"Paired per level: {what} on the same episodes, with the run-level bootstrap 95 % CI:",
             "",
-            f"![{what}]({name})",
+            f"![{what}]({paired})",
             "",
         ]
     return md
@@ -1282,6 +1282,7 @@ def training_section(specs: Sequence[PolicySpec], out_dir: str | Path) -> tuple[
             groups[spec.label] = dirs
     if not groups:
         return "", None
+    assert setting is not None  # (set with the first group)
     first = Path(next(iter(groups.values()))[0])
     metric, name, unit, baselines = CURVE_METRICS.get(
         str(setting[0]), CURVE_METRICS["FurutaNav-v0"]
