@@ -1,4 +1,5 @@
 import math
+import re
 
 import numpy as np
 import pytest
@@ -155,3 +156,63 @@ def test_seed_flags_compare_each_seed_with_its_median_sibling():
     table = _board_table([entry], ["operator"], rates, (), (("held rate", "held_rate"),))[0]
     assert "| success per seed (worst) |" in table
     assert "| 1 | agent (4 seeds) | 0.9 | 1 | 0.95 / 0.9 / 0.6 / 1 (0.6) |" in table
+
+
+def test_report_text_has_each_part_in_turn_and_names_every_planned_figure_once():
+    """A hinf and swingup comparison: the holding part's leaderboard and robustness before
+    the swing-up part's, and every figure of the plan linked once, in its section."""
+    from experiments.protocol.aggregate import summarize_sets
+    from experiments.protocol.records import EpisodeSet, PolicySpec
+    from experiments.protocol.scenarios import get_scenario
+    from experiments.report.figures import Comparison, plan_figures, report_sections
+    from experiments.report.writer import ReportRecord, _report_text, leaderboard
+    from experiments.run.rollout import plays
+    from furuta_gym.metrics import METRICS
+
+    specs = [
+        PolicySpec("hinf", "baseline", ("hinf",)),
+        PolicySpec("swingup", "baseline", ("swingup",)),
+    ]
+    names = ["hold", "operator", "m_w@-50%", "m_w@0%", "swingup"]
+    names += ["swingup_torque@0.1Nm", "swingup_torque@0.2Nm"]
+    scenarios = [get_scenario(n) for n in names]
+    rng = np.random.default_rng(0)
+    sets = []
+    for spec in specs:
+        for s in (s for s in scenarios if plays(spec, s)):
+            metrics = {m: rng.random(4) for m in METRICS}
+            for m in ("fell", "held", "navigated", "swung_up"):
+                metrics[m] = (rng.random(4) > 0.5).astype(float)
+            n = np.arange(4)
+            sets.append(EpisodeSet(s.name, spec.label, spec.label, None, n, s.seed + n, n, metrics))
+    rows = summarize_sets(sets, specs, scenarios)
+    boards = [
+        leaderboard(rows, specs, sets=sets, scenarios=scenarios, task=t)
+        for t in ("hold", "swingup")
+    ]
+    comparison = Comparison(tuple(sets), tuple(specs), tuple(scenarios), tuple(rows))
+    sections = report_sections(comparison, boards)
+    plan = plan_figures(comparison, sections)
+    record = ReportRecord("furuta compare", {}, None, (), (), {"versions": {}}, True, ("swingup",))
+    text = _report_text(
+        comparison, sections, record, figures={t.file: None for t in plan}, wall=1.0
+    )
+    heads = [line for line in text.split("\n") if line.startswith("## ")]
+    assert heads == [
+        "## Fair comparison",
+        "## Leaderboard",
+        "## Swing-up leaderboard",
+        "## Policies",
+        "## Main scenarios",
+        "## Robustness",
+        "## Swing-up robustness",
+        "## Figures",
+        "## Files",
+    ]
+    links = [name for line in text.split("\n") for name in re.findall(r"\]\(([^)]+)\)", line)]
+    drawn = [t.file for t in plan]
+    assert sorted(links) == sorted(drawn) and len(set(links)) == len(links)
+    robust = text[text.index("## Robustness") : text.index("## Swing-up robustness")]
+    assert "(robustness_navigated_vs_hinf.png)" in robust and "swingup_" not in robust
+    assert "| 1 | swingup **new** |" in text and "| 1 | hinf |" in text  # marked new
+    assert "### swingup\n" in text and "### swingup_torque@0.1Nm" not in text  # levels apart
