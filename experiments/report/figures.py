@@ -37,9 +37,14 @@ from furuta_gym.tasks import HOLD, SWINGUP, Task
 
 __all__ = [
     "HOLD_PART",
+    "MAIN_METRICS",
     "PARTS",
     "RENDERERS",
+    "ROBUSTNESS_METRICS",
+    "SWINGUP_MAIN_METRICS",
     "SWINGUP_PART",
+    "SWINGUP_ROBUSTNESS_METRICS",
+    "TRACE_SCENARIOS",
     "BarsFigure",
     "BreakingPointsFigure",
     "Comparison",
@@ -49,12 +54,16 @@ __all__ = [
     "RobustnessFigure",
     "TaskPart",
     "TraceFigure",
+    "VideoPolicies",
     "draw",
+    "family_rows",
     "median_source",
+    "part_of",
     "plan_figures",
     "render_episode",
     "render_gif",
     "report_sections",
+    "slug",
 ]
 
 #: metrics of the bar chart and the per-scenario tables
