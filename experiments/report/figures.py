@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -45,6 +45,7 @@ __all__ = [
     "SWINGUP_PART",
     "SWINGUP_ROBUSTNESS_METRICS",
     "TRACE_SCENARIOS",
+    "VIDEO_POLICIES",
     "BarsFigure",
     "BreakingPointsFigure",
     "Comparison",
@@ -54,7 +55,6 @@ __all__ = [
     "RobustnessFigure",
     "TaskPart",
     "TraceFigure",
-    "VideoPolicies",
     "draw",
     "family_rows",
     "median_source",
@@ -84,7 +84,7 @@ SWINGUP_MAIN_METRICS = ("swung_up", "fell", "time_to_upright", "max_theta1", "wo
 SWINGUP_ROBUSTNESS_METRICS = ("swung_up", "time_to_upright")
 #: whose videos the report renders: every policy's, hinf's and the best agents' (``key``,
 #: ``furuta compare --quick``) or the ``marked`` ones' (``furuta leaderboard --add``)
-VideoPolicies = Literal["all", "key", "marked"]
+VIDEO_POLICIES = ("all", "key", "marked")
 
 
 @dataclass(frozen=True)
@@ -377,7 +377,7 @@ def plan_figures(
     sections: Sequence[ReportSection],
     *,
     gifs: bool = True,
-    videos: VideoPolicies = "all",
+    videos: str = "all",
     marked: Sequence[str] = (),
 ) -> list[FigureTask]:
     """The figures of a comparison's report, in the order they are drawn.
@@ -385,11 +385,11 @@ def plan_figures(
     Per kind, each section's: the time series of its trace scenarios (its baseline
     and its best agent, where evaluated), its bar chart, its robustness figures (with
     the breaking points and the paired figure of the holding part), then with ``gifs``
-    one video per played policy (``videos``: whose, :data:`VideoPolicies`), of its
+    one video per played policy (``videos``: whose, :data:`VIDEO_POLICIES`), of its
     task's section's video scenario. A figure whose data the comparison lacks is not
     planned. ``sections``: :func:`report_sections`, one per part of :data:`PARTS`.
     """
-    if videos not in ("all", "key", "marked"):
+    if videos not in VIDEO_POLICIES:
         raise ValueError(f"video_policies must be 'all', 'key' or 'marked', got {videos!r}")
     evaluated = comparison.evaluated
     by_name = {s.name: s for s in comparison.scenarios}
