@@ -4,9 +4,11 @@
 under ``OUT/.shards/`` as soon as it has them; a rerun after a kill loads the
 shards found there instead of playing them again, and the folder is removed
 once the report is written. A shard's file is named by a hash of everything
-its episodes depend on: the package version, the metrics' names, the policy (a baseline's name,
-or the bytes of every file at the top of a run directory), each scenario's
-definition (:meth:`experiments.protocol.scenarios.Scenario.key`, name and episode
+its episodes depend on: the package version, the code that plays them (a digest of every
+source file of furuta_gym, baselines and agents, and of the committed design table, so that an
+edited baseline or env never meets the shards of the code before it), the metrics' names, the
+policy (a baseline's name, or the bytes of every file at the top of a run directory), each
+scenario's definition (:meth:`experiments.protocol.scenarios.Scenario.key`, name and episode
 count) and what is kept (traces, observer estimates). A changed policy or
 scenario so never meets an old file. Custom policy objects are not cached.
 
@@ -18,6 +20,7 @@ Arrays round-trip bit for bit, so cached episodes equal played ones.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -29,7 +32,7 @@ import numpy as np
 
 from furuta_gym.runinfo import atomic_open, remove_orphan_temp_files
 
-__all__ = ["ShardCache"]
+__all__ = ["ShardCache", "code_digest"]
 
 #: bump when the file layout changes
 FORMAT = 1
@@ -68,7 +71,8 @@ class ShardCache:
             for s in shard.scenarios
         ]
         # the metric names too: a shard of older code (no "navigated") is played again
-        what = [FORMAT, __version__, list(METRICS), policy, scenarios, list(shard.keep)]
+        what = [FORMAT, __version__, code_digest(), list(METRICS), policy, scenarios]
+        what.append(list(shard.keep))
         text = json.dumps([*what, shard.estimates], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:32]
 
@@ -105,6 +109,27 @@ class ShardCache:
     def clear(self) -> None:
         """Remove the folder."""
         shutil.rmtree(self.directory, ignore_errors=True)
+
+
+@functools.cache
+def code_digest() -> str:
+    """sha256 over the paths and bytes of the code an episode depends on: every ``.py`` file of
+    :mod:`furuta_gym`, :mod:`baselines` and :mod:`agents`, and ``baselines/designs.json``.
+
+    Computed once per process (about a hundred small files)."""
+    import agents
+    import baselines
+    import furuta_gym
+
+    h = hashlib.sha256()
+    for package in (furuta_gym, baselines, agents):
+        assert package.__file__ is not None  # regular packages, never namespace ones
+        root = Path(package.__file__).resolve().parent
+        files = sorted([*root.rglob("*.py"), *root.glob("designs.json")])
+        for f in files:
+            h.update(f"{package.__name__}/{f.relative_to(root).as_posix()}".encode() + b"\0")
+            h.update(f.read_bytes())
+    return h.hexdigest()
 
 
 def _files_digest(path: Path) -> str:

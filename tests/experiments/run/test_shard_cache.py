@@ -75,6 +75,21 @@ def test_the_key_follows_the_policy_files_and_the_scenarios(case, tmp_path):
     assert cache.key(mine) is None
 
 
+def test_the_key_follows_the_code_that_plays_the_episodes(case, tmp_path, monkeypatch):
+    # An edited baseline (or env, or the design table) never meets the shards of the code
+    # before it: the key holds a digest of furuta_gym's, baselines' and agents' sources.
+    import experiments.run.shard_cache as shard_cache
+
+    specs, scenarios, _ = case
+    cache = ShardCache(tmp_path)
+    (shard,), _ = plan_shards(specs[:1], scenarios[:1], 2)
+    digest = shard_cache.code_digest()
+    assert len(digest) == 64 and shard_cache.code_digest() is digest  # computed once
+    before = cache.key(shard)
+    monkeypatch.setattr(shard_cache, "code_digest", lambda: "0" * 64)
+    assert cache.key(shard) != before
+
+
 def test_a_killed_saves_temporary_file_is_removed_and_nothing_else(tmp_path):
     import subprocess
     import sys
