@@ -265,4 +265,4 @@ class HInfPoleController(HInfStateFeedback):
         if region == DEFAULT_REGION:  # the committed bits (baselines.designs), checked against K
             K = frozen("hinf-pole", dt, {"K": K})["K"]
         super().__init__(K, torque_limit=torque_limit, dt=dt)
-        self.synthesis = result  # its K: this run's solve (within 1e-6 of self.K)
+        self.synthesis = result  # its K: this run's solve (within designs.RTOL of self.K)
