@@ -72,9 +72,14 @@ class CompareConfig:
     algos : list of str
     residuals : list of str
         Residual bases (each algorithm is also trained on each).
+    plain : bool
+        Also train the plain agents (False: the residual agents only, --residual-only).
     seeds : list of int
     timesteps : dict of str -> int or None
         Budget per algorithm (None: the hyperparameter file's).
+    hyperparams : dict of str -> str
+        The recipe file of an algorithm (--hyperparams); the others use
+        ``agents/hyperparams/<algo>.yml``.
     train_env : str
     train_env_kwargs : dict
     train_eval_freq : int or None
@@ -107,6 +112,8 @@ class CompareConfig:
     scenarios: list[Any]
     shipped: list[Any] | None = None
     residuals: list[str] = field(default_factory=list)
+    plain: bool = True
+    hyperparams: dict[str, str] = field(default_factory=dict)
     train_env_kwargs: dict[str, Any] = field(default_factory=dict)
     train_eval_freq: int | None = None
     retrain: bool = False
@@ -139,12 +146,14 @@ def check_run(
     seed: int,
     timesteps: int | None,
     residual: str | None = None,
+    hyperparams: str | None = None,
 ) -> tuple[str, str]:
     """What to do with a run directory: ``("reuse" | "resume" | "train" | "mismatch", why)``.
 
     ``reuse``: complete and its metadata matches; ``resume``: it matches but
     stopped early (interrupted, running); ``train``: no run there;
     ``mismatch``: a run of another set-up (``why`` names the difference).
+    ``hyperparams``: the recipe file (None: ``agents/hyperparams/<algo>.yml``).
     """
     from agents.hyperparams import default_file, read_entry
     from agents.rundir import RunError, read_metadata
@@ -156,7 +165,7 @@ def check_run(
     except RunError as exc:
         return "mismatch", str(exc)
     try:
-        entry, _ = read_entry(default_file(algo), env_id)
+        entry, _ = read_entry(hyperparams or default_file(algo), env_id)
     except ValueError as exc:
         return "mismatch", str(exc)
     budget = timesteps if timesteps is not None else entry.get("n_timesteps")
@@ -219,8 +228,11 @@ def plan_runs(
     retrain: bool,
     quick: bool,
     residuals: list[str | None],
+    hyperparams: dict[str, str] | None = None,
 ) -> list[RunPlan]:
     """Every (algo, residual, seed) run and what to do with it.
+
+    ``hyperparams``: the recipe file of an algorithm (the others: their default file).
 
     Raises
     ------
@@ -242,6 +254,7 @@ def plan_runs(
                     seed=seed,
                     timesteps=timesteps[algo],
                     residual=residual,
+                    hyperparams=(hyperparams or {}).get(algo),
                 )
                 if retrain and action != "train":
                     action, why = "retrain", "--retrain"
@@ -261,8 +274,8 @@ def train_job(
 ) -> dict[str, Any]:
     """One training job: train (``train``/``retrain``) or resume the run at ``path``.
 
-    ``config`` holds algo, env_id, timesteps, seed, env_kwargs, eval_freq and
-    residual; the seed is the run's own, so the run is the same in any
+    ``config`` holds algo, env_id, timesteps, seed, env_kwargs, eval_freq,
+    residual and hyperparams; the seed is the run's own, so the run is the same in any
     worker. Returns ``{"seconds": wall time}``, or ``{"error": text}`` when
     the set-up is rejected (agents.ConfigError / HyperparamError / RunError),
     a usage error for the caller to report.
@@ -288,6 +301,7 @@ def train_or_reuse(
     progress: bool,
     eval_freq: int | None = None,
     residuals: list[str | None] | None = None,
+    hyperparams: dict[str, str] | None = None,
     label_suffix: str = "",
     executor: Any = None,
     say: Say | None = None,
@@ -296,6 +310,7 @@ def train_or_reuse(
 
     ``residuals``: None (a plain agent) and/or residual bases; a residual
     agent is labelled ``<algo>-residual-<base>``, with ``label_suffix`` after.
+    ``hyperparams``: the recipe file of an algorithm (the others: its default file).
     The runs to train or resume are jobs of ``executor`` (default: one after
     the other, here); with more than one worker their own progress bars are
     off, and one bar counts the runs.
@@ -317,6 +332,7 @@ def train_or_reuse(
         retrain=retrain,
         quick=quick,
         residuals=residuals,
+        hyperparams=hyperparams,
     )
     for p in plan:
         (say or _LOG.info)(f"  {p.name}: {p.action} {p.path} ({p.why})")
@@ -334,6 +350,7 @@ def train_or_reuse(
                     "env_kwargs": env_kwargs,
                     "eval_freq": eval_freq,
                     "residual": p.residual,
+                    "hyperparams": (hyperparams or {}).get(p.algo),
                 },
                 p.action,
                 str(p.path),
@@ -379,7 +396,8 @@ def _agent_name(algo: str, residual: str | None) -> str:
 def _train(config: dict[str, Any], action: str, path: Path, *, quick: bool, progress: bool) -> None:
     """Train (``train``/``retrain``) or resume one run; nothing for ``reuse``.
 
-    ``config`` holds algo, env_id, timesteps, seed, env_kwargs and eval_freq.
+    ``config`` holds algo, env_id, timesteps, seed, env_kwargs, eval_freq, residual and
+    hyperparams (the recipe file, None: the default one).
     """
     from agents import TrainConfig, train
 
@@ -442,6 +460,35 @@ def print_boards(
             f"  {rank:>3s}. {e['policy']:12s} swung up {e['swung_up_rate']:.3f}, "
             f"fell {e['fall_rate']:.3f}{tail(e)}"
         )
+
+
+#: (scenario, metric, label, format) of :func:`against_base`'s line, where evaluated
+AGAINST_BASE = (
+    ("operator", "rms_tracking", "operator RMS tracking", "{:.1f}°"),
+    ("operator", "rms_torque", "operator RMS torque", "{:.4f} N·m"),
+    ("montecarlo", "navigated", "Monte Carlo navigated", "{:.2f}"),
+)
+
+
+def against_base(
+    board: list[dict[str, Any]], rows: list[dict[str, Any]], agent: str, base: str
+) -> str | None:
+    """One line: what a residual ``agent`` changed against its ``base`` controller (where its
+    training started), from the leaderboard's rates and the summary ``rows``' means;
+    None when either is not on ``board``."""
+    entries = {e["policy"]: e for e in board}
+    if agent not in entries or base not in entries:
+        return None
+    cells = {(r["policy"], r["scenario"], r["metric"]): r["mean"] for r in rows}
+    parts = [
+        f"{name} {entries[agent][key]:.3f} vs {entries[base][key]:.3f}"
+        for name, key in (("fell", "fall_rate"), ("navigated", "navigated_rate"))
+    ]
+    for scenario, metric, name, fmt in AGAINST_BASE:
+        a, b = cells.get((agent, scenario, metric)), cells.get((base, scenario, metric))
+        if a is not None and b is not None and math.isfinite(a) and math.isfinite(b):
+            parts.append(f"{name} {fmt.format(a)} vs {fmt.format(b)}")
+    return f"  {agent} against its base {base} (where its training started): " + ", ".join(parts)
 
 
 def summary_rows(
@@ -581,7 +628,13 @@ def run_compare(
         say(f"2. shipped pretrained agents: {names or 'none'}")
     say(
         f"{'   trained' if shipped_specs else '2. agents'}: {', '.join(algos)}"
-        + (f" (and residual on {', '.join(config.residuals)})" if config.residuals else "")
+        + (
+            (" (and" if config.plain else "")
+            + f" residual on {', '.join(config.residuals)}"
+            + (")" if config.plain else "")
+            if config.residuals
+            else ""
+        )
         + f", seeds {seeds}, on {config.train_env}"
         + (f"; jobs on {executor.describe()}" if executor.workers > 1 else "")
         if algos
@@ -601,7 +654,8 @@ def run_compare(
             quick=config.quick,
             progress=progress,
             eval_freq=config.train_eval_freq,
-            residuals=[None, *dict.fromkeys(config.residuals)],
+            residuals=([None] if config.plain else []) + list(dict.fromkeys(config.residuals)),
+            hyperparams=config.hyperparams,
             label_suffix="-quick" if config.quick else "",
             executor=executor,
             say=say,
@@ -679,6 +733,12 @@ def run_compare(
     )
     cache.clear()  # the report holds everything now
     print_boards(board, swing_board, say=say)
+    suffix = "-quick" if config.quick else ""
+    for algo in algos:
+        for base in dict.fromkeys(config.residuals):
+            line = against_base(board, rows, f"{_agent_name(algo, base)}{suffix}", base)
+            if line is not None:
+                say(line)
     say(f"wrote {paths['report']} and {len(paths) - 1} more files")
     say(f"wall time {time.perf_counter() - started:.0f} s")
     return {**paths, "leaderboard": board, "swingup_leaderboard": swing_board, "runs": runs}

@@ -27,12 +27,21 @@ of its own, labelled <algo>-residual-<base>.
 
 --quick (make run): the shipped agents against the baselines, 8 episodes per
 scenario on the scenario subset "quick" (and swingup, for the shipped swing-up
-agent), plus one short training run to show that training works (PPO on
-FurutaHold-v0, 60,000 steps, 1 seed, labelled ppo-quick); videos of hinf and
-the best agents only; its jobs on every core unless --jobs or --ray says
-otherwise; under 2 minutes on 2 cores; writes report/quick/ (so it never
-replaces a full report). Every budget, seed count, episode count and
-scenario list can be set by flags.
+agent), plus one short training run to show that training works: PPO learning a
+residual on lqg on FurutaNav-v0, the task the quick scenarios score, with the
+recipe agents/hyperparams/ppo_residual_lqg_quick.yml (98,304 steps, 1 seed,
+labelled ppo-residual-lqg-quick; its base lqg is on the board beside it); videos
+of hinf and the best agents only; its jobs on every core unless --jobs or --ray
+says otherwise; about 1.5 minutes on 2 cores; writes report/quick/ (so it never
+replaces a full report). Every budget, seed count, episode count, recipe and
+scenario list can be set by flags: --quick alone is --quick --algos ppo
+--residual lqg --residual-only --train-env FurutaNav-v0 --hyperparams
+ppo=agents/hyperparams/ppo_residual_lqg_quick.yml.
+
+--hyperparams [ALGO=]FILE: the recipe file (rl-baselines3-zoo format) an algorithm
+trains with instead of agents/hyperparams/<algo>.yml, its budget included unless
+--timesteps says otherwise. --residual-only: train the residual agents of --residual
+only, not the plain ones.
 
 Tasks: each policy plays the scenarios of its task (experiments.run.rollout.plays):
 the swing-up policies (the swingup baseline, agents trained on FurutaSwingUp-v0)
@@ -67,12 +76,17 @@ from agents.bases import RESIDUALS, SWINGUP_RESIDUALS
 
 HELP = "design, train or reuse PPO and SAC, evaluate everything, write report/"
 
+#: --quick's budgets of the algorithms without a recipe of their own (QUICK_HYPERPARAMS)
 QUICK_TIMESTEPS = {"ppo": 60_000, "sac": 2000, "td3": 2000, "ddpg": 2000, "a2c": 4096}
 QUICK_EPISODES = 8
-#: what --quick trains, to show that training works: PPO holds FurutaHold-v0 after ~30k steps
+#: what --quick trains, to show that training works: PPO learning a residual on lqg on
+#: FurutaNav-v0 (the task the quick scenarios score), with a recipe of its own
 QUICK_ALGOS = ["ppo"]
-QUICK_TRAIN_ENV = "FurutaHold-v0"
+QUICK_RESIDUALS = ["lqg"]
+QUICK_TRAIN_ENV = "FurutaNav-v0"
 QUICK_SEEDS = 1
+#: the recipe files --quick trains with, budget included (in agents/hyperparams/)
+QUICK_HYPERPARAMS = {"ppo": "ppo_residual_lqg_quick.yml"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -94,12 +108,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--residual",
         nargs="*",
-        default=[],
+        default=None,
         choices=tuple(RESIDUALS),  # agents.bases, the list furuta train offers
         metavar="BASE",
         help="also train a residual agent of each algorithm on this controller (hinf, lqr, "
         "lqg, lqg-track; swingup or swingup-v1 with --train-env FurutaSwingUp-v0); "
-        "each enters the comparison as <algo>-residual-<base>",
+        "each enters the comparison as <algo>-residual-<base> (quick: lqg)",
+    )
+    parser.add_argument(
+        "--residual-only",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="train only the residual agents of --residual, not the plain ones "
+        "(default off; quick: on)",
+    )
+    parser.add_argument(
+        "--hyperparams",
+        nargs="*",
+        default=None,
+        metavar="[ALGO=]FILE",
+        help="recipe file (rl-baselines3-zoo format) of every algorithm or of one, its budget "
+        "included unless --timesteps says otherwise (default agents/hyperparams/<algo>.yml; "
+        f"quick: ppo=agents/hyperparams/{QUICK_HYPERPARAMS['ppo']})",
     )
     parser.add_argument(
         "--out", default=None, help="report directory (default report/, quick: report/quick/)"
@@ -125,13 +155,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="[ALGO=]N",
         help="training budget per seed, for all algorithms or per algorithm "
-        "(default: the hyperparameter file's; quick: ppo 60000, sac 2000)",
+        "(default: the hyperparameter file's; quick: the quick recipe's for ppo, "
+        "sac 2000)",
     )
     parser.add_argument(
         "--train-env",
         default=None,
-        help="env the agents train on (default FurutaNav-v0, the operator task; "
-        "quick: FurutaHold-v0)",
+        help="env the agents train on (default FurutaNav-v0, the operator task)",
     )
     parser.add_argument(
         "--train-env-kwargs",
@@ -199,11 +229,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_executor_arguments(parser)
 
 
-def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int | None]:
+def quick_recipe(algo: str) -> str:
+    """The path of --quick's recipe file of ``algo`` (:data:`QUICK_HYPERPARAMS`)."""
+    from agents.hyperparams import DEFAULT_DIR
+
+    return str(DEFAULT_DIR / QUICK_HYPERPARAMS[algo])
+
+
+def _portable(path: str) -> str:
+    from agents.config import portable_path
+
+    return str(portable_path(path))
+
+
+def _timesteps(
+    items: list[str], algos: list[str], quick: bool, recipes: dict[str, str] | None = None
+) -> dict[str, int | None]:
+    """The budget per algorithm: ``--timesteps`` items over the defaults (None: the recipe
+    file's; --quick: the file's for an algorithm with a recipe in ``recipes``, else
+    :data:`QUICK_TIMESTEPS`)."""
     from experiments.errors import UsageError
 
     out: dict[str, int | None] = {
-        a: (QUICK_TIMESTEPS.get(a, 2000) if quick else None) for a in algos
+        a: (QUICK_TIMESTEPS.get(a, 2000) if quick and a not in (recipes or {}) else None)
+        for a in algos
     }
     for item in items:
         algo, sep, raw = item.rpartition("=")
@@ -219,6 +268,31 @@ def _timesteps(items: list[str], algos: list[str], quick: bool) -> dict[str, int
             out[algo] = n
         else:
             out = dict.fromkeys(algos, n)
+    return out
+
+
+def _hyperparams(items: list[str], algos: list[str], env_id: str) -> dict[str, str]:
+    """The recipe file per algorithm from ``--hyperparams [ALGO=]FILE`` items (FILE alone: every
+    algorithm), each checked to hold an entry for ``env_id`` (UsageError otherwise)."""
+    from agents.hyperparams import read_entry
+    from experiments.errors import UsageError
+
+    out: dict[str, str] = {}
+    for item in items:
+        algo, sep, path = item.partition("=")
+        if not sep:
+            algo, path = "", item
+        if not path:
+            raise UsageError(f"--hyperparams expects FILE or ALGO=FILE, got {item!r}")
+        if algo and algo not in algos:
+            raise UsageError(f"--hyperparams {item!r}: {algo!r} is not in --algos")
+        for a in [algo] if algo else algos:
+            out[a] = path
+    for algo, path in out.items():
+        try:
+            read_entry(path, env_id)
+        except ValueError as exc:
+            raise UsageError(f"--hyperparams {algo}={path}: {exc}") from None
     return out
 
 
@@ -248,6 +322,13 @@ def run(args: argparse.Namespace) -> int:
         args.seeds = QUICK_SEEDS if quick else 3
     if args.train_env is None:
         args.train_env = QUICK_TRAIN_ENV if quick else "FurutaNav-v0"
+    if args.residual is None:  # --quick's residual fits the holding envs only
+        holding = furuta_gym.ENV_IDS.get(args.train_env, ("swingup",))[0] != "swingup"
+        args.residual = list(QUICK_RESIDUALS) if quick and holding else []
+    if args.residual_only is None:
+        args.residual_only = quick and bool(args.residual)
+    if args.residual_only and not args.residual:
+        raise UsageError("--residual-only needs --residual BASE")
     if args.seeds < 1:
         raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
     if args.first_seed < 0:
@@ -283,7 +364,11 @@ def run(args: argparse.Namespace) -> int:
                 f"{' and '.join(SWINGUP_RESIDUALS)} are the bases of FurutaSwingUp-v0, the "
                 "others of the holding envs"
             )
-    timesteps = _timesteps(args.timesteps, algos, quick)
+    if args.hyperparams is None:
+        default_recipes = QUICK_HYPERPARAMS if quick and args.train_env == QUICK_TRAIN_ENV else {}
+        args.hyperparams = [f"{a}={quick_recipe(a)}" for a in algos if a in default_recipes]
+    recipes = _hyperparams(args.hyperparams, algos, args.train_env)
+    timesteps = _timesteps(args.timesteps, algos, quick, recipes)
     env_kwargs = parse_env_kwargs(args.train_env_kwargs)
     try:
         furuta_gym.FurutaConfig.from_options(
@@ -334,7 +419,9 @@ def run(args: argparse.Namespace) -> int:
         "quick": quick,
         "pretrained": [s.describe() for s in shipped_specs or []],
         "residual": args.residual,
+        "residual_only": args.residual_only,
         "algos": algos,
+        "hyperparams": {a: _portable(p) for a, p in recipes.items()},
         "seeds": seeds,
         "timesteps": timesteps,
         "train_env": args.train_env,
@@ -358,6 +445,8 @@ def run(args: argparse.Namespace) -> int:
         scenarios=scenarios,
         shipped=shipped_specs,
         residuals=list(args.residual),
+        plain=not args.residual_only,
+        hyperparams=recipes,
         train_env_kwargs=env_kwargs,
         train_eval_freq=args.train_eval_freq
         if args.train_eval_freq is not None

@@ -142,9 +142,23 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--train-env", "FurutaSwingUp-v0", "--residual", "lqr"], "--residual lqr does not fit"),
         (["--residual", "swingup-v1"], "--residual swingup-v1 does not fit"),
         (["--train-env", "FurutaSwingUp-v0", "--residual", "lqg"], "--residual lqg does not fit"),
+        (["--residual-only"], "--residual-only needs --residual BASE"),
+        (["--quick", "--residual", "--residual-only"], "--residual-only needs --residual BASE"),
+        (["--hyperparams", "td3=x.yml"], "--hyperparams 'td3=x.yml': 'td3' is not in --algos"),
+        (["--hyperparams", "ppo="], "--hyperparams expects FILE or ALGO=FILE, got 'ppo='"),
+        (["--hyperparams", "{tmp}/missing.yml"], "cannot read hyperparameter file"),
+        (
+            ["--train-env", "FurutaHold-v0", "--hyperparams", "ppo={quick}"],
+            "ppo_residual_lqg_quick.yml has no entry for FurutaHold-v0",
+        ),
     ],
 )
 def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
+    from experiments.cli.compare import quick_recipe
+
+    extra = [
+        a.replace("{tmp}", str(tmp_path)).replace("{quick}", quick_recipe("ppo")) for a in extra
+    ]
     with pytest.raises(SystemExit) as exc:
         main(["compare", "--out", str(tmp_path / "r"), "--runs-dir", str(tmp_path), *extra])
     assert exc.value.code == 2
