@@ -29,7 +29,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -305,12 +305,16 @@ def train_or_reuse(
     label_suffix: str = "",
     executor: Any = None,
     say: Say | None = None,
+    alongside: Sequence[tuple[Any, Callable[[Any], None]]] = (),
 ) -> tuple[list[Any], list[dict[str, Any]]]:
     """Train, resume or reuse every (algo, residual, seed) run; returns (PolicySpecs, run records).
 
     ``residuals``: None (a plain agent) and/or residual bases; a residual
     agent is labelled ``<algo>-residual-<base>``, with ``label_suffix`` after.
     ``hyperparams``: the recipe file of an algorithm (the others: its default file).
+    ``alongside``: (job, store) pairs run on ``executor`` with the training jobs, after them
+    in its queue (the evaluation shards of the policies already known keep the other
+    workers busy while an agent trains); ``store`` gets each one's result.
     The runs to train or resume are jobs of ``executor`` (default: one after
     the other, here); with more than one worker their own progress bars are
     off, and one bar counts the runs.
@@ -359,7 +363,14 @@ def train_or_reuse(
         )
         for p in todo
     ]
-    done = dict(zip(todo, executor.map(jobs, desc="train", progress=progress), strict=True))
+    results = executor.map(
+        [*jobs, *(job for job, _ in alongside)],
+        desc="train" if not alongside else "train (and evaluate)",
+        progress=progress,
+    )
+    done = {p: next(results) for p in todo}
+    for (_, store), result in zip(alongside, results, strict=True):
+        store(result)
     records = []
     for p in plan:
         outcome = done.get(p, {})
@@ -531,10 +542,11 @@ def play_for_report(
     executor: Any = None,
     progress: bool = True,
     say: Say = print,
+    announce: bool = True,
 ) -> list[Any]:
     """Every source of ``specs`` on the scenarios of its task, as the report needs them
     (:func:`experiments.run.rollout.evaluate`, the finished shards in ``cache`` reused and
-    counted first: :func:`report_kept_shards`).
+    counted first: :func:`report_kept_shards`, unless ``announce`` is off).
 
     Episode 0's traces are kept only where the figures draw them
     (:data:`experiments.report.writer.TRACE_SCENARIOS`: memory), and the metrics are
@@ -546,7 +558,8 @@ def play_for_report(
     from experiments.report.writer import TRACE_SCENARIOS
     from experiments.run.rollout import evaluate
 
-    report_kept_shards(cache, specs, scenarios, episodes, say)
+    if announce:
+        report_kept_shards(cache, specs, scenarios, episodes, say)
     return float32_metrics(
         evaluate(
             specs,
@@ -560,6 +573,27 @@ def play_for_report(
             keep_in=TRACE_SCENARIOS,
         )
     )
+
+
+def _shard_jobs(
+    specs: Any, scenarios: Any, episodes: int | None, cache: Any
+) -> list[tuple[Any, Callable[[Any], None]]]:
+    """(job, store) pairs: the shards of ``specs`` that :func:`play_for_report` will ask for and
+    ``cache`` does not hold, each stored in ``cache`` when played (so the evaluation loads them
+    instead of playing them; a shard is found by its content, so one planned otherwise is
+    only played again)."""
+    from functools import partial
+
+    from experiments.report.writer import TRACE_SCENARIOS
+    from experiments.run.executors import Job
+    from experiments.run.rollout import plan_shards, run_shard
+
+    shards, _ = plan_shards(
+        specs, scenarios, episodes, keep=[0], estimates=True, keep_in=TRACE_SCENARIOS
+    )
+    return [
+        (Job(s.name, run_shard, (s,)), partial(cache.save, s)) for s in shards if not cache.has(s)
+    ]
 
 
 def report_kept_shards(
@@ -642,6 +676,16 @@ def run_compare(
     )
     agent_specs: list[PolicySpec] = []
     runs: list[dict[str, Any]] = []
+    from experiments.run.shard_cache import ShardCache
+
+    cache = ShardCache(config.out / SHARDS_DIR)
+    scenarios, episodes = config.scenarios, config.episodes
+    # While the agents train, the other workers play the shards of the policies already known.
+    overlap = bool(algos) and executor.workers > 1
+    known = [PolicySpec(b, "baseline", (b,)) for b in dict.fromkeys(config.baselines)]
+    known += shipped_specs + list(config.extra)
+    if overlap:
+        report_kept_shards(cache, known, scenarios, episodes, say)
     if algos:
         agent_specs, runs = train_or_reuse(
             algos=algos,
@@ -659,7 +703,10 @@ def run_compare(
             label_suffix="-quick" if config.quick else "",
             executor=executor,
             say=say,
+            alongside=_shard_jobs(known, scenarios, episodes, cache) if overlap else (),
         )
+    if overlap:
+        report_kept_shards(cache, agent_specs, scenarios, episodes, say)
     agent_specs = shipped_specs + agent_specs
     from experiments.run.rollout import training_mismatches
 
@@ -669,7 +716,6 @@ def run_compare(
     if len(set(labels)) != len(labels):
         raise UsageError(f"two policies share a label: {labels}")
 
-    scenarios, episodes = config.scenarios, config.episodes
     from experiments.run.rollout import plays, policy_task
 
     idle = [s for s in specs if not any(plays(s, sc) for sc in scenarios)]
@@ -688,11 +734,15 @@ def run_compare(
     warnings = training_mismatches(specs, scenarios)
     for w in warnings:
         say(f"  warning: {w}")
-    from experiments.run.shard_cache import ShardCache
-
-    cache = ShardCache(config.out / SHARDS_DIR)
     sets = play_for_report(
-        specs, scenarios, episodes, cache=cache, executor=executor, progress=progress, say=say
+        specs,
+        scenarios,
+        episodes,
+        cache=cache,
+        executor=executor,
+        progress=progress,
+        say=say,
+        announce=not overlap,
     )
 
     from experiments.report.writer import leaderboard, write_report

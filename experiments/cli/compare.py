@@ -273,8 +273,8 @@ def _timesteps(
 
 def _hyperparams(items: list[str], algos: list[str], env_id: str) -> dict[str, str]:
     """The recipe file per algorithm from ``--hyperparams [ALGO=]FILE`` items (FILE alone: every
-    algorithm), each checked to hold an entry for ``env_id`` (UsageError otherwise)."""
-    from agents.hyperparams import read_entry
+    algorithm), each checked to hold a valid entry for ``env_id`` (UsageError otherwise)."""
+    from agents.hyperparams import resolve
     from experiments.errors import UsageError
 
     out: dict[str, str] = {}
@@ -290,7 +290,7 @@ def _hyperparams(items: list[str], algos: list[str], env_id: str) -> dict[str, s
             out[a] = path
     for algo, path in out.items():
         try:
-            read_entry(path, env_id)
+            resolve(algo, env_id, path)
         except ValueError as exc:
             raise UsageError(f"--hyperparams {algo}={path}: {exc}") from None
     return out

@@ -64,3 +64,17 @@ def test_plan_resumes_an_interrupted_run_and_trains_a_missing_one(tmp_path):
     plan = plan_runs(**setup, seeds=[0, 1], runs_dir=tmp_path, residuals=[None])
     assert [(p.seed, p.action) for p in plan] == [(0, "resume"), (1, "train")]
     assert [p.name for p in plan] == ["ppo seed 0", "ppo seed 1"]
+
+
+def test_jobs_alongside_the_training_run_after_it_and_their_results_are_stored(tmp_path):
+    """train_or_reuse's ``alongside`` jobs (compare's evaluation shards) run on the executor
+    behind the training jobs; each store gets its own job's result, a reused run leaves them
+    still run."""
+    from experiments.run.executors import Job
+
+    got = []
+    alongside = [(Job(f"pow {k}", pow, (k, 2)), got.append) for k in (3, 4)]
+    _, records = train_or_reuse(**SETUP, seeds=[0], runs_dir=tmp_path, alongside=alongside)
+    assert got == [9, 16] and records[0]["action"].startswith("trained in")
+    _, records = train_or_reuse(**SETUP, seeds=[0], runs_dir=tmp_path, alongside=alongside[:1])
+    assert got == [9, 16, 9] and records[0]["action"] == "reuse"

@@ -147,6 +147,7 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
         (["--hyperparams", "td3=x.yml"], "--hyperparams 'td3=x.yml': 'td3' is not in --algos"),
         (["--hyperparams", "ppo="], "--hyperparams expects FILE or ALGO=FILE, got 'ppo='"),
         (["--hyperparams", "{tmp}/missing.yml"], "cannot read hyperparameter file"),
+        (["--hyperparams", "ppo={tmp}/bad.yml"], "[FurutaNav-v0]: policy is missing"),
         (
             ["--train-env", "FurutaHold-v0", "--hyperparams", "ppo={quick}"],
             "ppo_residual_lqg_quick.yml has no entry for FurutaHold-v0",
@@ -156,6 +157,7 @@ def test_compare_reuses_matching_runs_and_refuses_to_replace_others(compared, ca
 def test_bad_arguments_exit_2(extra, message, capsys, tmp_path):
     from experiments.cli.compare import quick_recipe
 
+    (tmp_path / "bad.yml").write_text("FurutaNav-v0:\n  n_timesteps: 512\n")
     extra = [
         a.replace("{tmp}", str(tmp_path)).replace("{quick}", quick_recipe("ppo")) for a in extra
     ]
@@ -234,3 +236,93 @@ def test_compare_ranks_the_swing_up_task_by_its_own_rule(tmp_path, capsys):
     # The certificate is of the holding task's policies only.
     certs = json.loads((out / "certificates.json").read_text())["certificates"]
     assert [c["policy"] for c in certs] == ["hinf"]
+
+
+def _make_run_paragraph():
+    """The README's paragraph on `make run` (Getting started)."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[3] / "README.md").read_text(encoding="utf-8")
+    start = text.index("`make run` compares")
+    return text[start : text.index("\n\n", start)]
+
+
+def test_the_quick_recipe_parses_and_its_budget_is_the_documented_one():
+    """--quick's recipe: PPO's residual on lqg on FurutaNav-v0, a budget of whole updates, and
+    the same budget in the recipe's header, furuta compare's help and the README."""
+    import experiments.cli.compare as compare
+    from agents.hyperparams import read_entry, resolve
+
+    path = compare.quick_recipe("ppo")
+    hp = resolve("ppo", compare.QUICK_TRAIN_ENV, path)
+    assert hp.source.endswith("ppo_residual_lqg_quick.yml#FurutaNav-v0")
+    n_steps, n_envs = hp.algo_kwargs["n_steps"], hp.n_envs
+    assert (n_steps, n_envs) == (512, 8) and hp.n_timesteps == 24 * n_steps * n_envs == 98_304
+    assert hp.env_kwargs["reward_weights"] == "tracking" and hp.env_kwargs["mask_theta1"]
+    assert read_entry(path, "FurutaNav-v0")[0]["policy_kwargs"].endswith("log_std_init=-3.0)")
+    budget = f"{hp.n_timesteps:,}"
+    header = open(path, encoding="utf-8").read().split("FurutaNav-v0:")[0]
+    assert f"{budget} steps (24 updates of 8 envs x 512 steps)" in header
+    assert f"({budget} steps, 1 seed," in compare.__doc__
+    paragraph = _make_run_paragraph()
+    assert f"lqg on FurutaNav-v0 for {budget} steps" in " ".join(paragraph.split())
+    assert compare.QUICK_RESIDUALS == ["lqg"] and compare.QUICK_ALGOS == ["ppo"]
+
+
+def test_quick_trains_the_residual_on_lqg_with_its_recipe_and_reuses_it(tmp_path, capsys):
+    """--quick trains ppo-residual-lqg-quick (and no plain PPO) with the quick recipe, prints
+    what it changed against lqg, and a rerun reuses the run (the recipe is what it checks).
+    On two workers the baselines and shipped agents are played while it trains: the same
+    episodes as the rerun on one."""
+    out, runs = tmp_path / "quick", tmp_path / "runs"
+    argv = ["compare", "--quick", "--timesteps", "ppo=4096", "--baselines", "lqg"]
+    argv += ["--scenario", "hold", "--scenario", "operator", "--episodes", "1"]
+    argv += ["--roa-grid", "0", "--no-gif", "--no-progress", "--runs-dir", str(runs)]
+    assert main([*argv, "--jobs", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "trained: ppo residual on lqg, seeds [0], on FurutaNav-v0" in printed
+    assert [p.name for p in runs.iterdir()] == ["ppo-FurutaNav-v0-seed0-residual-lqg"]
+    meta = json.loads((runs / "ppo-FurutaNav-v0-seed0-residual-lqg" / "metadata.json").read_text())
+    assert meta["residual"] == "lqg" and meta["timesteps_done"] == 4096
+    assert (
+        meta["hyperparams_source"] == "agents/hyperparams/ppo_residual_lqg_quick.yml#FurutaNav-v0"
+    )
+    doc = json.loads((out / "results.json").read_text())
+    assert "ppo-residual-lqg-quick" in doc["policies"] and "ppo-quick" not in doc["policies"]
+    assert doc["config"]["hyperparams"] == {"ppo": "agents/hyperparams/ppo_residual_lqg_quick.yml"}
+    assert doc["config"]["residual_only"] is True and doc["config"]["timesteps"] == {"ppo": 4096}
+    line = next(x for x in printed.splitlines() if "against its base" in x)
+    assert line.startswith("  ppo-residual-lqg-quick against its base lqg (where its training ")
+    assert "fell 0.000 vs 0.000" in line and "operator RMS tracking" in line
+    assert "kept by an interrupted run" not in printed  # the shards played alongside
+    assert main([*argv, "--jobs", "1", "--out", str(tmp_path / "again")]) == 0
+    assert "ppo-residual-lqg seed 0: reuse" in capsys.readouterr().out
+    again = (tmp_path / "again" / "episodes.npz").read_bytes()
+    assert (out / "episodes.npz").read_bytes() == again
+
+
+def test_compare_hyperparams_gives_the_recipe_and_its_budget(tmp_path, capsys):
+    """--hyperparams ALGO=FILE trains with FILE's entry and budget; --residual-only leaves the
+    plain agent out."""
+    recipe = tmp_path / "mine.yml"
+    recipe.write_text(
+        "FurutaHold-v0:\n  n_timesteps: 512\n  policy: MlpPolicy\n  n_envs: 2\n  n_steps: 128\n"
+    )
+    runs = tmp_path / "runs"
+    argv = ["compare", "--algos", "ppo", "--seeds", "1", "--train-env", "FurutaHold-v0"]
+    argv += ["--hyperparams", f"ppo={recipe}", "--residual", "lqr", "--residual-only"]
+    argv += ["--baselines", "zero", "--scenario", "hold", "--episodes", "1", "--roa-grid", "0"]
+    argv += ["--train-eval-freq", "0", "--no-gif", "--no-progress", "--runs-dir", str(runs)]
+    assert main([*argv, "--out", str(tmp_path / "report")]) == 0
+    assert [p.name for p in runs.iterdir()] == ["ppo-FurutaHold-v0-seed0-residual-lqr"]
+    meta = json.loads((runs / "ppo-FurutaHold-v0-seed0-residual-lqr" / "metadata.json").read_text())
+    assert meta["timesteps_done"] == 512 and meta["n_envs"] == 2
+    assert meta["hyperparams_source"].endswith("mine.yml#FurutaHold-v0")
+    # The plain agent joins without --residual-only (on by default only with --quick).
+    argv[argv.index("--residual-only")] = "--no-residual-only"
+    assert main([*argv, "--out", str(tmp_path / "both")]) == 0
+    assert sorted(p.name for p in runs.iterdir()) == [
+        "ppo-FurutaHold-v0-seed0",
+        "ppo-FurutaHold-v0-seed0-residual-lqr",
+    ]
+    assert "ppo-residual-lqr seed 0: reuse" in capsys.readouterr().out
