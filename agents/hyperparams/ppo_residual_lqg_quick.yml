@@ -4,7 +4,8 @@
 #   furuta train --algo ppo --env FurutaNav-v0 --residual lqg \
 #     --hyperparams agents/hyperparams/ppo_residual_lqg_quick.yml --seed 0
 #
-# 98,304 steps (24 updates of 8 envs x 512 steps), ~20-25 s on one core. The env it trains on
+# 98,304 steps (24 updates of 8 envs x 512 steps), 18-23 s alone on a core
+# (`furuta train`, shared cores; the issue's budget: <= 40 s). The env it trains on
 # is the task the quick scenarios score (holding, pulses, the operator, the sweeps), so it
 # never plays a scenario of a task it has not seen (the former quick run, PPO on
 # FurutaHold-v0 for 60k steps, fell in 0.94 of the conditions). The robust recipe of
@@ -20,8 +21,11 @@
 # * log_std_init -3 (σ ≈ 0.05 of the torque limit): lqg's torques are ~1 % of the limit, and
 #   σ ≈ 0.14 (-2) let one seed in three lose the pulse train's agreement in this budget;
 # * 8 envs x 512 steps and minibatches of 512: 24 updates in the budget.
-# What it changes (docs/site/training.md): on the nominal operator it tracks ~1° closer than
-# lqg with a little less torque; without the magnets its disk drifts further than lqg's.
+# What it changes (docs/site/training.md, the quick board): seed 0 tracks the operator at
+# 16.8° against lqg's 17.8° at the same torque, navigates where lqg does but for one Monte
+# Carlo episode of 8, and lets the disk drift further without the magnets (45° against 37°);
+# seeds 1 and 2 track 17.2° and 18.4° (no seed falls): the residual's gain is small and not
+# yet reliable across seeds.
 FurutaNav-v0:
   n_timesteps: 98304
   policy: MlpPolicy

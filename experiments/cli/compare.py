@@ -32,7 +32,7 @@ residual on lqg on FurutaNav-v0, the task the quick scenarios score, with the
 recipe agents/hyperparams/ppo_residual_lqg_quick.yml (98,304 steps, 1 seed,
 labelled ppo-residual-lqg-quick; its base lqg is on the board beside it); videos
 of hinf and the best agents only; its jobs on every core unless --jobs or --ray
-says otherwise; about 1.5 minutes on 2 cores; writes report/quick/ (so it never
+says otherwise; about 1.5 minutes on 2 quiet cores; writes report/quick/ (so it never
 replaces a full report). Every budget, seed count, episode count, recipe and
 scenario list can be set by flags: --quick alone is --quick --algos ppo
 --residual lqg --residual-only --train-env FurutaNav-v0 --hyperparams
