@@ -261,11 +261,11 @@ def test_the_quick_recipe_parses_and_its_budget_is_the_documented_one():
     assert hp.env_kwargs["reward_weights"] == "tracking" and hp.env_kwargs["mask_theta1"]
     assert read_entry(path, "FurutaNav-v0")[0]["policy_kwargs"].endswith("log_std_init=-3.0)")
     budget = f"{hp.n_timesteps:,}"
-    header = open(path, encoding="utf-8").read().split("FurutaNav-v0:")[0]
+    header = open(path, encoding="utf-8").read().split("\nFurutaNav-v0:")[0]
     assert f"{budget} steps (24 updates of 8 envs x 512 steps)" in header
     assert f"({budget} steps, 1 seed," in compare.__doc__
     paragraph = _make_run_paragraph()
-    assert f"lqg on FurutaNav-v0 for {budget} steps" in " ".join(paragraph.split())
+    assert f"`lqg` on FurutaNav-v0 for {budget} steps" in " ".join(paragraph.split())
     assert compare.QUICK_RESIDUALS == ["lqg"] and compare.QUICK_ALGOS == ["ppo"]
 
 
