@@ -174,18 +174,19 @@ class _StateSpace(_Controller):
 
 class _CommandStateSpace(_Controller):
     """``lqg-track``: ``u = Cc z + Dc o + Dcmd c``, ``z⁺ = Ac z + Bc o + Bcmd c`` with ``z =
-    [ξ, f]`` (:meth:`baselines.lqg_track.LQGTrackController.command_path`), the command ``c =
-    clip(obs[4], −1, 1)``; started with ξ at rest for the first reading and ``f = c``."""
+    [ξ, g]`` (:meth:`baselines.lqg_track.LQGTrackController.command_path`), the command ``c =
+    clip(obs[4], −1, 1)``; started with ξ at rest for the first reading and the reference
+    generator g at rest (zeros)."""
 
     def __init__(self, controller: Any) -> None:
         super().__init__()
         path = controller.command_path()
         r = path.controller
         self.size = r.order
-        nc = controller.realization.order
+        nc = self.nc = controller.realization.order
         self.labels = (
             *(f"{controller.name} xi{i}" for i in range(nc)),
-            f"{controller.name} command low-pass f",
+            *(f"{controller.name} reference g{i}" for i in range(self.size - nc)),
         )
         for name, value in (
             ("Ac", r.Ac),
@@ -201,7 +202,8 @@ class _CommandStateSpace(_Controller):
     def forward(self, obs, memory, started):
         o = obs[:, :4]
         c = torch.clamp(obs[:, 4:5], -1.0, 1.0)
-        z = torch.where(started, memory, torch.cat([o @ self.rest.T, c], dim=1))
+        rest = torch.cat([o @ self.rest.T, torch.zeros_like(memory[:, self.nc :])], dim=1)
+        z = torch.where(started, memory, rest)
         u = z @ self.Cc.T + o @ self.Dc.T + c @ self.Dcmd.T
         return u[:, 0], z @ self.Ac.T + o @ self.Bc.T + c @ self.Bcmd.T
 

@@ -556,16 +556,26 @@ class CommandPath:
         The controller from the measured observation (its states include the command's).
     Bcmd, Dcmd : ndarray
         Shapes (nc, 1) and (1, 1): the command's entry, N·m per unit command for Dcmd.
+    Cw, Dw : ndarray, optional
+        Shapes (1, nc) and (1, 1): the magnets' nominal tilt the command puts on the plant,
+        ``w_k = Cw ξ_k + Dw c_k`` (rad; default none), fed into the plant's w channel of (10)
+        by :func:`command_response`.
     """
 
     controller: DiscreteController
     Bcmd: np.ndarray
     Dcmd: np.ndarray
+    Cw: np.ndarray | None = None
+    Dw: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         nc = self.controller.order
         object.__setattr__(self, "Bcmd", as_matrix(self.Bcmd, "Bcmd", (nc, 1)))
         object.__setattr__(self, "Dcmd", as_matrix(self.Dcmd, "Dcmd", (1, 1)))
+        Cw = np.zeros((1, nc)) if self.Cw is None else as_matrix(self.Cw, "Cw", (1, nc))
+        Dw = np.zeros((1, 1)) if self.Dw is None else as_matrix(self.Dw, "Dw", (1, 1))
+        object.__setattr__(self, "Cw", Cw)
+        object.__setattr__(self, "Dw", Dw)
 
 
 @dataclass(frozen=True)
@@ -605,7 +615,8 @@ def command_response(
     """The command-to-disk-velocity loop of ``path`` in the env ``config``'s loop.
 
     The loop of :func:`build_loop` (nominal plant, the env's delay and velocity filter) with the
-    command entering the controller through ``(Bcmd, Dcmd)``; the free disk angle is factored
+    command entering the controller through ``(Bcmd, Dcmd)`` and, when the path models them,
+    the plant through the magnets' nominal tilt ``(Cw, Dw)``; the free disk angle is factored
     out as in :func:`certify_loop` (θ̇1 does not see it). ``peak_theta2`` is the largest |θ2|
     of the step response, rad per unit command.
 
@@ -616,11 +627,13 @@ def command_response(
     """
     loop = build_loop(config, path.controller, model=model)
     n, nc = loop.A.shape[0], path.controller.order
-    G = loop.Bu @ path.Dcmd
+    G = loop.Bu @ path.Dcmd + loop.Bw[:, :1] @ path.Dw  # the torque and the magnets' pull
     G[n - nc :] += path.Bcmd
+    A = loop.A.copy()
+    A[:, n - nc :] += loop.Bw[:, :1] @ path.Cw
     out = np.zeros((2, n))
     out[0, 1] = out[1, 2] = 1.0  # θ̇1, θ2
-    red = dataclasses.replace(loop, Bw=G, Cz=out, Dzu=np.zeros((2, 1))).reduced()
+    red = dataclasses.replace(loop, A=A, Bw=G, Cz=out, Dzu=np.zeros((2, 1))).reduced()
     Acl, Gr, Cr = red.closed
     if _rho(Acl) >= 1.0:
         raise ValueError(f"the loop of {path.controller.name} is unstable: no command response")

@@ -1,53 +1,66 @@
-"""``lqg-track``: the ``lqg`` design plus command feedforward, a disk-velocity reference.
+"""``lqg-track``: the ``lqg`` loop plus a 2-DOF command reference (a planned trajectory).
 
 Every other baseline only reacts to the magnets' tilt; the command ``c ∈ {−1, 0, +1}`` is in
 the observation (``obs[4]``), where the agents see it too. ``lqg-track`` turns it into a
-disk-velocity reference and tracks it with the ``lqg`` loop (:mod:`baselines.lqg`: the same
-Kalman filter on the delay-augmented plant, designed once for :data:`DESIGN_DELAY` = 2 steps,
-and the same discrete LQR ``K`` of z (11)). It is never told the episode's delay, parameters or
-noise; it reads the measured angles and the command only.
+planned disk-velocity trajectory and tracks it with the ``lqg`` loop (:mod:`baselines.lqg`:
+the same Kalman filter on the delay-augmented plant, designed once for :data:`DESIGN_DELAY`
+= 2 steps, the same discrete LQR ``K`` of z (11), the same committed bits). It is never told
+the episode's delay, parameters or noise; it reads the measured angles and the command only,
+and uses the nominal magnet model (:class:`furuta_gym.commands.MDCParams` defaults) only.
 
-Reference
----------
-1. **Shaping.** The command sets the target speed ``v·c`` (``v`` = :data:`TRACK_SPEED` rad/s;
-   c = +1 turns the disk clockwise, +θ1, the way the right coil's pull does, fig. 11), through
-   a lead of strength β (:data:`TRACK_BOOST`) and time constant τ_b (:data:`TRACK_BOOST_TAU`)::
+Reference (a linear generator driven by c; :func:`reference_design`)
+----------------------------------------------------------------------
+The discrete plant is (10) at the control period Δt with a zero-order hold, the magnets as
+the torque ``m g l_cg w`` they are in the simulator (the first column of B1)::
 
-       r_k = v (c_k + β (c_k − f_k)),    f_k = a f_{k−1} + (1 − a) c_k,    a = exp(−Δt/τ_b)
+    x_{k+1} = Φ x_k + Γ u_k + Γw w_k,    x = [θ̇1, θ2, θ̇2]                       (10, ZOH)
 
-   (``f`` a low-pass of the command; β = 0 or τ_b = 0: ``r_k = v c_k``). A press kicks the
-   reference to ``v (1 + β a)`` and lets it decay to v in about τ_b; a release sends it to
-   ``−β a v`` first ("braking on release") and then back to 0. It is linear, so ``furuta
-   certify`` covers the whole path.
-2. **Reference state, solved from (10).** A steady disk speed ``θ̇1 = r`` with the pendulum
-   still (``θ̇2 = 0``, θ̈1 = θ̈2 = 0) needs, from the rows θ̈1 and θ̈2 of ``A x + B2 u = 0``::
+1. **Speed profile.** The flat output ``y = q x`` of (Φ, Γ) (``q Γ = q Φ Γ = 0``) is the
+   command through a finite impulse response, ``y_k = s Σ_j h_j c_{k−3−j}``: ``h`` is a box
+   of :data:`TRACK_ACCEL_TIME` (constant acceleration) smoothed twice by boxes of
+   :data:`TRACK_JERK_TIME` (bounded jerk), sum 1, and ``s`` makes the cruise disk speed
+   :data:`TRACK_SPEED` rad/s per unit command. An optional lead ``β``
+   (:data:`TRACK_LEAD`) adds ``β`` of the box and takes it back over the next box
+   (``h ∝ (1 + β) box − β box(shifted)``): the disk overshoots on a press and brakes past
+   zero on a release, cutting the reference's lag by ``β`` × the acceleration time.
+2. **The magnets' nominal pull.** ``w_k`` is a share μ (:data:`TRACK_MAGNETS`) of the
+   nominal tilt :data:`MAGNET_TILT` times the coil model ``1/((τ s + 1)(τ s/2 + 1))``
+   (τ = :data:`COIL_TAU`; its step response is the current squared ``(1 − e^{−t/τ})²`` of a
+   press from rest, commands.py), driven by the command two steps late and averaged over
+   each step. With μ = 1 the plan leans the pendulum off the whole pull and the disk cruises
+   at v; with μ < 1 the rest of the pull is left to the loop, as in ``lqg``, and drives the
+   disk on top of v at once (the coils act within 30 ms, the plan 30 ms late and smoothed).
+3. **Inversion.** Since (Φ, Γ) is flat, the reference state and torque follow from
+   ``y_k … y_{k+3}`` and ``w_k … w_{k+2}``, all known at step k (hence the 3 and 2 steps
+   of lag)::
 
-       [[A[0,1], B2[0]], [A[2,1], B2[2]]] · [θ2*, u*] = −[A[0,0], A[2,0]] · r
+       x_ref,k = T⁻¹ [y_k,  y_{k+1} − qΓw w_k,  y_{k+2} − qΦΓw w_k − qΓw w_{k+1}],
+       T = [q; qΦ; qΦ²]
+       u_ff,k  = (y_{k+3} − qΦ³ x_ref,k − qΦ²Γw w_k − qΦΓw w_{k+1} − qΓw w_{k+2}) / (qΦ²Γ)
 
-   (:func:`reference_state`). On the published matrices ``θ2* = 0`` (to rounding) and
-   ``u* = c1 r`` (the torque that balances the disk's viscous friction, c1 = 3.57e-3 N·m·s).
-3. **Control.** With ``x_ref = [·, r, θ2*, 0]`` on ``[θ1, θ̇1, θ2, θ̇2]`` (θ1 left free: K has
-   no θ1 entry) and the Kalman estimate ``x̂_{k|k}``::
+   so ``x_ref,k+1 = Φ x_ref,k + Γ u_ff,k + Γw w_k`` holds exactly: the planned lean
+   ``θ2_ref``, its rate and the torque are the ones the acceleration and the magnets need
+   (at cruise ``θ2_ref = −w``: the pendulum leans off the pull instead of the disk running
+   away; while accelerating the pull supplies part of the lean).
+4. **Control.** ``u_k = K (x̂_{k|k} − x_ref,k) + u_ff,k`` with the ``lqg`` estimate, and the
+   filter predicts with the torque and the planned magnets,
+   ``ξ_{k+1} = A x̂_{k|k} + Bu u_k + Bw w_k``: the ``lqg`` realization plus the inputs
+   ``e_k = u_ff,k − K x_ref,k`` (torque, N·m) and ``w_k``. When the plant and magnets are
+   nominal the filter's estimate is the plan and the loop only corrects errors.
 
-       u_k = K (x̂_{k|k} − x_ref) + u* = K x̂_{k|k} + N r_k,    N = (u* − K x_ref)/r
+Everything is linear in c, so ``furuta certify`` closes the whole path from the command to
+the disk velocity (:meth:`LQGTrackController.command_path`,
+:func:`baselines.loop.command_response`). The feedback loop (measurements → torque) is
+exactly ``lqg``'s, so its stability, margins and delay margin are ``lqg``'s. A command of 0
+throughout leaves the generator at rest and the controller is ``lqg`` bit for bit.
 
-   and the filter's prediction is fed the torque applied, ``ξ_{k+1} = A x̂_{k|k} + Bu u_k``:
-   the ``lqg`` realization plus a reference input ``(Bu N, N)`` (:func:`lqg_track_design`).
-
-The feedback loop (from the measurements to the torque) is exactly ``lqg``'s, so its
-stability, margins and delay margin are ``lqg``'s; ``furuta certify`` adds the loop from the
-command to the disk velocity (its DC gain and step response,
-:func:`baselines.loop.command_response`).
-
-The design parameters (v, β, τ_b) were chosen on the validation episodes of ``furuta tune``
-(the operator scenario's options from seed 510 000 on, disjoint from every evaluation
-scenario's; :mod:`experiments.studies.track_design`), never on the evaluation seeds, by the
-protocol's own order (fewest falls, then most episodes navigated, then the lowest RMS tracking)
-among the grid points whose RMS torque stays within 1.8× ``hinf``'s there. The choice is the
-plain step v = 0.12 rad/s (no lead): 15.9° against ``hinf``'s 17.5° on those episodes (0.905×),
-every episode navigated. Faster or lead-shaped references track up to 0.86× ``hinf`` but tilt
-the pendulum past the held bound of 1° (0.18 rad/s with β = 1: held in none of the episodes),
-so the protocol counts them as not navigated.
+Choice (validation seeds only; :mod:`experiments.studies.track_design`)
+-------------------------------------------------------------------------
+Chosen on the operator validation episodes of ``furuta tune`` (seeds 510 000 on) and on Monte
+Carlo plant draws of the ``montecarlo`` scenario's parameter ranges (seeds 530 000 on, nominal
+sensors), both disjoint from every evaluation seed, under a torque cap of 1.8× ``hinf``'s: the
+fewest falls, then the most episodes navigated over both sets, then the lowest operator
+tracking. Figures in the study's docstring and the CHANGELOG.
 """
 
 from __future__ import annotations
@@ -55,36 +68,57 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import expm
 
 from baselines.controllers import StateSpaceController, frozen_realization, row_products
-from baselines.loop import CommandPath, DiscreteController
+from baselines.designs import frozen
+from baselines.loop import CommandPath, DiscreteController, zoh
 from baselines.lqg import DESIGN_DELAY, augmented_plant, lqg_design, lqr_discrete
+from furuta_gym.commands import MDCParams
 from furuta_gym.linear import published_model
 
 __all__ = [
-    "TRACK_BOOST",
-    "TRACK_BOOST_TAU",
+    "COIL_TAU",
+    "MAGNET_TILT",
+    "PLAN_LAG",
+    "TRACK_ACCEL_TIME",
+    "TRACK_JERK_TIME",
+    "TRACK_LEAD",
+    "TRACK_MAGNETS",
     "TRACK_SPEED",
     "LQGTrackController",
-    "lqg_track_design",
+    "reference_design",
     "reference_state",
+    "speed_kernel",
 ]
 
-#: Disk-velocity reference per unit command, rad/s (chosen on validation seeds).
-TRACK_SPEED = 0.12
-#: Lead β of the reference shaping: a kick of about β·v on a press, a brake of about β·v on a
-#: release (0: the plain step v·c, the validation choice).
-TRACK_BOOST = 0.0
-#: Time constant τ_b of the lead's decay, s (no effect with β = 0).
-TRACK_BOOST_TAU = 0.0
+#: Cruise disk speed per unit command v, rad/s (chosen on validation seeds).
+TRACK_SPEED = 0.16
+#: Duration of the constant-acceleration part of the speed profile, s (validation choice).
+TRACK_ACCEL_TIME = 1.4
+#: Duration of each of the two smoothing boxes (bounded jerk), s (validation choice).
+TRACK_JERK_TIME = 0.1
+#: Lead β of the speed profile: overshoot on a press, braking past 0 on a release (0: none).
+TRACK_LEAD = 0.0
+#: Share of the magnets' nominal pull the plan counts on (1: planned for, the pendulum leans
+#: off it; 0: left to the loop, as ``lqg`` does, so the pull adds its own drift to v).
+TRACK_MAGNETS = 0.0
+#: Nominal equivalent tilt of one coil at full current, rad (``MDCParams().w0``; never the
+#: episode's draw).
+MAGNET_TILT = MDCParams().w0
+#: Nominal coil time constant τ_coil, s (``MDCParams().tau_coil``).
+COIL_TAU = MDCParams().tau_coil
+#: Steps the flat output's plan lags the command (u_k needs y_{k+3}).
+PLAN_LAG = 3
+#: Steps the planned magnets lag the command (u_k needs w_{k+2}).
+COIL_LAG = 2
 
 
 def reference_state(speed: float, model: tuple | None = None) -> tuple[float, float]:
-    """Steady ``(θ2*, u*)`` (rad, N·m) of (10) for a disk turning at ``speed`` rad/s.
+    """Steady ``(θ2*, u*)`` (rad, N·m) of (10) for a disk turning at ``speed`` rad/s, magnets off.
 
-    Solves the θ̈1 and θ̈2 rows of ``A x + B2 u = 0`` at ``x = [speed, θ2*, 0]`` (the θ2 row,
-    ``θ̇2 = 0``, holds by construction). ``model`` is (A, B1, B2) of (10), default the
-    published matrices.
+    Solves the θ̈1 and θ̈2 rows of ``A x + B2 u = 0`` at ``x = [speed, θ2*, 0]``. ``model`` is
+    (A, B1, B2) of (10), default the published matrices.
 
     Raises
     ------
@@ -103,53 +137,130 @@ def reference_state(speed: float, model: tuple | None = None) -> tuple[float, fl
     return float(theta2), float(u)
 
 
-def lqg_track_design(
+def speed_kernel(accel_steps: int, jerk_steps: int, lead: float = 0.0) -> np.ndarray:
+    """The impulse response ``h`` (sum 1) of the speed profile, per control step.
+
+    A box of ``accel_steps`` (with ``lead`` β: ``(1 + β)`` of it, then ``−β`` of a box of the
+    same length right after), smoothed twice by a box of ``jerk_steps``.
+    """
+    box = np.ones(accel_steps) / accel_steps
+    h = np.concatenate([(1.0 + lead) * box, -lead * box]) if lead else box
+    for _ in range(2):
+        h = np.convolve(h, np.ones(jerk_steps) / jerk_steps)
+    return h / h.sum()
+
+
+def _coil(dt: float, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """(transition (2, 3) on [m1, m2, c̃], step mean of m2 (1, 3)) of the coil model."""
+    M = np.zeros((3, 3))
+    M[0, 0], M[0, 2] = -2.0 / tau, 2.0 / tau
+    M[1, 1], M[1, 0] = -1.0 / tau, 1.0 / tau
+    big = np.zeros((6, 6))
+    big[:3, :3], big[:3, 3:] = M, np.eye(3)
+    E = expm(big * dt)
+    return E[:2, :3], E[1:2, 3:] / dt
+
+
+def reference_design(
     dt: float,
     *,
-    delay: int = DESIGN_DELAY,
+    speed: float = TRACK_SPEED,
+    accel_time: float = TRACK_ACCEL_TIME,
+    jerk_time: float = TRACK_JERK_TIME,
+    lead: float = TRACK_LEAD,
+    magnets: float = 1.0,
     model: tuple | None = None,
-    name: str = "lqg-track",
-) -> tuple[DiscreteController, np.ndarray, np.ndarray]:
-    """The ``lqg`` realization and its reference input: ``(controller, Br, Dr)``.
+) -> dict[str, np.ndarray]:
+    """The generator and the plan of ``lqg-track`` (module notes), at the period ``dt`` (s).
 
-    ``u_k = Cc ξ + Dc o + Dr r_k``, ``ξ_{k+1} = Ac ξ + Bc o + Br r_k`` with ``r_k`` the reference
-    disk speed (rad/s); ``Br`` has shape (nc, 1), ``Dr`` (1, 1) (N·m per rad/s).
-
-    Parameters
-    ----------
-    dt : float
-        Control period, s.
-    delay : int
-        Design measurement delay, steps.
-    model : (A, B1, B2), optional
-        Design model; default the published matrices.
+    Generator state ``g = [c_{k−1}, …, c_{k−N}, m1, m2]`` (past commands, coil model);
+    ``g_{k+1} = Fg g_k + Gg c_k``. The plan, as rows on ``[g_k, c_k]``: ``X`` (3, ·) gives
+    ``x_ref,k = [θ̇1, θ2, θ̇2]``, ``U`` (1, ·) the feedforward torque u_ff,k (N·m) and ``W``
+    (1, ·) the planned tilt w_k (rad). ``magnets`` scales the nominal tilt in the plan (0:
+    plan as if the coils were off, and let the loop take their pull as ``lqg`` does); ``Wn``
+    is the nominal tilt itself (for ``furuta certify``). Also returns ``Phi, Gam, Gw``, the
+    ZOH plant (10) it inverts, and the kernel ``h``.
     """
-    ctrl = lqg_design(dt, delay=delay, model=model, name=name)
-    _, Bu, _, _ = augmented_plant(dt, delay, model)
-    K = np.hstack([lqr_discrete(dt, model), np.zeros((1, 2 * delay))])
-    theta2, u_ref = reference_state(1.0, model)
-    x_ref = np.zeros(K.shape[1])
-    x_ref[1], x_ref[2] = 1.0, theta2
-    N = np.array([[u_ref - float((K @ x_ref)[0])]])
-    return ctrl, Bu @ N, N
+    A, B1, B2 = published_model() if model is None else model
+    A = np.asarray(A, dtype=np.float64)
+    B2 = np.asarray(B2, dtype=np.float64).reshape(3, 1)
+    E = np.asarray(B1, dtype=np.float64)[:, :1]
+    Phi, GG = zoh(A, np.hstack([B2, E]), dt)
+    Gam, Gw = GG[:, :1], GG[:, 1:]
+    h = speed_kernel(max(1, round(accel_time / dt)), max(1, round(jerk_time / dt)), lead)
+    N = h.size + PLAN_LAG - 1
+    ng = N + 2
+    nz = ng + 1
+    coil, coil_mean = _coil(dt, COIL_TAU)
+    tilt = magnets * MAGNET_TILT
 
+    def past(j: int) -> np.ndarray:  # c_{k−j} as a row on [g, c]
+        r = np.zeros((1, nz))
+        r[0, ng if j == 0 else j - 1] = 1.0
+        return r
 
-def _pole(tau: float, dt: float) -> float:
-    return 0.0 if tau == 0.0 else math.exp(-dt / tau)
+    Fg = np.zeros((ng, ng))
+    Gg = np.zeros((ng, 1))
+    Gg[0, 0] = 1.0
+    for j in range(1, N):
+        Fg[j, j - 1] = 1.0
+    Fg[N:, N:] = coil[:, :2]
+    Fg[N:, COIL_LAG - 1] = coil[:, 2]
+
+    def y(i: int) -> np.ndarray:  # y_{k+i} / s
+        return sum(hj * past(PLAN_LAG + j - i) for j, hj in enumerate(h))
+
+    def coil_rows(i: int) -> np.ndarray:  # w_{k+i} per unit tilt: the coil from m_k, driven
+        m = np.zeros((2, nz))  # by c_{k−2}, c_{k−1}, …
+        m[:, N : N + 2] = np.eye(2)
+        for t in range(i):
+            m = coil[:, :2] @ m + coil[:, 2:] @ past(COIL_LAG - t)
+        return coil_mean[:, :2] @ m + coil_mean[:, 2:] @ past(COIL_LAG - i)
+
+    w0, w1, w2 = (tilt * coil_rows(i) for i in range(3))
+    ctrb = np.hstack([Gam, Phi @ Gam, Phi @ Phi @ Gam])
+    q = np.linalg.solve(ctrb.T, np.array([0.0, 0.0, 1.0]))[None, :]
+    Tinv = np.linalg.inv(np.vstack([q, q @ Phi, q @ Phi @ Phi]))
+    qGw, qPGw, qP2Gw = (float((q @ P @ Gw)[0, 0]) for P in (np.eye(3), Phi, Phi @ Phi))
+    qP3, qP2G = q @ np.linalg.matrix_power(Phi, 3), float((q @ Phi @ Phi @ Gam)[0, 0])
+
+    def plan(s: float) -> tuple[np.ndarray, np.ndarray]:
+        X = Tinv @ np.vstack([s * y(0), s * y(1) - qGw * w0, s * y(2) - qPGw * w0 - qGw * w1])
+        U = (s * y(3) - qP3 @ X - qP2Gw * w0 - qPGw * w1 - qGw * w2) / qP2G
+        return X, U
+
+    held = np.zeros(nz)  # c = 1 for ever: every past command 1, the coil model at 1
+    held[:N], held[N : N + 2], held[ng] = 1.0, 1.0, 1.0
+    a0 = float((plan(0.0)[0] @ held)[0])
+    a1 = float((plan(1.0)[0] @ held)[0]) - a0
+    X, U = plan((speed - a0) / a1)
+    return {
+        "Fg": Fg,
+        "Gg": Gg,
+        "X": X,
+        "U": U,
+        "W": w0,
+        "Wn": MAGNET_TILT * coil_rows(0),  # the coils' nominal pull, planned for or not
+        "Phi": Phi,
+        "Gam": Gam,
+        "Gw": Gw,
+        "h": h,
+    }
 
 
 class LQGTrackController(StateSpaceController):
-    """``lqg-track``: ``lqg`` plus the command's disk-velocity feedforward (module notes).
+    """``lqg-track``: ``lqg`` plus the planned reference of the command (module notes).
 
     Parameters
     ----------
     speed : float
-        Reference disk speed per unit command v, rad/s (> 0; default :data:`TRACK_SPEED`).
-    boost : float
-        Lead β of the reference shaping (≥ −1; default :data:`TRACK_BOOST`); β < 0 blends the
-        step with a lag (β = −1: a first-order lag of τ_b).
-    boost_tau : float
-        Time constant τ_b of the lead, s (≥ 0; default :data:`TRACK_BOOST_TAU`).
+        Cruise disk speed per unit command, rad/s (> 0; default :data:`TRACK_SPEED`).
+    accel_time, jerk_time : float
+        Acceleration and smoothing times of the speed profile, s (≥ one step each).
+    lead : float
+        Lead β of the profile (≥ 0; default :data:`TRACK_LEAD`).
+    magnets : float
+        Share of the nominal magnets in the plan (≥ 0; default :data:`TRACK_MAGNETS`).
     delay : int
         Design delay, steps (default :data:`DESIGN_DELAY`); never the env's actual one.
     """
@@ -160,73 +271,120 @@ class LQGTrackController(StateSpaceController):
         self,
         *,
         speed: float = TRACK_SPEED,
-        boost: float = TRACK_BOOST,
-        boost_tau: float = TRACK_BOOST_TAU,
+        accel_time: float = TRACK_ACCEL_TIME,
+        jerk_time: float = TRACK_JERK_TIME,
+        lead: float = TRACK_LEAD,
+        magnets: float = TRACK_MAGNETS,
         delay: int = DESIGN_DELAY,
         torque_limit: float = 0.2,
         dt: float = 0.01,
     ) -> None:
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"speed must be a positive number of rad/s, got {speed!r}")
-        for label, value, low in (("boost", boost, -1.0), ("boost_tau", boost_tau, 0.0)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= low):
-                raise ValueError(f"{label} must be a number >= {low:g}, got {value!r}")
-        ctrl, self._Br, self._Dr = lqg_track_design(dt, delay=delay)
-        rest = None
-        if delay == DESIGN_DELAY:  # the committed bits (baselines.designs), checked
-            ctrl, rest, ff = frozen_realization(self.name, ctrl, Br=self._Br, Dr=self._Dr)
-            self._Br, self._Dr = ff["Br"], ff["Dr"]
+        for label, value in (("accel_time", accel_time), ("jerk_time", jerk_time)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= dt):
+                raise ValueError(f"{label} must be at least one control step, got {value!r}")
+        for label, value in (("lead", lead), ("magnets", magnets)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{label} must be a number >= 0, got {value!r}")
+        ctrl, rest = lqg_design(dt, delay=delay), None
+        if delay == DESIGN_DELAY:  # lqg's committed bits: a zero command is lqg exactly
+            ctrl, rest, _ = frozen_realization("lqg", ctrl)
         super().__init__(ctrl, rest=rest, torque_limit=torque_limit, dt=dt)
-        self.speed, self.boost, self.boost_tau = float(speed), float(boost), float(boost_tau)
-        self._a = _pole(self.boost_tau, self.dt)
-        # r_k = g_c c_k + g_f f_{k-1},  f_k = a f_{k-1} + (1 - a) c_k
-        self._gc = self.speed * (1.0 + self.boost * self._a)
-        self._gf = -self.speed * self.boost * self._a
-        self.f = np.zeros(0)
+        self.speed, self.accel_time, self.jerk_time = (
+            float(speed),
+            float(accel_time),
+            float(jerk_time),
+        )
+        self.lead, self.magnets = float(lead), float(magnets)
+        ref = reference_design(
+            dt, speed=speed, accel_time=accel_time, jerk_time=jerk_time, lead=lead, magnets=magnets
+        )
+        _, Bu, Bw, _ = augmented_plant(dt, delay)
+        K3 = lqr_discrete(dt)[:, 1:]
+        ng = ref["Fg"].shape[0]
+        E = ref["U"] - K3 @ ref["X"]  # e_k = u_ff,k − K x_ref,k on [g, c]
+        mats = {
+            "Eg": E[:, :ng],
+            "Ec": E[:, ng:],
+            "Wg": ref["W"][:, :ng],
+            "Wc": ref["W"][:, ng:],
+            "Bu": Bu,
+            "Bw": Bw,
+            "coil": ref["Fg"][ng - 2 :, ng - 2 :],
+            "Wng": ref["Wn"][:, :ng],
+            "Wnc": ref["Wn"][:, ng:],
+        }
+        defaults = (speed, accel_time, jerk_time, lead, magnets, delay) == (
+            TRACK_SPEED, TRACK_ACCEL_TIME, TRACK_JERK_TIME, TRACK_LEAD, TRACK_MAGNETS, DESIGN_DELAY
+        )  # fmt: skip
+        if defaults:  # the committed bits (baselines.designs), checked
+            mats = frozen(self.name, dt, mats)
+        self._Fg = ref["Fg"].copy()
+        self._Fg[ng - 2 :, ng - 2 :] = mats["coil"]
+        self._Gg = ref["Gg"]
+        self._m = mats
+        self.plan = ref
+        self.g = np.zeros((0, ng))
 
     def reset(self) -> None:
         super().reset()
-        self.f = np.zeros(0)
+        self.g = np.zeros((0, self._Fg.shape[0]))
 
-    def reference(self, command: np.ndarray) -> np.ndarray:
-        """Reference disk speeds r (rad/s) of the commands' history ``command`` (K,) from rest."""
-        f, out = 0.0, []
-        for c in np.asarray(command, dtype=np.float64):
-            out.append(self._gc * c + self._gf * f)
-            f = self._a * f + (1.0 - self._a) * c
-        return np.array(out)
+    def reference(self, command: np.ndarray) -> dict[str, np.ndarray]:
+        """The plan of a command history ``command`` (K,) from rest: ``x_ref`` (K, 3) on
+        ``[θ̇1, θ2, θ̇2]``, ``u_ff`` (K,) N·m and ``w`` (K,) rad, step by step."""
+        p = self.plan
+        g = np.zeros(self._Fg.shape[0])
+        xs, us, ws = [], [], []
+        for c in np.clip(np.asarray(command, dtype=np.float64), -1.0, 1.0):
+            z = np.append(g, c)
+            xs.append(p["X"] @ z)
+            us.append(float((p["U"] @ z)[0]))
+            ws.append(float((p["W"] @ z)[0]))
+            g = p["Fg"] @ g + p["Gg"][:, 0] * c
+        return {"x_ref": np.array(xs), "u_ff": np.array(us), "w": np.array(ws)}
 
     def command_path(self) -> CommandPath:
         """The linear path from the command c to the torque (what
         :func:`baselines.loop.command_response` closes around the plant).
 
-        States ``[ξ, f]``: the ``lqg`` states, then the lead's low-pass of the command.
+        States ``[ξ, g]``: the ``lqg`` filter's, then the reference generator's (at rest at
+        the start of an episode). The magnets' pull on the plant is the nominal tilt of the
+        coil model (driven two steps late, a 20 ms approximation of the coils), whether the
+        plan counts on it or not.
         """
-        a = self._a
-        r = self.realization
-        nc = r.order
-        Ac = np.zeros((nc + 1, nc + 1))
+        m, r = self._m, self.realization
+        nc, ng = r.order, self._Fg.shape[0]
+        Ac = np.zeros((nc + ng, nc + ng))
         Ac[:nc, :nc] = r.Ac
-        Ac[:nc, nc:] = self._Br * self._gf
-        Ac[nc, nc] = a
-        Bc = np.vstack([r.Bc, np.zeros((1, r.Bc.shape[1]))])
-        Cc = np.hstack([r.Cc, self._Dr * self._gf])
+        Ac[:nc, nc:] = m["Bu"] @ m["Eg"] + m["Bw"] @ m["Wg"]
+        Ac[nc:, nc:] = self._Fg
+        Bc = np.vstack([r.Bc, np.zeros((ng, r.Bc.shape[1]))])
+        Cc = np.hstack([r.Cc, m["Eg"]])
         ctrl = DiscreteController(Ac, Bc, Cc, r.Dc, r.dt, self.name)
-        Bcmd = np.vstack([self._Br * self._gc, [[1.0 - a]]])
-        return CommandPath(ctrl, Bcmd, self._Dr * self._gc)
+        Bcmd = np.vstack([m["Bu"] @ m["Ec"] + m["Bw"] @ m["Wc"], self._Gg])
+        Cw = np.hstack([np.zeros((1, nc)), m["Wng"]])
+        return CommandPath(ctrl, Bcmd, m["Ec"], Cw, m["Wnc"])
 
     def _start_rows(self, obs: np.ndarray, rows: np.ndarray) -> None:
         super()._start_rows(obs, rows)
-        if self.f.shape[0] != obs.shape[0]:
-            self.f = np.zeros(obs.shape[0])
-        self.f[rows] = np.clip(obs[rows, 4], -1.0, 1.0)
+        if self.g.shape[0] != obs.shape[0]:
+            self.g = np.zeros((obs.shape[0], self._Fg.shape[0]))
+        self.g[rows] = 0.0
 
     def _torque(self, obs: np.ndarray) -> np.ndarray:
-        c = np.clip(obs[:, 4], -1.0, 1.0)
-        ref = self._gc * c + self._gf * self.f
-        self.f = self._a * self.f + (1.0 - self._a) * c
-        r = self.realization
+        m, r = self._m, self.realization
+        c = np.clip(obs[:, 4], -1.0, 1.0)[:, None]
+        e = row_products(self.g, m["Eg"]) + c * m["Ec"][0]
+        w = row_products(self.g, m["Wg"]) + c * m["Wc"][0]
         o = obs[:, :4]
-        u = row_products(self.xi, r.Cc) + row_products(o, r.Dc) + ref[:, None] * self._Dr.T
-        self.xi = row_products(self.xi, r.Ac) + row_products(o, r.Bc) + ref[:, None] * self._Br.T
+        u = row_products(self.xi, r.Cc) + row_products(o, r.Dc) + e
+        self.xi = (
+            row_products(self.xi, r.Ac)
+            + row_products(o, r.Bc)
+            + e * m["Bu"][:, 0]
+            + w * m["Bw"][:, 0]
+        )
+        self.g = row_products(self.g, self._Fg) + c * self._Gg[:, 0]
         return u[:, 0]

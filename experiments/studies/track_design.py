@@ -1,39 +1,60 @@
-"""The choice of ``lqg-track``'s reference shaping on validation episodes (issue 23).
+"""The choice of ``lqg-track``'s reference (issue 23) on validation episodes.
 
-Every grid point (v rad/s, β, τ_b s) of :class:`baselines.lqg_track.LQGTrackController` plays
-the operator scenario's validation episodes of ``furuta tune``
-(:func:`experiments.cli.tune.validation_sets`: the operator scenario's options, seeds from
-510 000 on), checked disjoint from every evaluation scenario's seeds
-(:func:`experiments.cli.tune.evaluation_seeds`). ``hinf`` plays them too. Among the points
-whose mean RMS torque is within :data:`TORQUE_CAP` × ``hinf``'s (the issue's budget is 2×;
-the cap keeps a margin for other episodes), the chosen one is the best by the protocol's own
-order (:data:`furuta_gym.metrics.PROTOCOL_SCORE`, v3): fewest falls, then most episodes
-navigated (held, |θ2| < 1° after 1 s, and tracking ≤ 25°), then the lowest RMS tracking. A
-faster reference tracks better but tilts the pendulum past 1° and so is never held: the
+Every grid point (v rad/s, acceleration time s, jerk time s, lead β, the share of the
+magnets' nominal pull planned for) of
+:class:`baselines.lqg_track.LQGTrackController` plays two validation sets, both checked
+disjoint from every evaluation scenario's seeds (:func:`experiments.cli.tune.evaluation_seeds`):
+
+* the operator scenario's validation episodes of ``furuta tune``
+  (:func:`experiments.cli.tune.validation_sets`, seeds from 510 000 on);
+* Monte Carlo plant draws: the ``montecarlo`` scenario's parameter and magnet ranges with the
+  nominal sensors (:data:`MC_SEED` = 530 000 on), for robustness of the lean to the model.
+
+``hinf`` plays them too, and the pulse train's validation episodes of ``furuta tune`` (seeds
+from 500 000 on), for the torque only. Among the points whose mean RMS torque on the operator
+and on the pulse episodes is within :data:`TORQUE_CAP` × ``hinf``'s on the same episodes (the
+issue's budget is 2× in every scenario; the cap keeps a margin),
+and whose largest steady |θ2| over the operator episodes is at most :data:`LEAN_CAP` (a
+quarter of a degree under the held bound of 1°, for the evaluation's other episodes), the
+chosen one is the best by the protocol's order (:data:`furuta_gym.metrics.PROTOCOL_SCORE`,
+v3): fewest falls (both sets), then most operator episodes navigated (held, |θ2| < 1° after
+1 s, and tracking ≤ 25°), then the lowest operator RMS tracking. The Monte Carlo set's
+navigated rate is reported beside it. A faster or lead-shaped reference tracks better but
+tilts the pendulum past 1° (in the nominal episodes, and more under model error): the
 protocol, not the tracking alone, decides.
 
-Run: ``python -m experiments.studies.track_design [--episodes 50]`` (about 2 minutes on one core).
+Run: ``python -m experiments.studies.track_design [--episodes 50]`` (about 3 minutes on one
+shared core). Measured (50 + 50 episodes; hinf tracks 17.52° on the operator set): see the
+CHANGELOG entry of issue 23 and :mod:`baselines.lqg_track`.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ["GRID", "TORQUE_CAP", "choose", "main", "score_grid"]
+__all__ = ["GRID", "LEAN_CAP", "MC_SEED", "TORQUE_CAP", "choose", "main", "score_grid"]
 
-#: Largest mean RMS torque allowed, as a multiple of hinf's on the same episodes.
+#: Largest mean RMS torque allowed, as a multiple of hinf's on the operator episodes.
 TORQUE_CAP = 1.8
-#: (speed rad/s, boost β, boost_tau s); β = 0 once per speed (τ_b then has no effect); β < 0
-#: blends the step with a lag (β = −1: a first-order lag).
-GRID: tuple[tuple[float, float, float], ...] = tuple(
-    (v, b, t if b else 0.0)
-    for v in (0.12, 0.15, 0.18, 0.2, 0.25)
-    for b, t in itertools.chain([(0.0, 0.0)], itertools.product((-0.5, 0.3, 0.6, 1.0), (0.1, 0.2)))
+#: Largest steady |θ2| (degrees, after the 1 s settling time) allowed over the operator
+#: validation episodes: the held bound (1°) less a margin for episodes not seen.
+LEAN_CAP = 0.75
+#: First seed of the Monte Carlo validation draws (evaluation's montecarlo uses 400 000 on).
+MC_SEED = 530_000
+#: (speed rad/s, accel_time s, jerk_time s, lead β, magnets): the plain profile at every
+#: speed, acceleration time and share of the magnets planned for, and a few leads.
+GRID: tuple[tuple[float, float, float, float, float], ...] = (
+    *(
+        (v, a, 0.1, 0.0, m)
+        for m in (0.0, 0.5, 1.0)
+        for v in (0.06, 0.08, 0.1, 0.12, 0.16, 0.2, 0.25)
+        for a in (0.6, 1.0, 1.4)
+    ),
+    *((v, 1.0, 0.1, b, 0.0) for v in (0.08, 0.12) for b in (0.25, 0.5)),
 )
 
 
@@ -46,66 +67,118 @@ def _summary(episodes: list[dict[str, float]]) -> dict[str, float]:
         "rms_torque": mean("rms_torque"),
         "held": float(np.mean([e["held"] for e in episodes])),
         "navigated": float(np.mean([e["navigated"] for e in episodes])),
+        "max_lean": float(max(e["steady_max_theta2"] for e in episodes)),
     }
 
 
 def score_grid(
-    grid: tuple[tuple[float, float, float], ...] = GRID, episodes: int = 50
-) -> tuple[dict[str, float], list[dict[str, Any]]]:
-    """(hinf's summary, one summary per grid point) on the operator validation episodes."""
+    grid: tuple[tuple[float, float, float, float, float], ...] = GRID, episodes: int = 50
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """(hinf's summaries, one row per grid point): ``op`` and ``mc`` summaries each."""
     from agents.evaluation import evaluate
     from baselines.controllers import HInfObserverController
     from baselines.lqg_track import LQGTrackController
     from experiments.cli.tune import evaluation_seeds, validation_sets
+    from experiments.protocol.scenarios import MONTECARLO
 
-    (op,) = [v for v in validation_sets("FurutaNav-v0", episodes) if v.name.startswith("operator")]
+    sets = {v.name.split("-")[0]: v for v in validation_sets("FurutaNav-v0", episodes)}
+    op, pulses = sets["operator"], sets["pulses"]
+    mc_seeds = range(MC_SEED, MC_SEED + episodes)
     for seeds in evaluation_seeds(op.env_id):
-        if set(op.seeds) & set(seeds):
-            raise ValueError(f"validation seeds {op.seeds} meet evaluation seeds {seeds}")
+        for mine in (op.seeds, mc_seeds, pulses.seeds):
+            if set(mine) & set(seeds):
+                raise ValueError(f"validation seeds {mine} meet evaluation seeds {seeds}")
+    if set(op.seeds) & set(mc_seeds):
+        raise ValueError("the two validation sets share seeds")
 
-    def play(policy: Any) -> dict[str, float]:
-        return _summary(
-            evaluate(policy, op.env_id, op.options, n_episodes=op.episodes, seed=op.seed)
-        )
+    def play(policy: Any) -> dict[str, dict[str, float]]:
+        return {
+            "op": _summary(
+                evaluate(policy, op.env_id, op.options, n_episodes=op.episodes, seed=op.seed)
+            ),
+            "mc": _summary(
+                evaluate(
+                    policy,
+                    MONTECARLO.env_id,
+                    MONTECARLO.options,
+                    n_episodes=episodes,
+                    seed=MC_SEED,
+                )
+            ),
+            "pulses": _summary(
+                evaluate(
+                    policy,
+                    pulses.env_id,
+                    pulses.options,
+                    n_episodes=pulses.episodes,
+                    seed=pulses.seed,
+                )
+            ),
+        }
 
     ref = play(HInfObserverController())
     rows = []
-    for v, b, t in grid:
-        s = play(LQGTrackController(speed=v, boost=b, boost_tau=t))
-        rows.append({"speed": v, "boost": b, "boost_tau": t, **s})
+    for v, a, j, b, m in grid:
+        s = play(LQGTrackController(speed=v, accel_time=a, jerk_time=j, lead=b, magnets=m))
+        rows.append({"speed": v, "accel_time": a, "jerk_time": j, "lead": b, "magnets": m, **s})
     return ref, rows
 
 
-def choose(ref: dict[str, float], rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The row best by the protocol's order (falls, then navigated rate, then RMS tracking)
-    among those with a mean RMS torque ≤ :data:`TORQUE_CAP` × hinf's."""
-    ok = [r for r in rows if r["rms_torque"] <= TORQUE_CAP * ref["rms_torque"]]
+def _key(r: dict[str, Any]) -> tuple[float, float, float]:
+    return r["op"]["falls"] + r["mc"]["falls"], -r["op"]["navigated"], r["op"]["rms_tracking"]
+
+
+def choose(ref: dict[str, Any], rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The row best by the protocol's order (falls over both sets, then the operator
+    navigated rate, then the operator RMS tracking) among those whose RMS torque on the
+    operator and on the pulse episodes is ≤ :data:`TORQUE_CAP` × hinf's there and whose
+    largest operator steady lean is ≤ :data:`LEAN_CAP`."""
+    ok = [
+        r
+        for r in rows
+        if all(r[k]["rms_torque"] <= TORQUE_CAP * ref[k]["rms_torque"] for k in ("op", "pulses"))
+    ]
     if not ok:
         raise ValueError("no grid point meets the torque cap")
-    return min(ok, key=lambda r: (r["falls"], -r["navigated"], r["rms_tracking"]))
+    ok = [r for r in ok if r["op"]["max_lean"] <= LEAN_CAP]
+    if not ok:
+        raise ValueError(f"no grid point keeps the lean under {LEAN_CAP}°")
+    return min(ok, key=_key)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=50, help="validation episodes")
+    parser.add_argument("--episodes", type=int, default=50, help="validation episodes per set")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     ref, rows = score_grid(episodes=args.episodes)
-    print(
-        f"hinf: tracking {ref['rms_tracking']:.2f}°, torque {ref['rms_torque']:.5f} N·m, "
-        f"held {ref['held']:.2f}, navigated {ref['navigated']:.2f}"
-    )
-    print("speed  boost  tau   falls  held  navigated  tracking  ×hinf  torque ×hinf")
-    for r in rows:
+    for name in ("op", "mc"):
+        h = ref[name]
         print(
-            f"{r['speed']:5.2f}  {r['boost']:5.1f}  {r['boost_tau']:4.1f}  {r['falls']:5.0f}  "
-            f"{r['held']:4.2f}  {r['navigated']:9.2f}  "
-            f"{r['rms_tracking']:8.2f}  {r['rms_tracking'] / ref['rms_tracking']:5.3f}  "
-            f"{r['rms_torque'] / ref['rms_torque']:5.2f}"
+            f"hinf {name}: tracking {h['rms_tracking']:.2f}°, torque {h['rms_torque']:.5f} N·m, "
+            f"navigated {h['navigated']:.2f}"
+        )
+    print(
+        "speed  accel  jerk  lead  magnets | op: falls navigated tracking ×hinf torque×hinf lean° "
+        "| mc: falls navigated lean° | pulses: torque×hinf"
+    )
+    for r in rows:
+        o, m = r["op"], r["mc"]
+        print(
+            f"{r['speed']:5.2f}  {r['accel_time']:5.2f}  {r['jerk_time']:4.2f}  {r['lead']:4.2f}  "
+            f"{r['magnets']:7.1f} "
+            f"| {o['falls']:3.0f} {o['navigated']:6.2f} {o['rms_tracking']:8.2f} "
+            f"{o['rms_tracking'] / ref['op']['rms_tracking']:5.3f} "
+            f"{o['rms_torque'] / ref['op']['rms_torque']:6.2f} {o['max_lean']:5.2f} "
+            f"| {m['falls']:3.0f} {m['navigated']:6.2f} {m['max_lean']:5.2f} "
+            f"| {r['pulses']['rms_torque'] / ref['pulses']['rms_torque']:5.2f}"
         )
     best = choose(ref, rows)
-    print(f"chosen: speed {best['speed']}, boost {best['boost']}, boost_tau {best['boost_tau']}")
+    print(
+        f"chosen: speed {best['speed']}, accel_time {best['accel_time']}, "
+        f"jerk_time {best['jerk_time']}, lead {best['lead']}, magnets {best['magnets']}"
+    )
     return 0
 
 
