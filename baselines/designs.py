@@ -22,7 +22,8 @@ round-trip exactly). A design constructor asks :func:`frozen` for its matrices:
 Designs committed (name: matrices): ``lqr`` (K), ``hinf-pole`` (K), ``hinf-delay``, ``lqg``
 and ``lqg-catch`` (Ac, Bc, Cc, Dc and ``rest``, the start-of-episode map
 ``(I − Ac)⁻¹ Bc`` of :class:`baselines.controllers.StateSpaceController`), ``lqg-track``
-(those and its feedforward Br, Dr). ``hinf`` (16) and ``hinf-ideal`` build their matrices
+(its reference: Eg, Ec, Wg, Wc, Wng, Wnc, Bu, Bw and the coil model; its loop runs ``lqg``'s
+entry). ``hinf`` (16) and ``hinf-ideal`` build their matrices
 from the paper's constants with scalar arithmetic only (no BLAS) and need no entry.
 
 Regenerate the table after a deliberate design change (and say so in the CHANGELOG) with

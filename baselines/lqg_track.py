@@ -56,11 +56,22 @@ throughout leaves the generator at rest and the controller is ``lqg`` bit for bi
 
 Choice (validation seeds only; :mod:`experiments.studies.track_design`)
 -------------------------------------------------------------------------
-Chosen on the operator validation episodes of ``furuta tune`` (seeds 510 000 on) and on Monte
-Carlo plant draws of the ``montecarlo`` scenario's parameter ranges (seeds 530 000 on, nominal
-sensors), both disjoint from every evaluation seed, under a torque cap of 1.8× ``hinf``'s: the
-fewest falls, then the most episodes navigated over both sets, then the lowest operator
-tracking. Figures in the study's docstring and the CHANGELOG.
+Chosen on the operator and pulse validation episodes of ``furuta tune`` (seeds 510 000 and
+500 000 on) and on Monte Carlo plant draws of the ``montecarlo`` scenario's ranges (seeds
+530 000 on, nominal sensors), all disjoint from every evaluation seed: among the grid points
+within 1.8× ``hinf``'s torque on the operator and pulse episodes whose worst operator lean
+stays ≤ 0.75°, the fewest falls, then the most operator episodes navigated, then the lowest
+operator tracking. The choice, v = 0.16 rad/s, 1.4 s of acceleration, 0.1 s of jerk, no lead,
+μ = 0, tracks at 16.25° against ``hinf``'s 17.53° there (0.927×, worst lean 0.60°, every
+episode navigated; 0.84 of the Monte Carlo draws navigated; 1.53× ``hinf``'s pulse torque).
+Every point tracking better than 0.92× leans the pendulum to about 1° (0.910× at 0.96°,
+navigated in 0.26 of the draws).
+
+Evaluation (``furuta evaluate --policy lqg-track --policy hinf --policy lqg --scenario hold
+--scenario pulses --scenario operator --scenario montecarlo --scenario delay@40ms``): operator
+15.8° = 0.94× ``hinf``'s 16.7° (the target ≤ 0.9× is missed), every nominal episode
+navigated, no fall anywhere, Monte Carlo navigated 0.48, 40 ms navigated 1.00, RMS torque
+0.78× ``hinf`` (operator) and 1.57× (pulses).
 """
 
 from __future__ import annotations

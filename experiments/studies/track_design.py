@@ -23,9 +23,11 @@ navigated rate is reported beside it. A faster or lead-shaped reference tracks b
 tilts the pendulum past 1° (in the nominal episodes, and more under model error): the
 protocol, not the tracking alone, decides.
 
-Run: ``python -m experiments.studies.track_design [--episodes 50]`` (about 3 minutes on one
-shared core). Measured (50 + 50 episodes; hinf tracks 17.52° on the operator set): see the
-CHANGELOG entry of issue 23 and :mod:`baselines.lqg_track`.
+Run: ``python -m experiments.studies.track_design [--episodes 50]`` (67 points, about 12
+minutes on a shared core). Measured with 50 episodes per set (``hinf``: 17.53° on the
+operator set): chosen v = 0.16 rad/s, 1.4 s, 0.1 s, no lead, μ = 0 (0.927× ``hinf``, worst
+lean 0.60°); the table is on the baselines page (docs/site/baselines.md) and in
+:mod:`baselines.lqg_track`.
 """
 
 from __future__ import annotations
@@ -100,7 +102,7 @@ def score_grid(
                 evaluate(
                     policy,
                     MONTECARLO.env_id,
-                    MONTECARLO.options,
+                    dict(MONTECARLO.options),
                     n_episodes=episodes,
                     seed=MC_SEED,
                 )

@@ -78,14 +78,18 @@ def test_policies_by_name_run_the_committed_bits(name, env_cls):
         assert _bits(policy.K.reshape(1, 3)) == _bits(table[(name, DT)]["K"])
         return
     ctrl = policy.catch if name == "swingup" else policy
-    key = ("lqg-catch" if name == "swingup" else name, DT)
+    # lqg-track runs lqg's committed loop and its own committed reference matrices
+    key = ("lqg-catch" if name == "swingup" else "lqg" if name == "lqg-track" else name, DT)
     stored = table[key]
     r = ctrl.realization
     assert _bits(*(getattr(r, m) for m in REALIZATION), ctrl._rest) == _bits(
         *(stored[m] for m in (*REALIZATION, "rest"))
     )
     if name == "lqg-track":
-        assert _bits(ctrl._Br, ctrl._Dr) == _bits(stored["Br"], stored["Dr"])
+        ref = table[(name, DT)]
+        assert sorted(ref) == sorted(ctrl._m)
+        assert _bits(*(ctrl._m[m] for m in sorted(ref))) == _bits(*(ref[m] for m in sorted(ref)))
+        assert _bits(ctrl._Fg[-2:, -2:]) == _bits(ref["coil"])
     if name == "swingup":
         assert _bits(*(getattr(policy._ss, m) for m in REALIZATION)) == _bits(
             *(stored[m] for m in REALIZATION)
