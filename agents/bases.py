@@ -14,8 +14,7 @@ RESIDUALS = {
     "lqr": "LQR on the reduced model (10), on the velocity estimates",
     "lqg": "LQG: a Kalman filter on the delay-augmented plant and discrete LQR (its filter "
     "is fed the torque applied)",
-    "lqg-track": "lqg plus the command's disk-velocity feedforward (its filter is fed the "
-    "torque applied)",
+    "lqg-track": "lqg plus the command's planned reference (its filter is fed the torque applied)",
     "swingup": "the energy-pumping swing-up controller with its hinf-pole catch (FurutaSwingUp-v0)",
     "swingup-v1": "issue 16's swing-up controller with its LQR catch, the base of the shipped "
     "ppo-residual-swingup (FurutaSwingUp-v0)",

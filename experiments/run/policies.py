@@ -39,7 +39,7 @@ BASELINES: dict[str, tuple[type[Controller], str]] = {
     "lqg": (LQGController, "Kalman filter on the delay-augmented plant + discrete LQR (2 steps)"),
     "lqg-track": (
         LQGTrackController,
-        "lqg + command feedforward: the command sets a disk-velocity reference (0.12 rad/s)",
+        "lqg + a planned command reference: speed profile, lean and torque from (10)",
     ),
     "hinf-pole": (HInfPoleController, "H∞ state feedback with poles in a D-stability region"),
     "hinf-delay": (
