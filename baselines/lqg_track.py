@@ -39,14 +39,15 @@ the torque ``m g l_cg w`` they are in the simulator (the first column of B1)::
        u_ff,k  = (y_{k+3} − qΦ³ x_ref,k − qΦ²Γw w_k − qΦΓw w_{k+1} − qΓw w_{k+2}) / (qΦ²Γ)
 
    so ``x_ref,k+1 = Φ x_ref,k + Γ u_ff,k + Γw w_k`` holds exactly: the planned lean
-   ``θ2_ref``, its rate and the torque are the ones the acceleration and the magnets need
-   (at cruise ``θ2_ref = −w``: the pendulum leans off the pull instead of the disk running
-   away; while accelerating the pull supplies part of the lean).
+   ``θ2_ref``, its rate and the torque are the ones the acceleration and the planned pull
+   need (with μ = 1, at cruise ``θ2_ref = −w``: the pendulum leans off the pull instead of
+   the disk running away; while accelerating the pull supplies part of the lean).
 4. **Control.** ``u_k = K (x̂_{k|k} − x_ref,k) + u_ff,k`` with the ``lqg`` estimate, and the
    filter predicts with the torque and the planned magnets,
    ``ξ_{k+1} = A x̂_{k|k} + Bu u_k + Bw w_k``: the ``lqg`` realization plus the inputs
-   ``e_k = u_ff,k − K x_ref,k`` (torque, N·m) and ``w_k``. When the plant and magnets are
-   nominal the filter's estimate is the plan and the loop only corrects errors.
+   ``e_k = u_ff,k − K x_ref,k`` (torque, N·m) and ``w_k``. When the plant is nominal and the
+   pull planned for (μ = 1) the filter's estimate is the plan and the loop only corrects
+   errors; the share of the pull not planned for it takes as ``lqg`` does.
 
 Everything is linear in c, so ``furuta certify`` closes the whole path from the command to
 the disk velocity (:meth:`LQGTrackController.command_path`,
@@ -71,7 +72,10 @@ Evaluation (``furuta evaluate --policy lqg-track --policy hinf --policy lqg --sc
 --scenario pulses --scenario operator --scenario montecarlo --scenario delay@40ms``): operator
 15.8° = 0.94× ``hinf``'s 16.7° (the target ≤ 0.9× is missed), every nominal episode
 navigated, no fall anywhere, Monte Carlo navigated 0.48, 40 ms navigated 1.00, RMS torque
-0.78× ``hinf`` (operator) and 1.57× (pulses).
+0.78× ``hinf`` (operator) and 1.57× (pulses). The evaluation was run twice: a first choice
+(v = 0.25 rad/s, 0.8 s, μ = 1, by a rule that capped the operator torque only) gave operator
+16.2° (0.97×), Monte Carlo navigated 0.64 and 2.34× ``hinf``'s pulse torque (target ≤ 2×);
+the rule's cap on the pulse validation episodes and its lean margin were added after that.
 """
 
 from __future__ import annotations
