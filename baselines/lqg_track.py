@@ -183,7 +183,7 @@ def reference_design(
     accel_time: float = TRACK_ACCEL_TIME,
     jerk_time: float = TRACK_JERK_TIME,
     lead: float = TRACK_LEAD,
-    magnets: float = 1.0,
+    magnets: float = TRACK_MAGNETS,
     model: tuple | None = None,
 ) -> dict[str, np.ndarray]:
     """The generator and the plan of ``lqg-track`` (module notes), at the period ``dt`` (s).
