@@ -401,5 +401,16 @@ class LQGTrackController(StateSpaceController):
             + e * m["Bu"][:, 0]
             + w * m["Bw"][:, 0]
         )
-        self.g = row_products(self.g, self._Fg) + c * self._Gg[:, 0]
+        self.g = self._advance(self.g, c[:, 0])
         return u[:, 0]
+
+    def _advance(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """``g_{k+1} = Fg g_k + Gg c_k`` by rows, without the shift's zeros: the command
+        history moves one place and the coil model steps on ``c_{k−2}``."""
+        n = g.shape[1] - 2
+        coil = self._Fg[n:, n:], self._Fg[n:, COIL_LAG - 1]
+        out = np.empty_like(g)
+        out[:, 0] = c
+        out[:, 1:n] = g[:, : n - 1]
+        out[:, n:] = row_products(g[:, n:], coil[0]) + g[:, COIL_LAG - 1 : COIL_LAG] * coil[1]
+        return out
