@@ -23,7 +23,7 @@ navigated rate is reported beside it. A faster or lead-shaped reference tracks b
 tilts the pendulum past 1° (in the nominal episodes, and more under model error): the
 protocol, not the tracking alone, decides.
 
-Run: ``python -m experiments.studies.track_design [--episodes 50]`` (67 points, about 12
+Run: ``python -m experiments.studies.track_design [--episodes 50]`` (67 points, about 5
 minutes on a shared core). Measured with 50 episodes per set (``hinf``: 17.53° on the
 operator set): chosen v = 0.16 rad/s, 1.4 s, 0.1 s, no lead, μ = 0 (0.927× ``hinf``, worst
 lean 0.60°); the table is on the baselines page (docs/site/baselines.md) and in
