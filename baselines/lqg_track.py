@@ -65,7 +65,7 @@ stays ≤ 0.75°, the fewest falls, then the most operator episodes navigated, t
 operator tracking. The choice, v = 0.16 rad/s, 1.4 s of acceleration, 0.1 s of jerk, no lead,
 μ = 0, tracks at 16.25° against ``hinf``'s 17.53° there (0.927×, worst lean 0.60°, every
 episode navigated; 0.84 of the Monte Carlo draws navigated; 1.53× ``hinf``'s pulse torque).
-Every point tracking better than 0.92× leans the pendulum to about 1° (0.910× at 0.96°,
+Every point tracking better than 0.92× leans the pendulum by 0.87° or more (0.910× at 0.96°,
 navigated in 0.26 of the draws).
 
 Evaluation (``furuta evaluate --policy lqg-track --policy hinf --policy lqg --scenario hold
