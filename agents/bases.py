@@ -16,7 +16,8 @@ RESIDUALS = {
     "is fed the torque applied)",
     "lqg-track": "lqg plus the command's disk-velocity feedforward (its filter is fed the "
     "torque applied)",
-    "swingup": "the energy-pumping swing-up controller with its hinf-pole catch (FurutaSwingUp-v0)",
+    "swingup": "issue 23's swing-up: the torque law on the reduced energy and its lqg-catch "
+    "(its filter is fed the torque applied; FurutaSwingUp-v0)",
     "swingup-v1": "issue 16's swing-up controller with its LQR catch, the base of the shipped "
     "ppo-residual-swingup (FurutaSwingUp-v0)",
 }
@@ -25,4 +26,4 @@ RESIDUALS = {
 SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
 
 #: the bases whose observer (a Kalman filter's prediction) is fed the torque the env applied
-STATEFUL_RESIDUALS = ("lqg", "lqg-track")
+STATEFUL_RESIDUALS = ("lqg", "lqg-track", "swingup")

@@ -7,15 +7,15 @@ With ``--residual hinf`` the environment the agent trains in applies::
 where ``a_hinf`` is the paper's observer-based H∞ controller (16)
 (:class:`baselines.controllers.HInfObserverController`) on the raw
 observation; ``--residual lqr`` adds :class:`baselines.controllers.LQRController`
-instead, and ``--residual swingup`` (FurutaSwingUp-v0) the energy-pumping swing-up
-controller with its hinf-pole catch (:class:`baselines.swingup.SwingUpController`), so the
-agent starts from a policy that swings up on the nominal plant and learns what the
-nominal model gets wrong. ``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`,
-issue 16's swing-up with its LQR catch) is the base the shipped ``ppo-residual-swingup``
-was trained on; its metadata names it. :class:`ResidualVecEnv` does this as an SB3
-VecEnvWrapper (under
-VecNormalize, so the controller sees unnormalized observations); it passes the
-done flags as ``episode_start`` so the controller's compensator memory restarts
+instead, and ``--residual swingup`` (FurutaSwingUp-v0) issue 23's swing-up: the torque law on
+the reduced energy and its ``lqg-catch`` (:class:`baselines.swingup.SwingUpController`, its
+catch's Kalman filter fed the torque applied, see below), so the agent starts from a policy
+that swings up on the nominal plant and learns what the nominal model gets wrong.
+``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`, issue 16's swing-up with its
+LQR catch) is the base the shipped ``ppo-residual-swingup`` was trained on; its metadata names
+it. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under VecNormalize, so the
+controller sees unnormalized observations); it passes the done flags as ``episode_start`` so
+the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
 :class:`agents.policy.LoadedPolicy` adds the same controller's action.
 
@@ -25,8 +25,10 @@ corrupt: a Kalman filter on the delay-augmented plant (and lqg-track's reference
 base runs inside the wrapper on the raw observation (its filter, and the command's
 reference, restart with every episode) and :class:`FilteredBase` feeds its prediction the
 action the env applied, policy included (clipped as the env clips it); with a zero
-residual it is the base alone, bit for bit. The names are :data:`agents.bases.RESIDUALS`,
-the one list the CLI's ``--residual`` choices come from.
+residual it is the base alone, bit for bit. ``swingup``'s ``lqg-catch`` is such a filter
+too (1 step of design delay), run only while the swing-up is catching and initialized at the
+switch: :class:`FilteredBase` corrects it on the rows that are catching. The names are
+:data:`agents.bases.RESIDUALS`, the one list the CLI's ``--residual`` choices come from.
 """
 
 from __future__ import annotations
@@ -80,9 +82,10 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller | 
 
         return FilteredBase(LQGTrackController(dt=dt, torque_limit=torque_limit))
     if name == "swingup":
-        from baselines.swingup import SwingUpController
+        from baselines.swingup import CATCH_LQG_DESIGN, SwingUpController
 
-        return SwingUpController(dt=dt, torque_limit=torque_limit)
+        swingup = SwingUpController(dt=dt, torque_limit=torque_limit)
+        return FilteredBase(swingup, delay=int(CATCH_LQG_DESIGN["delay"]))
     if name == "swingup-v1":
         from baselines.swingup import SwingUpV1Controller
 
@@ -103,24 +106,41 @@ class FilteredBase:
     states model that), under the base's own saturation convention. With a zero residual
     ``a = a_base`` exactly, the correction is 0 and the base runs bit for bit as alone.
 
+    ``swingup`` (:class:`baselines.swingup.SwingUpController`) runs its ``lqg-catch`` filter
+    (the same form, 1 step of design delay) only on the rows that are catching, from a state
+    set at the switch; :meth:`applied` corrects those rows only (the others' filter state is
+    unused and is set afresh at the next switch).
+
     Parameters
     ----------
-    controller : StateSpaceController
-        An ``lqg``-family controller (its realization's state is the filter's prediction
-        on the delay-augmented plant of :func:`baselines.lqg.augmented_plant`).
+    controller : StateSpaceController or SwingUpController
+        An ``lqg``-family controller (its state ``xi`` is the filter's prediction on the
+        delay-augmented plant of :func:`baselines.lqg.augmented_plant`), or the swing-up with
+        an ``lqg``-family catch (its ``xi`` the catch's, its ``catching`` the rows it runs on).
+    delay : int
+        The filter's design delay, steps (default :data:`baselines.lqg.DESIGN_DELAY`,
+        ``lqg``'s; ``lqg-catch``'s is :data:`baselines.swingup.CATCH_LQG_DESIGN`'s).
+
+    Raises
+    ------
+    ValueError
+        If the controller's filter state does not have the augmented plant's order.
     """
 
-    def __init__(self, controller: Any) -> None:
+    def __init__(self, controller: Any, *, delay: int | None = None) -> None:
         from baselines.lqg import DESIGN_DELAY, augmented_plant
 
         self.controller = controller
         self.name = controller.name
         self.dt = controller.dt
         self.torque_limit = controller.torque_limit
-        _, Bu, _, _ = augmented_plant(controller.dt, DESIGN_DELAY)
-        if Bu.shape != (controller.realization.order, 1):
+        #: True for a swing-up: only its catching rows run (and are fed) the filter
+        self._switched = hasattr(controller, "catching")
+        _, Bu, _, _ = augmented_plant(controller.dt, DESIGN_DELAY if delay is None else delay)
+        order = int(controller.xi.shape[1])
+        if Bu.shape != (order, 1):
             raise ValueError(
-                f"{controller.name}: its filter has {controller.realization.order} states, "
+                f"{controller.name}: its filter has {order} states, "
                 f"the delay-augmented plant {Bu.shape[0]}"
             )
         self._Bu = Bu[:, 0].copy()
@@ -157,6 +177,8 @@ class FilteredBase:
             raise ValueError(
                 f"expected {self.controller.xi.shape[0]} actions, got {np.shape(action)}"
             )
+        if self._switched:  # the swing-up: the filter runs on the catching rows only
+            delta = np.where(self.controller.catching, delta, 0.0)
         if np.any(delta != 0.0):
             self.controller.xi = self.controller.xi + np.outer(self.torque_limit * delta, self._Bu)
 

@@ -9,7 +9,7 @@ import pytest
 from stable_baselines3.common.env_util import make_vec_env
 
 from agents import load_policy, train
-from agents.residual import ResidualVecEnv, make_residual
+from agents.residual import FilteredBase, ResidualVecEnv, make_residual
 from agents.vec_env import FurutaSB3VecEnv
 from baselines.controllers import HInfObserverController
 
@@ -126,7 +126,8 @@ def test_swingup_residual_starts_from_a_swing_up_and_fits_only_the_swing_up_env(
     from agents.errors import ConfigError
     from baselines.swingup import SwingUpController, SwingUpV1Controller
 
-    assert isinstance(make_residual("swingup", dt=0.01, torque_limit=0.2), SwingUpController)
+    swingup = make_residual("swingup", dt=0.01, torque_limit=0.2)
+    assert isinstance(swingup, FilteredBase) and isinstance(swingup.controller, SwingUpController)
     v1 = make_residual("swingup-v1", dt=0.01, torque_limit=0.2)  # the shipped agent's base
     assert isinstance(v1, SwingUpV1Controller) and not isinstance(v1, SwingUpController)
     venv = FurutaSB3VecEnv("FurutaSwingUp-v0", N, seed=3, info_keys=())
@@ -150,4 +151,5 @@ def test_swingup_residual_starts_from_a_swing_up_and_fits_only_the_swing_up_env(
     )
     policy = load_policy(run_dir)
     assert policy.metadata["residual"] == "swingup"
-    assert isinstance(policy.residual, SwingUpController)
+    assert isinstance(policy.residual, FilteredBase)
+    assert isinstance(policy.residual.controller, SwingUpController)

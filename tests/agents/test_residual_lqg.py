@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 
 from agents import load_policy, train
-from agents.bases import RESIDUALS, STATEFUL_RESIDUALS
+from agents.bases import RESIDUALS, STATEFUL_RESIDUALS, SWINGUP_RESIDUALS
 from agents.residual import FilteredBase, ResidualVecEnv, make_residual
 from agents.vec_env import FurutaSB3VecEnv
 from baselines.lqg import LQGController
 from baselines.lqg_track import LQGTrackController
 
 N = 2
+#: the stateful bases of the holding envs (swingup's: tests/agents/test_residual_swingup.py)
+HOLDING = tuple(name for name in STATEFUL_RESIDUALS if name not in SWINGUP_RESIDUALS)
 #: FurutaNav-v0 with the operator, a 2-step measurement delay (lqg's design delay), noise
 NAV = {"measurement_delay": 2, "angle_noise_std": 0.001, "torque_noise_std": 0.01}
 
@@ -27,10 +29,11 @@ def test_the_stateful_bases_are_residual_choices():
     assert set(STATEFUL_RESIDUALS) <= set(RESIDUALS)
     assert isinstance(_base("lqg").controller, LQGController)
     assert isinstance(_base("lqg-track").controller, LQGTrackController)
+    assert HOLDING == ("lqg", "lqg-track")
     assert all(isinstance(_base(name), FilteredBase) for name in STATEFUL_RESIDUALS)
 
 
-@pytest.mark.parametrize("name", STATEFUL_RESIDUALS)
+@pytest.mark.parametrize("name", HOLDING)
 def test_zero_residual_is_the_base_alone_bit_for_bit_along_an_episode(name):
     """A whole FurutaNav-v0 episode (2000 steps, the operator's commands) and the next one's
     start: the wrapper with a zero policy and the base alone agree bit for bit."""
@@ -57,7 +60,7 @@ def test_zero_residual_is_the_base_alone_bit_for_bit_along_an_episode(name):
     assert wrapped.controller.controller.xi.any()
 
 
-@pytest.mark.parametrize("name", STATEFUL_RESIDUALS)
+@pytest.mark.parametrize("name", HOLDING)
 def test_the_filter_is_fed_the_action_applied(name):
     """Under a residual of ±0.1 (a square wave), on the nominal plant with lqg's design delay,
     the filter's prediction of the true state stays right (within a few encoder counts and
@@ -85,7 +88,7 @@ def test_the_filter_is_fed_the_action_applied(name):
     assert np.all(fed.mean(axis=0) < 0.2 * blind_err.mean(axis=0))
 
 
-@pytest.mark.parametrize("name", STATEFUL_RESIDUALS)
+@pytest.mark.parametrize("name", HOLDING)
 def test_reset_and_episode_start_clear_the_filter(name):
     base = _base(name)
     rng = np.random.default_rng(1)
@@ -153,7 +156,7 @@ def test_a_saved_lqg_track_residual_loads_with_its_filter_fed_and_refuses_onnx(
     assert not out.exists()
 
 
-@pytest.mark.parametrize("name", STATEFUL_RESIDUALS)
+@pytest.mark.parametrize("name", HOLDING)
 def test_the_linearization_feeds_the_residual_torque_to_the_filter(name):
     """agents.linearize's sum of an agent's gain and a stateful base is the pair as the
     wrapper runs it: the base's filter is fed the agent's torque too (unsaturated)."""

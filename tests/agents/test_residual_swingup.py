@@ -1,0 +1,101 @@
+"""A residual on issue 23's swingup: its lqg-catch filter inside the wrapper (issue 24, item 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.residual import FilteredBase, ResidualVecEnv, make_residual
+from agents.vec_env import FurutaSB3VecEnv
+from baselines.swingup import SwingUpController
+
+N = 2
+#: FurutaSwingUp-v0 with the catch's design delay (1 step) and noise on both channels
+SWING = {"measurement_delay": 1, "angle_noise_std": 0.001, "torque_noise_std": 0.01}
+
+
+def _base() -> FilteredBase:
+    base = make_residual("swingup", dt=0.01, torque_limit=0.2)
+    assert isinstance(base, FilteredBase) and isinstance(base.controller, SwingUpController)
+    return base
+
+
+def test_zero_residual_is_the_swingup_alone_bit_for_bit_along_an_episode():
+    """A whole 10 s swing-up episode (1000 steps: pumping, the switch, the catch's filter
+    holding it) and the next episode's start: the wrapper with a zero policy and the
+    swing-up alone agree bit for bit, filter state included."""
+    wrapped = ResidualVecEnv(
+        FurutaSB3VecEnv("FurutaSwingUp-v0", N, env_kwargs=SWING, seed=5), _base()
+    )
+    plain = FurutaSB3VecEnv("FurutaSwingUp-v0", N, env_kwargs=SWING, seed=5)
+    alone = SwingUpController(dt=0.01, torque_limit=0.2)
+    inner = wrapped.controller.controller
+    obs_w, obs_p = wrapped.reset(), plain.reset()
+    starts = np.ones(N, dtype=bool)
+    zero = np.zeros((N, 1), dtype=np.float32)
+    caught = np.zeros(N, dtype=bool)
+    ends = 0
+    for _ in range(1100):
+        action, _ = alone.predict(obs_p, episode_start=starts)
+        obs_w, r_w, d_w, _ = wrapped.step(zero)
+        obs_p, r_p, d_p, _ = plain.step(action)
+        np.testing.assert_array_equal(obs_w, obs_p)
+        np.testing.assert_array_equal(r_w, r_p)
+        np.testing.assert_array_equal(d_w, d_p)
+        np.testing.assert_array_equal(inner.xi, alone.xi)
+        np.testing.assert_array_equal(inner.catching, alone.catching)
+        caught |= alone.catching
+        ends += int(d_p.sum())
+        assert np.all(np.abs(obs_p[d_p, 1]) > 3.0)  # a new episode starts hanging
+        starts = d_p
+    assert caught.all() and ends == N  # both rows swung up and caught, then a new episode
+
+
+def test_the_catch_filter_is_fed_the_action_applied_on_the_catching_rows_only():
+    """Under a residual, the catch's filter prediction follows the true state as the base
+    alone tracks it (fed the torque applied); a copy told only its own torque is worse; the
+    rows not catching are left alone."""
+    base = _base()
+    venv = FurutaSB3VecEnv(
+        "FurutaSwingUp-v0", 1, env_kwargs={"measurement_delay": 1}, seed=2, info_keys=("state",)
+    )
+    wrapped = ResidualVecEnv(venv, base)
+    blind = SwingUpController(dt=0.01, torque_limit=0.2)
+    obs = wrapped.reset()
+    starts = np.ones(1, dtype=bool)
+    err_fed, err_blind = [], []
+    for k in range(990):  # (the episode ends at 1000 steps)
+        blind.predict(obs, episode_start=starts)
+        starts = np.zeros(1, dtype=bool)
+        catching = bool(base.controller.catching[0]) if base.controller.catching.size else False
+        # a ±0.05 square wave once caught (a small push the catch can hold against)
+        residual = np.full((1, 1), (0.05 if (k // 25) % 2 else -0.05) * catching, np.float32)
+        obs, _, done, infos = wrapped.step(residual)
+        assert not done.any()
+        both = base.controller.catching[0] and blind.catching[0]
+        if both and k > 600:  # caught (the nominal swing-up is up by ~4 s), the filter settled
+            true = np.asarray(infos[0]["state"])  # [θ1, θ̇1, θ2, θ̇2] at the next step
+            for xi, errors in ((base.controller.xi[0, :4], err_fed), (blind.xi[0, :4], err_blind)):
+                e = xi - true
+                e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi  # θ2 upright is 2πk
+                errors.append(np.abs(e))
+    assert len(err_fed) > 300
+    fed, blind_err = np.array(err_fed), np.array(err_blind)
+    assert np.all(fed.max(axis=0) < [2e-3, 0.06, 2e-3, 0.04])  # measured 0.8e-3 0.033 0.6e-3 0.022
+    assert np.all(fed.mean(axis=0) < 0.6 * blind_err.mean(axis=0))  # measured 0.46-0.50×
+    assert fed[:, 1].mean() < 0.3 * blind_err[:, 1].mean()  # the disk's rate: 0.22×
+
+
+def test_applied_leaves_the_rows_that_are_not_catching_alone():
+    base = _base()
+    obs = np.zeros((2, 7), dtype=np.float32)
+    obs[:, 1] = [0.05, 3.0]  # row 0 near upright (catches), row 1 hanging (pumps)
+    obs[:, 6] = np.cos(obs[:, 1])
+    obs[:, 5] = np.sin(obs[:, 1])
+    action, _ = base.predict(obs)
+    np.testing.assert_array_equal(base.controller.catching, [True, False])
+    before = base.controller.xi.copy()
+    base.applied(action, np.clip(action + 0.3, -1, 1))
+    after = base.controller.xi
+    assert not np.array_equal(after[0], before[0])
+    np.testing.assert_array_equal(after[1], before[1])
+    np.testing.assert_allclose(after[0] - before[0], 0.2 * 0.3 * base.torque_input[:, 0], rtol=1e-6)
