@@ -148,7 +148,8 @@ S_SIG1 = 0  # std of the θ1 reading noise, rad
 S_SIG2 = 1  # std of the θ2 reading noise, rad
 S_TNOISE = 2  # std of the torque noise, N·m
 S_DELAY = 3  # measurement delay, control steps
-N_SENS = 4
+S_TMAX = 4  # the motor's torque limit, N·m (torque_limit, or drawn: actuator_limit_range)
+N_SENS = 5
 
 # Per-env integer state `ist`.
 I_STEP = 0  # control steps since reset
@@ -300,10 +301,15 @@ def _step_kernel(cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, action, o
             u = 1.0
         elif u < -1.0:
             u = -1.0
+        tmax = sens[i, S_TMAX]  # = tlim unless actuator_limit_range drew a lower one
         T1 = u * tlim
+        if T1 > tmax:
+            T1 = tmax
+        elif T1 < -tmax:
+            T1 = -tmax
         if noise_on:
             T1 += sens[i, S_TNOISE] * noise[i, ist[i, I_NOISE], 2]
-            T1 = min(max(T1, -tlim), tlim)
+            T1 = min(max(T1, -tmax), tmax)
 
         cmd = fs[i, F_CMD]
         s_left = 1.0 if cmd < 0.0 else 0.0
@@ -464,7 +470,7 @@ class FurutaBatch:
         self.sched = np.zeros((n, 1, 2))
         self.ring = np.zeros((n, ring_size, 3))
         self.sens = np.zeros((n, N_SENS))
-        self.sens[:] = (cfg[G_SIG1], cfg[G_SIG2], cfg[G_TNOISE], cfg[G_DELAY])
+        self.sens[:] = (cfg[G_SIG1], cfg[G_SIG2], cfg[G_TNOISE], cfg[G_DELAY], cfg[G_TLIM])
         self._noise_on = config.has_noise
         tape = NOISE_TAPE if self._noise_on else 1
         self.noise = np.zeros((n, tape, 3))
@@ -485,7 +491,7 @@ class FurutaBatch:
         ``states[k]`` (true state [θ1, θ̇1, θ2, θ̇2], rad and rad/s) or from a random tilt.
 
         Each env draws in a fixed order: parameters (if ranged), sensor and
-        actuator settings (if ranged), initial tilt,
+        actuator settings (if ranged), the motor's torque limit (if ranged), initial tilt,
         command schedule, noise tape. The draws are made in Python, env by env
         (each has its own generator); the rest of the reset is one compiled call.
         """
@@ -505,7 +511,9 @@ class FurutaBatch:
                 self.coef[i] = coefficients(params)
                 self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
             if config.sensor_ranges:
-                self.sens[i] = config.draw_sensors(rng)
+                self.sens[i, :S_TMAX] = config.draw_sensors(rng)
+            if config.actuator_limit_range is not None:
+                self.sens[i, S_TMAX] = uniform(rng, *config.actuator_limit_range)
             if states is None:
                 self.x[i] = (0.0, 0.0, hanging + uniform(rng, -tilt, tilt), 0.0)
             else:
