@@ -148,7 +148,7 @@ S_SIG1 = 0  # std of the θ1 reading noise, rad
 S_SIG2 = 1  # std of the θ2 reading noise, rad
 S_TNOISE = 2  # std of the torque noise, N·m
 S_DELAY = 3  # measurement delay, control steps
-S_TMAX = 4  # the motor's torque limit, N·m (torque_limit, or drawn: actuator_limit_range)
+S_TLIM = 4  # torque at action ±1, N·m (torque_limit, or drawn from torque_limit_range)
 N_SENS = 5
 
 # Per-env integer state `ist`.
@@ -286,7 +286,6 @@ def _step_kernel(cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, action, o
     n_sub = int(cfg[G_SUBSTEPS])
     h = cfg[G_H]
     dt = cfg[G_DT]
-    tlim = cfg[G_TLIM]
     th2_lim = cfg[G_TH2LIM]
     th1_lim = cfg[G_TH1LIM]
     swingup = cfg[G_SWINGUP] > 0.0
@@ -301,15 +300,11 @@ def _step_kernel(cfg, sens, coef, mag, x, fs, ist, sched, ring, noise, action, o
             u = 1.0
         elif u < -1.0:
             u = -1.0
-        tmax = sens[i, S_TMAX]  # = tlim unless actuator_limit_range drew a lower one
+        tlim = sens[i, S_TLIM]  # cfg[G_TLIM], or this episode's draw (torque_limit_range)
         T1 = u * tlim
-        if T1 > tmax:
-            T1 = tmax
-        elif T1 < -tmax:
-            T1 = -tmax
         if noise_on:
             T1 += sens[i, S_TNOISE] * noise[i, ist[i, I_NOISE], 2]
-            T1 = min(max(T1, -tmax), tmax)
+            T1 = min(max(T1, -tlim), tlim)
 
         cmd = fs[i, F_CMD]
         s_left = 1.0 if cmd < 0.0 else 0.0
@@ -491,7 +486,7 @@ class FurutaBatch:
         ``states[k]`` (true state [θ1, θ̇1, θ2, θ̇2], rad and rad/s) or from a random tilt.
 
         Each env draws in a fixed order: parameters (if ranged), sensor and
-        actuator settings (if ranged), the motor's torque limit (if ranged), initial tilt,
+        actuator settings (if ranged), the torque limit (if ranged), initial tilt,
         command schedule, noise tape. The draws are made in Python, env by env
         (each has its own generator); the rest of the reset is one compiled call.
         """
@@ -511,9 +506,9 @@ class FurutaBatch:
                 self.coef[i] = coefficients(params)
                 self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])
             if config.sensor_ranges:
-                self.sens[i, :S_TMAX] = config.draw_sensors(rng)
-            if config.actuator_limit_range is not None:
-                self.sens[i, S_TMAX] = uniform(rng, *config.actuator_limit_range)
+                self.sens[i, :S_TLIM] = config.draw_sensors(rng)
+            if config.torque_limit_range is not None:
+                self.sens[i, S_TLIM] = uniform(rng, *config.torque_limit_range)
             if states is None:
                 self.x[i] = (0.0, 0.0, hanging + uniform(rng, -tilt, tilt), 0.0)
             else:

@@ -188,14 +188,14 @@ class FurutaConfig:
         ``angle_noise_std`` [rad] (one std for both encoders),
         ``measurement_delay`` [control steps, whole numbers, both ends
         included], ``torque_noise_std`` [N·m].
-    actuator_limit_range : (float, float), optional
-        The motor's real torque limit, drawn per episode uniformly from [low, high] [N·m]
-        with np_random (after ``sensor_ranges``), 0 < low <= high <= ``torque_limit``: the
-        applied T1 is ``action·torque_limit`` (torque noise included) clipped to the drawn
-        limit. The action still means a fraction of ``torque_limit``, the design limit that
-        every controller is built with (``for_env``), so a controller is never told the drawn
-        limit, as a real one would not be; it only meets the saturation. Default None: the
-        motor saturates at ``torque_limit``.
+    torque_limit_range : (float, float), optional
+        Per-episode randomization of the torque limit: at every reset it is drawn
+        uniformly from [low, high] [N·m] with np_random (after ``sensor_ranges``) and
+        replaces ``torque_limit`` for that episode, as the ``swingup_torque`` scenarios set
+        it: T1 = action·limit, the torque noise clipped to it, the effort penalty relative to
+        it. A controller built for the env (``for_env``) is built with ``torque_limit``; a
+        residual's base is told each episode's limit (:mod:`agents.residual`), as
+        ``furuta evaluate`` tells it a scenario's. Default None.
     mask_theta1 : bool
         Put 0 in place of the absolute disk angle θ1 in the observation. The
         physics does not depend on θ1, so a network that sees it learns a
@@ -226,7 +226,7 @@ class FurutaConfig:
     theta1_limit: float | None = None
     reward_weights: Any = None
     sensor_ranges: tuple[tuple[str, float, float], ...] = ()
-    actuator_limit_range: tuple[float, float] | None = None
+    torque_limit_range: tuple[float, float] | None = None
     mask_theta1: bool = False
     history: int = 0
 
@@ -316,7 +316,7 @@ class FurutaConfig:
         # Validates the sensor options (raises ValueError naming them).
         self.sensors  # noqa: B018
         set_(self, "sensor_ranges", self._check_sensor_ranges(self.sensor_ranges))
-        set_(self, "actuator_limit_range", self._check_actuator_range(self.actuator_limit_range))
+        set_(self, "torque_limit_range", self._check_torque_range(self.torque_limit_range))
         if not isinstance(self.mask_theta1, (bool, np.bool_)):
             raise ValueError(f"mask_theta1 must be a bool, got {short(self.mask_theta1)}")
         set_(self, "mask_theta1", bool(self.mask_theta1))
@@ -365,26 +365,21 @@ class FurutaConfig:
             out.append((name, low, high))
         return tuple(out)
 
-    def _check_actuator_range(self, limits: Any) -> tuple[float, float] | None:
+    def _check_torque_range(self, limits: Any) -> tuple[float, float] | None:
         if limits is None:
             return None
         try:
             low, high = limits
         except (TypeError, ValueError):
             raise ValueError(
-                f"actuator_limit_range must be (low, high) in N·m, got {short(limits)}"
+                f"torque_limit_range must be (low, high) in N·m, got {short(limits)}"
             ) from None
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in (low, high)):
-            raise ValueError(f"actuator_limit_range must be two numbers, got {short(limits)}")
+            raise ValueError(f"torque_limit_range must be two numbers, got {short(limits)}")
         low, high = float(low), float(high)
         if not (math.isfinite(low) and math.isfinite(high) and 0.0 < low <= high):
             raise ValueError(
-                f"actuator_limit_range must be finite with 0 < low <= high, got ({low}, {high})"
-            )
-        if high > self.torque_limit:
-            raise ValueError(
-                f"actuator_limit_range's high ({high} N·m) must be at most torque_limit "
-                f"({self.torque_limit} N·m): the action cannot ask for more"
+                f"torque_limit_range must be finite with 0 < low <= high, got ({low}, {high})"
             )
         return low, high
 

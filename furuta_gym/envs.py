@@ -172,8 +172,8 @@ class FurutaEnv(gym.Env):
     ``measurement_delay``, ``velocity_cutoff``, ``privileged``,
     ``init_tilt``, ``theta2_limit``, ``reward_weights``, ``sensor_ranges``
     (per-episode angle noise, delay and torque noise, drawn at reset from
-    ``np_random``), ``actuator_limit_range`` (the motor's real torque limit, drawn
-    per episode; the action stays a fraction of ``torque_limit``), ``mask_theta1``,
+    ``np_random``), ``torque_limit_range`` (the torque limit, drawn per episode),
+    ``mask_theta1``,
     ``history``, and ``render_mode``
     ("rgb_array", "human"). Unknown options raise TypeError listing the
     valid ones.

@@ -96,8 +96,8 @@ def test_sensor_ranges_draw_per_episode_within_their_ranges():
         env.reset()
         draws.append(env.batch.sens[0].copy())
     draws = np.array(draws)
-    sig1, sig2, tnoise, delay, tmax = draws.T
-    assert np.all(tmax == 0.2)  # the motor's limit: torque_limit (no actuator_limit_range)
+    sig1, sig2, tnoise, delay, tlim = draws.T
+    assert np.all(tlim == 0.2)  # torque_limit (no torque_limit_range)
     np.testing.assert_array_equal(sig1, sig2)
     assert np.all((0 <= sig1) & (sig1 <= 2e-3)) and np.all((0 <= tnoise) & (tnoise <= 0.02))
     assert set(delay.tolist()) == {0.0, 1.0, 2.0, 3.0}
