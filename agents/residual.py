@@ -50,6 +50,7 @@ __all__ = [
     "RESIDUALS",
     "STATEFUL_RESIDUALS",
     "SWINGUP_RESIDUALS",
+    "EpisodeLimitBase",
     "FilteredBase",
     "ResidualVecEnv",
     "feed_applied",
@@ -193,9 +194,81 @@ class FilteredBase:
         return self.controller.discrete_realization()
 
 
+class EpisodeLimitBase:
+    """The ``swingup`` base, told each env row's torque limit for its episode.
+
+    For training envs with ``torque_limit_range`` (:class:`furuta_gym.config.FurutaConfig`),
+    whose limit is drawn per episode: the swing-up pumps with the limit it is told and
+    normalizes its torque by it, and ``furuta evaluate`` tells a residual's base the
+    scenario's limit (the ``swingup_torque`` levels), so in training each row's base is told
+    its episode's limit as well. The network is never told: its observation is the env's.
+
+    One batched base runs every row: the swing-up reads its limit only elementwise (the pump's
+    amplitude, its clip, the normalization; :class:`FilteredBase`'s correction), so it is
+    given the rows' limits as an array, which is the base built with each row's limit alone,
+    bit for bit (tests/agents/test_residual_swingup.py).
+
+    Parameters
+    ----------
+    name : {"swingup"}
+        The base (:func:`make_residual`).
+    dt : float
+        Control period, s.
+    limits : callable
+        Returns the rows' torque limits now, N·m, shape (N,).
+
+    Raises
+    ------
+    ValueError
+        For another base (their limit is not checked to be read elementwise).
+    """
+
+    def __init__(self, name: str, *, dt: float, limits: Any) -> None:
+        if name != "swingup":
+            raise ValueError(f"a per-episode torque limit is supported on swingup, not {name!r}")
+        self.base = make_residual(name, dt=dt, torque_limit=0.2)
+        self.name = name
+        self.dt = float(dt)
+        self._limits = limits
+
+    def reset(self) -> None:
+        """Clear every row's memory (new episodes)."""
+        self.base.reset()
+
+    def _tell(self, n: int) -> np.ndarray:
+        limits = np.asarray(self._limits(), dtype=np.float64).reshape(-1).copy()
+        if limits.shape != (n,) or not np.all(np.isfinite(limits) & (limits > 0)):
+            raise ValueError(f"expected {n} positive torque limits, got {limits}")
+        # (an array where a float is declared: every use of it is elementwise, see above)
+        for part in (self.base, self.base.controller):
+            setattr(part, "torque_limit", limits)  # noqa: B010
+        return limits
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        """The rows' torque limits of the last step, N·m."""
+        return np.asarray(self.base.torque_limit)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """The base's action (N, 1) on every row, each with its episode's limit."""
+        self._tell(np.asarray(observation).shape[0])
+        return self.base.predict(observation, state, episode_start, deterministic)
+
+    def applied(self, base_action: np.ndarray, action: np.ndarray) -> None:
+        """Feed the base's filter the action the env applied (:meth:`FilteredBase.applied`)."""
+        self.base.applied(base_action, action)
+
+
 def feed_applied(base: Any, base_action: np.ndarray, action: np.ndarray) -> None:
-    """Tell a stateful base (:class:`FilteredBase`) the action the env applied; others ignore it."""
-    if isinstance(base, FilteredBase):
+    """Tell a stateful base (:class:`FilteredBase`, or the per-row bases of
+    :class:`EpisodeLimitBase`) the action the env applied; others ignore it."""
+    if isinstance(base, (FilteredBase, EpisodeLimitBase)):
         base.applied(base_action, action)
 
 

@@ -60,8 +60,9 @@ from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
 from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
-from agents.residual import ResidualVecEnv, make_residual
+from agents.residual import EpisodeLimitBase, ResidualVecEnv, make_residual
 from furuta_gym import ENV_IDS
+from furuta_gym.batch import S_TLIM
 from furuta_gym.determinism import apply as apply_kernel_pins
 from furuta_gym.determinism import record as kernel_pins
 from furuta_gym.metrics import protocol_score
@@ -254,7 +255,14 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
                 )
             batch = native.venv.batch  # the controller reads the raw sensors, as at evaluation
             raw = batch.obs.copy
-        env = ResidualVecEnv(env, _residual(plan), raw)
+        base = _residual(plan)
+        if plan.env_kwargs.get("torque_limit_range") is not None:
+            if native is None:
+                raise ConfigError("a residual run with torque_limit_range needs the native vec_env")
+            # each row's base is told its episode's limit, as furuta evaluate tells a scenario's
+            sens = native.venv.batch.sens
+            base = EpisodeLimitBase(cfg.residual, dt=base.dt, limits=lambda: sens[:, S_TLIM])
+        env = ResidualVecEnv(env, base, raw)
     normalizer = None
     if plan.hp.normalize is not None:
         saved = plan.checkpoint / rundir.VECNORMALIZE if plan.checkpoint else None
@@ -463,7 +471,13 @@ class _EvalCallback(_Periodic):
         )
         # The policy is given the raw observations, as at evaluation, and builds what the
         # network sees itself (furuta_gym.observation).
-        raw_kwargs = {k: v for k, v in env_kwargs.items() if k not in OBSERVATION_OPTIONS}
+        # A residual's base there has the run's torque_limit, so the episodes do too (the
+        # training draws of torque_limit_range are left out: the base would not be told them).
+        raw_kwargs = {
+            k: v
+            for k, v in env_kwargs.items()
+            if k not in OBSERVATION_OPTIONS and not (cfg.residual and k == "torque_limit_range")
+        }
         episodes = evaluate(
             policy,
             cfg.env_id,

@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from agents.residual import FilteredBase, ResidualVecEnv, make_residual
+from agents.residual import (
+    EpisodeLimitBase,
+    FilteredBase,
+    ResidualVecEnv,
+    feed_applied,
+    make_residual,
+)
 from agents.vec_env import FurutaSB3VecEnv
 from baselines.swingup import SwingUpController
+from furuta_gym.batch import S_TLIM
 
 N = 2
 #: FurutaSwingUp-v0 with the catch's design delay (1 step) and noise on both channels
@@ -99,3 +107,45 @@ def test_applied_leaves_the_rows_that_are_not_catching_alone():
     assert not np.array_equal(after[0], before[0])
     np.testing.assert_array_equal(after[1], before[1])
     np.testing.assert_allclose(after[0] - before[0], 0.2 * 0.3 * base.torque_input[:, 0], rtol=1e-6)
+
+
+def test_the_per_episode_limit_base_is_each_row_built_with_its_limit_bit_for_bit():
+    """EpisodeLimitBase (one batched swing-up told the rows' drawn limits) against one
+    swing-up per row built with that row's limit, under a random residual, across episode
+    ends (new limits): the same actions and filter states, bit for bit."""
+    venv = FurutaSB3VecEnv(
+        "FurutaSwingUp-v0", 3, env_kwargs={"torque_limit_range": [0.1, 0.3]}, seed=8, info_keys=()
+    )
+    sens = venv.venv.batch.sens
+    base = EpisodeLimitBase("swingup", dt=0.01, limits=lambda: sens[:, S_TLIM])
+    obs = venv.reset()
+    rows: list = [None] * 3
+    starts = np.ones(3, dtype=bool)
+    rng = np.random.default_rng(0)
+    limits_seen = set()
+    caught = 0
+    for _ in range(1100):
+        batched, _ = base.predict(obs, episode_start=starts)
+        expected = []
+        for i in range(3):
+            if starts[i]:
+                rows[i] = make_residual("swingup", dt=0.01, torque_limit=float(sens[i, S_TLIM]))
+            a, _ = rows[i].predict(obs[i : i + 1], episode_start=starts[i : i + 1])
+            expected.append(a)
+        np.testing.assert_array_equal(batched, np.vstack(expected))
+        residual = rng.normal(0.0, 0.2, (3, 1)).astype(np.float32)
+        applied = np.clip(residual + batched, -1.0, 1.0)
+        feed_applied(base, batched, applied)
+        for i in range(3):
+            rows[i].applied(batched[i : i + 1], applied[i : i + 1])
+            catching = rows[i].controller.catching[0]
+            assert base.base.controller.catching[i] == catching
+            if catching:  # (the filter state of a row not catching is unused, set at the switch)
+                np.testing.assert_array_equal(base.base.controller.xi[i], rows[i].controller.xi[0])
+                caught += 1
+        limits_seen.update(sens[:, S_TLIM].tolist())
+        obs, _, starts, _ = venv.step(applied)
+    assert len(limits_seen) == 6  # two episodes of three rows
+    assert caught > 100
+    with pytest.raises(ValueError, match="supported on swingup"):
+        EpisodeLimitBase("lqg", dt=0.01, limits=lambda: sens[:, S_TLIM])
