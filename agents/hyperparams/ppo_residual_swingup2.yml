@@ -13,7 +13,7 @@
 # * log_std_init -1 (σ ≈ 0.37 of the limit): the base already swings up; less noise in the
 #   catch.
 FurutaSwingUp-v0:
-  n_timesteps: 500000
+  n_timesteps: 400000
   policy: MlpPolicy
   n_envs: 8
   normalize: "dict(norm_obs=True, norm_reward=True)"
