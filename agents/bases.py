@@ -18,12 +18,14 @@ RESIDUALS = {
     "torque applied)",
     "swingup": "issue 23's swing-up: the torque law on the reduced energy and its lqg-catch "
     "(its filter is fed the torque applied; FurutaSwingUp-v0)",
+    "swingup-pump": "swingup, the residual acting only while it pumps: near upright its "
+    "lqg-catch runs alone (FurutaSwingUp-v0)",
     "swingup-v1": "issue 16's swing-up controller with its LQR catch, the base of the shipped "
     "ppo-residual-swingup (FurutaSwingUp-v0)",
 }
 
 #: the residual bases of FurutaSwingUp-v0 (the others are of the holding envs)
-SWINGUP_RESIDUALS = ("swingup", "swingup-v1")
+SWINGUP_RESIDUALS = ("swingup", "swingup-pump", "swingup-v1")
 
 #: the bases whose observer (a Kalman filter's prediction) is fed the torque the env applied
-STATEFUL_RESIDUALS = ("lqg", "lqg-track", "swingup")
+STATEFUL_RESIDUALS = ("lqg", "lqg-track", "swingup", "swingup-pump")

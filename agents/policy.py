@@ -48,7 +48,7 @@ import numpy as np
 from agents import rundir
 from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
-from agents.residual import RESIDUALS, FilteredBase, feed_applied, make_residual
+from agents.residual import RESIDUALS, FilteredBase, feed_applied, gate_policy, make_residual
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import (
     OBS_SIZE,
@@ -204,6 +204,7 @@ class LoadedPolicy:
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
+            action = gate_policy(self.residual, action)
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
             feed_applied(self.residual, base, action)
         self._last_action = np.clip(action[:, 0], -1.0, 1.0)

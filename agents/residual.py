@@ -54,6 +54,7 @@ __all__ = [
     "FilteredBase",
     "ResidualVecEnv",
     "feed_applied",
+    "gate_policy",
     "make_residual",
 ]
 
@@ -82,11 +83,12 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller | 
         from baselines.lqg_track import LQGTrackController
 
         return FilteredBase(LQGTrackController(dt=dt, torque_limit=torque_limit))
-    if name == "swingup":
+    if name in ("swingup", "swingup-pump"):
         from baselines.swingup import CATCH_LQG_DESIGN, SwingUpController
 
         swingup = SwingUpController(dt=dt, torque_limit=torque_limit)
-        return FilteredBase(swingup, delay=int(CATCH_LQG_DESIGN["delay"]))
+        gated = name == "swingup-pump"
+        return FilteredBase(swingup, delay=int(CATCH_LQG_DESIGN["delay"]), gated=gated)
     if name == "swingup-v1":
         from baselines.swingup import SwingUpV1Controller
 
@@ -121,6 +123,10 @@ class FilteredBase:
     delay : int
         The filter's design delay, steps (default :data:`baselines.lqg.DESIGN_DELAY`,
         ``lqg``'s; ``lqg-catch``'s is :data:`baselines.swingup.CATCH_LQG_DESIGN`'s).
+    gated : bool
+        ``swingup-pump``: the residual acts only while the swing-up pumps; on the rows that
+        are catching :meth:`gate` zeroes it, so near upright the catch runs alone (its filter
+        then needs no correction). Default False.
 
     Raises
     ------
@@ -128,11 +134,16 @@ class FilteredBase:
         If the controller's filter state does not have the augmented plant's order.
     """
 
-    def __init__(self, controller: Any, *, delay: int | None = None) -> None:
+    def __init__(self, controller: Any, *, delay: int | None = None, gated: bool = False) -> None:
         from baselines.lqg import DESIGN_DELAY, augmented_plant
 
         self.controller = controller
         self.name = controller.name
+        self.gated = bool(gated)
+        if self.gated and not hasattr(controller, "catching"):
+            raise ValueError(f"{controller.name} has no catch to gate the residual by")
+        if self.gated:
+            self.name = f"{controller.name}-pump"
         self.dt = controller.dt
         self.torque_limit = controller.torque_limit
         #: True for a swing-up: only its catching rows run (and are fed) the filter
@@ -183,6 +194,14 @@ class FilteredBase:
         if np.any(delta != 0.0):
             self.controller.xi = self.controller.xi + np.outer(self.torque_limit * delta, self._Bu)
 
+    def gate(self, policy_action: np.ndarray) -> np.ndarray:
+        """The policy's action as the env gets it: 0 on the rows catching when gated (call
+        after :meth:`predict`, which decides them), else unchanged."""
+        if not self.gated:
+            return policy_action
+        catching = np.asarray(self.controller.catching, dtype=bool).reshape(-1, 1)
+        return np.where(catching, np.float32(0.0), policy_action).astype(policy_action.dtype)
+
     @property
     def torque_input(self) -> np.ndarray:
         """``Bu`` (nc, 1): how a torque (N·m) applied beyond the base's own enters its filter."""
@@ -210,7 +229,7 @@ class EpisodeLimitBase:
 
     Parameters
     ----------
-    name : {"swingup"}
+    name : {"swingup", "swingup-pump"}
         The base (:func:`make_residual`).
     dt : float
         Control period, s.
@@ -224,9 +243,9 @@ class EpisodeLimitBase:
     """
 
     def __init__(self, name: str, *, dt: float, limits: Any) -> None:
-        if name != "swingup":
+        if name not in ("swingup", "swingup-pump"):
             raise ValueError(f"a per-episode torque limit is supported on swingup, not {name!r}")
-        self.base = make_residual(name, dt=dt, torque_limit=0.2)
+        self.base = cast(FilteredBase, make_residual(name, dt=dt, torque_limit=0.2))
         self.name = name
         self.dt = float(dt)
         self._limits = limits
@@ -263,6 +282,18 @@ class EpisodeLimitBase:
     def applied(self, base_action: np.ndarray, action: np.ndarray) -> None:
         """Feed the base's filter the action the env applied (:meth:`FilteredBase.applied`)."""
         self.base.applied(base_action, action)
+
+    def gate(self, policy_action: np.ndarray) -> np.ndarray:
+        """:meth:`FilteredBase.gate`."""
+        return self.base.gate(policy_action)
+
+
+def gate_policy(base: Any, policy_action: np.ndarray) -> np.ndarray:
+    """The policy's part of the action as the env applies it: ``swingup-pump``'s base zeroes
+    it while catching (:meth:`FilteredBase.gate`); every other base leaves it."""
+    if isinstance(base, (FilteredBase, EpisodeLimitBase)):
+        return base.gate(policy_action)
+    return policy_action
 
 
 def feed_applied(base: Any, base_action: np.ndarray, action: np.ndarray) -> None:
@@ -318,6 +349,7 @@ class ResidualVecEnv(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         policy = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         base = self.base_action()
+        policy = gate_policy(self.controller, policy)
         total = np.clip(policy + base, self._low, self._high)
         feed_applied(self.controller, base, total)
         self.venv.step_async(total)

@@ -149,3 +149,40 @@ def test_the_per_episode_limit_base_is_each_row_built_with_its_limit_bit_for_bit
     assert caught > 100
     with pytest.raises(ValueError, match="supported on swingup"):
         EpisodeLimitBase("lqg", dt=0.01, limits=lambda: sens[:, S_TLIM])
+
+
+def test_swingup_pump_gates_the_residual_off_while_catching():
+    """--residual swingup-pump: the env gets base + residual while the swing-up pumps and the
+    base alone while it catches, so near upright the lqg-catch runs as alone: a swing-up fed
+    only the observations (never told the residual) gives the wrapper's base actions bit for
+    bit under a random residual."""
+    from agents.bases import RESIDUALS, STATEFUL_RESIDUALS, SWINGUP_RESIDUALS
+    from furuta_gym.batch import F_T1
+
+    assert "swingup-pump" in RESIDUALS and "swingup-pump" in SWINGUP_RESIDUALS
+    assert "swingup-pump" in STATEFUL_RESIDUALS
+    venv = FurutaSB3VecEnv(
+        "FurutaSwingUp-v0", N, env_kwargs={"measurement_delay": 1}, seed=5, info_keys=()
+    )
+    gated = make_residual("swingup-pump", dt=0.01, torque_limit=0.2)
+    assert isinstance(gated, FilteredBase) and gated.gated and gated.name == "swingup-pump"
+    wrapped = ResidualVecEnv(venv, gated)
+    alone = SwingUpController(dt=0.01, torque_limit=0.2)
+    obs = wrapped.reset()
+    starts = np.ones(N, dtype=bool)
+    rng = np.random.default_rng(4)
+    pumped = caught = 0
+    for _ in range(900):
+        residual = rng.normal(0.0, 0.1, (N, 1)).astype(np.float32)
+        base, _ = alone.predict(obs, episode_start=starts)
+        catching = alone.catching.copy()
+        expected = np.clip(np.where(catching[:, None], 0.0, residual) + base, -1, 1)
+        obs, _, starts, _ = wrapped.step(residual)
+        applied = venv.venv.batch.fs[:, F_T1]  # N·m, the torque of this step
+        np.testing.assert_array_equal(applied, (0.2 * expected[:, 0].astype(np.float64)))
+        np.testing.assert_array_equal(gated.controller.catching, catching)
+        caught += int(catching.sum())
+        pumped += int((~catching).sum())
+    assert caught > 200 and pumped > 200
+    ones = np.ones((N, 1), np.float32)
+    np.testing.assert_array_equal(gated.gate(ones)[:, 0], ~gated.controller.catching)
