@@ -5,15 +5,18 @@
 #     --hyperparams agents/hyperparams/ppo_residual_swingup2.yml --seed K
 #
 # ppo.yml#FurutaSwingUp-v0's recipe (history 3, domain randomization over the Monte Carlo
-# ranges, sensors and actuator randomized), with three changes:
+# ranges, sensors and actuator randomized), with these changes:
 # * the base is swingup (its catch's Kalman filter fed the torque applied, agents.residual);
 # * torque_limit_range [0.1, 0.3] N·m: the torque limit drawn per episode, as the
 #   swingup_torque scenarios set it; each episode's base is told its limit (as furuta
 #   evaluate tells it a scenario's), the network is not;
-# * log_std_init -1 (σ ≈ 0.37 of the limit): the base already swings up; less noise in the
-#   catch.
+# * log_std_init -1.5 (σ ≈ 0.22 of the limit), learning_rate lin_1.5e-4 and clip_range 0.1:
+#   the base already swings up 0.97 of swingup-montecarlo, so smaller, more careful updates;
+# * 8 envs x 512 steps per update, minibatches of 512 (half the gradient steps of ppo.yml's
+#   entry), 600k steps: ~5 min per seed on shared cores.
+# Chosen on seed 0 among six variants (docs/site/training.md); not shipped: see there.
 FurutaSwingUp-v0:
-  n_timesteps: 400000
+  n_timesteps: 600000
   policy: MlpPolicy
   n_envs: 8
   normalize: "dict(norm_obs=True, norm_reward=True)"
@@ -35,12 +38,12 @@ FurutaSwingUp-v0:
       measurement_delay: [0, 2]
       torque_noise_std: [0.0, 0.02]
     torque_limit_range: [0.1, 0.3]
-  n_steps: 256
-  batch_size: 256
+  n_steps: 512
+  batch_size: 512
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: lin_3e-4
-  clip_range: 0.2
+  learning_rate: lin_1.5e-4
+  clip_range: 0.1
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-1.5)"
