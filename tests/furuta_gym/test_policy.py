@@ -54,17 +54,19 @@ def test_baselines_have_the_documented_shapes(name):
 
 
 def test_every_residual_base_is_a_baseline_and_the_cheap_ones_are_policies():
-    from agents.residual import RESIDUALS, make_residual
+    from agents.residual import RESIDUALS, FilteredBase, make_residual
     from baselines.swingup import SwingUpV1Controller
     from experiments.run.policies import BASELINES
 
     # swingup-v1 (issue 16's swing-up, the shipped ppo-residual-swingup's base) is a
-    # residual base only, not a baseline of its own.
-    assert set(RESIDUALS) - {"swingup-v1"} <= set(BASELINES)
-    for name in ("lqr", "swingup", "swingup-v1"):
+    # residual base only, not a baseline of its own; swingup-pump is swingup, the residual
+    # gated off while it catches.
+    assert set(RESIDUALS) - {"swingup-v1", "swingup-pump"} <= set(BASELINES)
+    for name in ("lqr", "swingup", "swingup-pump", "swingup-v1"):
         base = make_residual(name, dt=0.01, torque_limit=0.2)
-        cls = SwingUpV1Controller if name == "swingup-v1" else BASELINES[name][0]
-        assert isinstance(base, cls)
+        cls = SwingUpV1Controller if name == "swingup-v1" else BASELINES[name.split("-")[0]][0]
+        # (swingup's catch filter is fed the applied torque: FilteredBase holds it)
+        assert isinstance(base.controller if isinstance(base, FilteredBase) else base, cls)
         _check(base, "FurutaHold-v0" if name == "lqr" else "FurutaSwingUp-v0")
 
 
