@@ -131,7 +131,8 @@ class FilteredBase:
     Raises
     ------
     ValueError
-        If the controller's filter state does not have the augmented plant's order.
+        If the controller's filter state does not have the augmented plant's order, or if
+        ``gated`` and the controller has no catch.
     """
 
     def __init__(self, controller: Any, *, delay: int | None = None, gated: bool = False) -> None:
@@ -297,8 +298,8 @@ def gate_policy(base: Any, policy_action: np.ndarray) -> np.ndarray:
 
 
 def feed_applied(base: Any, base_action: np.ndarray, action: np.ndarray) -> None:
-    """Tell a stateful base (:class:`FilteredBase`, or the per-row bases of
-    :class:`EpisodeLimitBase`) the action the env applied; others ignore it."""
+    """Tell a stateful base (:class:`FilteredBase`, :class:`EpisodeLimitBase`) the action the
+    env applied; others ignore it."""
     if isinstance(base, (FilteredBase, EpisodeLimitBase)):
         base.applied(base_action, action)
 
