@@ -186,3 +186,55 @@ def test_swingup_pump_gates_the_residual_off_while_catching():
     assert caught > 200 and pumped > 200
     ones = np.ones((N, 1), np.float32)
     np.testing.assert_array_equal(gated.gate(ones)[:, 0], ~gated.controller.catching)
+
+
+def test_training_with_torque_limit_range_tells_each_rows_base_its_limit(tmp_path, kit):
+    """furuta train's env for a swingup residual with torque_limit_range: the base is an
+    EpisodeLimitBase reading the training batch's drawn limits; the run trains, evaluates
+    periodically (at the run's own limit) and loads as the swingup base; the dummy vec_env
+    is refused (it has no batch to read the limits from)."""
+    from agents import load_policy, train
+    from agents.errors import ConfigError
+    from agents.train import _make_env, _plan
+
+    options = {"torque_limit_range": [0.1, 0.3]}
+    config = kit.tiny_config(
+        "ppo", tmp_path / "up", env_id="FurutaSwingUp-v0", residual="swingup", env_kwargs=options
+    )
+    env, _ = _make_env(_plan(config))
+    wrapper = env.venv if hasattr(env, "venv") and isinstance(env.venv, ResidualVecEnv) else env
+    assert isinstance(wrapper, ResidualVecEnv)
+    base = wrapper.controller
+    assert isinstance(base, EpisodeLimitBase)
+    env.reset()
+    env.step(np.zeros((2, 1), dtype=np.float32))
+    drawn = wrapper.venv.venv.batch.sens[:, S_TLIM]
+    assert np.all((0.1 <= drawn) & (drawn <= 0.3))
+    np.testing.assert_array_equal(base.torque_limit, drawn)
+    env.close()
+    with pytest.raises(ConfigError, match="native vec_env"):
+        _make_env(
+            _plan(
+                kit.tiny_config(
+                    "ppo",
+                    tmp_path / "dummy",
+                    env_id="FurutaSwingUp-v0",
+                    residual="swingup",
+                    env_kwargs=options,
+                    vec_env="dummy",
+                )
+            )
+        )
+    run_dir = train(
+        kit.tiny_config(
+            "ppo",
+            tmp_path / "run",
+            env_id="FurutaSwingUp-v0",
+            residual="swingup",
+            env_kwargs=options,
+            eval_freq=256,
+        )
+    )
+    policy = load_policy(run_dir)
+    assert policy.metadata["env_kwargs"]["torque_limit_range"] == [0.1, 0.3]
+    assert isinstance(policy.residual, FilteredBase) and policy.residual.torque_limit == 0.2
