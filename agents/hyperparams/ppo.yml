@@ -72,7 +72,7 @@ FurutaNav-v0:
 # discount horizon (γ = 0.995, ~2 s: a swing takes ~1.1 s), and the robust recipe's
 # history and randomization (the θ1 mask left out: the cable limit is on θ1; delay 0-2
 # steps, as the Monte Carlo scenario's 0-20 ms). The shipped ppo-residual-swingup is this
-# entry with --residual swingup (~5 min per seed on 2 cores). Plain PPO on it is not
+# entry with --residual swingup-v1 (~5 min per seed on 2 cores). Plain PPO on it is not
 # reliable (measured: seed 0 swung up at 600k steps and forgot it by 2M, seed 1 never by
 # 1.8M; without the randomization seed 0 never swung up in 1M).
 FurutaSwingUp-v0:
