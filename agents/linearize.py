@@ -27,7 +27,6 @@ wrong loop.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import fields
 from typing import Any
@@ -226,8 +225,6 @@ def linearize_policy(policy: Any, *, dt: float, torque_limit: float) -> Lineariz
         r = residual.discrete_realization()
         if not math.isclose(r.dt, dt, rel_tol=1e-9):
             raise ValueError(f"the residual base runs at Δt = {r.dt} s, the env at {dt} s")
-        if getattr(residual, "gated", False):  # swingup-pump: near upright the base alone
-            return Linearization(dataclasses.replace(r, name=name), gain * 0.0, 0.0, False)
         ctrl = _parallel(ctrl, r, name, getattr(residual, "torque_input", None))
     return Linearization(ctrl, gain, u_star, saturated)
 
