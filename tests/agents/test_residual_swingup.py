@@ -238,4 +238,3 @@ def test_training_with_torque_limit_range_tells_each_rows_base_its_limit(tmp_pat
     policy = load_policy(run_dir)
     assert policy.metadata["env_kwargs"]["torque_limit_range"] == [0.1, 0.3]
     assert isinstance(policy.residual, FilteredBase) and policy.residual.torque_limit == 0.2
-
