@@ -190,7 +190,7 @@ class FurutaConfig:
         included], ``torque_noise_std`` [N·m].
     torque_limit_range : (float, float), optional
         Per-episode randomization of the torque limit: at every reset it is drawn
-        uniformly from [low, high] [N·m] with np_random (after ``sensor_ranges``) and
+        uniformly from (low, high), N·m, with np_random (after ``sensor_ranges``) and
         replaces ``torque_limit`` for that episode, as the ``swingup_torque`` scenarios set
         it: T1 = action·limit, the torque noise clipped to it, the effort penalty relative to
         it. A controller built for the env (``for_env``) is built with ``torque_limit``; a
