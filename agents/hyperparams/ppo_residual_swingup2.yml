@@ -16,7 +16,7 @@
 #   entry), 600k steps: ~5 min per seed on shared cores.
 # Chosen on seed 0 among seven variants (docs/site/training.md). Not shipped: its seeds 0-4
 # swing up 0.83-0.92 of swingup-montecarlo (the base 0.97, the target 0.95), 0.98-1 at 0.1 N·m
-# (the base 0), but lose 0.3 N·m or R_h -25 % (cable hits while pumping).
+# (the base 0), but lose 0.3 N·m or R_h -25 % (cable hits, or never caught).
 FurutaSwingUp-v0:
   n_timesteps: 600000
   policy: MlpPolicy
