@@ -7,15 +7,15 @@ With ``--residual hinf`` the environment the agent trains in applies::
 where ``a_hinf`` is the paper's observer-based H∞ controller (16)
 (:class:`baselines.controllers.HInfObserverController`) on the raw
 observation; ``--residual lqr`` adds :class:`baselines.controllers.LQRController`
-instead, and ``--residual swingup`` (FurutaSwingUp-v0) the energy-pumping swing-up
-controller with its hinf-pole catch (:class:`baselines.swingup.SwingUpController`), so the
-agent starts from a policy that swings up on the nominal plant and learns what the
-nominal model gets wrong. ``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`,
-issue 16's swing-up with its LQR catch) is the base the shipped ``ppo-residual-swingup``
-was trained on; its metadata names it. :class:`ResidualVecEnv` does this as an SB3
-VecEnvWrapper (under
-VecNormalize, so the controller sees unnormalized observations); it passes the
-done flags as ``episode_start`` so the controller's compensator memory restarts
+instead, and ``--residual swingup`` (FurutaSwingUp-v0) issue 23's swing-up: the torque law on
+the reduced energy and its ``lqg-catch`` (:class:`baselines.swingup.SwingUpController`, its
+catch's Kalman filter fed the torque applied, see below), so the agent starts from a policy
+that swings up on the nominal plant and learns what the nominal model gets wrong.
+``swingup-v1`` (:class:`baselines.swingup.SwingUpV1Controller`, issue 16's swing-up with its
+LQR catch) is the base the shipped ``ppo-residual-swingup`` was trained on; its metadata names
+it. :class:`ResidualVecEnv` does this as an SB3 VecEnvWrapper (under VecNormalize, so the
+controller sees unnormalized observations); it passes the done flags as ``episode_start`` so
+the controller's compensator memory restarts
 with every episode, exactly as at evaluation, where
 :class:`agents.policy.LoadedPolicy` adds the same controller's action.
 
@@ -25,8 +25,10 @@ corrupt: a Kalman filter on the delay-augmented plant (and lqg-track's reference
 base runs inside the wrapper on the raw observation (its filter, and the command's
 reference, restart with every episode) and :class:`FilteredBase` feeds its prediction the
 action the env applied, policy included (clipped as the env clips it); with a zero
-residual it is the base alone, bit for bit. The names are :data:`agents.bases.RESIDUALS`,
-the one list the CLI's ``--residual`` choices come from.
+residual it is the base alone, bit for bit. ``swingup``'s ``lqg-catch`` is such a filter
+too (1 step of design delay), run only while the swing-up is catching and initialized at the
+switch: :class:`FilteredBase` corrects it on the rows that are catching. The names are
+:data:`agents.bases.RESIDUALS`, the one list the CLI's ``--residual`` choices come from.
 """
 
 from __future__ import annotations
@@ -48,9 +50,11 @@ __all__ = [
     "RESIDUALS",
     "STATEFUL_RESIDUALS",
     "SWINGUP_RESIDUALS",
+    "EpisodeLimitBase",
     "FilteredBase",
     "ResidualVecEnv",
     "feed_applied",
+    "gate_policy",
     "make_residual",
 ]
 
@@ -79,10 +83,12 @@ def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller | 
         from baselines.lqg_track import LQGTrackController
 
         return FilteredBase(LQGTrackController(dt=dt, torque_limit=torque_limit))
-    if name == "swingup":
-        from baselines.swingup import SwingUpController
+    if name in ("swingup", "swingup-pump"):
+        from baselines.swingup import CATCH_LQG_DESIGN, SwingUpController
 
-        return SwingUpController(dt=dt, torque_limit=torque_limit)
+        swingup = SwingUpController(dt=dt, torque_limit=torque_limit)
+        gated = name == "swingup-pump"
+        return FilteredBase(swingup, delay=int(CATCH_LQG_DESIGN["delay"]), gated=gated)
     if name == "swingup-v1":
         from baselines.swingup import SwingUpV1Controller
 
@@ -103,24 +109,51 @@ class FilteredBase:
     states model that), under the base's own saturation convention. With a zero residual
     ``a = a_base`` exactly, the correction is 0 and the base runs bit for bit as alone.
 
+    ``swingup`` (:class:`baselines.swingup.SwingUpController`) runs its ``lqg-catch`` filter
+    (the same form, 1 step of design delay) only on the rows that are catching, from a state
+    set at the switch; :meth:`applied` corrects those rows only (the others' filter state is
+    unused and is set afresh at the next switch).
+
     Parameters
     ----------
-    controller : StateSpaceController
-        An ``lqg``-family controller (its realization's state is the filter's prediction
-        on the delay-augmented plant of :func:`baselines.lqg.augmented_plant`).
+    controller : StateSpaceController or SwingUpController
+        An ``lqg``-family controller (its state ``xi`` is the filter's prediction on the
+        delay-augmented plant of :func:`baselines.lqg.augmented_plant`), or the swing-up with
+        an ``lqg``-family catch (its ``xi`` the catch's, its ``catching`` the rows it runs on).
+    delay : int
+        The filter's design delay, steps (default :data:`baselines.lqg.DESIGN_DELAY`,
+        ``lqg``'s; ``lqg-catch``'s is :data:`baselines.swingup.CATCH_LQG_DESIGN`'s).
+    gated : bool
+        ``swingup-pump``: the residual acts only while the swing-up pumps; on the rows that
+        are catching :meth:`gate` zeroes it, so near upright the catch runs alone (its filter
+        then needs no correction). Default False.
+
+    Raises
+    ------
+    ValueError
+        If the controller's filter state does not have the augmented plant's order, or if
+        ``gated`` and the controller has no catch.
     """
 
-    def __init__(self, controller: Any) -> None:
+    def __init__(self, controller: Any, *, delay: int | None = None, gated: bool = False) -> None:
         from baselines.lqg import DESIGN_DELAY, augmented_plant
 
         self.controller = controller
         self.name = controller.name
+        self.gated = bool(gated)
+        if self.gated and not hasattr(controller, "catching"):
+            raise ValueError(f"{controller.name} has no catch to gate the residual by")
+        if self.gated:
+            self.name = f"{controller.name}-pump"
         self.dt = controller.dt
         self.torque_limit = controller.torque_limit
-        _, Bu, _, _ = augmented_plant(controller.dt, DESIGN_DELAY)
-        if Bu.shape != (controller.realization.order, 1):
+        #: True for a swing-up: only its catching rows run (and are fed) the filter
+        self._switched = hasattr(controller, "catching")
+        _, Bu, _, _ = augmented_plant(controller.dt, DESIGN_DELAY if delay is None else delay)
+        order = int(controller.xi.shape[1])
+        if Bu.shape != (order, 1):
             raise ValueError(
-                f"{controller.name}: its filter has {controller.realization.order} states, "
+                f"{controller.name}: its filter has {order} states, "
                 f"the delay-augmented plant {Bu.shape[0]}"
             )
         self._Bu = Bu[:, 0].copy()
@@ -157,8 +190,18 @@ class FilteredBase:
             raise ValueError(
                 f"expected {self.controller.xi.shape[0]} actions, got {np.shape(action)}"
             )
+        if self._switched:  # the swing-up: the filter runs on the catching rows only
+            delta = np.where(self.controller.catching, delta, 0.0)
         if np.any(delta != 0.0):
             self.controller.xi = self.controller.xi + np.outer(self.torque_limit * delta, self._Bu)
+
+    def gate(self, policy_action: np.ndarray) -> np.ndarray:
+        """The policy's action as the env gets it: 0 on the rows catching when gated (call
+        after :meth:`predict`, which decides them), else unchanged."""
+        if not self.gated:
+            return policy_action
+        catching = np.asarray(self.controller.catching, dtype=bool).reshape(-1, 1)
+        return np.where(catching, np.float32(0.0), policy_action).astype(policy_action.dtype)
 
     @property
     def torque_input(self) -> np.ndarray:
@@ -171,9 +214,93 @@ class FilteredBase:
         return self.controller.discrete_realization()
 
 
+class EpisodeLimitBase:
+    """The ``swingup`` base, told each env row's torque limit for its episode.
+
+    For training envs with ``torque_limit_range`` (:class:`furuta_gym.config.FurutaConfig`),
+    whose limit is drawn per episode: the swing-up pumps with the limit it is told and
+    normalizes its torque by it, and ``furuta evaluate`` tells a residual's base the
+    scenario's limit (the ``swingup_torque`` levels), so in training each row's base is told
+    its episode's limit as well. The network is never told: its observation is the env's.
+
+    One batched base runs every row: the swing-up reads its limit only elementwise (the pump's
+    amplitude, its clip, the normalization; :class:`FilteredBase`'s correction), so it is
+    given the rows' limits as an array, which is the base built with each row's limit alone,
+    bit for bit (tests/agents/test_residual_swingup.py).
+
+    Parameters
+    ----------
+    name : {"swingup", "swingup-pump"}
+        The base (:func:`make_residual`).
+    dt : float
+        Control period, s.
+    limits : callable
+        Returns the rows' torque limits now, N·m, shape (N,).
+
+    Raises
+    ------
+    ValueError
+        For another base (their limit is not checked to be read elementwise).
+    """
+
+    def __init__(self, name: str, *, dt: float, limits: Any) -> None:
+        if name not in ("swingup", "swingup-pump"):
+            raise ValueError(f"a per-episode torque limit is supported on swingup, not {name!r}")
+        self.base = cast(FilteredBase, make_residual(name, dt=dt, torque_limit=0.2))
+        self.name = name
+        self.dt = float(dt)
+        self._limits = limits
+
+    def reset(self) -> None:
+        """Clear every row's memory (new episodes)."""
+        self.base.reset()
+
+    def _tell(self, n: int) -> np.ndarray:
+        limits = np.asarray(self._limits(), dtype=np.float64).reshape(-1).copy()
+        if limits.shape != (n,) or not np.all(np.isfinite(limits) & (limits > 0)):
+            raise ValueError(f"expected {n} positive torque limits, got {limits}")
+        # (an array where a float is declared: every use of it is elementwise, see above)
+        for part in (self.base, self.base.controller):
+            setattr(part, "torque_limit", limits)  # noqa: B010
+        return limits
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        """The rows' torque limits of the last step, N·m."""
+        return np.asarray(self.base.torque_limit)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
+        """The base's action (N, 1) on every row, each with its episode's limit."""
+        self._tell(np.asarray(observation).shape[0])
+        return self.base.predict(observation, state, episode_start, deterministic)
+
+    def applied(self, base_action: np.ndarray, action: np.ndarray) -> None:
+        """Feed the base's filter the action the env applied (:meth:`FilteredBase.applied`)."""
+        self.base.applied(base_action, action)
+
+    def gate(self, policy_action: np.ndarray) -> np.ndarray:
+        """:meth:`FilteredBase.gate`."""
+        return self.base.gate(policy_action)
+
+
+def gate_policy(base: Any, policy_action: np.ndarray) -> np.ndarray:
+    """The policy's part of the action as the env applies it: ``swingup-pump``'s base zeroes
+    it while catching (:meth:`FilteredBase.gate`); every other base leaves it."""
+    if isinstance(base, (FilteredBase, EpisodeLimitBase)):
+        return base.gate(policy_action)
+    return policy_action
+
+
 def feed_applied(base: Any, base_action: np.ndarray, action: np.ndarray) -> None:
-    """Tell a stateful base (:class:`FilteredBase`) the action the env applied; others ignore it."""
-    if isinstance(base, FilteredBase):
+    """Tell a stateful base (:class:`FilteredBase`, :class:`EpisodeLimitBase`) the action the
+    env applied; others ignore it."""
+    if isinstance(base, (FilteredBase, EpisodeLimitBase)):
         base.applied(base_action, action)
 
 
@@ -223,6 +350,7 @@ class ResidualVecEnv(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         policy = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         base = self.base_action()
+        policy = gate_policy(self.controller, policy)
         total = np.clip(policy + base, self._low, self._high)
         feed_applied(self.controller, base, total)
         self.venv.step_async(total)
