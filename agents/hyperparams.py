@@ -27,6 +27,10 @@ and ``_preprocess_hyperparams``), so the same file trains unchanged there:
   action noise of the off-policy algorithms.
 * ``train_freq`` given as a list becomes a tuple.
 * ``env_kwargs``: environment options, merged under the caller's.
+* ``privileged_critic`` (this project's, not the zoo's; PPO and A2C, ``MlpPolicy``):
+  ``true`` trains an asymmetric actor-critic, whose critic also sees privileged
+  features of the true state and the operator's target (:mod:`agents.privileged`);
+  the actor, the only part saved for evaluation, sees the standard observation.
 
 The zoo's wrapper and callback keys (``env_wrapper``, ``vec_env_wrapper``,
 ``frame_stack``, ``callback``, ``monitor_kwargs``) are rejected: the Furuta
@@ -79,6 +83,9 @@ ALGOS = {
 #: the algorithms of sb3_contrib
 CONTRIB = ("tqc", "crossq", "ppo_lstm")
 OFF_POLICY = ("sac", "td3", "ddpg", "tqc", "crossq")
+#: algorithms whose ``privileged_critic`` may be true (an ActorCriticPolicy: a critic
+#: beside the actor, :mod:`agents.privileged`)
+PRIVILEGED_CRITIC_ALGOS = ("ppo", "a2c")
 #: algorithms whose policy has a memory (an LSTM state passed through ``predict``)
 RECURRENT = ("ppo_lstm",)
 DEFAULT_DIR = Path(__file__).resolve().parent / "hyperparams"
@@ -263,6 +270,10 @@ class Hyperparams:
         The entry as written (after overrides), for the run's metadata.
     source : str
         Where it came from (``file#key``).
+    privileged_critic : bool
+        Train an asymmetric actor-critic (:mod:`agents.privileged`): the training envs
+        append the privileged features, and ``algo_kwargs["policy"]`` is
+        :class:`agents.privileged.PrivilegedActorCriticPolicy`.
     """
 
     algo: str
@@ -273,6 +284,7 @@ class Hyperparams:
     algo_kwargs: dict[str, Any]
     raw: dict[str, Any]
     source: str = ""
+    privileged_critic: bool = False
 
 
 def algo_class(algo: str) -> type[BaseAlgorithm]:
@@ -459,6 +471,20 @@ def resolve(
             f"valid: {', '.join(cls.policy_aliases)}"
         )
     env_kwargs = _mapping(entry.pop("env_kwargs", {}) or {}, f"{where}: env_kwargs")
+    privileged = entry.pop("privileged_critic", False)
+    if not isinstance(privileged, bool):
+        raise HyperparamError(
+            f"{where}: privileged_critic must be true or false, got {short(privileged)}"
+        )
+    if privileged and algo not in PRIVILEGED_CRITIC_ALGOS:
+        raise HyperparamError(
+            f"{where}: privileged_critic applies to {', '.join(PRIVILEGED_CRITIC_ALGOS)} only "
+            f"(an actor-critic policy), not {algo}"
+        )
+    if privileged and entry["policy"] != "MlpPolicy":
+        raise HyperparamError(
+            f"{where}: privileged_critic needs policy: MlpPolicy, got {short(entry['policy'])}"
+        )
     normalize = _normalize(entry.pop("normalize", None), entry.get("gamma"), where)
 
     for name in SCHEDULE_KEYS:
@@ -489,6 +515,16 @@ def resolve(
             f"valid: {', '.join(sorted(valid))}"
         )
     _check_types(cls, entry, where)
+    if privileged:
+        from agents.privileged import PRIVILEGED_FEATURES, PrivilegedActorCriticPolicy
+
+        entry["policy"] = PrivilegedActorCriticPolicy
+        kwargs = entry.setdefault("policy_kwargs", {})
+        if "share_features_extractor" in kwargs or "n_privileged" in kwargs:
+            raise HyperparamError(
+                f"{where}: privileged_critic sets share_features_extractor and n_privileged"
+            )
+        kwargs["n_privileged"] = len(PRIVILEGED_FEATURES)
     return Hyperparams(
         algo=algo,
         n_timesteps=n_timesteps,
@@ -498,4 +534,5 @@ def resolve(
         algo_kwargs=entry,
         raw=raw,
         source=f"{path}#{key}",
+        privileged_critic=privileged,
     )

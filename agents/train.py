@@ -60,6 +60,7 @@ from agents.evaluation import evaluate, summarize
 from agents.hyperparams import ALGOS, OFF_POLICY, Hyperparams, algo_class, resolve
 from agents.policy import LoadedPolicy
 from agents.policy_format import ObsNormalization
+from agents.privileged import deployable
 from agents.residual import ResidualVecEnv, make_residual
 from furuta_gym import ENV_IDS
 from furuta_gym.determinism import apply as apply_kernel_pins
@@ -255,6 +256,12 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
             batch = native.venv.batch  # the controller reads the raw sensors, as at evaluation
             raw = batch.obs.copy
         env = ResidualVecEnv(env, _residual(plan), raw)
+    if plan.hp.privileged_critic:
+        if native is None:
+            raise ConfigError("privileged_critic needs the native vec_env")
+        from agents.privileged import PrivilegedVecEnv
+
+        env = PrivilegedVecEnv(env, native)  # the critic's features, in training only
     normalizer = None
     if plan.hp.normalize is not None:
         saved = plan.checkpoint / rundir.VECNORMALIZE if plan.checkpoint else None
@@ -454,9 +461,11 @@ class _EvalCallback(_Periodic):
         residual = _residual(run.plan) if cfg.residual else None
         env_kwargs = run.plan.env_kwargs
         observation = observation_options(env_kwargs)
+        # (a privileged critic's actor alone, on the standard observation, as saved)
+        model, normalizer = deployable(self.model, run.frozen_normalizer())
         policy = LoadedPolicy(  # env_id: its raw observation size (7 on FurutaSwingUp-v0)
-            self.model,
-            run.frozen_normalizer(),
+            model,
+            normalizer,
             residual,
             {"env_id": cfg.env_id},
             observation=observation,

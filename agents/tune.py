@@ -809,6 +809,7 @@ class _ValidationCallback(BaseCallback):
 
         from agents.policy import LoadedPolicy
         from agents.policy_format import ObsNormalization
+        from agents.privileged import deployable
         from furuta_gym.observation import observation_options
 
         # As training's own evaluation: the live network, frozen observation statistics.
@@ -825,7 +826,8 @@ class _ValidationCallback(BaseCallback):
 
             env = _env_config(self.config.env_id, self.env_kwargs)
             residual = make_residual(self.config.residual, dt=env.dt, torque_limit=env.torque_limit)
-        policy = LoadedPolicy(self.model, frozen, residual, meta, observation=observation)
+        model, frozen = deployable(self.model, frozen)  # a privileged critic's actor alone
+        policy = LoadedPolicy(model, frozen, residual, meta, observation=observation)
         result = _evaluate(policy, self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)

@@ -83,6 +83,10 @@ class FurutaSB3VecEnv(VecEnv):
             n_envs, max_episode_steps=steps, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs
         )
         self.info_keys = tuple(info_keys)
+        #: keys of :data:`INFO_KEYS` also put into the info of an env whose episode ended
+        #: (its last step's, beside ``terminal_observation``): what
+        #: :class:`agents.privileged.PrivilegedVecEnv` needs of the last state
+        self.final_info_keys: tuple[str, ...] = ()
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self.spec = spec
         if seed is not None:
@@ -138,6 +142,8 @@ class FurutaSB3VecEnv(VecEnv):
         if final is not None:
             for i, last_obs, last_info in zip(*final, strict=True):
                 info = self._select(last_info)
+                for key in self.final_info_keys:
+                    info[key] = last_info[key]
                 info["terminal_observation"] = last_obs
                 info["TimeLimit.truncated"] = late[i]
                 infos[i] = info

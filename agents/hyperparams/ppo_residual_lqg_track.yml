@@ -20,6 +20,7 @@
 FurutaNav-v0:
   n_timesteps: 300000
   policy: MlpPolicy
+  privileged_critic: true
   n_envs: 12
   normalize: "dict(norm_obs=True, norm_reward=True)"
   env_kwargs:
