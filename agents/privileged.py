@@ -58,8 +58,10 @@ __all__ = [
 #: The privileged features, appended in this order to the training observation:
 #: ``tracking_error`` = wrap(θ1 − target) / track_scale (0 when the command source has no
 #: target; track_scale is the reward's, rad), then the true (unmasked, undelayed,
-#: noiseless) state θ1 (rad), θ̇1 (rad/s), θ2 (rad, wrapped to [-π, π)), θ̇2 (rad/s).
-PRIVILEGED_FEATURES = ("tracking_error", "theta1", "theta1_dot", "theta2", "theta2_dot")
+#: noiseless) state θ1 (rad), θ̇1 (rad/s), θ2 (rad, wrapped to [-π, π)), θ̇2 (rad/s), and
+#: the magnets' equivalent tilt w = T2 / (m g l_cg) (rad, section 4.1; ``info["w"]``): the
+#: disturbance, 0 when the magnets are off.
+PRIVILEGED_FEATURES = ("tracking_error", "theta1", "theta1_dot", "theta2", "theta2_dot", "w")
 #: policy_kwargs of a privileged critic that the saved actor does not take
 PRIVILEGED_POLICY_KWARGS = ("n_privileged", "share_features_extractor")
 
@@ -69,8 +71,10 @@ def _wrapped(angle: np.ndarray) -> np.ndarray:
     return np.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
-def privileged_features(state: np.ndarray, target: np.ndarray, track_scale: float) -> np.ndarray:
-    """The :data:`PRIVILEGED_FEATURES` of N envs, (N, 5) float32.
+def privileged_features(
+    state: np.ndarray, target: np.ndarray, w: np.ndarray, track_scale: float
+) -> np.ndarray:
+    """The :data:`PRIVILEGED_FEATURES` of N envs, (N, 6) float32.
 
     Parameters
     ----------
@@ -78,6 +82,8 @@ def privileged_features(state: np.ndarray, target: np.ndarray, track_scale: floa
         The true states ``[θ1, θ̇1, θ2, θ̇2]``, (N, 4), rad and rad/s.
     target : numpy.ndarray
         The operator's target disk angles, (N,), rad; NaN where the source has none.
+    w : numpy.ndarray
+        The magnets' equivalent tilt, (N,), rad.
     track_scale : float
         The reward's tracking scale (``RewardWeights.track_scale``), rad.
     """
@@ -85,7 +91,8 @@ def privileged_features(state: np.ndarray, target: np.ndarray, track_scale: floa
     t = np.asarray(target, dtype=np.float64).reshape(-1)
     has = np.isfinite(t)
     error = np.where(has, _wrapped(x[:, 0] - np.where(has, t, 0.0)) / track_scale, 0.0)
-    out = np.column_stack([error, x[:, 0], x[:, 1], _wrapped(x[:, 2]), x[:, 3]])
+    tilt = np.asarray(w, dtype=np.float64).reshape(-1)
+    out = np.column_stack([error, x[:, 0], x[:, 1], _wrapped(x[:, 2]), x[:, 3], tilt])
     return out.astype(np.float32)
 
 
@@ -100,7 +107,7 @@ class PrivilegedVecEnv(VecEnvWrapper):
     native : agents.vec_env.FurutaSB3VecEnv
         The compiled batch under it, whose true states and targets are read. Its
         ``final_info_keys`` are set so that the info of an env whose episode ended holds
-        its last state and target: the ``terminal_observation`` gets their features.
+        its last state, target and tilt: the ``terminal_observation`` gets their features.
     """
 
     def __init__(self, venv: VecEnv, native: Any) -> None:
@@ -114,12 +121,12 @@ class PrivilegedVecEnv(VecEnvWrapper):
         )
         super().__init__(venv, observation_space=space)
         self.native = native
-        native.final_info_keys = ("state", "target")
+        native.final_info_keys = ("state", "target", "w")
         self.track_scale = float(native.config.reward_weights.track_scale)
 
     def _now(self, obs: np.ndarray) -> np.ndarray:
         batch = self.native.venv.batch
-        extra = privileged_features(batch.x, batch.target, self.track_scale)
+        extra = privileged_features(batch.x, batch.target, batch.w, self.track_scale)
         return np.concatenate([np.asarray(obs, dtype=np.float32), extra], axis=1)
 
     def reset(self) -> np.ndarray:
@@ -134,7 +141,10 @@ class PrivilegedVecEnv(VecEnvWrapper):
             if "terminal_observation" in info:
                 target = info.pop("target")
                 extra = privileged_features(
-                    info.pop("state"), np.nan if target is None else target, self.track_scale
+                    info.pop("state"),
+                    np.nan if target is None else target,
+                    info.pop("w"),
+                    self.track_scale,
                 )
                 info["terminal_observation"] = np.concatenate(
                     [np.asarray(info["terminal_observation"], dtype=np.float32), extra[0]]
