@@ -12,7 +12,8 @@ baselines' ``predict``/``reset`` interface::
 What this room holds: :mod:`agents.config` (TrainConfig), :mod:`agents.train`
 (the training set-up), :mod:`agents.hyperparams` (rl-baselines3-zoo files),
 :mod:`agents.policy` (load_policy), :mod:`agents.policy_format` (the safe format),
-:mod:`agents.residual` (residual RL on a baseline), :mod:`agents.evaluation`
+:mod:`agents.residual` (residual RL on a baseline), :mod:`agents.privileged` (a
+critic that sees privileged features in training), :mod:`agents.evaluation`
 (seeded episodes, project metrics), :mod:`agents.rundir` (the run directory),
 :mod:`agents.vec_env` (the SB3 VecEnv over the compiled batch),
 :mod:`agents.linearize`, :mod:`agents.tune` (Optuna), :mod:`agents.onnx_export` (a policy

@@ -42,7 +42,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from agents.policy_format import ObsNormalization, SafePolicy
+from agents.policy_format import ObsNormalization, SafePolicy, _dotted
 
 __all__ = [
     "PRIVILEGED_FEATURES",
@@ -130,12 +130,17 @@ class PrivilegedVecEnv(VecEnvWrapper):
         return np.concatenate([np.asarray(obs, dtype=np.float32), extra], axis=1)
 
     def reset(self) -> np.ndarray:
+        """The envs' first observations, the features appended."""
         return self._now(np.asarray(self.venv.reset()))
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Step the envs with ``actions`` (passed through)."""
         self.venv.step_async(actions)
 
     def step_wait(self):
+        """``(obs, rewards, dones, infos)``, the features appended to ``obs`` and to every
+        ``terminal_observation`` (the last state's; the state, target and tilt put in the
+        info for them are taken out again)."""
         obs, rewards, dones, infos = self.venv.step_wait()
         for info in infos:
             if "terminal_observation" in info:
@@ -161,6 +166,7 @@ class ActorFeatures(BaseFeaturesExtractor):
         self.size = size - n_privileged
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
+        """The first ``features_dim`` entries of the flattened observations."""
         return torch.flatten(observations, start_dim=1)[:, : self.size]
 
 
@@ -227,7 +233,9 @@ class PrivilegedActorCriticPolicy(ActorCriticPolicy):
 
     def _build_mlp_extractor(self) -> None:
         # (called by _build, once SB3 made its two FlattenExtractors: the actor's is replaced)
-        self.pi_features_extractor = ActorFeatures(self.observation_space, self.n_privileged)
+        space = self.observation_space
+        assert isinstance(space, spaces.Box)  # (the constructor's type)
+        self.pi_features_extractor = ActorFeatures(space, self.n_privileged)
         self.features_extractor = self.pi_features_extractor
         self.mlp_extractor = _AsymmetricMlpExtractor(  # type: ignore[assignment]
             self.pi_features_extractor.features_dim,
@@ -250,10 +258,10 @@ class PrivilegedActorCriticPolicy(ActorCriticPolicy):
         constructor arguments are this policy's, ``n_privileged`` and the unshared
         extractors aside, so :func:`agents.policy_format.read_policy` rebuilds it.
         """
-        low = np.asarray(self.observation_space.low)
-        high = np.asarray(self.observation_space.high)
-        n = low.size - self.n_privileged
-        space = spaces.Box(low[:n], high[:n], dtype=self.observation_space.dtype)
+        full = self.observation_space
+        assert isinstance(full, spaces.Box)  # (the constructor's type)
+        n = full.low.size - self.n_privileged
+        space = spaces.Box(full.low[:n], full.high[:n], dtype=np.float32)
         kwargs = self._get_constructor_parameters()
         for key in ("observation_space", "action_space", "lr_schedule", *PRIVILEGED_POLICY_KWARGS):
             kwargs.pop(key, None)
@@ -266,10 +274,6 @@ class PrivilegedActorCriticPolicy(ActorCriticPolicy):
         view.load_state_dict(state, strict=True)
         view.set_training_mode(False)
         return view
-
-
-def _dotted(cls: type) -> str:
-    return f"{cls.__module__}.{cls.__qualname__}"
 
 
 def _zero_rate(_progress_remaining: float) -> float:

@@ -4,19 +4,22 @@
 #     --hyperparams agents/hyperparams/ppo_residual_lqg_track.yml --seed K
 #
 # The robust recipe of ppo.yml#FurutaNav-v0 (mask_theta1, history 3, domain randomization over
-# the Monte Carlo ranges, sensors and actuator randomized), with four changes:
+# the Monte Carlo ranges, sensors and actuator randomized), with these changes:
 # * the base is lqg-track (a Kalman filter fed the torque applied, and the command's
 #   disk-velocity feedforward), which already holds and tracks; the residual starts at ~0
 #   (SB3's last actor layer is initialized with gain 0.01), so training starts from it;
 # * reward_weights: tracking (furuta_gym.config.REWARD_PRESETS): the operator's target, which the
 #   policy never sees, weighs 0.8 at 45° (15° against 10° RMS: 99 of return per 20 s episode);
-# * log_std_init -2 (σ ≈ 0.14 of the torque limit): lqg-track's torques are ~1 % of the limit;
-# * learning_rate lin_3e-4 and 300k steps (the base is good: a smaller, shorter correction).
-# Not shipped (docs/site/training.md): on seeds 0-4 nothing falls and Monte Carlo navigated
-# rises from the base's 0.18 to 0.73-0.79, but the operator tracking worsens to 17.9-20.9°
-# (the base: 15.4°), seed 0 navigates 0.86 of the nominal operator episodes, and without the
-# magnets every seed's disk runs away: the critic cannot see the target (explained variance
-# ~0), so the updates drift away from the base's feedforward.
+# * privileged_critic: true (agents/privileged.py): the critic also sees wrap(θ1 − target)/45°,
+#   the true θ1, θ̇1, θ2, θ̇2 and the magnets' tilt w (training only; the actor, the only part
+#   saved, sees the standard observation): explained variance ~0.7-0.8 instead of ~0;
+# * log_std_init -3.5 (σ ≈ 0.03 of the torque limit; lqg-track's torques are ~2 % of it);
+# * w0 drawn in [0, 0.015] (the magnets off to 3× nominal: the w0 sweep's range, so that
+#   sweep is not held out for this recipe), not the Monte Carlo's [0.0025, 0.0075];
+# * learning_rate lin_6e-4 and 300k steps.
+# Not shipped (docs/site/training.md): on seeds 0-4 nothing falls (nominal, Monte Carlo,
+# sweeps) and every seed navigates the nominal operator and tracks like its base, but no seed
+# keeps its tracking within 1.3× nominal with the magnets off (the base itself: 1.29×).
 FurutaNav-v0:
   n_timesteps: 300000
   policy: MlpPolicy
@@ -37,7 +40,7 @@ FurutaNav-v0:
       m_a: [0.0, 0.02]
       y_a: [0.30, 0.30]
       c2: [0.0, 0.001]
-      w0: [0.0025, 0.0075]
+      w0: [0.0, 0.015]
     sensor_ranges:
       angle_noise_std: [0.0, 0.002]
       measurement_delay: [0, 3]
@@ -48,7 +51,7 @@ FurutaNav-v0:
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: lin_3e-4
+  learning_rate: lin_6e-4
   clip_range: 0.2
   ent_coef: 0.0
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-2.0)"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-3.5)"

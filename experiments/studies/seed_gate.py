@@ -126,6 +126,7 @@ class SeedVerdict:
 
     @property
     def passed(self) -> bool:
+        """Whether every criterion holds."""
         return not self.failures
 
     def to_json(self) -> dict[str, Any]:
