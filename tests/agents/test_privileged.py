@@ -232,3 +232,30 @@ def test_privileged_critic_needs_the_native_vec_env(tmp_path, kit):
     )
     with pytest.raises(ConfigError, match="native vec_env"):
         train(config)
+
+
+def test_an_interrupted_privileged_run_resumes_with_its_critic_and_features(tmp_path, kit):
+    import dataclasses
+
+    from agents import TrainingInterrupted, saved_config
+
+    out = tmp_path / "run"
+    config = kit.tiny_config(
+        "ppo",
+        out,
+        env_id="FurutaNav-v0",
+        hyperparams=_recipe(tmp_path),
+        overrides={},
+        env_kwargs=OPTIONS,
+        callbacks=[kit.InterruptAt(200)],  # in the second rollout of 128
+    )
+    with pytest.raises(TrainingInterrupted):
+        train(config)
+    grab = kit.Grab()
+    train(dataclasses.replace(saved_config(out), resume=out, callbacks=[grab]))
+    assert grab.start_timesteps == 128 and grab.model.num_timesteps >= 256
+    assert isinstance(grab.model.policy, PrivilegedActorCriticPolicy)
+    assert grab.model.observation_space.shape == (6 * OPTIONS["history"] + K,)
+    policy = load_policy(out)
+    action, _ = policy.predict(kit.sample_observations(4))
+    assert action.shape == (4, 1) and np.all(np.isfinite(action))
