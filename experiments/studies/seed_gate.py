@@ -87,6 +87,10 @@ class SeedVerdict:
         Fraction of the nominal operator episodes navigated.
     tracking : float
         Mean RMS tracking of the nominal operator episodes that survived, deg.
+    torque : float
+        Their mean RMS torque, N·m (reported, not a criterion).
+    mc_navigated : float
+        Fraction of the Monte Carlo episodes navigated (reported, not a criterion).
     sweep_ratio : float
         The worst sweep level's mean RMS tracking over ``tracking`` (inf where it falls).
     sweep_worst : str
@@ -104,6 +108,8 @@ class SeedVerdict:
     mc_falls: tuple[int, int]
     navigated: float
     tracking: float
+    torque: float
+    mc_navigated: float
     sweep_ratio: float
     sweep_worst: str
     sweep_falls: int
@@ -143,6 +149,8 @@ class SeedVerdict:
             "mc_falls": list(self.mc_falls),
             "navigated": number(self.navigated),
             "tracking": number(self.tracking),
+            "torque": number(self.torque),
+            "mc_navigated": number(self.mc_navigated),
             "sweep_ratio": number(self.sweep_ratio),
             "sweep_worst": self.sweep_worst,
             "sweep_falls": self.sweep_falls,
@@ -213,6 +221,8 @@ def gate(sets: Sequence[Any], scenario_list: Sequence[Any]) -> list[SeedVerdict]
                 mc_falls=fell(MONTECARLO),
                 navigated=float(np.mean(operator["navigated"])),
                 tracking=tracking,
+                torque=_mean_survivors(operator["rms_torque"]),
+                mc_navigated=float(np.mean(played[MONTECARLO].metrics["navigated"])),
                 sweep_ratio=worst if worst_name else math.nan,
                 sweep_worst=worst_name,
                 sweep_falls=sweep_falls,
@@ -226,8 +236,8 @@ def format_table(verdicts: Sequence[SeedVerdict]) -> str:
     """A Markdown table of the verdicts, one row per source."""
     lines = [
         "| source | seed | falls: hold / pulses / operator | MC falls | navigated | "
-        "tracking | worst sweep (× nominal) | sweep falls | verdict |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "tracking | torque | MC navigated | worst sweep (× nominal) | sweep falls | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for v in verdicts:
         falls = ", ".join(f"{f}/{n}" for f, n in v.falls.values())
@@ -235,7 +245,8 @@ def format_table(verdicts: Sequence[SeedVerdict]) -> str:
         seed = "–" if v.train_seed is None else str(v.train_seed)
         lines.append(
             f"| {v.source} | {seed} | {falls} | {v.mc_falls[0]}/{v.mc_falls[1]} | "
-            f"{v.navigated:.2f} | {v.tracking:.1f}° | {v.sweep_ratio:.2f} ({v.sweep_worst}) | "
+            f"{v.navigated:.2f} | {v.tracking:.1f}° | {v.torque:.4f} N·m | {v.mc_navigated:.2f} | "
+            f"{v.sweep_ratio:.3f} ({v.sweep_worst}) | "
             f"{v.sweep_falls} | {verdict} |"
         )
     return "\n".join(lines)

@@ -27,7 +27,7 @@ def _set(scenario, n, fell=0, navigated=1.0, tracking=15.0, source="run0"):
         episode=np.arange(n),
         seed=np.arange(n),
         steps=np.full(n, 2000),
-        metrics={"fell": f, "navigated": nav, "rms_tracking": track},
+        metrics={"fell": f, "navigated": nav, "rms_tracking": track, "rms_torque": track / 5e3},
     )
 
 
@@ -58,6 +58,7 @@ def test_a_source_meeting_every_criterion_passes():
     assert v.passed and v.failures == []
     assert v.falls == {"hold": (0, 50), "pulses": (0, 20), "operator": (0, 50)}
     assert v.tracking == 15.0 and v.sweep_worst == "w0@-100%"
+    assert v.torque == pytest.approx(0.003) and v.mc_navigated == 1.0
     assert v.sweep_ratio == pytest.approx(19.0 / 15.0)
     assert v.to_json()["passed"] is True
 
