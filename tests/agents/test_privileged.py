@@ -146,6 +146,13 @@ def _recipe(tmp_path, extra=""):
     return path
 
 
+def _config(kit, tmp_path, **changes):
+    """A tiny PPO run of the privileged recipe on FurutaNav-v0, θ1 masked, history 2."""
+    fields = {"env_id": "FurutaNav-v0", "hyperparams": _recipe(tmp_path), "overrides": {}}
+    fields["env_kwargs"] = OPTIONS
+    return kit.tiny_config("ppo", tmp_path / "run", **{**fields, **changes})
+
+
 def test_the_switch_is_checked(tmp_path):
     assert resolve("ppo", "FurutaNav-v0", _recipe(tmp_path)).privileged_critic
     hp = resolve("ppo", "FurutaNav-v0", _recipe(tmp_path))
@@ -167,17 +174,7 @@ def test_the_switch_is_checked(tmp_path):
 
 def test_saved_run_plays_the_standard_observation_as_the_live_actor(tmp_path, kit):
     grab = kit.Grab()
-    config = kit.tiny_config(
-        "ppo",
-        tmp_path / "run",
-        env_id="FurutaNav-v0",
-        hyperparams=_recipe(tmp_path),
-        overrides={},
-        residual="lqg-track",
-        env_kwargs=OPTIONS,
-        callbacks=[grab],
-        eval_freq=128,
-    )
+    config = _config(kit, tmp_path, residual="lqg-track", callbacks=[grab], eval_freq=128)
     run_dir = train(config)
     model = grab.model
     assert isinstance(model.policy, PrivilegedActorCriticPolicy)
@@ -193,6 +190,7 @@ def test_saved_run_plays_the_standard_observation_as_the_live_actor(tmp_path, ki
     vecnorm = model.get_vec_normalize_env()
     obs = kit.sample_observations(16, seed=2)
     live, norm = deployable(model, None)
+    assert live.observation_space.shape == (size,) and norm is None  # what training evaluates
     # the loaded agent (standard observation) against the live model on [obs, privileged]
     loaded.reset()
     action, _ = loaded.predict(obs, episode_start=np.ones(16, dtype=bool))
@@ -204,7 +202,6 @@ def test_saved_run_plays_the_standard_observation_as_the_live_actor(tmp_path, ki
         base = make_residual("lqg-track", dt=0.01, torque_limit=0.2)
         b, _ = base.predict(obs, episode_start=np.ones(16, dtype=bool))
         np.testing.assert_array_equal(action, np.clip(raw + b, -1.0, 1.0))
-    assert live is not model and norm is None
 
     # export-policy (from model.zip and vecnormalize.pkl) writes the same actor
     from agents.rundir import export_policy
@@ -222,14 +219,7 @@ def test_saved_run_plays_the_standard_observation_as_the_live_actor(tmp_path, ki
 def test_privileged_critic_needs_the_native_vec_env(tmp_path, kit):
     from agents.errors import ConfigError
 
-    config = kit.tiny_config(
-        "ppo",
-        tmp_path / "run",
-        env_id="FurutaNav-v0",
-        hyperparams=_recipe(tmp_path),
-        overrides={},
-        vec_env="dummy",
-    )
+    config = _config(kit, tmp_path, vec_env="dummy")
     with pytest.raises(ConfigError, match="native vec_env"):
         train(config)
 
@@ -240,15 +230,7 @@ def test_an_interrupted_privileged_run_resumes_with_its_critic_and_features(tmp_
     from agents import TrainingInterrupted, saved_config
 
     out = tmp_path / "run"
-    config = kit.tiny_config(
-        "ppo",
-        out,
-        env_id="FurutaNav-v0",
-        hyperparams=_recipe(tmp_path),
-        overrides={},
-        env_kwargs=OPTIONS,
-        callbacks=[kit.InterruptAt(200)],  # in the second rollout of 128
-    )
+    config = _config(kit, tmp_path, callbacks=[kit.InterruptAt(200)])  # 2nd rollout of 128
     with pytest.raises(TrainingInterrupted):
         train(config)
     grab = kit.Grab()
