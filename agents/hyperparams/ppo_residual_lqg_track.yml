@@ -12,14 +12,15 @@
 #   policy never sees, weighs 0.8 at 45° (15° against 10° RMS: 99 of return per 20 s episode);
 # * privileged_critic: true (agents/privileged.py): the critic also sees wrap(θ1 − target)/45°,
 #   the true θ1, θ̇1, θ2, θ̇2 and the magnets' tilt w (training only; the actor, the only part
-#   saved, sees the standard observation): explained variance ~0.7-0.8 instead of ~0;
+#   saved, sees the standard observation): explained variance 0.69-0.71 (0.45-0.57 without);
 # * log_std_init -3.5 (σ ≈ 0.03 of the torque limit; lqg-track's torques are ~2 % of it);
 # * w0 drawn in [0, 0.015] (the magnets off to 3× nominal: the w0 sweep's range, so that
 #   sweep is not held out for this recipe), not the Monte Carlo's [0.0025, 0.0075];
 # * learning_rate lin_6e-4 and 300k steps.
 # Not shipped (docs/site/training.md): on seeds 0-4 nothing falls (nominal, Monte Carlo,
-# sweeps) and every seed navigates the nominal operator and tracks like its base, but no seed
-# keeps its tracking within 1.3× nominal with the magnets off (the base itself: 1.29×).
+# sweeps) and every seed tracks like its base (15.3-15.6°), but only seed 4 passes the seed
+# gate (python -m experiments.studies.seed_gate): with the magnets off seeds 0-2 track
+# 1.30-1.44× their nominal (bar 1.3×; the base itself: 1.29×), seed 3 navigates 0.80.
 FurutaNav-v0:
   n_timesteps: 300000
   policy: MlpPolicy
