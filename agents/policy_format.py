@@ -483,9 +483,9 @@ def write_policy(
     algorithm : str
         The algorithm's name (``ppo``...), recorded.
     policy : stable_baselines3.common.policies.BasePolicy
-        ``model.policy`` of a trained algorithm; its class must be registered, or be an
-        :class:`agents.privileged.PrivilegedActorCriticPolicy`, whose actor alone is
-        written (its ``actor_view()``, with the statistics of the standard observation).
+        ``model.policy`` of a trained algorithm; its class must be registered (a
+        privileged critic's policy is first turned into its actor alone by
+        :func:`agents.privileged.saved_actor`, as :mod:`agents.rundir` does).
     vecnormalize : VecNormalize or ObsNormalization, optional
     policy_kwargs : dict, optional
         The algorithm's ``policy_kwargs`` (``model.policy_kwargs``): they fill in
@@ -498,23 +498,14 @@ def write_policy(
         ``{file name: sha256}`` of the two files.
     """
     directory = Path(directory)
-    if vecnormalize is not None and not isinstance(vecnormalize, ObsNormalization):
-        vecnormalize = ObsNormalization.from_vecnormalize(vecnormalize)
-    if callable(getattr(policy, "actor_view", None)):
-        # A privileged critic (agents.privileged): the actor alone, on the standard observation.
-        from agents.privileged import PRIVILEGED_POLICY_KWARGS, standard_normalization
-
-        vecnormalize = standard_normalization(vecnormalize, policy.n_privileged)
-        policy_kwargs = {
-            k: v for k, v in (policy_kwargs or {}).items() if k not in PRIVILEGED_POLICY_KWARGS
-        }
-        policy = policy.actor_view()
     name = _dotted(type(policy))
     if name not in POLICY_CLASSES:
         raise ValueError(f"policy class {name} is not registered in agents.policy_format")
     kwargs = {**(policy_kwargs or {}), **policy._get_constructor_parameters()}
     for k in ("observation_space", "action_space", "lr_schedule"):
         kwargs.pop(k, None)
+    if vecnormalize is not None and not isinstance(vecnormalize, ObsNormalization):
+        vecnormalize = ObsNormalization.from_vecnormalize(vecnormalize)
     state = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
     with atomic_open(directory / POLICY_WEIGHTS, "wb") as f:
         torch.save(state, f)

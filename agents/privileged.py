@@ -18,7 +18,8 @@ With ``privileged_critic: true`` in a PPO or A2C recipe (:class:`agents.hyperpar
   (``share_features_extractor=False``, separate first layers):
   the actor's action does not depend on them, bit for bit;
 * what is saved for evaluation (policy.json / policy.pt, written by
-  :func:`agents.policy_format.write_policy` through :meth:`~PrivilegedActorCriticPolicy.actor_view`)
+  :func:`agents.policy_format.write_policy` from :func:`saved_actor`, as
+  :mod:`agents.rundir` saves and ``furuta export-policy`` converts a run)
   is a plain ActorCriticPolicy on the standard observation, with the actor's weights and
   the observation statistics of the standard columns: every evaluation path (``furuta
   evaluate``, ``compare``, ``play``, ``export-policy``, ONNX, linearization) plays it on the
@@ -52,6 +53,7 @@ __all__ = [
     "PrivilegedVecEnv",
     "deployable",
     "privileged_features",
+    "saved_actor",
     "standard_normalization",
 ]
 
@@ -288,6 +290,26 @@ def standard_normalization(
         return None
     n = normalization.mean.size - n_privileged
     return replace(normalization, mean=normalization.mean[:n], var=normalization.var[:n])
+
+
+def saved_actor(
+    policy: Any, vecnormalize: Any, policy_kwargs: dict[str, Any] | None
+) -> tuple[Any, Any, dict[str, Any] | None]:
+    """What :func:`agents.policy_format.write_policy` is given to save a policy.
+
+    ``(policy, vecnormalize, policy_kwargs)`` unchanged, or for a
+    :class:`PrivilegedActorCriticPolicy` its :meth:`~PrivilegedActorCriticPolicy.actor_view`,
+    the statistics of the standard columns (an :class:`~agents.policy_format.ObsNormalization`)
+    and the algorithm's ``policy_kwargs`` without :data:`PRIVILEGED_POLICY_KWARGS`: the saved
+    run is a plain actor on the standard observation.
+    """
+    if not isinstance(policy, PrivilegedActorCriticPolicy):
+        return policy, vecnormalize, policy_kwargs
+    if vecnormalize is not None and not isinstance(vecnormalize, ObsNormalization):
+        vecnormalize = ObsNormalization.from_vecnormalize(vecnormalize)
+    kwargs = {k: v for k, v in (policy_kwargs or {}).items() if k not in PRIVILEGED_POLICY_KWARGS}
+    norm = standard_normalization(vecnormalize, policy.n_privileged)
+    return policy.actor_view(), norm, kwargs
 
 
 def deployable(model: Any, normalization: ObsNormalization | None) -> tuple[Any, Any]:

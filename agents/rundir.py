@@ -126,9 +126,11 @@ def save_snapshot(
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    hashes = write_policy(
-        directory, metadata["algorithm"], model.policy, vecnormalize, model.policy_kwargs
-    )
+    from agents.privileged import saved_actor
+
+    # (a privileged critic's actor alone, on the standard observation)
+    policy, normalization, kwargs = saved_actor(model.policy, vecnormalize, model.policy_kwargs)
+    hashes = write_policy(directory, metadata["algorithm"], policy, normalization, kwargs)
     with atomic_open(directory / MODEL, "wb") as f:
         model.save(f)
     if vecnormalize is not None:
@@ -348,7 +350,10 @@ def export_policy(directory: Path) -> Path:
     except Exception as exc:  # a damaged or foreign archive
         detail = str(exc).splitlines()[0] if str(exc) else ""
         raise RunError(f"cannot convert {directory}: {type(exc).__name__}: {detail}") from None
-    hashes = write_policy(directory, algo, model.policy, normalizer, model.policy_kwargs)
+    from agents.privileged import saved_actor
+
+    policy, normalization, kwargs = saved_actor(model.policy, normalizer, model.policy_kwargs)
+    hashes = write_policy(directory, algo, policy, normalization, kwargs)
     files = {**meta.get("files", {}), "policy": POLICY_JSON, "weights": POLICY_WEIGHTS}
     for name in (MODEL, files.get("vecnormalize"), files.get("replay_buffer")):
         if name and (directory / name).is_file():
