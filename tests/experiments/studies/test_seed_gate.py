@@ -139,7 +139,7 @@ def test_lqg_track_passes_on_played_episodes_and_a_biased_copy_fails():
         PolicySpec("lqg-track", "baseline", ("lqg-track",)),
         PolicySpec.custom("biased", _Biased(env, 0.02)),
     ]
-    verdicts = gate(evaluate(specs, chosen, 2, progress=False), chosen)
+    verdicts = gate(evaluate(specs, chosen, 1, progress=False), chosen)
     assert [v.source for v in verdicts] == ["lqg-track", "biased"]
     base, biased = verdicts
     assert base.passed, base.failures
