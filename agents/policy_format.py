@@ -483,7 +483,9 @@ def write_policy(
     algorithm : str
         The algorithm's name (``ppo``...), recorded.
     policy : stable_baselines3.common.policies.BasePolicy
-        ``model.policy`` of a trained algorithm; its class must be registered.
+        ``model.policy`` of a trained algorithm; its class must be registered (a
+        privileged critic's policy is first turned into its actor alone by
+        :func:`agents.privileged.saved_actor`, as :mod:`agents.rundir` does).
     vecnormalize : VecNormalize or ObsNormalization, optional
     policy_kwargs : dict, optional
         The algorithm's ``policy_kwargs`` (``model.policy_kwargs``): they fill in
