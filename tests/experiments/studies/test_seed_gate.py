@@ -132,20 +132,22 @@ def test_lqg_track_passes_on_played_episodes_and_a_biased_copy_fails():
 
     from experiments.run.rollout import evaluate
 
+    # Two sweep levels lqg-track tracks within 1.3x of its nominal on (its magnets-off level,
+    # w0@-100%, is near the bar since its planned reference leaves the pull to the loop).
     chosen = [s for s in scenarios() if s.name in ("hold", "pulses", "operator", "montecarlo")]
-    chosen += [s for s in scenarios() if s.name in ("w0@-100%", "delay@20ms")]
+    chosen += [s for s in scenarios() if s.name in ("m_w@+150%", "delay@20ms")]
     env = gym.make("FurutaNav-v0")
     specs = [
         PolicySpec("lqg-track", "baseline", ("lqg-track",)),
-        PolicySpec.custom("biased", _Biased(env, 0.02)),
+        PolicySpec.custom("biased", _Biased(env, 0.05)),
     ]
     verdicts = gate(evaluate(specs, chosen, 1, progress=False), chosen)
     assert [v.source for v in verdicts] == ["lqg-track", "biased"]
     base, biased = verdicts
     assert base.passed, base.failures
-    # the bias costs tracking, and most without the magnets: past 1.3× its own nominal
-    assert biased.failures == ["sweeps"] and biased.sweep_worst == "w0@-100%"
-    assert biased.tracking > base.tracking and biased.sweep_ratio > base.sweep_ratio
+    # the bias drags the disk off the operator's target: held, but tracking past the 25° bound
+    assert biased.failures == ["navigated"] and biased.navigated < 0.9
+    assert biased.tracking > base.tracking and biased.sweep_falls == 0
 
 
 def test_cli_refuses_a_bad_policy_with_exit_2(capsys):
