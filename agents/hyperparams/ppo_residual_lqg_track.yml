@@ -17,10 +17,12 @@
 # * w0 drawn in [0, 0.015] (the magnets off to 3× nominal: the w0 sweep's range, so that
 #   sweep is not held out for this recipe), not the Monte Carlo's [0.0025, 0.0075];
 # * learning_rate lin_6e-4 and 300k steps.
-# Not shipped (docs/site/training.md): on seeds 0-4 nothing falls (nominal, Monte Carlo,
-# sweeps) and every seed tracks like its base (15.3-15.6°), but only seed 4 passes the seed
-# gate (python -m experiments.studies.seed_gate): with the magnets off seeds 0-2 track
-# 1.30-1.44× their nominal (bar 1.3×; the base itself: 1.29×), seed 3 navigates 0.80.
+# Not shipped (docs/site/training.md). Retrained unchanged on issue 23's planned-reference
+# lqg-track: on seeds 0-4 nothing falls (nominal, Monte Carlo, sweeps), every seed navigates
+# 1.00 and tracks like its base (15.7-15.9°; the base 15.8°), but 3 of 5 pass the seed gate
+# (python -m experiments.studies.seed_gate): with the magnets off seeds 0 and 1 track 1.303×
+# and 1.312× their nominal (bar 1.3×; the base itself: 1.275×). (On the previous lqg-track,
+# a plain-step reference: 1 of 5 passed.)
 FurutaNav-v0:
   n_timesteps: 300000
   policy: MlpPolicy
