@@ -12,7 +12,8 @@
 #   policy never sees, weighs 0.8 at 45° (15° against 10° RMS: 99 of return per 20 s episode);
 # * privileged_critic: true (agents/privileged.py): the critic also sees wrap(θ1 − target)/45°,
 #   the true θ1, θ̇1, θ2, θ̇2 and the magnets' tilt w (training only; the actor, the only part
-#   saved, sees the standard observation): explained variance 0.69-0.71 (0.45-0.57 without);
+#   saved, sees the standard observation): explained variance 0.65-0.70 (previous lqg-track:
+#   0.69-0.71; 0.45-0.57 without);
 # * log_std_init -3.5 (σ ≈ 0.03 of the torque limit; lqg-track's torques are ~2 % of it);
 # * w0 drawn in [0, 0.015] (the magnets off to 3× nominal: the w0 sweep's range, so that
 #   sweep is not held out for this recipe), not the Monte Carlo's [0.0025, 0.0075];
