@@ -83,7 +83,7 @@ import numpy as np
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.config import TrainConfig
+from agents.config import TrainConfig, portable_path
 from agents.errors import ConfigError
 from agents.hyperparams import ALGOS, default_file, read_entry, resolve
 from furuta_gym.policy import Policy
@@ -1053,17 +1053,21 @@ def write_best(config: TuneConfig, study: Any) -> tuple[Any, dict[str, Any]]:
     """
     best = study.best_trial
     entry = _base_entry(config, best.user_attrs["hyperparams"])
+    # Paths as a run records them (never this machine's absolute path where avoidable).
+    storage = config.storage_text
+    storage = storage if "://" in storage else str(portable_path(storage))
+    residual = f" --residual {config.residual}" if config.residual else ""
     lines = [
         f"# {config.algo} on {config.env_id}: the best of `furuta tune` study {config.name!r}",
-        f"# ({config.storage_text}), trial {best.number}: validation score {best.value:.4f}",
+        f"# ({storage}), trial {best.number}: validation score {best.value:.4f}",
         f"# (falls {best.user_attrs.get('falls', 0):.0f}, {not_success_text(best.user_attrs)}, "
         f"cost {best.user_attrs.get('cost', 0):.4f}",
         f"# on {sum(v.episodes for v in config.validation)} validation episodes, seeds from "
         f"{min(v.seed for v in config.validation)}), after {config.budget()} training steps"
         f" (seed {config.seed}).",
         f"# Over the base entry of {config.base_file().name}; n_timesteps is the base entry's.",
-        f"# Train it: furuta train --algo {config.algo} --env {config.env_id} "
-        f"--hyperparams {config.out_path}",
+        f"# Train it: furuta train --algo {config.algo} --env {config.env_id}{residual} "
+        f"--hyperparams {portable_path(config.out_path)}",
     ]
     text = "\n".join(lines) + "\n" + yaml.safe_dump({config.env_id: entry}, sort_keys=False)
     out = config.out_path

@@ -308,7 +308,9 @@ def run(args: argparse.Namespace) -> int:
         f"trained in {v['wall_time_s']:.0f} s)"
     )
     print(f"wrote {result.out}")
+    residual = f" --residual {args.residual}" if args.residual else ""
     print(
-        f"train it with: furuta train --algo {args.algo} --env {args.env} --hyperparams", result.out
+        f"train it with: furuta train --algo {args.algo} --env {args.env}{residual} --hyperparams",
+        result.out,
     )
     return 0

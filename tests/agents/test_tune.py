@@ -191,7 +191,12 @@ def test_a_study_writes_a_file_furuta_train_reads(tmp_path, monkeypatch):
     assert written["n_timesteps"] == 640 and written["n_envs"] == 2
     for key, value in best.user_attrs["hyperparams"].items():
         assert written[key] == value
-    assert "validation score" in config.out_path.read_text().splitlines()[1]
+    header = config.out_path.read_text().splitlines()
+    assert "validation score" in header[1]
+    # The command names the file as a run records it (relative to the working directory
+    # here), not by this machine's absolute path.
+    assert header[5].startswith("# Train it: furuta train --algo ppo --env FurutaHold-v0 ")
+    assert header[5].endswith(" --hyperparams best.yml") and str(tmp_path) not in header[5]
     # ...trains unchanged.
     run = train(
         TrainConfig(
@@ -285,6 +290,9 @@ def test_a_residual_study_trains_and_validates_the_base_plus_the_network(tmp_pat
     result = tune(_config(tmp_path, n_trials=1, residual="lqg"))
     assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
     assert seen and all(getattr(r, "name", None) == "lqg" for r in seen)
+    # The written file's command trains the same residual (the base is not in the entry).
+    train_it = [line for line in result.out.read_text().splitlines() if "Train it" in line]
+    assert train_it and " --residual lqg --hyperparams " in train_it[0]
     with pytest.raises(ConfigError, match="residual"):  # a resumed study must keep its base
         tune(_config(tmp_path, n_trials=2, resume=True))
 
