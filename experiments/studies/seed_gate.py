@@ -254,6 +254,14 @@ def format_table(verdicts: Sequence[SeedVerdict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m experiments.studies.seed_gate``; returns the exit status."""
+    from furuta_gym.determinism import KernelPinError, apply
+
+    try:  # before anything imports torch, as the furuta command does: without the pins, the
+        # agents played here (--jobs 1) ran other kernels than the pinned workers (--jobs 2)
+        apply()
+    except KernelPinError as exc:
+        print(f"seed_gate: error: {exc}", file=sys.stderr)
+        return 1
     from experiments.cli.evaluate import parse_policies
     from experiments.errors import UsageError
     from experiments.run.executors import add_executor_arguments, executor_from_args

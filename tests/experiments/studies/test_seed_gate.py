@@ -153,3 +153,14 @@ def test_lqg_track_passes_on_played_episodes_and_a_biased_copy_fails():
 def test_cli_refuses_a_bad_policy_with_exit_2(capsys):
     assert seed_gate.main(["no-such-run", "--no-progress"]) == 2
     assert "no-such-run" in capsys.readouterr().err
+
+
+def test_the_gate_pins_torch_kernels_first_as_the_furuta_command_does(monkeypatch, capsys):
+    """Without the pins an agent played in this process (--jobs 1) ran other kernels than
+    in the pinned workers (--jobs 2): a 256-unit policy navigated 0.98 against 1.00."""
+    import furuta_gym.determinism as determinism
+
+    calls = []
+    monkeypatch.setattr(determinism, "apply", lambda: calls.append("pins"))
+    assert seed_gate.main(["no-such-run", "--no-progress"]) == 2
+    assert calls == ["pins"]
