@@ -21,8 +21,8 @@
 # Not shipped (docs/site/training.md). Retrained unchanged on issue 23's planned-reference
 # lqg-track: on seeds 0-4 nothing falls (nominal, Monte Carlo, sweeps), every seed navigates
 # 1.00 and tracks like its base (15.7-15.9°; the base 15.8°), but 3 of 5 pass the seed gate
-# (python -m experiments.studies.seed_gate): with the magnets off seeds 0 and 1 track 1.303×
-# and 1.312× their nominal (bar 1.3×; the base itself: 1.275×). (On the previous lqg-track,
+# (python -m experiments.studies.seed_gate): with the magnets off seeds 0 and 1 track 1.302×
+# and 1.311× their nominal (bar 1.3×; the base itself: 1.275×). (On the previous lqg-track,
 # a plain-step reference: 1 of 5 passed.)
 FurutaNav-v0:
   n_timesteps: 300000
