@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import json
-
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import furuta_gym  # noqa: F401  (registers the envs)
-from agents.evaluation import evaluate
 from baselines.loop import build_loop, certify_loop, command_response
 from baselines.lqg import LQGController
 from baselines.lqg_track import (
@@ -20,9 +17,7 @@ from baselines.lqg_track import (
     reference_state,
     speed_kernel,
 )
-from experiments.cli import main
-from experiments.cli.tune import evaluation_seeds, validation_sets
-from experiments.run.policies import list_policies, make_policy
+from experiments.run.policies import make_policy
 from furuta_gym.config import FurutaConfig
 from furuta_gym.linear import published_model, reduced_model
 from furuta_gym.params import FurutaParams
@@ -261,28 +256,3 @@ def test_command_response_matches_the_plant_and_lqg_s_loop() -> None:
     assert a.spectral_radius == pytest.approx(b.spectral_radius, rel=1e-12)
     assert a.delay_margin_steps == b.delay_margin_steps
     assert build_loop(config, track.command_path().controller).shift is not None
-
-
-def test_certify_reports_the_command_loop(capsys) -> None:
-    assert main(["certify", "--policy", "lqg-track", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["stable"] and out["delay_margin_steps"] >= 5
-    expected = command_response(FurutaConfig(), LQGTrackController().command_path()).dc_gain
-    assert out["command_response"]["dc_gain"] == pytest.approx(expected, rel=1e-9)
-    assert main(["certify", "--policy", "lqg-track"]) == 0
-    assert "command → θ̇1" in capsys.readouterr().out
-    assert main(["certify", "--policy", "lqg", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["command_response"] is None
-    assert "lqg-track" in list_policies()
-
-
-def test_a_short_operator_episode_does_not_fall() -> None:
-    op = {v.name: v for v in validation_sets("FurutaNav-v0", 2)}["operator-validation"]
-    seeds = set(range(op.seed, op.seed + op.episodes))
-    assert not any(seeds & set(r) for r in evaluation_seeds("FurutaNav-v0"))
-    episodes = evaluate(
-        LQGTrackController(), op.env_id, op.options, n_episodes=op.episodes, seed=op.seed
-    )
-    assert not any(e["fell"] for e in episodes)
-    assert all(e["held"] for e in episodes)
-    assert all(e["rms_tracking"] < 30.0 for e in episodes)

@@ -135,3 +135,20 @@ def test_region_of_attraction_refuses_a_grid_past_the_limit() -> None:
 
     with pytest.raises(ValueError, match="n must be at most 201"):
         region_of_attraction(lambda env: None, n=MAX_ROA_GRID + 1)
+
+
+def test_certify_reports_lqg_track_s_command_loop(capsys) -> None:
+    """lqg-track's certificate reports its command path (issue 23)."""
+    from baselines.loop import command_response
+    from baselines.lqg_track import LQGTrackController
+    from experiments.run.policies import list_policies
+    from furuta_gym.config import FurutaConfig
+
+    out = _json(["certify", "--policy", "lqg-track", "--json"], capsys)
+    assert out["stable"] and out["delay_margin_steps"] >= 5
+    expected = command_response(FurutaConfig(), LQGTrackController().command_path()).dc_gain
+    assert out["command_response"]["dc_gain"] == pytest.approx(expected, rel=1e-9)
+    assert main(["certify", "--policy", "lqg-track"]) == 0
+    assert "command → θ̇1" in capsys.readouterr().out
+    assert _json(["certify", "--policy", "lqg", "--json"], capsys)["command_response"] is None
+    assert "lqg-track" in list_policies()
