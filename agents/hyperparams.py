@@ -31,6 +31,9 @@ and ``_preprocess_hyperparams``), so the same file trains unchanged there:
   ``true`` trains an asymmetric actor-critic, whose critic also sees privileged
   features of the true state and the operator's target (:mod:`agents.privileged`);
   the actor, the only part saved for evaluation, sees the standard observation.
+* ``limit_observation`` (this project's; residual runs, ``furuta train --residual``):
+  ``true`` appends the torque limit the base is told, over the run's own, to the network's
+  observation (:func:`agents.residual.limit_column`), in training and at evaluation alike.
 
 The zoo's wrapper and callback keys (``env_wrapper``, ``vec_env_wrapper``,
 ``frame_stack``, ``callback``, ``monitor_kwargs``) are rejected: the Furuta
@@ -274,6 +277,9 @@ class Hyperparams:
         Train an asymmetric actor-critic (:mod:`agents.privileged`): the training envs
         append the privileged features, and ``algo_kwargs["policy"]`` is
         :class:`agents.privileged.PrivilegedActorCriticPolicy`.
+    limit_observation : bool
+        The network is told its base's torque limit (:func:`agents.residual.limit_column`);
+        a residual run's only.
     """
 
     algo: str
@@ -285,6 +291,7 @@ class Hyperparams:
     raw: dict[str, Any]
     source: str = ""
     privileged_critic: bool = False
+    limit_observation: bool = False
 
 
 def algo_class(algo: str) -> type[BaseAlgorithm]:
@@ -485,6 +492,11 @@ def resolve(
         raise HyperparamError(
             f"{where}: privileged_critic needs policy: MlpPolicy, got {short(entry['policy'])}"
         )
+    limit_observation = entry.pop("limit_observation", False)
+    if not isinstance(limit_observation, bool):
+        raise HyperparamError(
+            f"{where}: limit_observation must be true or false, got {short(limit_observation)}"
+        )
     normalize = _normalize(entry.pop("normalize", None), entry.get("gamma"), where)
 
     for name in SCHEDULE_KEYS:
@@ -535,4 +547,5 @@ def resolve(
         raw=raw,
         source=f"{path}#{key}",
         privileged_critic=privileged,
+        limit_observation=limit_observation,
     )

@@ -24,7 +24,9 @@ controllers of :mod:`baselines.controllers`, and:
 3. for a residual run, adds the base controller's action on the raw observation
    (with its own per-row memory, cleared by ``episode_start`` and ``reset``)
    and clips to [-1, 1], exactly as :class:`agents.residual.ResidualVecEnv`
-   did in training.
+   did in training. A run trained with ``limit_observation`` also shows the network the
+   torque limit its base is told, over the run's own (:func:`agents.residual.limit_column`,
+   appended after step 1's observation), as the wrapper did in training.
 
 :meth:`LoadedPolicy.torch_module` gives steps 1-2 and the action scaling as
 one ``torch.nn.Module``, for autograd.
@@ -48,7 +50,15 @@ import numpy as np
 from agents import rundir
 from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
-from agents.residual import RESIDUALS, FilteredBase, feed_applied, gate_policy, make_residual
+from agents.residual import (
+    LIMIT_OBSERVATION,
+    RESIDUALS,
+    FilteredBase,
+    feed_applied,
+    gate_policy,
+    limit_column,
+    make_residual,
+)
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import (
     OBS_SIZE,
@@ -61,7 +71,7 @@ from furuta_gym.safeio import short
 if TYPE_CHECKING:
     from baselines.controllers import Controller
 
-__all__ = ["LoadedPolicy", "load_policy", "run_observation"]
+__all__ = ["LoadedPolicy", "limit_nominal", "load_policy", "run_observation"]
 
 
 def raw_observation_size(metadata: dict[str, Any]) -> int:
@@ -70,6 +80,15 @@ def raw_observation_size(metadata: dict[str, Any]) -> int:
     from furuta_gym.batch import SWINGUP_OBS_SIZE
 
     return SWINGUP_OBS_SIZE if metadata.get("env_id") == "FurutaSwingUp-v0" else OBS_SIZE
+
+
+def limit_nominal(metadata: dict[str, Any]) -> float | None:
+    """The run's own torque limit (N·m) if its network is told its base's limit
+    (``limit_observation`` in the entry it ran, :mod:`agents.residual`), else None."""
+    entry = metadata.get("hyperparams") or {}
+    if not (isinstance(entry, dict) and entry.get(LIMIT_OBSERVATION) is True):
+        return None
+    return float((metadata.get("control") or {})["torque_limit"])
 
 
 def run_observation(metadata: dict[str, Any]) -> ObservationOptions:
@@ -98,6 +117,15 @@ class LoadedPolicy:
     observation : dict, optional
         The observation options the network trained with (``mask_theta1``,
         ``history``); default: the metadata's.
+    limit : float, optional
+        ``limit_observation``: the run's own torque limit, N·m; the network is shown
+        ``residual.torque_limit / limit`` as its last input. Default: the metadata's
+        (:func:`limit_nominal`).
+
+    Raises
+    ------
+    ValueError
+        ``limit`` without a residual (no base to be told a limit).
     """
 
     def __init__(
@@ -108,6 +136,7 @@ class LoadedPolicy:
         metadata: dict[str, Any] | None = None,
         path: Path | None = None,
         observation: Mapping[str, Any] | None = None,
+        limit: float | None = None,
     ) -> None:
         self.model = model
         self.normalizer = normalizer
@@ -118,6 +147,10 @@ class LoadedPolicy:
         options = observation if observation is not None else run_observation(self.metadata)
         self.observation_options = observation_options(options)
         self.raw_size = raw_observation_size(self.metadata)
+        #: limit_observation's run torque limit, N·m (None: the network is not told it)
+        self.limit_nominal = limit if limit is not None else limit_nominal(self.metadata)
+        if self.limit_nominal is not None and residual is None:
+            raise ValueError("limit_observation tells the network its base's limit: no base")
         self._agent: AgentObservation | None = None
         self._last_action: np.ndarray | None = None
 
@@ -197,6 +230,10 @@ class LoadedPolicy:
         if not np.all(np.isfinite(obs)):
             raise ValueError("observation must be finite")
         seen = self.agent_observation(obs, episode_start)
+        if self.limit_nominal is not None:  # the limit the base is told, as in training
+            assert self.residual is not None  # (checked in __init__)
+            told = limit_column(self.residual.torque_limit, self.limit_nominal, len(obs))
+            seen = np.concatenate([seen, told], axis=1)
         if self.recurrent:
             action, state = self._predict_recurrent(seen, state, episode_start, deterministic)
         else:
@@ -244,7 +281,8 @@ class LoadedPolicy:
         network_only : bool
             For a residual run, accept a module without the base controller's
             action (which :meth:`predict` adds, with its own memory, outside
-            torch). Without it a residual run raises ValueError.
+            torch). Without it a residual run raises ValueError. (A
+            ``limit_observation`` run's module takes the limit column last.)
 
         Raises
         ------
@@ -351,11 +389,16 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
     try:
         observation = run_observation(meta)
         size = AgentObservation(1, **observation, raw_size=raw_observation_size(meta)).size
-    except (TypeError, ValueError):
+        told = limit_nominal(meta)
+    except (TypeError, ValueError, KeyError):
         raise RunError(
             f"malformed {directory / 'metadata.json'}: bad observation options"
         ) from None
-    safe = _load_safe(directory, meta, size)
+    if told is not None and meta["residual"] is None:
+        raise RunError(
+            f"malformed {directory / 'metadata.json'}: limit_observation without a residual"
+        )
+    safe = _load_safe(directory, meta, size + (told is not None))
     residual = None
     if meta["residual"] is not None:
         if meta["residual"] not in RESIDUALS:

@@ -29,6 +29,13 @@ residual it is the base alone, bit for bit. ``swingup``'s ``lqg-catch`` is such 
 too (1 step of design delay), run only while the swing-up is catching and initialized at the
 switch: :class:`FilteredBase` corrects it on the rows that are catching. The names are
 :data:`agents.bases.RESIDUALS`, the one list the CLI's ``--residual`` choices come from.
+
+With ``limit_observation: true`` in the recipe (:class:`agents.hyperparams.Hyperparams`) the
+network is told the torque limit its base is told: :func:`limit_column`, ``τ_limit / τ_run``
+(the episode's limit over the run's own ``torque_limit``), is appended to its observation,
+by :class:`ResidualVecEnv` in training (each row's drawn limit under ``torque_limit_range``)
+and by :class:`agents.policy.LoadedPolicy` at evaluation (the limit ``furuta evaluate`` gives
+the base, a ``swingup_torque`` scenario's), so the same value reaches the network in both.
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ if TYPE_CHECKING:
     from baselines.controllers import Controller
 
 __all__ = [
+    "LIMIT_OBSERVATION",
     "RESIDUALS",
     "STATEFUL_RESIDUALS",
     "SWINGUP_RESIDUALS",
@@ -55,8 +63,40 @@ __all__ = [
     "ResidualVecEnv",
     "feed_applied",
     "gate_policy",
+    "limit_column",
     "make_residual",
 ]
+
+#: the recipe key (:class:`agents.hyperparams.Hyperparams`) that tells the network the limit
+LIMIT_OBSERVATION = "limit_observation"
+
+
+def limit_column(limits: Any, nominal: float, n: int) -> np.ndarray:
+    """The column :data:`LIMIT_OBSERVATION` appends to the network's observation.
+
+    Parameters
+    ----------
+    limits : float or array_like
+        The torque limit each row's base is told, N·m: one for every row, or shape (n,).
+    nominal : float
+        The run's own torque limit (``metadata.json``'s ``control``), N·m.
+    n : int
+        Rows.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``limits / nominal``, shape (n, 1), float32 (1 at the run's own limit).
+
+    Raises
+    ------
+    ValueError
+        For a limit or nominal that is not finite and positive.
+    """
+    values = np.broadcast_to(np.asarray(limits, dtype=np.float64).reshape(-1), (n,))
+    if not (np.isfinite(nominal) and nominal > 0) or not np.all(np.isfinite(values) & (values > 0)):
+        raise ValueError(f"torque limits must be finite and positive, got {values} / {nominal}")
+    return (values / float(nominal)).astype(np.float32).reshape(n, 1)
 
 
 def make_residual(name: str, *, dt: float, torque_limit: float) -> Controller | FilteredBase:
@@ -319,25 +359,61 @@ class ResidualVecEnv(VecEnvWrapper):
         observation is the agent's (``mask_theta1``, ``history``): the
         controller reads the raw sensors, as at evaluation. Default: the
         observations the envs return.
+    limits : callable, optional
+        ``limit_observation``: returns the rows' torque limits now, N·m, shape (N,) (the
+        training batch's, drawn per episode under ``torque_limit_range``); the observations
+        (and each ``terminal_observation``, with its ended episode's limit) get
+        :func:`limit_column` appended. Default: the envs' observations unchanged.
+    nominal_limit : float
+        The run's own torque limit, N·m (with ``limits``).
     """
 
     action_space: spaces.Box  # (the Furuta envs' torque box; for the type checker)
 
-    def __init__(self, venv: VecEnv, controller: Policy, raw_observations: Any = None) -> None:
-        super().__init__(venv)
+    def __init__(
+        self,
+        venv: VecEnv,
+        controller: Policy,
+        raw_observations: Any = None,
+        limits: Any = None,
+        nominal_limit: float = 0.2,
+    ) -> None:
+        space = None
+        if limits is not None:
+            from gymnasium import spaces as gym_spaces
+
+            base = venv.observation_space
+            assert isinstance(base, gym_spaces.Box)
+            space = gym_spaces.Box(
+                np.concatenate([base.low, np.zeros(1, dtype=np.float32)]),
+                np.concatenate([base.high, np.full(1, np.inf, dtype=np.float32)]),
+                dtype=np.float32,
+            )
+        super().__init__(venv, observation_space=space)
         self.controller = controller
         self._raw = raw_observations
+        self._limits = limits
+        self._nominal = float(nominal_limit)
+        self._episode_limits: np.ndarray | None = None  # the limit column the last obs got
         self._obs: np.ndarray | None = None
         self._starts = np.ones(self.num_envs, dtype=bool)
         self._low = np.asarray(self.action_space.low, dtype=np.float32)
         self._high = np.asarray(self.action_space.high, dtype=np.float32)
+
+    def _told(self, obs: np.ndarray) -> np.ndarray:
+        """``obs`` with the rows' limit column (``limits`` given), else unchanged."""
+        if self._limits is None:
+            return obs
+        column = limit_column(self._limits(), self._nominal, self.num_envs)
+        self._episode_limits = column
+        return np.concatenate([np.asarray(obs, dtype=np.float32), column], axis=1)
 
     def reset(self) -> np.ndarray:
         obs = cast(np.ndarray, self.venv.reset())  # a Box observation space: one array
         self.controller.reset()
         self._obs = obs if self._raw is None else self._raw()
         self._starts = np.ones(self.num_envs, dtype=bool)
-        return obs
+        return self._told(obs)
 
     def base_action(self) -> np.ndarray:
         """The controller's action on the current observations (advances its memory)."""
@@ -359,4 +435,11 @@ class ResidualVecEnv(VecEnvWrapper):
         obs, rewards, dones, infos = self.venv.step_wait()
         self._obs = obs if self._raw is None else self._raw()
         self._starts = np.asarray(dones, dtype=bool).copy()
-        return obs, rewards, dones, infos
+        if self._limits is not None:
+            ended = self._episode_limits  # the limits of the episodes this step ended
+            assert ended is not None  # (set by reset)
+            for i, info in enumerate(infos):
+                if "terminal_observation" in info:
+                    last = np.asarray(info["terminal_observation"], dtype=np.float32)
+                    info["terminal_observation"] = np.concatenate([last, ended[i]])
+        return self._told(obs), rewards, dones, infos

@@ -247,6 +247,10 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
             )
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
+    if plan.hp.limit_observation and cfg.residual is None:
+        raise ConfigError(f"{plan.hp.source}: limit_observation needs --residual")
+    if plan.hp.limit_observation and plan.hp.privileged_critic:
+        raise ConfigError(f"{plan.hp.source}: limit_observation and privileged_critic together")
     if cfg.residual is not None:
         raw = None
         if observation_options(plan.env_kwargs) != observation_options({}):
@@ -263,7 +267,14 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
             # each row's base is told its episode's limit, as furuta evaluate tells a scenario's
             sens = native.venv.batch.sens
             base = EpisodeLimitBase(cfg.residual, dt=base.dt, limits=lambda: sens[:, S_TLIM])
-        env = ResidualVecEnv(env, base, raw)
+        limits = None
+        if plan.hp.limit_observation:  # the network is told the limit its base is told
+            if native is None:
+                raise ConfigError("limit_observation needs the native vec_env")
+            told = native.venv.batch.sens
+            limits = lambda: told[:, S_TLIM].copy()  # noqa: E731
+        nominal = _env_config(cfg.env_id, plan.env_kwargs).torque_limit
+        env = ResidualVecEnv(env, base, raw, limits=limits, nominal_limit=nominal)
     if plan.hp.privileged_critic:
         if native is None:
             raise ConfigError("privileged_critic needs the native vec_env")
@@ -477,6 +488,8 @@ class _EvalCallback(_Periodic):
             residual,
             {"env_id": cfg.env_id},
             observation=observation,
+            # limit_observation: the run's own limit, which its base has here (column 1)
+            limit=residual.torque_limit if run.plan.hp.limit_observation else None,
         )
         # The policy is given the raw observations, as at evaluation, and builds what the
         # network sees itself (furuta_gym.observation).

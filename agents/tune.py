@@ -788,12 +788,18 @@ class _ValidationCallback(BaseCallback):
     """SB3 callback: validation scores at evenly spaced steps, reported to the trial."""
 
     def __init__(
-        self, trial: Any, config: TuneConfig, budget: int, env_kwargs: dict[str, Any]
+        self,
+        trial: Any,
+        config: TuneConfig,
+        budget: int,
+        env_kwargs: dict[str, Any],
+        limit_observation: bool = False,
     ) -> None:
         super().__init__()
         self.trial = trial
         self.config = config
         self.env_kwargs = env_kwargs
+        self.limit_observation = limit_observation  # the trial's entry's (agents.residual)
         self.freq = max(budget // config.n_evaluations, 1)
         self.next = self.freq
         self.scores: list[dict[str, float]] = []
@@ -827,7 +833,9 @@ class _ValidationCallback(BaseCallback):
             env = _env_config(self.config.env_id, self.env_kwargs)
             residual = make_residual(self.config.residual, dt=env.dt, torque_limit=env.torque_limit)
         model, frozen = deployable(self.model, frozen)  # a privileged critic's actor alone
-        policy = LoadedPolicy(model, frozen, residual, meta, observation=observation)
+        # limit_observation: the trial's own limit, which its base has here (column 1)
+        limit = residual.torque_limit if residual is not None and self.limit_observation else None
+        policy = LoadedPolicy(model, frozen, residual, meta, observation=observation, limit=limit)
         result = _evaluate(policy, self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)
@@ -859,9 +867,12 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
             entry = _base_entry(config, sampled)
             atomic_write(entry_file, yaml.safe_dump({config.env_id: entry}, sort_keys=False))
             # the env options the trial trains with, merged as train merges them
-            env_kwargs = {**resolve(config.algo, config.env_id, entry_file).env_kwargs}
+            resolved = resolve(config.algo, config.env_id, entry_file)
+            env_kwargs = {**resolved.env_kwargs}
             env_kwargs.update(config.env_kwargs)
-            callback = _ValidationCallback(trial, config, budget, env_kwargs)
+            callback = _ValidationCallback(
+                trial, config, budget, env_kwargs, resolved.limit_observation
+            )
             train(
                 TrainConfig(
                     algo=config.algo,
