@@ -34,6 +34,9 @@ and ``_preprocess_hyperparams``), so the same file trains unchanged there:
 * ``limit_observation`` (this project's; residual runs, ``furuta train --residual``):
   ``true`` appends the torque limit the base is told, over the run's own, to the network's
   observation (:func:`agents.residual.limit_column`), in training and at evaluation alike.
+* ``residual_scale`` (this project's; residual runs): a number in (0, 1], the policy's
+  action is multiplied by it before the base's is added (the residual's authority, a share
+  of the torque limit), in training and at evaluation alike. Default 1.
 
 The zoo's wrapper and callback keys (``env_wrapper``, ``vec_env_wrapper``,
 ``frame_stack``, ``callback``, ``monitor_kwargs``) are rejected: the Furuta
@@ -280,6 +283,9 @@ class Hyperparams:
     limit_observation : bool
         The network is told its base's torque limit (:func:`agents.residual.limit_column`);
         a residual run's only.
+    residual_scale : float
+        The policy's action is scaled by it before the base's is added, in (0, 1]; a residual
+        run's only when not 1.
     """
 
     algo: str
@@ -292,6 +298,7 @@ class Hyperparams:
     source: str = ""
     privileged_critic: bool = False
     limit_observation: bool = False
+    residual_scale: float = 1.0
 
 
 def algo_class(algo: str) -> type[BaseAlgorithm]:
@@ -497,6 +504,11 @@ def resolve(
         raise HyperparamError(
             f"{where}: limit_observation must be true or false, got {short(limit_observation)}"
         )
+    scale = entry.pop("residual_scale", 1.0)
+    if not _is_scale(scale):
+        raise HyperparamError(
+            f"{where}: residual_scale must be a number in (0, 1], got {short(scale)}"
+        )
     normalize = _normalize(entry.pop("normalize", None), entry.get("gamma"), where)
 
     for name in SCHEDULE_KEYS:
@@ -548,4 +560,11 @@ def resolve(
         source=f"{path}#{key}",
         privileged_critic=privileged,
         limit_observation=limit_observation,
+        residual_scale=float(scale),
     )
+
+
+def _is_scale(value: Any) -> bool:
+    """``residual_scale``'s check: a finite number in (0, 1], not a bool."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    return number and math.isfinite(value) and 0.0 < value <= 1.0

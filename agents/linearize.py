@@ -87,6 +87,10 @@ def _layout(policy: Any) -> tuple[bool, int]:
         raise LayoutError(f"{policy!r} trained on privileged (true-state) observations")
     if getattr(policy, "recurrent", False):
         raise LayoutError(f"{policy!r} is recurrent: its memory is not modelled by the certificate")
+    if getattr(policy, "limit_nominal", None) is not None:
+        raise LayoutError(f"{policy!r} is told its torque limit (limit_observation): not modelled")
+    if getattr(policy, "residual_scale", 1.0) != 1.0:
+        raise LayoutError(f"{policy!r} scales its residual (residual_scale): not modelled")
     try:
         opts = observation_options(env_kwargs)
         size = AgentObservation(1, **opts).size

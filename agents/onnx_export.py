@@ -534,6 +534,11 @@ def policy_graph(policy: Any) -> PolicyGraph:
     from agents.policy import LoadedPolicy
 
     if isinstance(policy, LoadedPolicy):
+        if policy.limit_nominal is not None or policy.residual_scale != 1.0:
+            raise ExportError(
+                f"cannot export {policy.name}: limit_observation and residual_scale are not in "
+                "the ONNX graph; evaluate it with furuta evaluate instead"
+            )
         if policy.recurrent:
             network = _recurrent_actor(_sb3_policy(policy), policy.normalizer)
         else:

@@ -26,7 +26,8 @@ controllers of :mod:`baselines.controllers`, and:
    and clips to [-1, 1], exactly as :class:`agents.residual.ResidualVecEnv`
    did in training. A run trained with ``limit_observation`` also shows the network the
    torque limit its base is told, over the run's own (:func:`agents.residual.limit_column`,
-   appended after step 1's observation), as the wrapper did in training.
+   appended after step 1's observation), as the wrapper did in training; one trained with
+   ``residual_scale`` scales the network's action by it before the base's is added.
 
 :meth:`LoadedPolicy.torch_module` gives steps 1-2 and the action scaling as
 one ``torch.nn.Module``, for autograd.
@@ -52,12 +53,14 @@ from agents.hyperparams import ALGOS, RECURRENT, algo_class
 from agents.policy_format import POLICY_JSON, POLICY_WEIGHTS, ActorModule, read_policy
 from agents.residual import (
     LIMIT_OBSERVATION,
+    RESIDUAL_SCALE,
     RESIDUALS,
     FilteredBase,
     feed_applied,
     gate_policy,
     limit_column,
     make_residual,
+    scaled,
 )
 from agents.rundir import RunError, read_metadata
 from furuta_gym.observation import (
@@ -71,7 +74,7 @@ from furuta_gym.safeio import short
 if TYPE_CHECKING:
     from baselines.controllers import Controller
 
-__all__ = ["LoadedPolicy", "limit_nominal", "load_policy", "run_observation"]
+__all__ = ["LoadedPolicy", "limit_nominal", "load_policy", "residual_scale", "run_observation"]
 
 
 def raw_observation_size(metadata: dict[str, Any]) -> int:
@@ -89,6 +92,15 @@ def limit_nominal(metadata: dict[str, Any]) -> float | None:
     if not (isinstance(entry, dict) and entry.get(LIMIT_OBSERVATION) is True):
         return None
     return float((metadata.get("control") or {})["torque_limit"])
+
+
+def residual_scale(metadata: dict[str, Any]) -> float:
+    """The run's ``residual_scale`` (the entry it ran, :mod:`agents.residual`), default 1."""
+    entry = metadata.get("hyperparams") or {}
+    scale = entry.get(RESIDUAL_SCALE, 1.0) if isinstance(entry, dict) else 1.0
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+        raise ValueError(f"residual_scale must be a number in (0, 1], got {short(scale)}")
+    return float(scale)
 
 
 def run_observation(metadata: dict[str, Any]) -> ObservationOptions:
@@ -121,11 +133,14 @@ class LoadedPolicy:
         ``limit_observation``: the run's own torque limit, N·m; the network is shown
         ``residual.torque_limit / limit`` as its last input. Default: the metadata's
         (:func:`limit_nominal`).
+    scale : float, optional
+        ``residual_scale``: the network's action is multiplied by it before the base's is
+        added. Default: the metadata's (:func:`residual_scale`).
 
     Raises
     ------
     ValueError
-        ``limit`` without a residual (no base to be told a limit).
+        ``limit``, or a ``scale`` other than 1, without a residual (no base).
     """
 
     def __init__(
@@ -137,6 +152,7 @@ class LoadedPolicy:
         path: Path | None = None,
         observation: Mapping[str, Any] | None = None,
         limit: float | None = None,
+        scale: float | None = None,
     ) -> None:
         self.model = model
         self.normalizer = normalizer
@@ -151,6 +167,10 @@ class LoadedPolicy:
         self.limit_nominal = limit if limit is not None else limit_nominal(self.metadata)
         if self.limit_nominal is not None and residual is None:
             raise ValueError("limit_observation tells the network its base's limit: no base")
+        #: residual_scale: the network's action is multiplied by it (1: unchanged)
+        self.residual_scale = scale if scale is not None else residual_scale(self.metadata)
+        if self.residual_scale != 1.0 and residual is None:
+            raise ValueError("residual_scale scales a residual's action: no base")
         self._agent: AgentObservation | None = None
         self._last_action: np.ndarray | None = None
 
@@ -241,7 +261,7 @@ class LoadedPolicy:
         action = np.asarray(action, dtype=np.float32).reshape(len(obs), 1)
         if self.residual is not None:
             base, _ = self.residual.predict(obs, episode_start=episode_start)
-            action = gate_policy(self.residual, action)
+            action = gate_policy(self.residual, scaled(action, self.residual_scale))
             action = np.clip(action + base, -1.0, 1.0).astype(np.float32)
             feed_applied(self.residual, base, action)
         self._last_action = np.clip(action[:, 0], -1.0, 1.0)
@@ -390,9 +410,10 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
         observation = run_observation(meta)
         size = AgentObservation(1, **observation, raw_size=raw_observation_size(meta)).size
         told = limit_nominal(meta)
+        residual_scale(meta)
     except (TypeError, ValueError, KeyError):
         raise RunError(
-            f"malformed {directory / 'metadata.json'}: bad observation options"
+            f"malformed {directory / 'metadata.json'}: bad observation or residual options"
         ) from None
     if told is not None and meta["residual"] is None:
         raise RunError(

@@ -36,6 +36,8 @@ network is told the torque limit its base is told: :func:`limit_column`, ``τ_li
 by :class:`ResidualVecEnv` in training (each row's drawn limit under ``torque_limit_range``)
 and by :class:`agents.policy.LoadedPolicy` at evaluation (the limit ``furuta evaluate`` gives
 the base, a ``swingup_torque`` scenario's), so the same value reaches the network in both.
+``residual_scale: s`` (0 < s ≤ 1) bounds the residual: ``a_env = clip(s·a_policy + a_base)``,
+in both places too (:func:`scaled`).
 """
 
 from __future__ import annotations
@@ -65,7 +67,19 @@ __all__ = [
     "gate_policy",
     "limit_column",
     "make_residual",
+    "scaled",
 ]
+
+#: the recipe key that bounds the residual (:func:`scaled`)
+RESIDUAL_SCALE = "residual_scale"
+
+
+def scaled(policy_action: np.ndarray, scale: float) -> np.ndarray:
+    """The policy's action times ``residual_scale`` (float32; unchanged, bit for bit, at 1)."""
+    if scale == 1.0:
+        return policy_action
+    return (np.float32(scale) * np.asarray(policy_action, dtype=np.float32)).astype(np.float32)
+
 
 #: the recipe key (:class:`agents.hyperparams.Hyperparams`) that tells the network the limit
 LIMIT_OBSERVATION = "limit_observation"
@@ -366,6 +380,8 @@ class ResidualVecEnv(VecEnvWrapper):
         :func:`limit_column` appended. Default: the envs' observations unchanged.
     nominal_limit : float
         The run's own torque limit, N·m (with ``limits``).
+    scale : float
+        ``residual_scale``: the policy's action is multiplied by it (:func:`scaled`). Default 1.
     """
 
     action_space: spaces.Box  # (the Furuta envs' torque box; for the type checker)
@@ -377,6 +393,7 @@ class ResidualVecEnv(VecEnvWrapper):
         raw_observations: Any = None,
         limits: Any = None,
         nominal_limit: float = 0.2,
+        scale: float = 1.0,
     ) -> None:
         space = None
         if limits is not None:
@@ -394,6 +411,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self._raw = raw_observations
         self._limits = limits
         self._nominal = float(nominal_limit)
+        self.scale = float(scale)
         self._episode_limits: np.ndarray | None = None  # the limit column the last obs got
         self._obs: np.ndarray | None = None
         self._starts = np.ones(self.num_envs, dtype=bool)
@@ -426,7 +444,7 @@ class ResidualVecEnv(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         policy = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         base = self.base_action()
-        policy = gate_policy(self.controller, policy)
+        policy = gate_policy(self.controller, scaled(policy, self.scale))
         total = np.clip(policy + base, self._low, self._high)
         feed_applied(self.controller, base, total)
         self.venv.step_async(total)

@@ -249,6 +249,8 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
         raise ConfigError(f"bad env options for {cfg.env_id}: {exc}") from None
     if plan.hp.limit_observation and cfg.residual is None:
         raise ConfigError(f"{plan.hp.source}: limit_observation needs --residual")
+    if plan.hp.residual_scale != 1.0 and cfg.residual is None:
+        raise ConfigError(f"{plan.hp.source}: residual_scale needs --residual")
     if plan.hp.limit_observation and plan.hp.privileged_critic:
         raise ConfigError(f"{plan.hp.source}: limit_observation and privileged_critic together")
     if cfg.residual is not None:
@@ -274,7 +276,9 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
             told = native.venv.batch.sens
             limits = lambda: told[:, S_TLIM].copy()  # noqa: E731
         nominal = _env_config(cfg.env_id, plan.env_kwargs).torque_limit
-        env = ResidualVecEnv(env, base, raw, limits=limits, nominal_limit=nominal)
+        env = ResidualVecEnv(
+            env, base, raw, limits=limits, nominal_limit=nominal, scale=plan.hp.residual_scale
+        )
     if plan.hp.privileged_critic:
         if native is None:
             raise ConfigError("privileged_critic needs the native vec_env")
@@ -490,6 +494,7 @@ class _EvalCallback(_Periodic):
             observation=observation,
             # limit_observation: the run's own limit, which its base has here (column 1)
             limit=residual.torque_limit if run.plan.hp.limit_observation else None,
+            scale=run.plan.hp.residual_scale,
         )
         # The policy is given the raw observations, as at evaluation, and builds what the
         # network sees itself (furuta_gym.observation).

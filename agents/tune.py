@@ -794,12 +794,14 @@ class _ValidationCallback(BaseCallback):
         budget: int,
         env_kwargs: dict[str, Any],
         limit_observation: bool = False,
+        residual_scale: float = 1.0,
     ) -> None:
         super().__init__()
         self.trial = trial
         self.config = config
         self.env_kwargs = env_kwargs
         self.limit_observation = limit_observation  # the trial's entry's (agents.residual)
+        self.residual_scale = residual_scale
         self.freq = max(budget // config.n_evaluations, 1)
         self.next = self.freq
         self.scores: list[dict[str, float]] = []
@@ -835,7 +837,15 @@ class _ValidationCallback(BaseCallback):
         model, frozen = deployable(self.model, frozen)  # a privileged critic's actor alone
         # limit_observation: the trial's own limit, which its base has here (column 1)
         limit = residual.torque_limit if residual is not None and self.limit_observation else None
-        policy = LoadedPolicy(model, frozen, residual, meta, observation=observation, limit=limit)
+        policy = LoadedPolicy(
+            model,
+            frozen,
+            residual,
+            meta,
+            observation=observation,
+            limit=limit,
+            scale=self.residual_scale,
+        )
         result = _evaluate(policy, self.config.validation)
         result["timesteps"] = int(self.num_timesteps)
         self.scores.append(result)
@@ -871,7 +881,12 @@ def _objective(config: TuneConfig, study: Any, budget: int, n_envs: int) -> Call
             env_kwargs = {**resolved.env_kwargs}
             env_kwargs.update(config.env_kwargs)
             callback = _ValidationCallback(
-                trial, config, budget, env_kwargs, resolved.limit_observation
+                trial,
+                config,
+                budget,
+                env_kwargs,
+                resolved.limit_observation,
+                resolved.residual_scale,
             )
             train(
                 TrainConfig(

@@ -1,4 +1,5 @@
-"""limit_observation: the network is told the torque limit its base is told (issue 24, item 4)."""
+"""limit_observation (the network is told the torque limit its base is told) and residual_scale
+(the residual bounded) on a residual run (issue 24, item 4)."""
 
 from __future__ import annotations
 
@@ -77,9 +78,11 @@ def test_a_run_told_its_limit_sees_at_evaluation_the_limit_its_base_is_given(tmp
     wrapper computes it, bit for bit); the option needs a residual, and is a boolean."""
     from agents import load_policy, train
     from agents.errors import ConfigError, HyperparamError
+    from agents.hyperparams import resolve
+    from agents.onnx_export import ExportError, export_onnx
     from agents.policy import LoadedPolicy, limit_nominal
 
-    overrides = {**TINY["ppo"], "limit_observation": True}
+    overrides = {**TINY["ppo"], "limit_observation": True, "residual_scale": 0.5}
     run_dir = train(
         kit.tiny_config(
             "ppo",
@@ -109,12 +112,25 @@ def test_a_run_told_its_limit_sees_at_evaluation_the_limit_its_base_is_given(tmp
     base = make_residual("swingup", dt=0.01, torque_limit=0.1)
     b, _ = base.predict(obs[None])
     net, _ = policy.model.predict(normalize(seen[0]), deterministic=True)
-    np.testing.assert_array_equal(action, np.clip(net + b, -1, 1)[0].astype(np.float32))
+    assert policy.residual_scale == 0.5
+    half = np.float32(0.5) * np.asarray(net, dtype=np.float32)
+    np.testing.assert_array_equal(action, np.clip(half + b, -1, 1)[0].astype(np.float32))
+    with pytest.raises(ExportError, match="limit_observation and residual_scale"):
+        export_onnx(policy, tmp_path / "policy.onnx", metadata={})
     env.close()
     with pytest.raises(ValueError, match="no base"):
         LoadedPolicy(policy.model, None, None, dict(policy.metadata))
     with pytest.raises(ConfigError, match="limit_observation needs --residual"):
         train(kit.tiny_config("ppo", tmp_path / "plain", overrides=overrides))
+    with pytest.raises(ConfigError, match="residual_scale needs --residual"):
+        train(
+            kit.tiny_config(
+                "ppo", tmp_path / "plain", overrides={**TINY["ppo"], "residual_scale": 0.5}
+            )
+        )
+    for bad in (0, 1.5, True, "0.5"):
+        with pytest.raises(HyperparamError, match=r"residual_scale must be a number in \(0, 1\]"):
+            resolve("ppo", "FurutaHold-v0", overrides={"residual_scale": bad})
     with pytest.raises(HyperparamError, match="limit_observation must be true or false"):
         train(
             kit.tiny_config(
@@ -124,3 +140,28 @@ def test_a_run_told_its_limit_sees_at_evaluation_the_limit_its_base_is_given(tmp
                 overrides={**TINY["ppo"], "limit_observation": "yes"},
             )
         )
+
+
+def test_the_wrapper_scales_the_policys_action_before_adding_the_bases(kit):
+    """residual_scale s: the env gets clip(s·a_policy + a_base), the base the same."""
+    from agents.vec_env import FurutaSB3VecEnv
+
+    venv = FurutaSB3VecEnv("FurutaHold-v0", 3, seed=11)
+    base = make_residual("lqr", dt=0.01, torque_limit=0.2)
+    wrapper = ResidualVecEnv(venv, base, scale=0.25)
+    sent: list[np.ndarray] = []
+    step_async = venv.step_async
+    venv.step_async = lambda a: sent.append(np.array(a)) or step_async(a)  # type: ignore[method-assign]
+    obs = wrapper.reset()
+    twin = make_residual("lqr", dt=0.01, torque_limit=0.2)
+    starts = np.ones(3, dtype=bool)
+    policy = np.array([[1.0], [-1.0], [0.4]], dtype=np.float32)
+    for _ in range(5):
+        expect, _ = twin.predict(obs, episode_start=starts)
+        starts = np.zeros(3, dtype=bool)
+        obs, _, dones, _ = wrapper.step(policy)
+        starts |= dones
+        np.testing.assert_array_equal(
+            sent[-1], np.clip(np.float32(0.25) * policy + expect, -1.0, 1.0)
+        )
+    wrapper.close()
