@@ -486,6 +486,7 @@ class _EvalCallback(_Periodic):
         observation = observation_options(env_kwargs)
         # (a privileged critic's actor alone, on the standard observation, as saved)
         model, normalizer = deployable(self.model, run.frozen_normalizer())
+        told = run.plan.hp.limit_observation
         policy = LoadedPolicy(  # env_id: its raw observation size (7 on FurutaSwingUp-v0)
             model,
             normalizer,
@@ -493,7 +494,7 @@ class _EvalCallback(_Periodic):
             {"env_id": cfg.env_id},
             observation=observation,
             # limit_observation: the run's own limit, which its base has here (column 1)
-            limit=residual.torque_limit if run.plan.hp.limit_observation else None,
+            limit=None if residual is None or not told else residual.torque_limit,
             scale=run.plan.hp.residual_scale,
         )
         # The policy is given the raw observations, as at evaluation, and builds what the

@@ -102,7 +102,7 @@ def test_a_run_told_its_limit_sees_at_evaluation_the_limit_its_base_is_given(tmp
     assert policy.residual is not None and policy.residual.torque_limit == 0.1
     seen: list[np.ndarray] = []
     normalize = policy.normalize
-    policy.normalize = lambda o: seen.append(np.array(o)) or normalize(o)  # type: ignore[method-assign]
+    policy.normalize = lambda o: seen.append(np.array(o)) or normalize(o)
     obs, _ = env.reset(seed=5)
     policy.reset()
     action, _ = policy.predict(obs)
@@ -151,7 +151,7 @@ def test_the_wrapper_scales_the_policys_action_before_adding_the_bases(kit):
     wrapper = ResidualVecEnv(venv, base, scale=0.25)
     sent: list[np.ndarray] = []
     step_async = venv.step_async
-    venv.step_async = lambda a: sent.append(np.array(a)) or step_async(a)  # type: ignore[method-assign]
+    venv.step_async = lambda a: sent.append(np.array(a)) or step_async(a)
     obs = wrapper.reset()
     twin = make_residual("lqr", dt=0.01, torque_limit=0.2)
     starts = np.ones(3, dtype=bool)
