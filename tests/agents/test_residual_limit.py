@@ -142,7 +142,7 @@ def test_a_run_told_its_limit_sees_at_evaluation_the_limit_its_base_is_given(tmp
         )
 
 
-def test_the_wrapper_scales_the_policys_action_before_adding_the_bases(kit):
+def test_the_wrapper_scales_the_policys_action_before_adding_the_bases():
     """residual_scale s: the env gets clip(s·a_policy + a_base), the base the same."""
     from agents.vec_env import FurutaSB3VecEnv
 
