@@ -58,6 +58,7 @@ if TYPE_CHECKING:
 __all__ = [
     "LIMIT_OBSERVATION",
     "RESIDUALS",
+    "RESIDUAL_SCALE",
     "STATEFUL_RESIDUALS",
     "SWINGUP_RESIDUALS",
     "EpisodeLimitBase",
