@@ -4,12 +4,12 @@ Every shipped agent (:mod:`agents.pretrained`) records in its ``metadata.json``
 the portable ``furuta train ...`` command that made it (``command``: the
 recipe file and entry, the seed, the full budget; see
 :func:`agents.train.train_command`). :func:`reproduce` runs that command in a
-temporary directory and compares the SHA-256 of the new ``policy.pt`` with
-the shipped one's: equal bytes mean the same network, bit for bit. When they
-differ it plays both on the nominal scenarios of the agent's task
-(``hold``, ``pulses``, ``operator``; or ``swingup``) and prints the metric
-means side by side. ``furuta reproduce --agent NAME [--seed K]`` is the
-command line.
+temporary directory and compares the SHA-256 of the new ``policy.pt`` (of its
+``best/`` when the shipped seed is a run's best snapshot) with the shipped
+one's: equal bytes mean the same network, bit for bit. When they differ it
+plays both on the nominal scenarios of the agent's task (``hold``, ``pulses``,
+``operator``; or ``swingup``) and prints the metric means side by side.
+``furuta reproduce --agent NAME [--seed K]`` is the command line.
 """
 
 from __future__ import annotations
@@ -206,6 +206,7 @@ def reproduce(
     from agents import train
     from agents.config import project_file
     from agents.pretrained import _metadata
+    from agents.rundir import BEST_DIR
     from furuta_gym.runinfo import sha256
 
     outcomes = []
@@ -228,11 +229,14 @@ def reproduce(
             start = time.perf_counter()
             run_dir = train(config)
             seconds = time.perf_counter() - start
+            # A shipped best/ snapshot (status "best": the run's own choice among its periodic
+            # evaluations) is compared with the retrained run's best/.
+            made = run_dir / BEST_DIR if meta.get("status") == "best" else run_dir
             outcome = Outcome(
-                path.name, sha256(path / "policy.pt"), sha256(run_dir / "policy.pt"), seconds
+                path.name, sha256(path / "policy.pt"), sha256(made / "policy.pt"), seconds
             )
             if not outcome.identical:
-                outcome.differences = _nominal_differences(path, run_dir, episodes)
+                outcome.differences = _nominal_differences(path, made, episodes)
         _print(outcome)
         outcomes.append(outcome)
     return outcomes

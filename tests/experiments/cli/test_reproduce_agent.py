@@ -178,6 +178,18 @@ def test_reproduce_retrains_identically_and_reports_a_difference(tmp_path, monke
     assert "tiny-seed1: DIFFERENT policy.pt" in printed and "rms_theta2" in printed
 
 
+def test_a_shipped_best_snapshot_is_compared_with_the_retrained_best(tmp_path, monkeypatch):
+    """A seed shipped from a run's best/ (status "best") reproduces against the new run's best/,
+    not its final model."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["train", "--algo", "ppo", "--seed", "2", "--out", "run", *TINY]) == 0
+    best = tmp_path / "run" / "best"
+    assert json.loads((best / "metadata.json").read_text(encoding="utf-8"))["status"] == "best"
+    ship("tinybest", [best], tmp_path / "pretrained")
+    same = reproduce("tinybest", 2, directory=tmp_path / "pretrained")
+    assert [o.identical for o in same] == [True]
+
+
 @pytest.mark.parametrize(
     "meta, message",
     [
