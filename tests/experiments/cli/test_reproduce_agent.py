@@ -71,14 +71,22 @@ def test_there_are_shipped_agents_and_no_cut_short_ones():
 def test_each_shipped_metadata_is_path_free_and_complete(path):
     meta = json.loads((path / "metadata.json").read_text(encoding="utf-8"))
     assert _path_free(meta) == []
-    assert meta["status"] == "complete"
-    assert meta["timesteps_done"] >= meta["timesteps"] > 0
-    assert meta["hyperparams_source"] == f"agents/hyperparams/ppo.yml#{meta['env_id']}"
+    # a complete run, or the best/ snapshot of one (its curve reaches the full budget)
+    assert meta["status"] in ("complete", "best")
+    assert meta["timesteps"] > 0
+    if meta["status"] == "complete":
+        assert meta["timesteps_done"] >= meta["timesteps"]
+    else:
+        curve = json.loads((path / "evaluations.json").read_text(encoding="utf-8"))
+        assert curve[-1]["timesteps"] >= meta["timesteps"] >= meta["timesteps_done"]
+    recipe, _, entry = meta["hyperparams_source"].partition("#")
+    assert recipe.startswith("agents/hyperparams/") and recipe.endswith(".yml")
+    assert (PROJECT_ROOT / recipe).is_file() and entry == meta["env_id"]
     assert meta["config"]["out"] is None
     argv = shlex.split(meta["command"])
     assert argv[:2] == ["furuta", "train"]
     for flag, value in (
-        ("--hyperparams", "agents/hyperparams/ppo.yml"),
+        ("--hyperparams", recipe),
         ("--env", meta["env_id"]),
         ("--seed", str(meta["seed"])),
         ("--timesteps", str(meta["timesteps"])),  # the full budget
@@ -110,10 +118,11 @@ def test_each_recorded_command_parses_into_the_config_that_trained(path):
     configuration: the same entry as it ran (metadata's hyperparams) and every option."""
     meta = json.loads((path / "metadata.json").read_text(encoding="utf-8"))
     parsed = recorded_config(meta)
-    assert project_file(parsed.hyperparams) == default_file(parsed.algo)
+    recipe = PROJECT_ROOT / meta["hyperparams_source"].partition("#")[0]
+    assert project_file(parsed.hyperparams) == recipe
     saved = TrainConfig.from_dict(meta["config"])
-    mine = _effective(parsed, default_file(parsed.algo))
-    assert mine == _effective(saved, default_file(saved.algo))
+    mine = _effective(parsed, recipe)
+    assert mine == _effective(saved, recipe)
     assert mine["entry"] == meta["hyperparams"]
     assert mine["entry"]["n_timesteps"] == meta["timesteps"]
 
