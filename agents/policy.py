@@ -73,11 +73,19 @@ def raw_observation_size(metadata: dict[str, Any]) -> int:
 
 
 def run_observation(metadata: dict[str, Any]) -> ObservationOptions:
-    """A run's observation options (``mask_theta1``, ``history``) from its metadata."""
+    """A run's observation options (``mask_theta1``, ``history``, ``command_filter``) from
+    its metadata."""
     recorded = metadata.get("observation")
     if recorded is None:  # runs recorded before the option existed: their env options
         recorded = metadata.get("env_kwargs") or {}
     return observation_options(recorded)
+
+
+def run_dt(metadata: dict[str, Any]) -> float | None:
+    """The control period (s) a run trained at (its metadata's ``control.dt``; None if not
+    recorded): the period of its filtered command (``command_filter``)."""
+    dt = (metadata.get("control") or {}).get("dt")
+    return float(dt) if isinstance(dt, (int, float)) and not isinstance(dt, bool) else None
 
 
 class LoadedPolicy:
@@ -117,6 +125,8 @@ class LoadedPolicy:
         self.name = str(path) if path is not None else self.metadata.get("algorithm", "agent")
         options = observation if observation is not None else run_observation(self.metadata)
         self.observation_options = observation_options(options)
+        #: the control period of the filtered command (the training env's), s
+        self.dt = run_dt(self.metadata)
         self.raw_size = raw_observation_size(self.metadata)
         self._agent: AgentObservation | None = None
         self._last_action: np.ndarray | None = None
@@ -147,12 +157,12 @@ class LoadedPolicy:
         """
         obs = np.asarray(observation, dtype=np.float32)
         opts = self.observation_options
-        if not opts["mask_theta1"] and opts["history"] == 0:
+        if not opts["mask_theta1"] and opts["history"] == 0 and "command_filter" not in opts:
             return obs
         n = len(obs)
         agent = self._agent
         if agent is None or agent.num_envs != n or self._last_action is None:
-            agent = self._agent = AgentObservation(n, **opts, raw_size=self.raw_size)
+            agent = self._agent = AgentObservation(n, **opts, dt=self.dt, raw_size=self.raw_size)
             agent.reset(None, obs)
             return agent.obs.copy()
         agent.push(obs, self._last_action)
@@ -350,7 +360,9 @@ def load_policy(path: str | Path, env: Any = None) -> LoadedPolicy:
         raise RunError(f"{directory / 'metadata.json'}: unknown algorithm {short(algo)}")
     try:
         observation = run_observation(meta)
-        size = AgentObservation(1, **observation, raw_size=raw_observation_size(meta)).size
+        size = AgentObservation(
+            1, **observation, dt=run_dt(meta), raw_size=raw_observation_size(meta)
+        ).size
     except (TypeError, ValueError):
         raise RunError(
             f"malformed {directory / 'metadata.json'}: bad observation options"

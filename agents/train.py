@@ -252,7 +252,8 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
         if observation_options(plan.env_kwargs) != observation_options({}):
             if native is None:  # (cfg.vec_env != "native")
                 raise ConfigError(
-                    "a residual run with mask_theta1 or history needs the native vec_env"
+                    "a residual run with mask_theta1, history or command_filter needs the "
+                    "native vec_env"
                 )
             batch = native.venv.batch  # the controller reads the raw sensors, as at evaluation
             raw = batch.obs.copy
@@ -471,11 +472,12 @@ class _EvalCallback(_Periodic):
         observation = observation_options(env_kwargs)
         # (a privileged critic's actor alone, on the standard observation, as saved)
         model, normalizer = deployable(self.model, run.frozen_normalizer())
+        dt = _env_config(cfg.env_id, env_kwargs).dt  # the period of a filtered command
         policy = LoadedPolicy(  # env_id: its raw observation size (7 on FurutaSwingUp-v0)
             model,
             normalizer,
             residual,
-            {"env_id": cfg.env_id},
+            {"env_id": cfg.env_id, "control": {"dt": dt}},
             observation=observation,
         )
         # The policy is given the raw observations, as at evaluation, and builds what the

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from furuta_gym.commands import MDCParams, check_bounds, command_config
+from furuta_gym.observation import check_command_filter
 from furuta_gym.params import FurutaParams
 from furuta_gym.safeio import short
 from furuta_gym.sensors import MAX_DELAY, SensorConfig
@@ -204,6 +205,9 @@ class FurutaConfig:
     history : int
         Observe the last ``history`` observations and actions (0: the
         current observation only); layout in :mod:`furuta_gym.observation`.
+    command_filter : float
+        Time constant τ_c (s) of a low-passed command appended to the observation
+        (:mod:`furuta_gym.observation`); 0 (the default): none.
     """
 
     task: Task = HOLD
@@ -229,6 +233,7 @@ class FurutaConfig:
     torque_limit_range: tuple[float, float] | None = None
     mask_theta1: bool = False
     history: int = 0
+    command_filter: float = 0.0
 
     @classmethod
     def from_options(cls, **options: Any) -> FurutaConfig:
@@ -324,6 +329,7 @@ class FurutaConfig:
         if isinstance(history, bool) or not isinstance(history, (int, np.integer)) or history < 0:
             raise ValueError(f"history must be a whole number of steps >= 0, got {short(history)}")
         set_(self, "history", int(history))
+        set_(self, "command_filter", check_command_filter(self.command_filter))
 
     def _check_sensor_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
         if ranges is None:

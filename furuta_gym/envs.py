@@ -202,7 +202,12 @@ class FurutaEnv(gym.Env):
         self.action_space = action_space()
         self._batch = FurutaBatch(self.config, 1)
         agent = AgentObservation(
-            1, self.config.mask_theta1, self.config.history, raw_size=self._batch.obs.shape[1]
+            1,
+            self.config.mask_theta1,
+            self.config.history,
+            self.config.command_filter,
+            dt=self.config.dt,
+            raw_size=self._batch.obs.shape[1],
         )
         self._agent = None if agent.identity else agent
         self.observation_space = agent.space(observation_space(self.config.task))

@@ -116,6 +116,8 @@ class FurutaVectorEnv(VectorEnv):
             self.num_envs,
             self.config.mask_theta1,
             self.config.history,
+            self.config.command_filter,
+            dt=self.config.dt,
             raw_size=self._batch.obs.shape[1],
         )
         self._agent = None if agent.identity else agent

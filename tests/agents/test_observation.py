@@ -84,3 +84,54 @@ def test_best_is_chosen_by_the_protocol_score_not_by_return():
     assert selection_key(held) < selection_key(fell)
     assert selection_key(better) < selection_key(held)
     assert selection_key({"return": 5e3}) > selection_key(fell)  # no score: last
+
+
+FILTERED = {"mask_theta1": True, "history": 2, "command_filter": 0.5}
+
+
+@pytest.fixture(scope="module")
+def filtered_run(tmp_path_factory, kit):
+    out = tmp_path_factory.mktemp("cmd") / "run"
+    # eval_freq: the periodic evaluation plays the filtered command too (its dt from the env)
+    return train(
+        kit.tiny_config("ppo", out, env_id="FurutaNav-v0", env_kwargs=dict(FILTERED), eval_freq=128)
+    )
+
+
+def test_a_run_with_a_filtered_command_plays_its_training_actions(filtered_run):
+    """command_filter is recorded, and load_policy on raw observations acts as the model
+    on the training env's observations (which hold the filtered command), presses included."""
+    policy = load_policy(filtered_run)
+    assert policy.metadata["observation"] == FILTERED
+    assert policy.model.observation_space.shape == (13,)
+    assert policy.metadata["evaluation"]["episodes"] == 2
+    press = {"commands": "pulses", "command_options": {"start": 0.05, "press": 0.3}}
+    raw = gym.make("FurutaNav-v0", **press)
+    seen = gym.make("FurutaNav-v0", **press, **FILTERED)
+    obs, _ = raw.reset(seed=4)
+    agent_obs, _ = seen.reset(seed=4)
+    policy.reset()
+    start = np.ones(1, dtype=bool)
+    filtered = []
+    for _ in range(400):
+        action, _ = policy.predict(obs[None], episode_start=start)
+        start[:] = False
+        direct, _ = policy.model.predict(
+            policy.normalizer.normalize_obs(agent_obs[None]), deterministic=True
+        )
+        np.testing.assert_array_equal(action, np.clip(direct, -1, 1))
+        filtered.append(agent_obs[-1])
+        obs, _, term, _, _ = raw.step(action[0])
+        agent_obs, _, term2, _, _ = seen.step(action[0])
+        assert term == term2
+        if term:
+            break
+    assert np.ptp(filtered) > 0.1  # the operator pressed: the filtered command moved
+
+
+def test_a_run_without_the_option_records_todays_observation(run):
+    """Old runs and runs without command_filter: the same options, so they load and play
+    as before (the option is absent, not 0)."""
+    policy = load_policy(run)
+    assert "command_filter" not in policy.metadata["observation"]
+    assert "command_filter" not in policy.observation_options

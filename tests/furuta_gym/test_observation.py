@@ -73,6 +73,7 @@ def test_masked_theta1_makes_a_disk_turn_invisible():
     "options",
     [
         {"history": 3, "mask_theta1": True},
+        {"history": 3, "mask_theta1": True, "command_filter": 1.0},
         {"history": 1},
         {"sensor_ranges": SENSORS, "param_ranges": {"m_w": (0.015, 0.021)}},
     ],
@@ -170,3 +171,81 @@ def test_agent_observation_resets_rows_independently():
     agent.reset([1], raw[[1]] * 0)
     np.testing.assert_array_equal(agent.obs[0], np.r_[raw[0] + 1, raw[0], 0.5, 0.0])
     np.testing.assert_array_equal(agent.obs[1], np.zeros(12))
+
+
+# --------------------------------------------------------------- the filtered command
+def test_the_filtered_command_by_hand():
+    """A press from rest: f_n = 1 - exp(-n Δt / τ_c) (the lag's step response, sampled);
+    a release decays it by exp(-Δt / τ_c) a step; a reset restarts it at the command."""
+    tau, dt = 0.5, 0.01
+    agent = AgentObservation(2, history=0, command_filter=tau, dt=dt)
+    assert agent.size == 6 and not agent.identity
+    raw = np.zeros((2, 5), dtype=np.float32)
+    agent.reset(None, raw)
+    assert agent.obs[:, 5].tolist() == [0.0, 0.0]
+    raw[:, 4] = [1.0, -1.0]
+    for n in range(1, 101):
+        agent.push(raw, np.zeros(2))
+        expected = 1.0 - math.exp(-n * dt / tau)
+        np.testing.assert_allclose(agent.obs[:, 5], [expected, -expected], rtol=1e-6)
+        np.testing.assert_array_equal(agent.obs[:, :5], raw)  # the raw part unchanged
+    peak = 1.0 - math.exp(-100 * dt / tau)  # 0.8647
+    raw[:, 4] = 0.0
+    for _ in range(50):
+        agent.push(raw, np.zeros(2))
+    decayed = peak * math.exp(-50 * dt / tau)
+    np.testing.assert_allclose(agent.obs[:, 5], [decayed, -decayed], rtol=1e-6)
+    raw[1, 4] = 1.0  # row 1 starts a new episode during a press: the filter starts at rest there
+    agent.reset([1], raw[[1]])
+    assert agent.obs[1, 5] == 1.0
+    np.testing.assert_allclose(agent.obs[0, 5], peak * math.exp(-0.5 / tau), rtol=1e-6)
+
+
+def test_the_filtered_command_follows_the_env_and_leaves_the_rest_unchanged():
+    """On the operator: the last entry is the recursion on the raw command; the others
+    are the observation without the option, bit for bit."""
+    tau = 1.0
+    plain = gym.make("FurutaNav-v0", history=3, mask_theta1=True)
+    filt = gym.make("FurutaNav-v0", history=3, mask_theta1=True, command_filter=tau)
+    assert filt.observation_space.shape == (19,)
+    assert filt.unwrapped.config.command_filter == tau
+    a = math.exp(-filt.unwrapped.config.dt / tau)
+    o, _ = plain.reset(seed=3)
+    h, _ = filt.reset(seed=3)
+    f, presses = float(o[4]), 0
+    for u in _torques(600):
+        np.testing.assert_array_equal(h[:18], o)
+        assert h[18] == np.float32(f)
+        assert filt.observation_space.contains(h)
+        o, *_ = plain.step(np.array([u]))
+        h, *_ = filt.step(np.array([u]))
+        f = a * f + (1 - a) * float(o[4])
+        presses += o[4] != 0
+    assert presses > 50  # the operator pressed
+
+
+def test_command_filter_zero_is_todays_observation_and_options():
+    from furuta_gym.observation import observation_options
+
+    a = gym.make("FurutaNav-v0", history=2, mask_theta1=True)
+    b = gym.make("FurutaNav-v0", history=2, mask_theta1=True, command_filter=0.0)
+    assert a.observation_space == b.observation_space
+    np.testing.assert_array_equal(a.reset(seed=1)[0], b.reset(seed=1)[0])
+    for u in _torques(100):
+        np.testing.assert_array_equal(a.step(np.array([u]))[0], b.step(np.array([u]))[0])
+    assert observation_options({"history": 2, "command_filter": 0}) == {
+        "mask_theta1": False,
+        "history": 2,
+    }
+    assert observation_options({"command_filter": 2})["command_filter"] == 2.0
+
+
+@pytest.mark.parametrize("bad", [-0.1, math.nan, math.inf, True, "1", 1e6])
+def test_bad_command_filter(bad):
+    with pytest.raises(ValueError, match="command_filter"):
+        FurutaEnv(task="nav", command_filter=bad)
+
+
+def test_a_command_filter_needs_the_control_period():
+    with pytest.raises(ValueError, match="control period"):
+        AgentObservation(1, command_filter=1.0)

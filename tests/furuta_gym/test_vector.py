@@ -51,6 +51,7 @@ SWINGUP = dict(NOISY, commands="telegraph", theta1_limit=0.3)  # the cable ends 
         ("FurutaHold-v0", {}),
         ("FurutaNav-v0", NOISY),
         ("FurutaNav-v0", ROBUST),
+        ("FurutaNav-v0", dict(ROBUST, command_filter=0.5)),
         ("FurutaSwingUp-v0", SWINGUP),
     ],
 )
