@@ -89,6 +89,14 @@ def _layout(policy: Any) -> tuple[bool, int]:
         raise LayoutError(f"{policy!r} is recurrent: its memory is not modelled by the certificate")
     try:
         opts = observation_options(env_kwargs)
+    except (TypeError, ValueError) as exc:
+        raise LayoutError(f"{policy!r}: bad observation options: {exc}") from None
+    if "command_filter" in opts:
+        raise LayoutError(
+            f"{policy!r} observes a filtered command (command_filter), whose state the "
+            "certificate does not model"
+        )
+    try:
         size = AgentObservation(1, **opts).size
     except (TypeError, ValueError) as exc:
         raise LayoutError(f"{policy!r}: bad observation options: {exc}") from None

@@ -540,6 +540,12 @@ def policy_graph(policy: Any) -> PolicyGraph:
             network = policy.model.torch_module()
         from agents.residual import FilteredBase
 
+        if "command_filter" in policy.observation_options:
+            raise ExportError(
+                "cannot export an agent that observes a filtered command (command_filter): "
+                "the ONNX graph does not model the filter's state; evaluate it with furuta "
+                "evaluate instead"
+            )
         if isinstance(policy.residual, FilteredBase):
             raise ExportError(
                 f"cannot export a residual on {policy.residual.name}: its Kalman filter is fed "

@@ -501,7 +501,7 @@ class FurutaBatch:
         n_events = np.zeros(len(rows), dtype=np.int64)
         for k, i in enumerate(rows.tolist()):
             rng = rngs[k]
-            if config.param_ranges:
+            if config.randomized:
                 params, mdc = config.draw_params(functools.partial(uniform, rng))
                 self.coef[i] = coefficients(params)
                 self.mag[i] = magnet_coefficients(mdc, params, self.cfg[G_H])

@@ -141,6 +141,13 @@ class FurutaConfig:
     param_ranges : mapping of name -> (low, high), optional
         Domain randomization: at every reset each named field of FurutaParams
         or MDCParams is drawn uniformly from its range with np_random.
+    param_mixture : mapping of name -> (value, probability), optional
+        A mixture on top of the draws: at every reset, after ``param_ranges``,
+        each named field takes ``value`` with ``probability`` (one more uniform
+        draw from np_random per entry) and keeps its draw (or nominal value)
+        otherwise; e.g. ``{"w0": (0.0, 0.2)}``: the magnets off in a fifth of
+        the episodes. Empty (the default): the draws and the random stream of
+        ``param_ranges`` alone.
     mdc : MDCParams or mapping, optional
         The magnet coils (default MDCParams()).
     commands : {"none", "pulses", "telegraph", "operator", "manual"}, optional
@@ -213,6 +220,7 @@ class FurutaConfig:
     task: Task = HOLD
     params: FurutaParams = field(default_factory=FurutaParams.table2)
     param_ranges: tuple[tuple[str, float, float], ...] = ()
+    param_mixture: tuple[tuple[str, float, float], ...] = ()
     mdc: MDCParams = field(default_factory=MDCParams)
     commands: str | None = None
     command_options: Any = None
@@ -261,6 +269,7 @@ class FurutaConfig:
             raise ValueError(f"mdc must be MDCParams or a mapping, got {short(mdc)}")
         set_(self, "mdc", mdc)
         set_(self, "param_ranges", self._check_ranges(self.param_ranges))
+        set_(self, "param_mixture", self._check_mixture(self.param_mixture))
         commands = self.commands if self.commands is not None else _DEFAULT_COMMANDS[self.task]
         set_(self, "commands", commands)
         set_(self, "command_options", command_config(commands, self.command_options))
@@ -410,8 +419,40 @@ class FurutaConfig:
             out.append((name, low, high))
         # Check that both ends give valid parameters (raises ValueError naming the field).
         for end in (1, 2):
-            self.draw_params(lambda lo, hi, end=end: (lo, hi)[end - 1], tuple(out))
+            self.draw_params(lambda lo, hi, end=end: (lo, hi)[end - 1], tuple(out), ())
         return tuple(out)
+
+    def _check_mixture(self, mixture: Any) -> tuple[tuple[str, float, float], ...]:
+        if mixture is None:
+            return ()
+        items = mixture.items() if isinstance(mixture, Mapping) else mixture
+        valid = [f.name for f in fields(FurutaParams)] + [f.name for f in fields(MDCParams)]
+        out: list[tuple[str, float, float]] = []
+        for item in items:
+            try:
+                name, (value, prob) = item
+                value, prob = float(value), float(prob)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"param_mixture entries must be name: (value, probability), got {short(item)}"
+                ) from None
+            if name not in valid:
+                raise ValueError(f"unknown param_mixture key {short(name)}; valid: {valid}")
+            if not (math.isfinite(value) and 0.0 <= prob <= 1.0):
+                raise ValueError(
+                    f"param_mixture[{short(name)}] must be a finite value and a probability "
+                    f"in [0, 1], got ({value}, {prob})"
+                )
+            out.append((name, value, prob))
+        # Check that the values give valid parameters (raises ValueError naming the field).
+        if out:
+            self.draw_params(lambda lo, hi: lo, self.param_ranges, tuple(out))
+        return tuple(out)
+
+    @property
+    def randomized(self) -> bool:
+        """Whether the plant or magnet parameters are drawn at every reset."""
+        return bool(self.param_ranges or self.param_mixture)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -467,16 +508,21 @@ class FurutaConfig:
                 delay = int(rng.integers(int(low), int(high) + 1))
         return sig1, sig2, tnoise, delay
 
-    def draw_params(self, uniform, ranges=None) -> tuple[FurutaParams, MDCParams]:
-        """Plant and magnet parameters with each ranged field drawn by ``uniform(low, high)``."""
+    def draw_params(self, uniform, ranges=None, mixture=None) -> tuple[FurutaParams, MDCParams]:
+        """Plant and magnet parameters with each ranged field drawn by ``uniform(low, high)``,
+        then each mixture entry's value taken when ``uniform(0, 1)`` < its probability."""
         ranges = self.param_ranges if ranges is None else ranges
-        if not ranges:
+        mixture = self.param_mixture if mixture is None else mixture
+        if not ranges and not mixture:
             return self.params, self.mdc
         plant_names = {f.name for f in fields(FurutaParams)}
         plant: dict[str, float] = {}
         mdc: dict[str, float] = {}
         for name, low, high in ranges:
             (plant if name in plant_names else mdc)[name] = float(uniform(low, high))
+        for name, value, prob in mixture:
+            if float(uniform(0.0, 1.0)) < prob:
+                (plant if name in plant_names else mdc)[name] = value
         return (
             self.params.replace(**plant) if plant else self.params,
             dataclasses.replace(self.mdc, **mdc) if mdc else self.mdc,

@@ -135,3 +135,16 @@ def test_a_run_without_the_option_records_todays_observation(run):
     policy = load_policy(run)
     assert "command_filter" not in policy.metadata["observation"]
     assert "command_filter" not in policy.observation_options
+
+
+def test_certify_and_onnx_refuse_a_filtered_command_in_one_line(filtered_run):
+    """Neither the certificate's linearization nor the ONNX graph models the filter's
+    state: both refuse by name instead of building a wrong loop."""
+    from agents.linearize import LayoutError, linearize_policy
+    from agents.onnx_export import ExportError, policy_graph
+
+    policy = load_policy(filtered_run)
+    with pytest.raises(LayoutError, match="command_filter"):
+        linearize_policy(policy, dt=0.01, torque_limit=0.2)
+    with pytest.raises(ExportError, match="command_filter"):
+        policy_graph(policy)

@@ -344,3 +344,47 @@ def test_a_diverged_step_pays_what_a_fall_pays():
     env.reset(seed=0, options={"state": [0.0, 0.0, 0.34, 5.0]})
     _, fall, terminated, _, info = env.step(np.zeros(1, np.float32))
     assert terminated and not info["diverged"] and fall == reward
+
+
+def test_param_mixture_takes_its_value_with_its_probability_after_the_draws():
+    """{"w0": (0, p)}: after the range's draw, one more uniform r; w0 = 0 when r < p, the
+    range's draw otherwise (by hand from the env's generator); no mixture: the old stream."""
+    from gymnasium.utils import seeding
+
+    from furuta_gym.commands import uniform
+
+    low, high, p = 0.0, 0.015, 0.25
+    mixed = gym.make(
+        "FurutaNav-v0", param_ranges={"w0": (low, high)}, param_mixture={"w0": (0.0, p)}
+    )
+    plain = gym.make("FurutaNav-v0", param_ranges={"w0": (low, high)})
+    mgl = furuta_gym.dynamics.coefficients(furuta_gym.FurutaParams.table2())[
+        furuta_gym.dynamics.C_MGL
+    ]
+    off = 0
+    for seed in range(200):
+        mixed.reset(seed=seed)
+        plain.reset(seed=seed)
+        rng, _ = seeding.np_random(seed)
+        w0 = uniform(rng, low, high)
+        expected = 0.0 if rng.random() < p else w0
+        got = mixed.unwrapped.batch.mag[0, 0] / mgl  # m g l_cg w0 / (m g l_cg)
+        assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        assert plain.unwrapped.batch.mag[0, 0] / mgl == pytest.approx(w0, rel=1e-12)
+        off += expected == 0.0
+    assert 30 <= off <= 70  # a quarter of 200, within 3.6 σ
+
+
+@pytest.mark.parametrize(
+    ("mixture", "match"),
+    [
+        ({"w0": (-1e-3, 0.2)}, "non-negative"),
+        ({"w0": (0.0, 1.5)}, "probability"),
+        ({"w0": (math.nan, 0.5)}, "finite"),
+        ({"nope": (0.0, 0.5)}, "unknown param_mixture key"),
+        ({"w0": 0.1}, "name: \\(value, probability\\)"),
+    ],
+)
+def test_bad_param_mixture(mixture, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("FurutaNav-v0", param_mixture=mixture)
