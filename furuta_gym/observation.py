@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any, NotRequired, TypedDict
+from typing import Any, TypedDict
 
 import numpy as np
 from gymnasium import spaces
@@ -70,13 +70,18 @@ COMMAND_INDEX = 4
 MAX_COMMAND_FILTER = 3600.0
 
 
-class ObservationOptions(TypedDict):
-    """The observation options (a plain dict): :class:`AgentObservation`'s keyword arguments."""
-
+class _RequiredOptions(TypedDict):
     mask_theta1: bool
     history: int
-    #: τ_c, s; present only when on (> 0)
-    command_filter: NotRequired[float]
+
+
+class ObservationOptions(_RequiredOptions, total=False):
+    """The observation options (a plain dict): :class:`AgentObservation`'s keyword arguments.
+
+    ``command_filter`` (τ_c, s) is present only when on (> 0).
+    """
+
+    command_filter: float
 
 
 def check_command_filter(value: Any) -> float:
@@ -213,7 +218,7 @@ class AgentObservation:
             a = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
             obs[:, n] = np.clip(a, -1.0, 1.0)
         if self.command_pole is not None:
-            a = self.command_pole
+            pole = self.command_pole
             command = np.asarray(raw, dtype=np.float64).reshape(self.num_envs, size)
-            self._command = a * self._command + (1.0 - a) * command[:, COMMAND_INDEX]
+            self._command = pole * self._command + (1.0 - pole) * command[:, COMMAND_INDEX]
             obs[:, -1] = self._command
