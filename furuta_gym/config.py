@@ -398,25 +398,33 @@ class FurutaConfig:
             )
         return low, high
 
-    def _check_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
-        if ranges is None:
-            return ()
-        items = ranges.items() if isinstance(ranges, Mapping) else ranges
+    @staticmethod
+    def _named_pairs(option: str, entries: Any, pair: str) -> list[tuple[str, float, float]]:
+        """``option``'s entries ``name: (a, b)`` as (name, float a, float b), each name a
+        field of FurutaParams or MDCParams; ValueError naming ``option`` if not."""
+        items = entries.items() if isinstance(entries, Mapping) else entries
         valid = [f.name for f in fields(FurutaParams)] + [f.name for f in fields(MDCParams)]
         out: list[tuple[str, float, float]] = []
         for item in items:
             try:
-                name, (low, high) = item
+                name, (first, second) = item
+                first, second = float(first), float(second)
             except (TypeError, ValueError):
                 raise ValueError(
-                    f"param_ranges entries must be name: (low, high), got {short(item)}"
+                    f"{option} entries must be name: ({pair}), got {short(item)}"
                 ) from None
             if name not in valid:
-                raise ValueError(f"unknown param_ranges key {short(name)}; valid: {valid}")
-            low, high = float(low), float(high)
+                raise ValueError(f"unknown {option} key {short(name)}; valid: {valid}")
+            out.append((name, first, second))
+        return out
+
+    def _check_ranges(self, ranges: Any) -> tuple[tuple[str, float, float], ...]:
+        if ranges is None:
+            return ()
+        out = self._named_pairs("param_ranges", ranges, "low, high")
+        for name, low, high in out:
             if not (math.isfinite(low) and math.isfinite(high) and low <= high):
                 raise ValueError(f"param_ranges[{short(name)}] must be finite with low <= high")
-            out.append((name, low, high))
         # Check that both ends give valid parameters (raises ValueError naming the field).
         for end in (1, 2):
             self.draw_params(lambda lo, hi, end=end: (lo, hi)[end - 1], tuple(out), ())
@@ -425,25 +433,13 @@ class FurutaConfig:
     def _check_mixture(self, mixture: Any) -> tuple[tuple[str, float, float], ...]:
         if mixture is None:
             return ()
-        items = mixture.items() if isinstance(mixture, Mapping) else mixture
-        valid = [f.name for f in fields(FurutaParams)] + [f.name for f in fields(MDCParams)]
-        out: list[tuple[str, float, float]] = []
-        for item in items:
-            try:
-                name, (value, prob) = item
-                value, prob = float(value), float(prob)
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"param_mixture entries must be name: (value, probability), got {short(item)}"
-                ) from None
-            if name not in valid:
-                raise ValueError(f"unknown param_mixture key {short(name)}; valid: {valid}")
+        out = self._named_pairs("param_mixture", mixture, "value, probability")
+        for name, value, prob in out:
             if not (math.isfinite(value) and 0.0 <= prob <= 1.0):
                 raise ValueError(
                     f"param_mixture[{short(name)}] must be a finite value and a probability "
                     f"in [0, 1], got ({value}, {prob})"
                 )
-            out.append((name, value, prob))
         # Check that the values give valid parameters (raises ValueError naming the field).
         if out:
             self.draw_params(lambda lo, hi: lo, self.param_ranges, tuple(out))

@@ -388,3 +388,17 @@ def test_param_mixture_takes_its_value_with_its_probability_after_the_draws():
 def test_bad_param_mixture(mixture, match):
     with pytest.raises(ValueError, match=match):
         gym.make("FurutaNav-v0", param_mixture=mixture)
+
+
+@pytest.mark.parametrize(
+    ("ranges", "match"),
+    [
+        ({"nope": (0.0, 1.0)}, "unknown param_ranges key"),
+        ({"w0": 0.1}, "param_ranges entries must be name: \\(low, high\\)"),
+        ({"w0": (0.2, 0.1)}, "low <= high"),
+        ({"w0": (-1e-3, 0.1)}, "non-negative"),
+    ],
+)
+def test_bad_param_ranges(ranges, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("FurutaNav-v0", param_ranges=ranges)
