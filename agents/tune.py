@@ -817,14 +817,16 @@ class _ValidationCallback(BaseCallback):
         frozen = None if vecnorm is None else ObsNormalization.from_vecnormalize(vecnorm)
         # The trial's observation options (its entry's env_kwargs, then --env-kwargs) and
         # env (its raw observation size): the policy builds what the network sees itself.
+        from agents.train import _env_config
+
         observation = observation_options(self.env_kwargs)
-        meta = {"env_id": self.config.env_id}
+        env = _env_config(self.config.env_id, self.env_kwargs)
+        # control.dt: the period of a filtered command (command_filter)
+        meta = {"env_id": self.config.env_id, "control": {"dt": env.dt}}
         residual = None
         if self.config.residual is not None:
             from agents.residual import make_residual
-            from agents.train import _env_config
 
-            env = _env_config(self.config.env_id, self.env_kwargs)
             residual = make_residual(self.config.residual, dt=env.dt, torque_limit=env.torque_limit)
         model, frozen = deployable(self.model, frozen)  # a privileged critic's actor alone
         policy = LoadedPolicy(model, frozen, residual, meta, observation=observation)

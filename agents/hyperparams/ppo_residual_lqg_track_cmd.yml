@@ -39,7 +39,7 @@ FurutaNav-v0:
       c2: [0.0, 0.001]
       w0: [0.0, 0.015]
     param_mixture:
-      w0: [0.0, 0.25]
+      w0: [0.0, 0.5]
     sensor_ranges:
       angle_noise_std: [0.0, 0.002]
       measurement_delay: [0, 3]

@@ -259,17 +259,24 @@ def test_a_trial_the_pruner_stops_is_pruned_at_its_evaluation(tmp_path, monkeypa
     assert asked == [0, 1]
 
 
-def test_a_trial_with_a_history_entry_is_validated_on_raw_observations(tmp_path, monkeypatch):
-    """An entry whose env_kwargs ask for mask_theta1 and history (as the shipped Nav recipe):
-    the validation gives the live policy raw observations and the policy builds the history."""
+@pytest.mark.parametrize(
+    "options",
+    [{"mask_theta1": True, "history": 2}, {"history": 2, "command_filter": 0.5}],
+)
+def test_a_trial_with_a_history_entry_is_validated_on_raw_observations(
+    tmp_path, monkeypatch, options
+):
+    """An entry whose env_kwargs ask for mask_theta1 and history (as the shipped Nav recipe),
+    or a filtered command: the validation gives the live policy raw observations and the
+    policy builds the history (and the filter, at the env's control period) itself."""
     monkeypatch.chdir(tmp_path)
     doc = yaml.safe_load(_tiny_base(tmp_path).read_text())
-    doc["FurutaHold-v0"]["env_kwargs"] = {"mask_theta1": True, "history": 2}
+    doc["FurutaHold-v0"]["env_kwargs"] = dict(options)
     base = tmp_path / "history.yml"
     base.write_text(yaml.safe_dump(doc))
     result = tune(_config(tmp_path, hyperparams=base, n_trials=1))
     assert result.finished == 1 and result.failed == 0 and math.isfinite(result.best_score)
-    assert result.hyperparams["env_kwargs"] == {"mask_theta1": True, "history": 2}
+    assert result.hyperparams["env_kwargs"] == options
 
 
 def test_a_residual_study_trains_and_validates_the_base_plus_the_network(tmp_path, monkeypatch):
