@@ -25,26 +25,36 @@ def test_metadata_records_the_observation_options(run):
     assert policy.model.observation_space.shape == (12,)
 
 
-def test_loaded_policy_on_raw_observations_equals_the_model_on_the_training_env(run):
-    policy = load_policy(run)
-    raw = gym.make("FurutaHold-v0")
-    seen = gym.make("FurutaHold-v0", **OPTIONS)
-    obs, _ = raw.reset(seed=21)
-    agent_obs, _ = seen.reset(seed=21)
+def _plays_like_the_model(policy, raw, seen, seed, steps):
+    """Step ``raw`` (raw observations, given to the loaded policy) and ``seen`` (the
+    training env's observations, given to the model) with the policy's actions; assert the
+    actions are equal; return the agent observations seen."""
+    obs, _ = raw.reset(seed=seed)
+    agent_obs, _ = seen.reset(seed=seed)
     policy.reset()
     start = np.ones(1, dtype=bool)
-    for _ in range(60):
+    seen_obs = []
+    for _ in range(steps):
         action, _ = policy.predict(obs[None], episode_start=start)
         start[:] = False
         direct, _ = policy.model.predict(
             policy.normalizer.normalize_obs(agent_obs[None]), deterministic=True
         )
         np.testing.assert_array_equal(action, np.clip(direct, -1, 1))
+        seen_obs.append(agent_obs)
         obs, _, term, _, _ = raw.step(action[0])
         agent_obs, _, term2, _, _ = seen.step(action[0])
         assert term == term2
         if term:
             break
+    return np.array(seen_obs)
+
+
+def test_loaded_policy_on_raw_observations_equals_the_model_on_the_training_env(run):
+    policy = load_policy(run)
+    raw = gym.make("FurutaHold-v0")
+    seen = gym.make("FurutaHold-v0", **OPTIONS)
+    _plays_like_the_model(policy, raw, seen, seed=21, steps=60)
 
 
 def test_a_masked_policy_is_blind_to_a_full_disk_turn(run):
@@ -108,25 +118,8 @@ def test_a_run_with_a_filtered_command_plays_its_training_actions(filtered_run):
     press = {"commands": "pulses", "command_options": {"start": 0.05, "press": 0.3}}
     raw = gym.make("FurutaNav-v0", **press)
     seen = gym.make("FurutaNav-v0", **press, **FILTERED)
-    obs, _ = raw.reset(seed=4)
-    agent_obs, _ = seen.reset(seed=4)
-    policy.reset()
-    start = np.ones(1, dtype=bool)
-    filtered = []
-    for _ in range(400):
-        action, _ = policy.predict(obs[None], episode_start=start)
-        start[:] = False
-        direct, _ = policy.model.predict(
-            policy.normalizer.normalize_obs(agent_obs[None]), deterministic=True
-        )
-        np.testing.assert_array_equal(action, np.clip(direct, -1, 1))
-        filtered.append(agent_obs[-1])
-        obs, _, term, _, _ = raw.step(action[0])
-        agent_obs, _, term2, _, _ = seen.step(action[0])
-        assert term == term2
-        if term:
-            break
-    assert np.ptp(filtered) > 0.1  # the operator pressed: the filtered command moved
+    filtered = _plays_like_the_model(policy, raw, seen, seed=4, steps=400)[:, -1]
+    assert np.ptp(filtered) > 0.1  # the switch was pressed: the filtered command moved
 
 
 def test_a_run_without_the_option_records_todays_observation(run):
