@@ -22,7 +22,7 @@
 #   3     15.8 deg           0.0033 N.m   0.52          1.247                 <= 1.02
 #   4     15.8 deg           0.0033 N.m   0.46          1.227                 <= 1.02
 #   (lqg-track: 15.8 deg, 0.0032 N.m, 0.48, 1.275.) Pooled tracking 15.75 deg (0.94x hinf):
-#   the tracking target (<= 0.8x hinf) is missed. 92-105 s of training per seed (shared cores).
+#   the tracking target (<= 0.8x hinf) is missed. 71-105 s of training per seed (shared cores).
 # Also tried (docs/site/training.md): a share of 0.25 (3 of 4 seeds pass) and 0.5 (4 of 5;
 # 5 of 5 with each run's best/), and a filtered command in the actor's observation
 # (command_filter, furuta_gym.observation), alone or with the mixture: not kept.
