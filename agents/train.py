@@ -258,7 +258,8 @@ def _make_env(plan: _Plan) -> tuple[Any, Any]:
         if observation_options(plan.env_kwargs) != observation_options({}):
             if native is None:  # (cfg.vec_env != "native")
                 raise ConfigError(
-                    "a residual run with mask_theta1 or history needs the native vec_env"
+                    "a residual run with mask_theta1, history or command_filter needs the "
+                    "native vec_env"
                 )
             batch = native.venv.batch  # the controller reads the raw sensors, as at evaluation
             raw = batch.obs.copy
@@ -487,11 +488,12 @@ class _EvalCallback(_Periodic):
         # (a privileged critic's actor alone, on the standard observation, as saved)
         model, normalizer = deployable(self.model, run.frozen_normalizer())
         told = run.plan.hp.limit_observation
+        dt = _env_config(cfg.env_id, env_kwargs).dt  # the period of a filtered command
         policy = LoadedPolicy(  # env_id: its raw observation size (7 on FurutaSwingUp-v0)
             model,
             normalizer,
             residual,
-            {"env_id": cfg.env_id},
+            {"env_id": cfg.env_id, "control": {"dt": dt}},
             observation=observation,
             # limit_observation: the run's own limit, which its base has here (column 1)
             limit=None if residual is None or not told else residual.torque_limit,
