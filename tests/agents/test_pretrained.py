@@ -64,10 +64,18 @@ SHIPPED = shipped()
 
 
 def test_the_recipes_ship():
-    """Every shipped agent is three complete seeds of one command (the cut-short plain ppo
-    snapshots were removed: tests/experiments/cli/test_reproduce_agent.py checks the commands)."""
-    assert sorted(SHIPPED) == ["ppo-residual-lqr", "ppo-residual-swingup"]
-    assert all(len(paths) == 3 for paths in SHIPPED.values())
+    """Every shipped agent is the seeds of one command (the cut-short plain ppo snapshots were
+    removed: tests/experiments/cli/test_reproduce_agent.py checks the commands): issue 24's
+    agents five seeds (0-4), every one of which passes its gate; the earlier two three."""
+    assert sorted(SHIPPED) == [
+        "ppo-residual-lqg-track",
+        "ppo-residual-lqr",
+        "ppo-residual-swingup",
+        "ppo-residual-swingup3",
+    ]
+    for name, paths in SHIPPED.items():
+        seeds = 5 if name in ("ppo-residual-lqg-track", "ppo-residual-swingup3") else 3
+        assert [p.name for p in paths] == [f"{name}-seed{k}" for k in range(seeds)]
 
 
 @pytest.mark.parametrize(
@@ -89,9 +97,11 @@ def test_each_shipped_agent_loads_safely_and_holds_the_nominal_plant(path):
     if meta["env_id"] == "FurutaSwingUp-v0":  # a swing-up agent swings up the nominal plant
         from baselines.swingup import SwingUpV1Controller
 
-        # trained on issue 16's base, kept as swingup-v1 (the new swingup is another policy)
-        assert meta["residual"] == "swingup-v1"
-        assert type(policy.residual) is SwingUpV1Controller
+        # ppo-residual-swingup: on issue 16's base, kept as swingup-v1 (the new swingup is
+        # another policy); ppo-residual-swingup3: on issue 23's swingup, told its limit
+        assert meta["residual"] in ("swingup-v1", "swingup")
+        if meta["residual"] == "swingup-v1":
+            assert type(policy.residual) is SwingUpV1Controller
         episodes = evaluate(policy, "FurutaSwingUp-v0", n_episodes=4, seed=1000)
         assert all(e["swung_up"] == 1 for e in episodes)
         return

@@ -63,8 +63,9 @@ def _path_free(meta: dict) -> list[str]:
 def test_there_are_shipped_agents_and_no_cut_short_ones():
     names = set(shipped())
     assert {"ppo-residual-lqr", "ppo-residual-swingup"} <= names
+    assert {"ppo-residual-lqg-track", "ppo-residual-swingup3"} <= names  # issue 24, 5 seeds each
     assert "ppo" not in names  # the cut-short plain-PPO snapshots are gone
-    assert len(SHIPPED) == 6
+    assert len(SHIPPED) == 16
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
