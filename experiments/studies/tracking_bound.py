@@ -116,19 +116,22 @@ HINF_TRACKING = 16.7
 TARGET_RATIO = 0.8
 
 _DEG = math.degrees(1.0)
-#: options for Clarabel (its defaults; the solution is checked by :func:`_check_solution`)
-SOLVER_OPTIONS: dict[str, Any] = {}
+#: options for Clarabel: tolerances far tighter than its 1e-8 defaults. With the defaults a
+#: 300-step tree program once came back "Solved" 9 % below its optimum (14.905° against
+#: 16.305°, which tighter tolerances and the retry's settings both give), with residuals too
+#: small to show it: the equilibrated problem's tolerances are loose in the original units.
+SOLVER_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
 #: the largest relative gap between Clarabel's primal and dual objectives accepted from its
 #: ``AlmostSolved`` status (see :func:`_solve`)
 GAP_TOL = 1e-6
 #: options of the one retry after a status other than ``optimal`` (see :func:`_solve`)
-RETRY_OPTIONS: dict[str, Any] = {"equilibrate_enable": False}
+RETRY_OPTIONS: dict[str, Any] = {**SOLVER_OPTIONS, "equilibrate_enable": False}
 #: largest residual of the dynamics (rad, rad/s) or excess over a bound (in the bound's
 #: units) accepted in a solution (see :func:`_check_solution`)
 RESIDUAL_TOL = 1e-6
 #: largest first-order effect of the residuals on the objective accepted, relative (the
-#: study reports the largest effect seen: a few 1e-3 at most on the nominal episodes)
-RESIDUAL_EFFECT = 1e-2
+#: study reports the largest effect seen)
+RESIDUAL_EFFECT = 1e-3
 
 
 class SolveError(RuntimeError):
