@@ -109,6 +109,24 @@ def test_the_bound_is_below_lqg_track_played(case):
     assert command.rms_tracking - clair_siblings.rms_tracking > 0.5  # and not trivially
 
 
+def test_inputs_depend_on_a_jump_only_once_it_is_known(case):
+    """u_m (index m − 1) and w_m may differ between the siblings only for m > k_j + lag."""
+    episode, plant = case
+    (k,) = episode.jumps.tolist()
+    D = plant.reaction
+    assert D == 20  # the operator's 0.2 s at 100 Hz, as the kernel counts it
+    for structure, lag in (("no-preview", 0), ("command", D)):
+        res = tb.tracking_bound(episode, structure, plant)
+        (u1, u2), (w1, w2) = res.torque, res.w
+        np.testing.assert_array_equal(u1[: k + lag], u2[: k + lag])
+        np.testing.assert_array_equal(w1[: k + D], w2[: k + D])
+        assert np.max(np.abs(u1[k + lag :] - u2[k + lag :])) > 0.01 * plant.torque_limit
+        x1, x2 = res.states
+        np.testing.assert_allclose(x1[: k + lag + 1], x2[: k + lag + 1], atol=1e-6)  # residuals
+    clair = tb.tracking_bound(episode, "clairvoyant", plant, tree=True)
+    assert np.max(np.abs(clair.torque[0][:k] - clair.torque[1][:k])) > 0.01 * plant.torque_limit
+
+
 def test_tightening_the_lean_bound_cannot_lower_it(case):
     episode, plant = case
     for structure in ("clairvoyant", "command"):
