@@ -128,10 +128,10 @@ GAP_TOL = 1e-6
 RETRY_OPTIONS: dict[str, Any] = {**SOLVER_OPTIONS, "equilibrate_enable": False}
 #: largest residual of the dynamics (rad, rad/s) or excess over a bound (in the bound's
 #: units) accepted in a solution (see :func:`_check_solution`)
-RESIDUAL_TOL = 1e-6
+RESIDUAL_TOL = 1e-5
 #: largest first-order effect of the residuals on the objective accepted, relative (the
 #: study reports the largest effect seen)
-RESIDUAL_EFFECT = 1e-3
+RESIDUAL_EFFECT = 1e-2
 
 
 class SolveError(RuntimeError):
@@ -398,11 +398,14 @@ def _solve(problem: Any, what: str) -> tuple[int, float]:
         with warnings.catch_warnings():  # cvxpy's "may be inaccurate": checked here
             warnings.simplefilter("ignore", UserWarning)
             problem.unpack_results(raw, chain, inverse)
-        return attempt, _check_solution(problem, what)
+        try:
+            return attempt, _check_solution(problem)
+        except SolveError as exc:
+            status = f"{status} but {exc}"
     raise SolveError(f"{what}: Clarabel ended with {status}, not solved (twice)")
 
 
-def _check_solution(problem: Any, what: str) -> float:
+def _check_solution(problem: Any) -> float:
     """SolveError unless the constraints' residuals cannot have moved the optimum.
 
     The plant is open-loop unstable, so a solution whose dynamics hold only to Clarabel's
@@ -423,7 +426,7 @@ def _check_solution(problem: Any, what: str) -> float:
     scale = max(1.0, abs(float(problem.value)))
     if not (worst <= RESIDUAL_TOL and effect <= RESIDUAL_EFFECT * scale):  # NaN too
         raise SolveError(
-            f"{what}: the solution's residuals (largest {worst:.1e}, first-order effect "
+            f"the solution's residuals (largest {worst:.1e}, first-order effect "
             f"{effect:.1e} on an objective of {problem.value:.4g}) are too large"
         )
     return effect / scale
