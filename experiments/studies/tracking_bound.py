@@ -11,7 +11,7 @@ The episodes
     The protocol's nominal operator scenario (:data:`experiments.protocol.scenarios.OPERATOR`:
     FurutaNav-v0, 20 s, seeds 300 000 + i). Each is reset by the env itself; its initial
     state, its drawn schedule and the target in force after each step (the kernel's
-    :func:`furuta_gym.commands.advance_schedule` at t_k = k·Δt) are read from the batch.
+    ``furuta_gym.commands.advance_schedule`` at t_k = k·Δt) are read from the batch.
     The error is the metric's own (:func:`furuta_gym.metrics.episode_metrics`'
     ``rms_tracking``, computed on the optimal trajectory): RMS over k = 1..T of θ1_k − r_k.
 
@@ -67,7 +67,7 @@ Run::
 Every program is solved by Clarabel through cvxpy and accepted when Clarabel reports it
 solved, or almost solved with its primal and dual objectives within :data:`GAP_TOL`
 (relative), and its residuals cannot have moved the optimum by more than
-:data:`RESIDUAL_EFFECT` to first order (:func:`_check_solution`; the table's "accuracy" is
+:data:`RESIDUAL_EFFECT` to first order (``_check_solution``; the table's "accuracy" is
 the largest such effect). Otherwise it is solved once more with Clarabel's equilibration off
 (the same program; counted as ``retries``), and is then an error (exit 1), never a fallback.
 Bad arguments exit 2.
@@ -122,12 +122,12 @@ _DEG = math.degrees(1.0)
 #: small to show it: the equilibrated problem's tolerances are loose in the original units.
 SOLVER_OPTIONS: dict[str, Any] = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
 #: the largest relative gap between Clarabel's primal and dual objectives accepted from its
-#: ``AlmostSolved`` status (see :func:`_solve`)
+#: ``AlmostSolved`` status (see ``_solve``)
 GAP_TOL = 1e-6
-#: options of the one retry after a status other than ``optimal`` (see :func:`_solve`)
+#: options of the one retry after a status other than ``optimal`` (see ``_solve``)
 RETRY_OPTIONS: dict[str, Any] = {**SOLVER_OPTIONS, "equilibrate_enable": False}
 #: largest residual of the dynamics (rad, rad/s) or excess over a bound (in the bound's
-#: units) accepted in a solution (see :func:`_check_solution`)
+#: units) accepted in a solution (see ``_check_solution``)
 RESIDUAL_TOL = 1e-5
 #: largest first-order effect of the residuals on the objective accepted, relative (the
 #: study reports the largest effect seen)
@@ -239,7 +239,7 @@ class BoundResult:
     solve_time : float
         Wall time of the solves, s.
     retries : int
-        How many programs needed the retry of :func:`_solve`.
+        How many programs needed the retry of ``_solve``.
     residual_effect : float
         The largest first-order effect of a program's residuals on its objective, relative.
     states : list of ndarray
@@ -365,11 +365,11 @@ def _solve(problem: Any, what: str) -> tuple[int, float]:
     """Solve ``problem`` with Clarabel to a checked optimum.
 
     Returns the retries used (0 or 1) and the residuals' first-order effect on the
-    objective, relative (:func:`_check_solution`).
+    objective, relative (``_check_solution``).
 
     Accepted: Clarabel's ``Solved``; or its ``AlmostSolved`` (cvxpy's
     ``optimal_inaccurate``) when its own primal and dual objectives agree within
-    :data:`GAP_TOL` (relative). Either must then pass :func:`_check_solution`. A first
+    :data:`GAP_TOL` (relative). Either must then pass ``_check_solution``. A first
     attempt with Clarabel's defaults (:data:`SOLVER_OPTIONS`) that is not accepted is solved
     again, once, with its equilibration off (:data:`RETRY_OPTIONS`): the same program, so
     the same optimum. Not accepted then is a :class:`SolveError`.
@@ -599,8 +599,8 @@ def linearization_check(result: BoundResult, plant: Plant) -> dict[str, float]:
 
     Returns the largest |θ̈1| and |θ̈2| of the linear model along the first branch's steps
     inside the lean bound (after the settling time), rad/s², and the largest differences of
-    the nonlinear model's (:func:`furuta_gym.dynamics.
-    state_derivative`, the magnets as the torque m g l_cg w) from them.
+    the nonlinear model's (:func:`~furuta_gym.dynamics.state_derivative`, the magnets as
+    the torque m g l_cg w) from them.
     """
     from baselines.loop import plant_model
     from furuta_gym.dynamics import state_derivative
