@@ -155,7 +155,11 @@ def test_train_records_a_portable_command_that_parses_back(tmp_path, monkeypatch
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--agent", "nope"], "no shipped agent 'nope'; shipped: ppo-residual-lqr (seeds 0, 1, 2)"),
+        (
+            ["--agent", "nope"],
+            "no shipped agent 'nope'; shipped: ppo-residual-lqg-track (seeds 0, 1, 2, 3, 4); "
+            "ppo-residual-lqr (seeds 0, 1, 2)",
+        ),
         (["--agent", "ppo-residual-lqr", "--seed", "9"], "has no seed 9; shipped seeds: 0, 1, 2"),
         (["--agent", "ppo-residual-lqr", "--plot", "x.png"], "--plot: not with --agent"),
     ],
