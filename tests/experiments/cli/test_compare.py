@@ -174,7 +174,10 @@ def test_compare_pretrained_evaluates_the_shipped_agents_with_learning_curves(tm
     argv += ["--episodes", "1", "--no-gif", "--no-progress", "--out", str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "shipped pretrained agents: ppo-residual-lqr (3 seeds), ppo-residual-swingup" in printed
+    assert (
+        "shipped pretrained agents: ppo-residual-lqg-track (5 seeds), ppo-residual-lqr (3 seeds), "
+        "ppo-residual-swingup (3 seeds), ppo-residual-swingup3 (5 seeds)"
+    ) in printed
     doc = json.loads((out / "results.json").read_text())
     assert doc["policies"]["ppo-residual-lqr"]["kind"] == "agent"
     assert len(doc["policies"]["ppo-residual-lqr"]["sources"]) == 3
