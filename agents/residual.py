@@ -42,6 +42,7 @@ in both places too (:func:`scaled`).
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -379,8 +380,8 @@ class ResidualVecEnv(VecEnvWrapper):
         training batch's, drawn per episode under ``torque_limit_range``); the observations
         (and each ``terminal_observation``, with its ended episode's limit) get
         :func:`limit_column` appended. Default: the envs' observations unchanged.
-    nominal_limit : float
-        The run's own torque limit, N·m (with ``limits``).
+    nominal_limit : float, optional
+        The run's own torque limit, N·m (required with ``limits``).
     scale : float
         ``residual_scale``: the policy's action is multiplied by it (:func:`scaled`). Default 1.
     """
@@ -393,11 +394,13 @@ class ResidualVecEnv(VecEnvWrapper):
         controller: Policy,
         raw_observations: Any = None,
         limits: Any = None,
-        nominal_limit: float = 0.2,
+        nominal_limit: float | None = None,
         scale: float = 1.0,
     ) -> None:
         space = None
         if limits is not None:
+            if nominal_limit is None:
+                raise ValueError("limits need the run's own torque limit (nominal_limit)")
             from gymnasium import spaces as gym_spaces
 
             base = venv.observation_space
@@ -411,7 +414,7 @@ class ResidualVecEnv(VecEnvWrapper):
         self.controller = controller
         self._raw = raw_observations
         self._limits = limits
-        self._nominal = float(nominal_limit)
+        self._nominal = float(nominal_limit) if nominal_limit is not None else math.nan
         self.scale = float(scale)
         self._episode_limits: np.ndarray | None = None  # the limit column the last obs got
         self._obs: np.ndarray | None = None

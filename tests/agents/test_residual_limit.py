@@ -165,3 +165,13 @@ def test_the_wrapper_scales_the_policys_action_before_adding_the_bases():
             sent[-1], np.clip(np.float32(0.25) * policy + expect, -1.0, 1.0)
         )
     wrapper.close()
+
+
+def test_the_wrapper_refuses_limits_without_the_runs_own_limit():
+    from agents.vec_env import FurutaSB3VecEnv
+
+    venv = FurutaSB3VecEnv("FurutaHold-v0", 2, seed=0)
+    base = make_residual("lqr", dt=0.01, torque_limit=0.2)
+    with pytest.raises(ValueError, match="nominal_limit"):
+        ResidualVecEnv(venv, base, limits=lambda: np.full(2, 0.2))
+    venv.close()
